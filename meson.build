@@ -1,0 +1,78 @@
+# morphtable: animate a 3D mesh with your fingers (C11, ECS, Vulkan).
+project('morphtable', 'c', 'cpp',
+  version : '0.1.0',
+  license : 'MIT',
+  meson_version : '>= 0.63',
+  default_options : [
+    'c_std=c11',
+    'cpp_std=c++14',
+    'warning_level=2',
+    'buildtype=debugoptimized',
+    'b_ndebug=if-release',
+  ])
+
+cc = meson.get_compiler('c')
+add_project_arguments(cc.get_supported_arguments([
+    '-Wshadow', '-Wmissing-prototypes', '-Wstrict-prototypes', '-Wno-unused-parameter',
+    '-Wvla', '-fno-strict-aliasing',
+  ]), language : 'c')
+# POSIX (threads, clock_gettime, realpath, mkstemp) on top of strict C11.
+add_project_arguments('-D_POSIX_C_SOURCE=200809L', '-D_DEFAULT_SOURCE', language : ['c', 'cpp'])
+
+m_dep = cc.find_library('m', required : false)
+threads_dep = dependency('threads')
+dl_dep = cc.find_library('dl', required : false)
+vulkan_dep = dependency('vulkan')
+glfw_dep = dependency('glfw3', required : get_option('window'))
+stb_dep = dependency('stb')
+tinygltf_dep = dependency('tinygltf')
+cmocka_dep = dependency('cmocka', required : get_option('tests'))
+glslang = find_program('glslangValidator')
+
+inc = include_directories('src', 'third_party')
+
+# Each folder appends its sources to one of these lists.
+mt_sources = []         # core, ecs, mesh, third_party glue: no Vulkan, no window
+mt_render_sources = []  # src/render: the only code that touches Vulkan / GLFW windows
+mt_app_sources = []     # src/systems, src/app.c: the glue that runs the world
+mt_generated = []       # embedded shaders and default model
+
+subdir('scripts')
+subdir('src/core')
+subdir('src/ecs')
+subdir('src/mesh')
+subdir('third_party')
+subdir('shaders')
+subdir('assets')
+subdir('src/render')
+subdir('src/systems')
+
+mt_lib = static_library('mt', mt_sources,
+  include_directories : inc,
+  dependencies : [m_dep, threads_dep, tinygltf_dep, stb_dep])
+mt_dep = declare_dependency(link_with : mt_lib, include_directories : inc,
+  dependencies : [m_dep, threads_dep])
+
+mt_render_lib = static_library('mt_render', mt_render_sources, mt_generated,
+  include_directories : inc,
+  c_args : glfw_dep.found() ? ['-DMT_HAVE_GLFW=1'] : [],
+  dependencies : [mt_dep, vulkan_dep, glfw_dep, stb_dep])
+mt_render_dep = declare_dependency(link_with : mt_render_lib, include_directories : inc,
+  dependencies : [mt_dep, vulkan_dep, glfw_dep])
+
+mt_app_lib = static_library('mt_app', mt_app_sources, mt_generated,
+  include_directories : inc,
+  c_args : glfw_dep.found() ? ['-DMT_HAVE_GLFW=1'] : [],
+  dependencies : [mt_render_dep])
+mt_app_dep = declare_dependency(link_with : mt_app_lib, include_directories : inc,
+  dependencies : [mt_render_dep])
+
+morphtable = executable('morphtable', 'src/main.c',
+  include_directories : inc,
+  c_args : glfw_dep.found() ? ['-DMT_HAVE_GLFW=1'] : [],
+  dependencies : [mt_app_dep],
+  install : true)
+
+if get_option('tests').allowed() and cmocka_dep.found()
+  subdir('tests')
+endif

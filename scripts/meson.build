@@ -1,0 +1,2 @@
+# Build-time helpers.
+embed_exe = executable('embed', 'embed.c', native : true)

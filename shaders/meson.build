@@ -1,0 +1,1 @@
+# shaders: GLSL compiled to SPIR-V at build time; a shader error fails the build.

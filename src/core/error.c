@@ -1,0 +1,55 @@
+/* Error-code table lookups and one-line diagnostics. */
+#include "core/error.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+const char *mt_strerror(int err)
+{
+    switch (err) {
+#define MT__ERR_MSG(name, code, msg) case code: return msg;
+        MT_ERROR_TABLE(MT__ERR_MSG)
+#undef MT__ERR_MSG
+    }
+    return "unknown error";
+}
+
+const char *mt_err_name(int err)
+{
+    switch (err) {
+#define MT__ERR_NAME(name, code, msg) case code: return #name;
+        MT_ERROR_TABLE(MT__ERR_NAME)
+#undef MT__ERR_NAME
+    }
+    return "UNKNOWN";
+}
+
+static void one_line(char *s)
+{
+    for (; *s; s++)
+        if (*s == '\n' || *s == '\r')
+            *s = ' ';
+}
+
+int mt_diag_set(mt_diag_t *d, int err, const char *fmt, ...)
+{
+    if (!d)
+        return err;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(d->msg, sizeof d->msg, fmt, ap);
+    va_end(ap);
+    one_line(d->msg);
+    return err;
+}
+
+void mt_diag_prefix(mt_diag_t *d, const char *prefix)
+{
+    if (!d || !prefix)
+        return;
+    char tmp[sizeof d->msg];
+    snprintf(tmp, sizeof tmp, "%s: %s", prefix, d->msg);
+    memcpy(d->msg, tmp, sizeof tmp);
+    one_line(d->msg);
+}

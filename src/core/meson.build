@@ -1,0 +1,1 @@
+mt_sources += files('error.c', 'log.c')

@@ -1,0 +1,2 @@
+# src/ecs: world, entities, components, queries, phases, command buffer, jobs.
+mt_sources += files()

@@ -1,0 +1,54 @@
+/* Mesh loaders and savers: OBJ, OFF, PLY, STL, glTF 2.0 (.gltf/.glb) in, OBJ and PLY out. */
+#ifndef MT_MESH_IO_H
+#define MT_MESH_IO_H
+
+#include "core/error.h"
+#include "mesh/mesh.h"
+
+typedef enum mesh_format {
+    MESH_FORMAT_UNKNOWN = 0,
+    MESH_FORMAT_OBJ,
+    MESH_FORMAT_OFF,
+    MESH_FORMAT_PLY,
+    MESH_FORMAT_STL,
+    MESH_FORMAT_GLTF, /* JSON .gltf */
+    MESH_FORMAT_GLB,  /* binary glTF */
+} mesh_format_t;
+
+/* Guesses the format from the file contents first (PLY/OFF/glb magic, binary
+ * STL size rule) and the extension second. */
+mesh_format_t mesh_format_guess(const char *path, const void *data, size_t len);
+const char *mesh_format_name(mesh_format_t f);
+
+/* Every reader parses a complete in-memory file. On success *out holds a mesh
+ * that passes mesh_validate(); on failure *out is empty, the return value is a
+ * negative MT_ERR_* and `d` (may be NULL) holds one line such as
+ * "line 12: face index 9 out of range (file has 8 vertices)" -- without the
+ * file name, which the caller prefixes. Readers never read past `len`, never
+ * allocate more than the data can justify, and are safe on any byte string
+ * (they are fuzzed). Thread-safe (no global state). */
+int mesh_read_obj(const char *data, size_t len, mesh_t *out, mt_diag_t *d);
+int mesh_read_off(const char *data, size_t len, mesh_t *out, mt_diag_t *d);
+int mesh_read_ply(const char *data, size_t len, mesh_t *out, mt_diag_t *d);
+int mesh_read_stl(const char *data, size_t len, mesh_t *out, mt_diag_t *d);
+/* `base_dir` resolves external buffers of a .gltf ("" or NULL: none allowed). */
+int mesh_read_gltf(const char *data, size_t len, const char *base_dir, mesh_t *out, mt_diag_t *d);
+int mesh_read_glb(const char *data, size_t len, const char *base_dir, mesh_t *out, mt_diag_t *d);
+
+/* Reads any supported format from memory. */
+int mesh_read(mesh_format_t f, const char *data, size_t len, const char *base_dir, mesh_t *out,
+              mt_diag_t *d);
+
+/* Loads a file: reads it whole, guesses the format, parses. The diagnostic is
+ * prefixed with the path, e.g. "models/cat.obj: line 3: bad number 'x1'". */
+int mesh_load(const char *path, mesh_t *out, mt_diag_t *d);
+
+/* Savers write positions with "%.9g" (enough digits that every float
+ * round-trips bit-exactly) to a temporary file in the same folder, then
+ * rename it over `path`: a failed save never leaves a partial file. */
+int mesh_save_obj(const char *path, const mesh_t *m, mt_diag_t *d);
+int mesh_save_ply(const char *path, const mesh_t *m, mt_diag_t *d); /* binary little endian */
+/* Chooses the saver by extension (.obj or .ply). */
+int mesh_save(const char *path, const mesh_t *m, mt_diag_t *d);
+
+#endif

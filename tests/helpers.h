@@ -1,0 +1,33 @@
+/* Shared cmocka test helpers: paths into ../shared, temp dirs, skipping when data is absent. */
+#ifndef MT_TESTS_HELPERS_H
+#define MT_TESTS_HELPERS_H
+
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+/* Tests run with the project root as working directory (tests/meson.build),
+ * so shared data is at "../shared/...". Returns true when `rel` (a path under
+ * ../shared) exists; otherwise prints a clear message. Use through
+ * MT_REQUIRE_SHARED, which skips the current test. */
+int mt_test_have_shared(const char *rel);
+#define MT_REQUIRE_SHARED(rel)                                                                  \
+    do {                                                                                       \
+        if (!mt_test_have_shared(rel)) {                                                       \
+            skip();                                                                            \
+        }                                                                                      \
+    } while (0)
+
+/* "../shared/" + rel in a static buffer (not thread-safe; tests are single-threaded). */
+const char *mt_test_shared(const char *rel);
+
+/* Creates a fresh temporary directory for the test (mkdtemp under $TMPDIR or /tmp)
+ * and returns its path (static buffer). */
+const char *mt_test_tmpdir(void);
+
+/* Reads a whole file; returns malloc'd bytes (NUL-terminated) and sets *len; NULL on failure. */
+char *mt_test_read_file(const char *path, size_t *len);
+
+#endif

@@ -1,0 +1,32 @@
+# Tests: cmocka executables registered in a loop, by suite. They run from the
+# project root so that ../shared/assets/... resolves.
+test_helpers = static_library('mt_test_helpers', 'helpers.c',
+  include_directories : inc, dependencies : [cmocka_dep])
+test_helpers_dep = declare_dependency(link_with : test_helpers,
+  include_directories : include_directories('.'), dependencies : [cmocka_dep])
+
+test_env = environment()
+test_env.set('MORPHTABLE_SOURCE_ROOT', meson.project_source_root())
+test_env.set('MORPHTABLE_BUILD_ROOT', meson.project_build_root())
+
+# name : dependencies (each test is tests/test_<name>.c). One line per test.
+unit_tests = {
+}
+render_tests = {
+}
+
+foreach name, deps : unit_tests
+  t = executable('test_' + name, 'test_' + name + '.c',
+    include_directories : inc, dependencies : [mt_dep, test_helpers_dep] + deps)
+  test(name, t, suite : 'unit', workdir : meson.project_source_root(), env : test_env,
+    timeout : 300)
+endforeach
+
+foreach name, deps : render_tests
+  t = executable('test_' + name, 'test_' + name + '.c',
+    include_directories : inc, dependencies : [mt_render_dep, test_helpers_dep] + deps)
+  test(name, t, suite : 'render', workdir : meson.project_source_root(), env : test_env,
+    timeout : 600, is_parallel : false)
+endforeach
+
+subdir('fuzz')
