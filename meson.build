@@ -30,12 +30,14 @@ cmocka_dep = dependency('cmocka', required : get_option('tests'))
 glslang = find_program('glslangValidator')
 
 inc = include_directories('src', 'third_party')
+glfw_args = glfw_dep.found() ? ['-DMT_HAVE_GLFW=1'] : []
 
 # Each folder appends its sources to one of these lists.
 mt_sources = []         # core, ecs, mesh, third_party glue: no Vulkan, no window
 mt_render_sources = []  # src/render: the only code that touches Vulkan / GLFW windows
 mt_app_sources = []     # src/systems, src/app.c: the glue that runs the world
-mt_generated = []       # embedded shaders and default model
+mt_generated = []       # embedded SPIR-V shaders (render library)
+mt_asset_generated = [] # embedded default model (app library)
 
 subdir('scripts')
 subdir('src/core')
@@ -46,6 +48,7 @@ subdir('shaders')
 subdir('assets')
 subdir('src/render')
 subdir('src/systems')
+mt_app_sources += files('src/app.c', 'src/cli.c', 'src/cmd_info.c')
 
 mt_lib = static_library('mt', mt_sources,
   include_directories : inc,
@@ -55,21 +58,22 @@ mt_dep = declare_dependency(link_with : mt_lib, include_directories : inc,
 
 mt_render_lib = static_library('mt_render', mt_render_sources, mt_generated,
   include_directories : inc,
-  c_args : glfw_dep.found() ? ['-DMT_HAVE_GLFW=1'] : [],
+  c_args : glfw_args,
   dependencies : [mt_dep, vulkan_dep, glfw_dep, stb_dep])
 mt_render_dep = declare_dependency(link_with : mt_render_lib, include_directories : inc,
+  compile_args : glfw_args,
   dependencies : [mt_dep, vulkan_dep, glfw_dep])
 
-mt_app_lib = static_library('mt_app', mt_app_sources, mt_generated,
+mt_app_lib = static_library('mt_app', mt_app_sources, mt_asset_generated,
   include_directories : inc,
-  c_args : glfw_dep.found() ? ['-DMT_HAVE_GLFW=1'] : [],
+  c_args : glfw_args,
   dependencies : [mt_render_dep])
 mt_app_dep = declare_dependency(link_with : mt_app_lib, include_directories : inc,
   dependencies : [mt_render_dep])
 
 morphtable = executable('morphtable', 'src/main.c',
   include_directories : inc,
-  c_args : glfw_dep.found() ? ['-DMT_HAVE_GLFW=1'] : [],
+  c_args : ['-DMT_VERSION="' + meson.project_version() + '"'] + glfw_args,
   dependencies : [mt_app_dep],
   install : true)
 

@@ -1,14 +1,95 @@
-/* morphtable command-line entry: dispatches to the app and the batch tools. */
+/* morphtable command-line entry: dispatches to the batch tools or runs the app (DESIGN §8). */
+#include "app.h"
+#include "cli.h"
+
 #include <stdio.h>
 #include <string.h>
 
-int main(int argc, char **argv)
+static const char usage[] =
+    "usage: morphtable [MODEL] [--headless] [--capture DIR] [--size WxH] [--frames N]\n"
+    "                  [--device NAME] [--validation]\n"
+    "       morphtable info MODEL [--json]\n"
+    "\n"
+    "  MODEL            OBJ, OFF, PLY, STL, glTF (.gltf/.glb); default: the embedded Spot model\n"
+    "  --headless       render offscreen (automatic when there is no display) and write PNGs\n"
+    "  --capture DIR    where headless frames go (default: ./" APP_DEFAULT_CAPTURE_DIR ")\n"
+    "  --size WxH       framebuffer size (default 1280x800)\n"
+    "  --frames N       frames of the headless turntable (default 12); in a window,\n"
+    "                   quit after N frames (default: run until closed)\n"
+    "  --device NAME    force a Vulkan device: part of its name, its index, 'gpu' or 'cpu'\n"
+    "                   (also MORPHTABLE_DEVICE)\n"
+    "  --validation     enable the Khronos validation layer (also MORPHTABLE_VALIDATION=1)\n"
+    "\n"
+    "Subcommands not built yet (partition, deform, bench, export) and options of later\n"
+    "releases (--replay, --report, --kiosk) exit with status 2.\n";
+
+/* Flags taking a value, so "--capture DIR" is not mistaken for MODEL. */
+static const char *need_value(int argc, char **argv, int *i)
 {
+    if (*i + 1 >= argc || (argv[*i + 1][0] == '-' && argv[*i + 1][1])) {
+        cli_fail(MT_EXIT_USAGE, "option '%s' needs a value (see --help)", argv[*i]);
+        return NULL;
+    }
+    return argv[++*i];
+}
+
+static int run_app(int argc, char **argv)
+{
+    app_options_t o = {0};
     for (int i = 1; i < argc; i++) {
-        if (argv[i][0] == '-') {
-            fprintf(stderr, "morphtable: unknown option '%s' (see --help)\n", argv[i]);
-            return 2;
+        const char *a = argv[i];
+        const char *v;
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+            fputs(usage, stdout);
+            return MT_EXIT_OK;
+        } else if (!strcmp(a, "--version")) {
+            printf("morphtable %s\n", MT_VERSION);
+            return MT_EXIT_OK;
+        } else if (!strcmp(a, "--headless")) {
+            o.headless = true;
+        } else if (!strcmp(a, "--validation")) {
+            o.validation = true;
+        } else if (!strcmp(a, "--capture")) {
+            if (!(v = need_value(argc, argv, &i)))
+                return MT_EXIT_USAGE;
+            o.capture_dir = v;
+        } else if (!strcmp(a, "--size")) {
+            if (!(v = need_value(argc, argv, &i)))
+                return MT_EXIT_USAGE;
+            if (!cli_parse_size(v, &o.width, &o.height))
+                return cli_fail(MT_EXIT_USAGE, "--size '%s': expected WxH, e.g. 1280x800 (1..16384)", v);
+        } else if (!strcmp(a, "--frames")) {
+            if (!(v = need_value(argc, argv, &i)))
+                return MT_EXIT_USAGE;
+            if (!cli_parse_u32(v, 1, 100000, &o.frames))
+                return cli_fail(MT_EXIT_USAGE, "--frames '%s': expected a whole number 1..100000", v);
+        } else if (!strcmp(a, "--device")) {
+            if (!(v = need_value(argc, argv, &i)))
+                return MT_EXIT_USAGE;
+            o.device = v;
+        } else if (!strcmp(a, "--replay") || !strcmp(a, "--report") || !strcmp(a, "--kiosk") ||
+                   !strcmp(a, "--config")) {
+            return cli_fail(MT_EXIT_USAGE, "option '%s' is not available in this build yet", a);
+        } else if (a[0] == '-' && a[1]) {
+            return cli_fail(MT_EXIT_USAGE, "unknown option '%s' (see --help)", a);
+        } else if (o.model_path) {
+            return cli_fail(MT_EXIT_USAGE, "more than one MODEL given ('%s' and '%s')", o.model_path, a);
+        } else {
+            o.model_path = a;
         }
     }
-    return 0;
+    return app_run(&o);
+}
+
+int main(int argc, char **argv)
+{
+    if (argc >= 2) {
+        const char *sub = argv[1];
+        if (!strcmp(sub, "info"))
+            return cmd_info(argc - 1, argv + 1);
+        if (!strcmp(sub, "partition") || !strcmp(sub, "deform") || !strcmp(sub, "bench") ||
+            !strcmp(sub, "export"))
+            return cli_fail(MT_EXIT_USAGE, "subcommand '%s' is not available in this build yet", sub);
+    }
+    return run_app(argc, argv);
 }

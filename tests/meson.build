@@ -8,11 +8,23 @@ test_helpers_dep = declare_dependency(link_with : test_helpers,
 test_env = environment()
 test_env.set('MORPHTABLE_SOURCE_ROOT', meson.project_source_root())
 test_env.set('MORPHTABLE_BUILD_ROOT', meson.project_build_root())
+# Sanitizer builds: leaks inside the Vulkan validation layer are not ours (see the file).
+test_env.set('LSAN_OPTIONS', 'suppressions=' + meson.project_source_root() / 'tests' / 'lsan.supp')
+test_env.set('MORPHTABLE_BIN', morphtable.full_path())
 
 # name : dependencies (each test is tests/test_<name>.c). One line per test.
 unit_tests = {
+  'mesh' : [],
+  'ecs' : [],
+  'jobs' : [],
+  'io' : [],
+  'malformed' : [],
+  'gltf' : [],
+  'gltf_malformed' : [],
+  'normals' : [],
 }
 render_tests = {
+  'render' : [stb_dep],
 }
 
 foreach name, deps : unit_tests
@@ -28,5 +40,10 @@ foreach name, deps : render_tests
   test(name, t, suite : 'render', workdir : meson.project_source_root(), env : test_env,
     timeout : 600, is_parallel : false)
 endforeach
+
+# The command-line contract, end to end through the built binary.
+test_cli = executable('test_cli', 'test_cli.c', dependencies : [test_helpers_dep])
+test('cli', test_cli, suite : 'render', workdir : meson.project_source_root(), env : test_env,
+  depends : morphtable, timeout : 600, is_parallel : false)
 
 subdir('fuzz')

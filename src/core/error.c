@@ -48,8 +48,22 @@ void mt_diag_prefix(mt_diag_t *d, const char *prefix)
 {
     if (!d || !prefix)
         return;
+    /* Build "prefix: msg" by hand: snprintf of two 512-byte strings into one
+     * would warn about truncation, which is exactly what we want here. */
     char tmp[sizeof d->msg];
-    snprintf(tmp, sizeof tmp, "%s: %s", prefix, d->msg);
+    size_t n = strlen(prefix), m = strlen(d->msg), cap = sizeof tmp - 1;
+    if (n > cap)
+        n = cap;
+    memcpy(tmp, prefix, n);
+    size_t k = n;
+    if (k + 2 <= cap) {
+        tmp[k++] = ':';
+        tmp[k++] = ' ';
+    }
+    if (m > cap - k)
+        m = cap - k;
+    memcpy(tmp + k, d->msg, m);
+    tmp[k + m] = 0;
     memcpy(d->msg, tmp, sizeof tmp);
     one_line(d->msg);
 }

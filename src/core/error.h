@@ -23,7 +23,8 @@
     X(STALE, -11, "stale handle")                                                  \
     X(BUSY, -12, "resource busy")                                                  \
     X(EMPTY, -13, "nothing to do")                                                 \
-    X(USAGE, -14, "wrong usage")
+    X(USAGE, -14, "wrong usage")                                                   \
+    X(CANCELED, -15, "cancelled")
 
 typedef enum mt_err {
 #define MT__ERR_ENUM(name, code, msg) MT_ERR_##name = (code),

@@ -74,18 +74,25 @@ typedef struct mesh_topology {
     uint32_t edge_count;           /* unique undirected edges */
     uint32_t boundary_edge_count;  /* edges with exactly one incident face */
     uint32_t nonmanifold_edge_count; /* edges with three or more incident faces */
-    uint32_t degenerate_face_count;  /* faces with a repeated welded vertex */
+    uint32_t degenerate_face_count;  /* faces with a repeated welded vertex: kept in faces,
+                                      * vf and component, but they add no edges (not to vv,
+                                      * the edge counts or ff; their ff entries are MESH_NONE) */
 
     uint32_t component_count;  /* vertex-connected components of the faces (isolated vertices excluded) */
     uint32_t *component;       /* welded_count: component id, MESH_NONE for unreferenced vertices */
     uint32_t unreferenced_count; /* welded vertices used by no face */
 } mesh_topology_t;
 
-/* Builds the topology of `m`. Returns 0 or MT_ERR_NOMEM. */
+/* Builds the topology of `m` into `*t` (overwritten, not freed first). Returns 0,
+ * MT_ERR_NOMEM, MT_ERR_LIMIT (counts over the limits) or MT_ERR_INVALID (NULL
+ * argument or a face index out of range: run mesh_validate first); on failure
+ * *t is left zeroed. O(n + m); thread-safe (no shared state). */
 int mesh_topology_build(const mesh_t *m, mesh_topology_t *t);
+/* Frees the arrays and zeroes *t; safe on NULL, a zeroed or an already freed topology. */
 void mesh_topology_free(mesh_topology_t *t);
 
-/* Closed: no boundary edges and no non-manifold edges. */
+/* Closed: no boundary edges and no non-manifold edges. A topology without any
+ * edge (no faces, or only degenerate ones) is not closed. */
 bool mesh_topology_closed(const mesh_topology_t *t);
 
 #endif

@@ -1,2 +1,13 @@
 # src/render: Vulkan context, offscreen target, swapchain, pipelines, capture.
-mt_render_sources += files()
+# swapchain.c compiles to stubs (MT_ERR_UNSUPPORTED) without MT_HAVE_GLFW.
+mt_render_sources += files(
+  'buffers.c',
+  'capture.c',
+  'offscreen.c',
+  'pipeline.c',
+  'render.c',
+  'swapchain.c',
+  'view.c',
+  'vk_context.c',
+  'vk_util.c',
+)

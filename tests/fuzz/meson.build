@@ -1,5 +1,12 @@
-# libFuzzer harnesses, one per loader (fuzz_<name>.c). Built with -Dfuzz=true and CC=clang.
+# libFuzzer harnesses, one per loader (fuzz_<name>.c). Built with -Dfuzz=true and CC=clang;
+# scripts/test.sh also instruments the whole library (-fsanitize=fuzzer-no-link + ASan/UBSan).
 fuzz_targets = [
+  'obj',
+  'off',
+  'ply',
+  'stl',
+  'gltf',
+  'glb',
 ]
 if get_option('fuzz')
   foreach name : fuzz_targets

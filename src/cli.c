@@ -1,0 +1,51 @@
+/* Shared helpers of the command-line tools: one-line failures, number parsing. */
+#include "cli.h"
+
+#include <errno.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+int cli_fail(int status, const char *fmt, ...)
+{
+    char msg[1024];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    for (char *p = msg; *p; p++)
+        if (*p == '\n')
+            *p = ' ';
+    fprintf(stderr, "morphtable: %s\n", msg);
+    return status;
+}
+
+bool cli_parse_u32(const char *s, uint32_t lo, uint32_t hi, uint32_t *out)
+{
+    if (!s || !*s || *s == '-' || *s == '+')
+        return false;
+    errno = 0;
+    char *end;
+    unsigned long long v = strtoull(s, &end, 10);
+    if (errno || *end || v < lo || v > hi)
+        return false;
+    *out = (uint32_t)v;
+    return true;
+}
+
+bool cli_parse_size(const char *s, uint32_t *w, uint32_t *h)
+{
+    if (!s)
+        return false;
+    const char *x = strchr(s, 'x');
+    if (!x || x == s)
+        return false;
+    char wbuf[16];
+    size_t n = (size_t)(x - s);
+    if (n >= sizeof wbuf)
+        return false;
+    memcpy(wbuf, s, n);
+    wbuf[n] = 0;
+    return cli_parse_u32(wbuf, 1, 16384, w) && cli_parse_u32(x + 1, 1, 16384, h);
+}

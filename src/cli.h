@@ -1,0 +1,26 @@
+/* Command-line tools (batch subcommands) and the small argument helpers they share. */
+#ifndef MT_CLI_H
+#define MT_CLI_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+/* Exit statuses of the command-line contract (DESIGN §8). */
+enum {
+    MT_EXIT_OK = 0,
+    MT_EXIT_INPUT = 1, /* bad input: a broken file, a failed device, a failed write */
+    MT_EXIT_USAGE = 2, /* wrong usage: unknown flag, missing argument, unknown subcommand */
+};
+
+/* Each tool takes argv with argv[0] = the subcommand name and returns an exit status. */
+int cmd_info(int argc, char **argv);
+
+/* Prints "morphtable: <message>" to stderr (one line) and returns `status`. */
+int cli_fail(int status, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+/* Parses "WxH" with 1 <= W,H <= 16384. */
+bool cli_parse_size(const char *s, uint32_t *w, uint32_t *h);
+/* Parses a whole decimal unsigned integer within [lo, hi]. */
+bool cli_parse_u32(const char *s, uint32_t lo, uint32_t hi, uint32_t *out);
+
+#endif

@@ -1,0 +1,322 @@
+/* Render pass, descriptor layout and pool, and the shaded-mesh graphics pipeline. */
+#include "render/render_internal.h"
+
+static int render_pass_create(render_t *r, mt_diag_t *d)
+{
+    VkImageLayout final_layout =
+        r->headless ? VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL : VK_IMAGE_LAYOUT_PRESENT_SRC_KHR;
+    bool msaa = r->samples > 1;
+
+    /* The single-sample image the frame ends up in: the resolve target with
+     * MSAA, the colour attachment itself without. Its old contents never
+     * matter (the clear or the resolve overwrites every pixel). */
+    VkAttachmentDescription out = {
+        .format = r->color_format,
+        .samples = VK_SAMPLE_COUNT_1_BIT,
+        .loadOp = msaa ? VK_ATTACHMENT_LOAD_OP_DONT_CARE : VK_ATTACHMENT_LOAD_OP_CLEAR,
+        .storeOp = VK_ATTACHMENT_STORE_OP_STORE,
+        .stencilLoadOp = VK_ATTACHMENT_LOAD_OP_DONT_CARE,
+        .stencilStoreOp = VK_ATTACHMENT_STORE_OP_DONT_CARE,
+        .initialLayout = VK_IMAGE_LAYOUT_UNDEFINED,
+        .finalLayout = final_layout,
+    };
+    VkAttachmentDescription ms = {
+        .format = r->color_format,
+        .samples = r->samples,
+        .loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR,
+        .storeOp = VK_ATTACHMENT_STORE_OP_DONT_CARE,
+        .stencilLoadOp = VK_ATTACHMENT_LOAD_OP_DONT_CARE,
+        .stencilStoreOp = VK_ATTACHMENT_STORE_OP_DONT_CARE,
+        .initialLayout = VK_IMAGE_LAYOUT_UNDEFINED,
+        .finalLayout = VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL,
+    };
+    VkAttachmentDescription depth = {
+        .format = r->depth_format,
+        .samples = r->samples,
+        .loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR,
+        .storeOp = VK_ATTACHMENT_STORE_OP_DONT_CARE,
+        .stencilLoadOp = VK_ATTACHMENT_LOAD_OP_DONT_CARE,
+        .stencilStoreOp = VK_ATTACHMENT_STORE_OP_DONT_CARE,
+        .initialLayout = VK_IMAGE_LAYOUT_UNDEFINED,
+        .finalLayout = VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+    };
+    /* Attachment order (offscreen.c and swapchain.c build framebuffers in it):
+     * MSAA: 0 multisampled colour, 1 depth, 2 resolve; else: 0 colour, 1 depth. */
+    VkAttachmentDescription atts[3];
+    uint32_t natt = 0;
+    if (msaa) {
+        atts[natt++] = ms;
+        atts[natt++] = depth;
+        atts[natt++] = out;
+    } else {
+        atts[natt++] = out;
+        atts[natt++] = depth;
+    }
+    VkAttachmentReference color_ref = {0, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL};
+    VkAttachmentReference depth_ref = {1, VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL};
+    VkAttachmentReference resolve_ref = {2, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL};
+    VkSubpassDescription sub = {
+        .pipelineBindPoint = VK_PIPELINE_BIND_POINT_GRAPHICS,
+        .colorAttachmentCount = 1,
+        .pColorAttachments = &color_ref,
+        .pResolveAttachments = msaa ? &resolve_ref : NULL,
+        .pDepthStencilAttachment = &depth_ref,
+    };
+
+    const VkPipelineStageFlags att_stages = VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT |
+                                            VK_PIPELINE_STAGE_EARLY_FRAGMENT_TESTS_BIT |
+                                            VK_PIPELINE_STAGE_LATE_FRAGMENT_TESTS_BIT;
+    VkSubpassDependency deps[2] = {
+        /* The attachments (MSAA colour, depth, the headless target) are shared
+         * by all frames in flight: frame N+1 may write them only after frame
+         * N's writes (WAW), and headless only after the capture copy read
+         * the previous frame (WAR, an execution dependency on TRANSFER).
+         * Windowed, this also orders the layout transition after the acquire
+         * semaphore wait, which happens at COLOR_ATTACHMENT_OUTPUT. */
+        {
+            .srcSubpass = VK_SUBPASS_EXTERNAL,
+            .dstSubpass = 0,
+            .srcStageMask = att_stages | (r->headless ? VK_PIPELINE_STAGE_TRANSFER_BIT : 0),
+            .dstStageMask = att_stages,
+            .srcAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT |
+                             VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT,
+            .dstAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT |
+                             VK_ACCESS_COLOR_ATTACHMENT_READ_BIT |
+                             VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_READ_BIT |
+                             VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT,
+        },
+        /* Headless: the capture copy reads what the resolve (or the colour
+         * store) wrote. Windowed: presentation waits on a semaphore, which
+         * the implicit dependency to BOTTOM_OF_PIPE covers. */
+        {
+            .srcSubpass = 0,
+            .dstSubpass = VK_SUBPASS_EXTERNAL,
+            .srcStageMask = VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT,
+            .dstStageMask = r->headless ? VK_PIPELINE_STAGE_TRANSFER_BIT
+                                        : VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT,
+            .srcAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT,
+            .dstAccessMask = r->headless ? VK_ACCESS_TRANSFER_READ_BIT : 0,
+        },
+    };
+    VkRenderPassCreateInfo ci = {
+        .sType = VK_STRUCTURE_TYPE_RENDER_PASS_CREATE_INFO,
+        .attachmentCount = natt,
+        .pAttachments = atts,
+        .subpassCount = 1,
+        .pSubpasses = &sub,
+        .dependencyCount = 2,
+        .pDependencies = deps,
+    };
+    VkResult res = vkCreateRenderPass(r->device, &ci, NULL, &r->render_pass);
+    if (res != VK_SUCCESS) {
+        r->render_pass = VK_NULL_HANDLE;
+        return render__vk_fail(d, "vkCreateRenderPass", res, "%u samples", (unsigned)r->samples);
+    }
+    return 0;
+}
+
+static int shader_module(render_t *r, const unsigned char *code, unsigned long size,
+                         const char *name, VkShaderModule *out, mt_diag_t *d)
+{
+    if (size == 0 || size % 4 != 0)
+        return mt_diag_set(d, MT_ERR_FORMAT,
+                           "embedded SPIR-V %s has %lu bytes (not a multiple of 4)", name, size);
+    VkShaderModuleCreateInfo ci = {
+        .sType = VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO,
+        .codeSize = size,
+        /* scripts/embed.c aligns the array to 16 bytes. */
+        .pCode = (const uint32_t *)(const void *)code,
+    };
+    VkResult res = vkCreateShaderModule(r->device, &ci, NULL, out);
+    if (res != VK_SUCCESS) {
+        *out = VK_NULL_HANDLE;
+        return render__vk_fail(d, "vkCreateShaderModule", res, "%s", name);
+    }
+    return 0;
+}
+
+static int layouts_create(render_t *r, mt_diag_t *d)
+{
+    VkDescriptorSetLayoutBinding b = {
+        .binding = 0,
+        .descriptorType = VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,
+        .descriptorCount = 1,
+        .stageFlags = VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT,
+    };
+    VkDescriptorSetLayoutCreateInfo lci = {
+        .sType = VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO,
+        .bindingCount = 1,
+        .pBindings = &b,
+    };
+    VkResult res = vkCreateDescriptorSetLayout(r->device, &lci, NULL, &r->set_layout);
+    if (res != VK_SUCCESS) {
+        r->set_layout = VK_NULL_HANDLE;
+        return render__vk_fail(d, "vkCreateDescriptorSetLayout", res, "frame uniforms");
+    }
+    VkDescriptorPoolSize ps = {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, RENDER_FRAMES_IN_FLIGHT};
+    VkDescriptorPoolCreateInfo pci = {
+        .sType = VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO,
+        .maxSets = RENDER_FRAMES_IN_FLIGHT,
+        .poolSizeCount = 1,
+        .pPoolSizes = &ps,
+    };
+    res = vkCreateDescriptorPool(r->device, &pci, NULL, &r->desc_pool);
+    if (res != VK_SUCCESS) {
+        r->desc_pool = VK_NULL_HANDLE;
+        return render__vk_fail(d, "vkCreateDescriptorPool", res, "frame uniforms");
+    }
+    VkPipelineLayoutCreateInfo plci = {
+        .sType = VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO,
+        .setLayoutCount = 1,
+        .pSetLayouts = &r->set_layout,
+    };
+    res = vkCreatePipelineLayout(r->device, &plci, NULL, &r->pipeline_layout);
+    if (res != VK_SUCCESS) {
+        r->pipeline_layout = VK_NULL_HANDLE;
+        return render__vk_fail(d, "vkCreatePipelineLayout", res, "mesh");
+    }
+    return 0;
+}
+
+static int mesh_pipeline_create(render_t *r, mt_diag_t *d)
+{
+    VkShaderModule vs = VK_NULL_HANDLE, fs = VK_NULL_HANDLE;
+    int err = shader_module(r, mt_shader_mesh_vert, mt_shader_mesh_vert_size, "mesh.vert", &vs, d);
+    if (!err)
+        err = shader_module(r, mt_shader_mesh_frag, mt_shader_mesh_frag_size, "mesh.frag", &fs,
+                            d);
+    if (err)
+        goto out;
+
+    VkPipelineShaderStageCreateInfo stages[2] = {
+        {.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO,
+         .stage = VK_SHADER_STAGE_VERTEX_BIT,
+         .module = vs,
+         .pName = "main"},
+        {.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO,
+         .stage = VK_SHADER_STAGE_FRAGMENT_BIT,
+         .module = fs,
+         .pName = "main"},
+    };
+    /* Three streams so positions+normals (every frame) and colours (rarely)
+     * are written independently: 0 position, 1 normal, 2 colour. */
+    VkVertexInputBindingDescription bind[3];
+    VkVertexInputAttributeDescription attr[3];
+    for (uint32_t i = 0; i < 3; i++) {
+        bind[i] = (VkVertexInputBindingDescription){i, 3 * sizeof(float),
+                                                     VK_VERTEX_INPUT_RATE_VERTEX};
+        attr[i] = (VkVertexInputAttributeDescription){i, i, VK_FORMAT_R32G32B32_SFLOAT, 0};
+    }
+    VkPipelineVertexInputStateCreateInfo vi = {
+        .sType = VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO,
+        .vertexBindingDescriptionCount = 3,
+        .pVertexBindingDescriptions = bind,
+        .vertexAttributeDescriptionCount = 3,
+        .pVertexAttributeDescriptions = attr,
+    };
+    VkPipelineInputAssemblyStateCreateInfo ia = {
+        .sType = VK_STRUCTURE_TYPE_PIPELINE_INPUT_ASSEMBLY_STATE_CREATE_INFO,
+        .topology = VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST,
+    };
+    VkPipelineViewportStateCreateInfo vp = {
+        .sType = VK_STRUCTURE_TYPE_PIPELINE_VIEWPORT_STATE_CREATE_INFO,
+        .viewportCount = 1,
+        .scissorCount = 1,
+    };
+    /* No culling: deformed or open meshes show their inside, which the
+     * fragment shader lights two-sided. m4_perspective flips y, so faces
+     * counter-clockwise in the world stay counter-clockwise on screen. */
+    VkPipelineRasterizationStateCreateInfo rs = {
+        .sType = VK_STRUCTURE_TYPE_PIPELINE_RASTERIZATION_STATE_CREATE_INFO,
+        .polygonMode = VK_POLYGON_MODE_FILL,
+        .cullMode = VK_CULL_MODE_NONE,
+        .frontFace = VK_FRONT_FACE_COUNTER_CLOCKWISE,
+        .lineWidth = 1.0f,
+    };
+    VkPipelineMultisampleStateCreateInfo ms = {
+        .sType = VK_STRUCTURE_TYPE_PIPELINE_MULTISAMPLE_STATE_CREATE_INFO,
+        .rasterizationSamples = r->samples,
+    };
+    VkPipelineDepthStencilStateCreateInfo ds = {
+        .sType = VK_STRUCTURE_TYPE_PIPELINE_DEPTH_STENCIL_STATE_CREATE_INFO,
+        .depthTestEnable = VK_TRUE,
+        .depthWriteEnable = VK_TRUE,
+        .depthCompareOp = VK_COMPARE_OP_LESS,
+    };
+    VkPipelineColorBlendAttachmentState cba = {
+        .colorWriteMask = VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT |
+                          VK_COLOR_COMPONENT_B_BIT | VK_COLOR_COMPONENT_A_BIT,
+    };
+    VkPipelineColorBlendStateCreateInfo cb = {
+        .sType = VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO,
+        .attachmentCount = 1,
+        .pAttachments = &cba,
+    };
+    /* Viewport and scissor are dynamic so a resize needs no new pipeline. */
+    VkDynamicState dyn[2] = {VK_DYNAMIC_STATE_VIEWPORT, VK_DYNAMIC_STATE_SCISSOR};
+    VkPipelineDynamicStateCreateInfo dy = {
+        .sType = VK_STRUCTURE_TYPE_PIPELINE_DYNAMIC_STATE_CREATE_INFO,
+        .dynamicStateCount = 2,
+        .pDynamicStates = dyn,
+    };
+    VkGraphicsPipelineCreateInfo ci = {
+        .sType = VK_STRUCTURE_TYPE_GRAPHICS_PIPELINE_CREATE_INFO,
+        .stageCount = 2,
+        .pStages = stages,
+        .pVertexInputState = &vi,
+        .pInputAssemblyState = &ia,
+        .pViewportState = &vp,
+        .pRasterizationState = &rs,
+        .pMultisampleState = &ms,
+        .pDepthStencilState = &ds,
+        .pColorBlendState = &cb,
+        .pDynamicState = &dy,
+        .layout = r->pipeline_layout,
+        .renderPass = r->render_pass,
+        .subpass = 0,
+    };
+    VkResult res = vkCreateGraphicsPipelines(r->device, VK_NULL_HANDLE, 1, &ci, NULL,
+                                             &r->pipeline);
+    if (res != VK_SUCCESS) {
+        r->pipeline = VK_NULL_HANDLE;
+        err = render__vk_fail(d, "vkCreateGraphicsPipelines", res, "mesh");
+    }
+out:
+    /* Modules are only needed while the pipeline is created. */
+    if (vs)
+        vkDestroyShaderModule(r->device, vs, NULL);
+    if (fs)
+        vkDestroyShaderModule(r->device, fs, NULL);
+    return err;
+}
+
+int render__pipeline_create(render_t *r, mt_diag_t *d)
+{
+    int err = render_pass_create(r, d);
+    if (!err)
+        err = layouts_create(r, d);
+    if (!err)
+        err = mesh_pipeline_create(r, d);
+    return err;
+}
+
+void render__pipeline_destroy(render_t *r)
+{
+    if (!r->device)
+        return;
+    if (r->pipeline)
+        vkDestroyPipeline(r->device, r->pipeline, NULL);
+    if (r->pipeline_layout)
+        vkDestroyPipelineLayout(r->device, r->pipeline_layout, NULL);
+    if (r->desc_pool)
+        vkDestroyDescriptorPool(r->device, r->desc_pool, NULL);
+    if (r->set_layout)
+        vkDestroyDescriptorSetLayout(r->device, r->set_layout, NULL);
+    if (r->render_pass)
+        vkDestroyRenderPass(r->device, r->render_pass, NULL);
+    r->pipeline = VK_NULL_HANDLE;
+    r->pipeline_layout = VK_NULL_HANDLE;
+    r->desc_pool = VK_NULL_HANDLE;
+    r->set_layout = VK_NULL_HANDLE;
+    r->render_pass = VK_NULL_HANDLE;
+}

@@ -1,0 +1,161 @@
+/* Public API of the Vulkan renderer: a shaded mesh, headless (offscreen, PNG) or in a window. */
+#ifndef MT_RENDER_RENDER_H
+#define MT_RENDER_RENDER_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "core/error.h"
+#include "core/vmath.h"
+
+/* Conventions (see also core/vmath.h): right-handed world, column-major
+ * matrices, positions "n×3" floats, triangles "m×3" uint32 counter-clockwise
+ * seen from outside. Colours given to this module (clear colour, per-vertex
+ * colours) are display (sRGB-encoded) values in [0,1], i.e. exactly the bytes
+ * a PNG capture shows for an unlit surface; the renderer linearises them and
+ * shades in linear light into an sRGB target.
+ *
+ * Threads: a render_t is used from one thread (the frame loop); none of the
+ * functions below are thread-safe on the same render_t, and distinct render_t
+ * objects share nothing but the Vulkan loader. */
+
+typedef struct render render_t;
+
+/* Creation descriptor. Zero-initialise it: every zero field means "default",
+ * and the defaults are resolved in one place (render_create). */
+typedef struct render_desc {
+    /* Size of the offscreen target (headless) or the initial swapchain extent
+     * (windowed, where the window's framebuffer size wins). 0: 1280×800. */
+    uint32_t width, height;
+    /* true: render into an offscreen image and allow render_capture_*; no
+     * window, no surface, no GLFW needed. false: `window` must be set. */
+    bool headless;
+    /* MSAA sample count wanted: 0 = default (4), 1 = off. Rounded down to
+     * the largest count that the device supports for both the colour and the
+     * depth attachment; render_samples() tells what was used. */
+    uint32_t samples;
+    /* Enables VK_LAYER_KHRONOS_validation (with synchronization validation
+     * where the layer offers VK_EXT_validation_features) and a messenger that
+     * counts messages (render_validation_message_count). Also switched on by
+     * the environment variable MORPHTABLE_VALIDATION=1. When the layer is not
+     * installed the renderer still starts, logs a warning, and
+     * render_validation_enabled() returns false. */
+    bool enable_validation;
+    /* Which physical device: NULL means the environment variable
+     * MORPHTABLE_DEVICE, and when that is unset too, the best device
+     * (discrete GPU > integrated > virtual > CPU). A string selects:
+     * "gpu" (the best non-CPU device), "cpu" (e.g. lavapipe), a decimal index
+     * in enumeration order, or a case-insensitive substring of deviceName
+     * ("llvmpipe", "nvidia"). No match: MT_ERR_NODEVICE and a message
+     * listing the devices that exist. */
+    const char *device;
+    /* Windowed path: the GLFWwindow* to present into (the caller created it
+     * with GLFW_CLIENT_API = GLFW_NO_API and keeps it alive until
+     * render_destroy). Ignored when headless. Builds without GLFW report
+     * MT_ERR_UNSUPPORTED for the windowed path. */
+    void *window;
+    /* Presentation: false (default) = FIFO (vsync, always available);
+     * true = MAILBOX or IMMEDIATE when the surface offers it. */
+    bool no_vsync;
+} render_desc_t;
+
+/* Everything a frame needs besides the mesh. */
+typedef struct render_view {
+    mat4_t model;      /* model -> world */
+    mat4_t view;       /* world -> view (camera looks down -z) */
+    mat4_t proj;       /* view -> Vulkan clip (m4_perspective) */
+    vec3_t light_dir;  /* world-space direction *towards* the key light; need not be unit */
+    float clear_rgb[3]; /* background, sRGB display values */
+} render_view_t;
+
+/* Creates the instance, picks the device, builds the target (offscreen image
+ * or swapchain) and the mesh pipeline. On failure returns a negative MT_ERR_*
+ * (MT_ERR_NODEVICE, MT_ERR_VULKAN, MT_ERR_UNSUPPORTED, MT_ERR_INVALID,
+ * MT_ERR_NOMEM), leaves *out NULL and fills `d` (may be NULL) with one line
+ * naming the failed call or the problem. */
+int render_create(const render_desc_t *desc, render_t **out, mt_diag_t *d);
+
+/* Waits for the GPU to go idle and destroys everything; NULL-safe, sets *r = NULL. */
+void render_destroy(render_t **r);
+
+/* Uploads a new mesh: `nv` positions (nv×3) and `nf` triangles (nf×3, every
+ * index < nv). Computes the normals, resets the per-vertex colours to white,
+ * and (re)allocates the per-frame vertex buffers. Waits for frames in flight,
+ * so it belongs to load time, not to the per-frame path. nv = nf = 0 clears
+ * the mesh (frames then only clear the background). Returns 0, MT_ERR_INVALID
+ * (NULL arrays, an index out of range), MT_ERR_LIMIT, MT_ERR_NOMEM or
+ * MT_ERR_VULKAN; on failure the previous mesh is gone and nothing is drawn. */
+int render_set_mesh(render_t *r, const float *positions, const uint32_t *faces, uint32_t nv,
+                    uint32_t nf);
+
+/* Per-frame path: new positions (nv×3, same count as render_set_mesh). The
+ * area-weighted vertex normals are recomputed on the CPU into a persistent
+ * buffer and copied into the host-visible vertex buffer of each frame in
+ * flight when that frame is next recorded (after its fence), so nothing
+ * stalls and nothing is allocated. Returns 0 or MT_ERR_USAGE (no mesh). */
+int render_update_positions(render_t *r, const float *positions);
+
+/* Per-vertex colours (nv×3 sRGB values in [0,1]); NULL resets to white.
+ * Same no-stall, no-allocation path as render_update_positions. */
+int render_set_colors(render_t *r, const float *rgb);
+
+/* Records and submits one frame. Windowed: acquires a swapchain image,
+ * presents it, and recreates the swapchain on VK_ERROR_OUT_OF_DATE_KHR or
+ * VK_SUBOPTIMAL_KHR (a frame that could not be acquired is skipped and 0 is
+ * returned; a minimised window skips frames too). Returns 0, MT_ERR_INVALID
+ * (NULL view) or MT_ERR_VULKAN (device lost etc., with a logged message). */
+int render_frame(render_t *r, const render_view_t *view);
+
+/* Headless only: reads back the last rendered frame (waits for it). `rgba`
+ * receives width*height*4 bytes, rows top to bottom, `stride` bytes apart
+ * (0 = width*4), alpha forced to 255. Returns 0, MT_ERR_USAGE (windowed, or
+ * no frame rendered yet), MT_ERR_INVALID or MT_ERR_VULKAN. */
+int render_capture_rgba(render_t *r, uint8_t *rgba, size_t stride, mt_diag_t *d);
+
+/* Headless only: writes the last rendered frame as an RGB PNG. The file is
+ * written to a temporary name in the same folder and renamed over `path`, so
+ * a failure never leaves a partial file. Returns 0, MT_ERR_USAGE, MT_ERR_IO
+ * (with the path and errno text in `d`) or MT_ERR_VULKAN. */
+int render_capture_png(render_t *r, const char *path, mt_diag_t *d);
+
+/* Changes the target size. Headless: recreates the offscreen images now.
+ * Windowed: the swapchain is recreated before the next frame (the window's
+ * framebuffer size wins where the surface dictates it); 0×0 (minimised)
+ * pauses rendering. Returns 0, MT_ERR_RANGE (beyond device limits) or
+ * MT_ERR_VULKAN. */
+int render_resize(render_t *r, uint32_t width, uint32_t height);
+
+/* Current target size in pixels (0×0 while a window is minimised). */
+void render_size(const render_t *r, uint32_t *width, uint32_t *height);
+/* The MSAA sample count in use (1 = no MSAA). */
+uint32_t render_samples(const render_t *r);
+/* deviceName of the selected physical device; valid until render_destroy. */
+const char *render_device_name(const render_t *r);
+/* true when the selected device is a CPU implementation (lavapipe). */
+bool render_device_is_cpu(const render_t *r);
+/* Whether the validation layer is active, and how many warnings/errors it
+ * (or the loader) reported through the debug messenger since creation. */
+bool render_validation_enabled(const render_t *r);
+uint32_t render_validation_message_count(const render_t *r);
+/* Frames submitted since creation. */
+uint64_t render_frame_count(const render_t *r);
+
+/* Pure helper (no Vulkan): a camera that frames the axis-aligned box
+ * [bmin,bmax]. The eye looks at the box centre from the direction given by
+ * `yaw` (radians about +y, 0 = from +z) and `pitch` (radians, positive =
+ * from above, clamped to ±89°), with a 35° vertical field of view, just far
+ * enough that all eight box corners project within `fill` (0 → 0.9) of the
+ * screen's half-extents. Sets v->model = identity, v->view, v->proj (near
+ * and far keep one bounding radius of margin so a deformed part is not
+ * clipped), a key light from the upper left and a neutral dark background. */
+void render_view_frame_bbox(render_view_t *v, const float bmin[3], const float bmax[3],
+                            uint32_t width, uint32_t height, float yaw, float pitch,
+                            float fill);
+
+/* The default view of a model with +y up whose front faces -z (Spot):
+ * a three-quarter view from the front right, slightly above. */
+void render_view_default(render_view_t *v, const float bmin[3], const float bmax[3],
+                         uint32_t width, uint32_t height);
+
+#endif

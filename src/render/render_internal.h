@@ -1,0 +1,213 @@
+/* Private header of src/render: the render_t layout and the functions the render files share. */
+#ifndef MT_RENDER_RENDER_INTERNAL_H
+#define MT_RENDER_RENDER_INTERNAL_H
+
+#include <vulkan/vulkan.h>
+
+#include "render/render.h"
+
+/* Two frames in flight: the CPU records frame N+1 while the GPU draws N.
+ * Everything written per frame (command buffer, fence, acquire semaphore,
+ * uniform buffer, vertex buffer) exists once per slot. */
+#define RENDER_FRAMES_IN_FLIGHT 2
+
+/* How long a fence wait may take before we call the GPU hung (ns). Long
+ * enough for lavapipe under a sanitizer with the validation layer. */
+#define RENDER_FENCE_TIMEOUT_NS (30ull * 1000 * 1000 * 1000)
+
+#define RENDER_DEFAULT_WIDTH 1280u
+#define RENDER_DEFAULT_HEIGHT 800u
+#define RENDER_DEFAULT_SAMPLES 4u
+
+/* A buffer with its own memory; `map` is non-NULL when it is host-visible
+ * (then it stays mapped for its whole life). */
+typedef struct render_buffer {
+    VkBuffer buf;
+    VkDeviceMemory mem;
+    VkDeviceSize size;
+    void *map;
+} render_buffer_t;
+
+typedef struct render_image {
+    VkImage image;
+    VkDeviceMemory mem;
+    VkImageView view;
+} render_image_t;
+
+/* Per-frame-in-flight resources. */
+typedef struct render_slot {
+    VkCommandBuffer cmd;
+    VkFence fence;          /* signalled when the GPU is done with this slot */
+    VkSemaphore acquire;    /* windowed: swapchain image available */
+    render_buffer_t ubo;    /* render_ubo_t, host-visible */
+    render_buffer_t verts;  /* positions | normals | colours, host-visible */
+    VkDescriptorSet set;
+    uint64_t vertex_gen;    /* r->vertex_gen last copied into verts */
+    uint64_t color_gen;
+} render_slot_t;
+
+/* Attachments shared by all frames (the render pass dependencies order
+ * successive frames' writes): MSAA colour, depth and, headless, the
+ * single-sample image that is resolved into and read back. */
+typedef struct render_target {
+    VkExtent2D extent;
+    render_image_t msaa;     /* only when samples > 1 */
+    render_image_t depth;
+    render_image_t resolve;  /* headless only */
+    VkFramebuffer framebuffer; /* headless only */
+    render_buffer_t readback;  /* headless only: extent.width*height*4, host-visible */
+    uint8_t *png_rgb;          /* headless only: scratch for PNG rows */
+} render_target_t;
+
+/* Per-swapchain-image resources (windowed). */
+typedef struct render_swapchain {
+    VkSurfaceKHR surface;
+    VkSwapchainKHR swapchain;
+    VkSurfaceFormatKHR format;
+    VkPresentModeKHR present_mode;
+    uint32_t image_count;
+    VkImage *images;
+    VkImageView *views;
+    VkFramebuffer *framebuffers;
+    VkSemaphore *render_done; /* per image: presentation waits on it */
+    bool dirty;               /* recreate before the next frame */
+} render_swapchain_t;
+
+/* Uniform block of shaders/mesh.{vert,frag} (std140; only vec4/mat4 members
+ * so the C layout matches without padding rules). */
+typedef struct render_ubo {
+    float mvp[16];
+    float model[16];
+    float normal[16];    /* inverse transpose of model's 3×3, in a mat4 */
+    float light_dir[4];  /* world, unit, towards the light */
+    float eye_pos[4];    /* world */
+} render_ubo_t;
+
+struct render {
+    /* Configuration, resolved from render_desc_t in render_create. */
+    bool headless;
+    bool no_vsync;
+    void *window;
+    uint32_t width, height;        /* requested size */
+    uint32_t samples_wanted;
+
+    /* Context (vk_context.c). */
+    VkInstance instance;
+    VkDebugUtilsMessengerEXT messenger;
+    bool validation;
+    uint32_t validation_messages;
+    VkPhysicalDevice phys;
+    VkPhysicalDeviceProperties props;
+    VkPhysicalDeviceMemoryProperties mem_props;
+    VkDevice device;
+    uint32_t queue_family;
+    VkQueue queue;
+    VkCommandPool cmd_pool;
+
+    /* Formats and sample count chosen for the device. */
+    VkFormat color_format;
+    bool color_bgra;           /* byte order B,G,R,A */
+    VkFormat depth_format;
+    VkSampleCountFlagBits samples;
+
+    /* Pipeline (pipeline.c). */
+    VkRenderPass render_pass;
+    VkDescriptorSetLayout set_layout;
+    VkDescriptorPool desc_pool;
+    VkPipelineLayout pipeline_layout;
+    VkPipeline pipeline;
+
+    /* Targets. */
+    render_target_t target;
+    render_swapchain_t sc;
+
+    /* Frames. */
+    render_slot_t slots[RENDER_FRAMES_IN_FLIGHT];
+    uint32_t slot_index;
+    uint64_t frame_count;
+    bool have_frame;           /* headless: something to read back */
+
+    /* Capture (headless). */
+    VkCommandBuffer capture_cmd;
+    VkFence capture_fence;
+
+    /* Mesh: GPU index buffer and CPU copies (nv×3 each) that feed the slots. */
+    uint32_t nv, nf;
+    render_buffer_t index_buf;
+    float *positions, *normals, *colors;
+    uint32_t *faces_cpu;       /* nf×3, for the normals */
+    uint64_t vertex_gen, color_gen;
+    VkDeviceSize verts_normal_offset, verts_color_offset;
+};
+
+/* vk_util.c */
+const char *render__vk_result_string(VkResult res);
+/* Logs and formats "CALL failed: VK_ERROR_X (-n) [context]" into d; returns MT_ERR_VULKAN. */
+int render__vk_fail(mt_diag_t *d, const char *call, VkResult res, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+
+/* vk_context.c: instance, messenger, physical device, device, queue, command pool. */
+int render__context_create(render_t *r, const char *device_pref, const char *pref_origin,
+                           mt_diag_t *d);
+void render__context_destroy(render_t *r);
+/* Picks colour/depth formats and the sample count (needs r->phys; windowed
+ * also needs r->sc.surface). */
+int render__choose_formats(render_t *r, mt_diag_t *d);
+
+/* buffers.c */
+int render__memory_type(const render_t *r, uint32_t type_bits, VkMemoryPropertyFlags required,
+                        VkMemoryPropertyFlags preferred);
+int render__buffer_create(render_t *r, VkDeviceSize size, VkBufferUsageFlags usage,
+                          bool host_visible, render_buffer_t *b, const char *what, mt_diag_t *d);
+void render__buffer_destroy(render_t *r, render_buffer_t *b);
+/* Copies `size` bytes into a device-local buffer through a staging buffer and
+ * waits (load-time only). */
+int render__buffer_upload(render_t *r, render_buffer_t *dst, const void *data, VkDeviceSize size,
+                          mt_diag_t *d);
+/* Per-slot buffers and descriptor sets that do not depend on the mesh. */
+int render__slots_create(render_t *r, mt_diag_t *d);
+void render__slots_destroy(render_t *r);
+/* The mesh-sized parts: index buffer and per-slot vertex buffers. */
+int render__mesh_buffers_create(render_t *r, const uint32_t *faces, mt_diag_t *d);
+void render__mesh_buffers_destroy(render_t *r);
+
+/* offscreen.c */
+int render__image_create(render_t *r, VkExtent2D extent, VkFormat format,
+                         VkSampleCountFlagBits samples, VkImageUsageFlags usage,
+                         VkImageAspectFlags aspect, render_image_t *img, const char *what,
+                         mt_diag_t *d);
+void render__image_destroy(render_t *r, render_image_t *img);
+/* MSAA colour + depth of `extent`, plus (headless) the resolve image,
+ * framebuffer, readback buffer and PNG scratch. */
+int render__target_create(render_t *r, VkExtent2D extent, mt_diag_t *d);
+void render__target_destroy(render_t *r);
+
+/* pipeline.c */
+int render__pipeline_create(render_t *r, mt_diag_t *d);
+void render__pipeline_destroy(render_t *r);
+
+/* swapchain.c (windowed; without MT_HAVE_GLFW these report MT_ERR_UNSUPPORTED). */
+/* Instance extensions the window system needs (static array, count in *n). */
+int render__window_instance_extensions(const char *const **names, uint32_t *n, mt_diag_t *d);
+int render__surface_create(render_t *r, mt_diag_t *d);
+void render__surface_destroy(render_t *r);
+/* Whether queue family `qf` of `phys` can present to the surface. */
+bool render__surface_can_present(render_t *r, VkPhysicalDevice phys, uint32_t qf);
+int render__surface_pick_format(render_t *r, mt_diag_t *d);
+/* Creates (or recreates, reusing the old swapchain) the swapchain, its views,
+ * framebuffers, per-image semaphores and the shared attachments. A zero
+ * window size leaves the swapchain absent and returns 0 (render_frame skips). */
+int render__swapchain_build(render_t *r, mt_diag_t *d);
+void render__swapchain_destroy(render_t *r);
+
+/* capture.c */
+int render__capture_create(render_t *r, mt_diag_t *d);
+void render__capture_destroy(render_t *r);
+
+/* Embedded SPIR-V (shaders/meson.build). */
+extern const unsigned char mt_shader_mesh_vert[];
+extern const unsigned long mt_shader_mesh_vert_size;
+extern const unsigned char mt_shader_mesh_frag[];
+extern const unsigned long mt_shader_mesh_frag_size;
+
+#endif
