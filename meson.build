@@ -80,3 +80,4 @@ morphtable = executable('morphtable', 'src/main.c',
 if get_option('tests').allowed() and cmocka_dep.found()
   subdir('tests')
 endif
+subdir('tests/fuzz')

@@ -70,8 +70,10 @@ if [ "$fuzz_seconds" -gt 0 ]; then
        -Db_sanitize=address,undefined -Db_lundef=false \
        -Dc_args=-fsanitize=fuzzer-no-link -Dcpp_args=-fsanitize=fuzzer-no-link \
        && ninja -C build-fuzz; then
+    ran=0
     for exe in build-fuzz/tests/fuzz/fuzz_*; do
       [ -x "$exe" ] || continue
+      ran=$((ran + 1))
       name=${exe##*/fuzz_}
       corpus=$(mktemp -d)
       [ -d "tests/fuzz/corpus/$name" ] && cp -r "tests/fuzz/corpus/$name/." "$corpus/"
@@ -84,6 +86,9 @@ if [ "$fuzz_seconds" -gt 0 ]; then
       fi
       rm -rf "$corpus" "$corpus.log"
     done
+    if [ "$ran" -eq 0 ]; then
+      echo "test.sh: no fuzz targets were built"; failed=$((failed + 1))
+    fi
   else
     echo "test.sh: fuzz build failed"; failed=$((failed + 1))
   fi

@@ -46,4 +46,3 @@ test_cli = executable('test_cli', 'test_cli.c', dependencies : [test_helpers_dep
 test('cli', test_cli, suite : 'render', workdir : meson.project_source_root(), env : test_env,
   depends : morphtable, timeout : 600, is_parallel : false)
 
-subdir('fuzz')
