@@ -72,7 +72,7 @@ if [ "$fuzz_seconds" -gt 0 ]; then
        && ninja -C build-fuzz; then
     ran=0
     for exe in build-fuzz/tests/fuzz/fuzz_*; do
-      [ -x "$exe" ] || continue
+      [ -f "$exe" ] && [ -x "$exe" ] || continue
       ran=$((ran + 1))
       name=${exe##*/fuzz_}
       corpus=$(mktemp -d)
