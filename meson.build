@@ -48,7 +48,8 @@ subdir('shaders')
 subdir('assets')
 subdir('src/render')
 subdir('src/systems')
-mt_app_sources += files('src/app.c', 'src/cli.c', 'src/cmd_info.c')
+mt_app_sources += files('src/app.c', 'src/cli.c', 'src/cmd_info.c', 'src/cmd_partition.c',
+  'src/cmd_bench.c')
 
 mt_lib = static_library('mt', mt_sources,
   include_directories : inc,

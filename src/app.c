@@ -5,6 +5,7 @@
 #include "core/clock.h"
 #include "core/log.h"
 #include "ecs/ecs.h"
+#include "ecs/jobs.h"
 #include "mesh/io.h"
 #include "render/render.h"
 #include "systems/components.h"
@@ -79,6 +80,8 @@ typedef struct app {
     ecs_world_t *world;
     scene_components_t sc;
     render_resource_t *rr;
+    jobs_t *jobs;
+    ecs_entity_t model;
 #ifdef MT_HAVE_GLFW
     GLFWwindow *window;
 #endif
@@ -86,6 +89,8 @@ typedef struct app {
 
 static void app_teardown(app_t *a)
 {
+    /* Jobs first: a running job reads the meshes that scene_release frees. */
+    jobs_destroy(&a->jobs);
     if (a->rr)
         render_destroy(&a->rr->renderer);
     if (a->world) {
@@ -101,10 +106,20 @@ static void app_teardown(app_t *a)
 #endif
 }
 
-/* Runs the world headless for `frames` frames of a full turn, one PNG each. */
+/* Runs the world headless for `frames` frames of a full turn, one PNG each.
+ * With the part view on, waits for the partition first so that the frames do
+ * not depend on how fast the job thread was (deterministic output). */
 static int run_headless(app_t *a, uint32_t frames)
 {
     double dt = 1.0 / TURNTABLE_FPS;
+    parts_t *p = ecs_get(a->world, a->model, a->sc.parts);
+    if (p && p->show) {
+        jobs_wait_idle(a->jobs);
+        jobs_poll(a->jobs, UINT32_MAX);
+        p = ecs_get(a->world, a->model, a->sc.parts);
+        if (!p || !p->seg)
+            return cli_fail(MT_EXIT_INPUT, "partitioning the model failed: %s", mt_strerror(p ? p->error : 0));
+    }
     for (uint32_t i = 0; i < frames; i++) {
         int err = ecs_progress(a->world, dt);
         if (err)
@@ -123,12 +138,31 @@ static void on_framebuffer_size(GLFWwindow *win, int w, int h)
         render_resize(rr->renderer, (uint32_t)(w > 0 ? w : 0), (uint32_t)(h > 0 ? h : 0));
 }
 
+/* Keyboard shortcuts until the touch controls exist: Esc quits, P toggles the
+ * part view, 5..9 pick k (instantly: every k is computed at once). */
+static app_t *key_app;
+
 static void on_key(GLFWwindow *win, int key, int scancode, int action, int mods)
 {
     (void)scancode;
     (void)mods;
-    if (key == GLFW_KEY_ESCAPE && action == GLFW_PRESS)
+    if (action != GLFW_PRESS)
+        return;
+    if (key == GLFW_KEY_ESCAPE) {
         glfwSetWindowShouldClose(win, GLFW_TRUE);
+        return;
+    }
+    parts_t *p = key_app ? ecs_get(key_app->world, key_app->model, key_app->sc.parts) : NULL;
+    if (!p)
+        return;
+    if (key == GLFW_KEY_P) {
+        p->show = !p->show;
+        if (p->show && !p->seg)
+            MT_INFO("app", "the parts are still being prepared");
+    } else if (key >= GLFW_KEY_5 && key <= GLFW_KEY_9) {
+        p->k = (uint32_t)(key - GLFW_KEY_0);
+        p->show = true;
+    }
 }
 
 /* Runs until the window closes, or for `frames` frames when non-zero (tests). */
@@ -136,6 +170,7 @@ static int run_window(app_t *a, uint32_t frames)
 {
     glfwSetWindowUserPointer(a->window, a->rr);
     glfwSetFramebufferSizeCallback(a->window, on_framebuffer_size);
+    key_app = a;
     glfwSetKeyCallback(a->window, on_key);
     double last = mt_now();
     for (uint32_t i = 0; !glfwWindowShouldClose(a->window) && (frames == 0 || i < frames); i++) {
@@ -202,6 +237,17 @@ int app_run(const app_options_t *o)
         status = cli_fail(MT_EXIT_INPUT, "%s", d.msg);
         goto out;
     }
+    a.model = model;
+
+    /* Partition on the job thread right after load; the model turns meanwhile. */
+    jobs_resource_t *jr = ecs_singleton_add(a.world, a.sc.jobs);
+    if (!jr || jobs_create(&(jobs_desc_t){.n_workers = 1}, &a.jobs, &d)) {
+        status = cli_fail(MT_EXIT_INPUT, "cannot start the job thread: %s", d.msg);
+        goto out;
+    }
+    jr->jobs = a.jobs;
+    if (scene_request_parts(a.world, &a.sc, model, o->parts_k, o->parts_k != 0))
+        MT_WARN("app", "cannot start partitioning the model");
     if (headless) {
         /* Start one step back so frame 0 shows the default three-quarter view. */
         turntable_t *tt = ecs_get(a.world, model, a.sc.turntable);

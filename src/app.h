@@ -13,6 +13,7 @@ typedef struct app_options {
     uint32_t frames;         /* headless turntable frames; 0: APP_DEFAULT_FRAMES */
     const char *device;      /* forced Vulkan device (substring, index, "cpu" or "gpu"); NULL: auto */
     bool validation;         /* Khronos validation layer */
+    uint32_t parts_k;        /* show part colours for this k (5..9) from the start; 0: plain */
 } app_options_t;
 
 #define APP_DEFAULT_CAPTURE_DIR "morphtable-capture"

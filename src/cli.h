@@ -14,6 +14,8 @@ enum {
 
 /* Each tool takes argv with argv[0] = the subcommand name and returns an exit status. */
 int cmd_info(int argc, char **argv);
+int cmd_partition(int argc, char **argv);
+int cmd_bench(int argc, char **argv);
 
 /* Prints "morphtable: <message>" to stderr (one line) and returns `status`. */
 int cli_fail(int status, const char *fmt, ...) __attribute__((format(printf, 2, 3)));

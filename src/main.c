@@ -7,8 +7,10 @@
 
 static const char usage[] =
     "usage: morphtable [MODEL] [--headless] [--capture DIR] [--size WxH] [--frames N]\n"
-    "                  [--device NAME] [--validation]\n"
+    "                  [--parts K] [--device NAME] [--validation]\n"
     "       morphtable info MODEL [--json]\n"
+    "       morphtable partition MODEL [--k K | --all] [--json FILE] [--png FILE]\n"
+    "       morphtable bench partition [--json] [--runs N]\n"
     "\n"
     "  MODEL            OBJ, OFF, PLY, STL, glTF (.gltf/.glb); default: the embedded Spot model\n"
     "  --headless       render offscreen (automatic when there is no display) and write PNGs\n"
@@ -16,11 +18,12 @@ static const char usage[] =
     "  --size WxH       framebuffer size (default 1280x800)\n"
     "  --frames N       frames of the headless turntable (default 12); in a window,\n"
     "                   quit after N frames (default: run until closed)\n"
+    "  --parts K        show the salient parts for k = 5..9 (window: P toggles, 5-9 pick k)\n"
     "  --device NAME    force a Vulkan device: part of its name, its index, 'gpu' or 'cpu'\n"
     "                   (also MORPHTABLE_DEVICE)\n"
     "  --validation     enable the Khronos validation layer (also MORPHTABLE_VALIDATION=1)\n"
     "\n"
-    "Subcommands not built yet (partition, deform, bench, export) and options of later\n"
+    "Subcommands not built yet (deform, export; bench deform|volume|frame) and options of later\n"
     "releases (--replay, --report, --kiosk) exit with status 2.\n";
 
 /* Flags taking a value, so "--capture DIR" is not mistaken for MODEL. */
@@ -63,6 +66,11 @@ static int run_app(int argc, char **argv)
                 return MT_EXIT_USAGE;
             if (!cli_parse_u32(v, 1, 100000, &o.frames))
                 return cli_fail(MT_EXIT_USAGE, "--frames '%s': expected a whole number 1..100000", v);
+        } else if (!strcmp(a, "--parts")) {
+            if (!(v = need_value(argc, argv, &i)))
+                return MT_EXIT_USAGE;
+            if (!cli_parse_u32(v, 5, 9, &o.parts_k))
+                return cli_fail(MT_EXIT_USAGE, "--parts '%s': expected k in 5..9", v);
         } else if (!strcmp(a, "--device")) {
             if (!(v = need_value(argc, argv, &i)))
                 return MT_EXIT_USAGE;
@@ -87,7 +95,11 @@ int main(int argc, char **argv)
         const char *sub = argv[1];
         if (!strcmp(sub, "info"))
             return cmd_info(argc - 1, argv + 1);
-        if (!strcmp(sub, "partition") || !strcmp(sub, "deform") || !strcmp(sub, "bench") ||
+        if (!strcmp(sub, "partition"))
+            return cmd_partition(argc - 1, argv + 1);
+        if (!strcmp(sub, "bench"))
+            return cmd_bench(argc - 1, argv + 1);
+        if (!strcmp(sub, "deform") ||
             !strcmp(sub, "export"))
             return cli_fail(MT_EXIT_USAGE, "subcommand '%s' is not available in this build yet", sub);
     }

@@ -22,6 +22,10 @@ unit_tests = {
   'gltf' : [],
   'gltf_malformed' : [],
   'normals' : [],
+  'partition' : [],
+  'segment' : [],
+  'curvature' : [],
+  'geodesic' : [],
 }
 render_tests = {
   'render' : [stb_dep],

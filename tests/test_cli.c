@@ -182,6 +182,97 @@ static void test_cli_unknown_device_fails_cleanly(void **state)
     run_free(&r);
 }
 
+static void test_cli_partition_json_and_png(void **state)
+{
+    (void)state;
+    char args[4200];
+    snprintf(args, sizeof args,
+             "partition '%s/assets/spot.obj' --all --json p.json --png p.png --size 160x120 --no-cache",
+             getenv("MORPHTABLE_SOURCE_ROOT"));
+    run_result_t r = run(args);
+    assert_int_equal(r.status, 0);
+    char p[4300];
+    snprintf(p, sizeof p, "%s/p.json", r.dir);
+    size_t len = 0;
+    char *json = mt_test_read_file(p, &len);
+    assert_non_null(json);
+    assert_non_null(strstr(json, "\"vertices\":829,"));
+    for (int k = 5; k <= 9; k++) {
+        char key[32];
+        snprintf(key, sizeof key, "{\"k\":%d,\"parts\":", k);
+        assert_non_null(strstr(json, key));
+    }
+    /* part_of_vertex has one entry per vertex of the file: count the commas of the first. */
+    const char *a = strstr(json, "\"part_of_vertex\":[");
+    assert_non_null(a);
+    a += strlen("\"part_of_vertex\":[");
+    int entries = 1;
+    for (; *a && *a != ']'; a++)
+        entries += *a == ',';
+    assert_int_equal(entries, 829);
+    assert_non_null(strstr(json, "\"seconds\":{\"geodesic\":"));
+    free(json);
+    snprintf(p, sizeof p, "%s/p.png", r.dir);
+    char *png = mt_test_read_file(p, &len);
+    assert_non_null(png);
+    assert_memory_equal(png, "\x89PNG", 4);
+    free(png);
+    run_free(&r);
+}
+
+static void test_cli_partition_bad_input(void **state)
+{
+    (void)state;
+    run_result_t r = run("partition missing.obj --all");
+    assert_int_equal(r.status, 1);
+    assert_int_equal(count_lines(r.err), 1);
+    assert_non_null(strstr(r.err, "missing.obj"));
+    run_free(&r);
+    char args[4200];
+    snprintf(args, sizeof args, "partition '%s/assets/spot.obj' --k 4", getenv("MORPHTABLE_SOURCE_ROOT"));
+    r = run(args);
+    assert_int_equal(r.status, 2);
+    run_free(&r);
+    /* An output folder that does not exist: exit 1, nothing written. */
+    snprintf(args, sizeof args, "partition '%s/assets/spot.obj' --json no/such/dir/p.json",
+             getenv("MORPHTABLE_SOURCE_ROOT"));
+    r = run(args);
+    assert_int_equal(r.status, 1);
+    assert_non_null(strstr(r.err, "no/such/dir/p.json"));
+    run_free(&r);
+    r = run("bench no-such-benchmark");
+    assert_int_equal(r.status, 2);
+    run_free(&r);
+}
+
+static void test_cli_headless_part_view(void **state)
+{
+    (void)state;
+    /* The part view waits for the job thread and colours the model: the
+     * frame differs from the plain white one. */
+    char args[8300];
+    snprintf(args, sizeof args,
+             "--headless --size 120x90 --frames 1 --capture plain && '%s' --headless --size 120x90 "
+             "--frames 1 --capture parts --parts 7", bin());
+    run_result_t r = run(args);
+    assert_int_equal(r.status, 0);
+    char p[4300];
+    size_t plain_len = 0, parts_len = 0;
+    snprintf(p, sizeof p, "%s/plain/frame_0000.png", r.dir);
+    char *plain = mt_test_read_file(p, &plain_len);
+    snprintf(p, sizeof p, "%s/parts/frame_0000.png", r.dir);
+    char *parts = mt_test_read_file(p, &parts_len);
+    assert_non_null(plain);
+    assert_non_null(parts);
+    assert_true(plain_len != parts_len || memcmp(plain, parts, plain_len) != 0);
+    free(plain);
+    free(parts);
+    run_free(&r);
+    r = run("--headless --parts 12");
+    assert_int_equal(r.status, 2);
+    run_free(&r);
+}
+
 static void test_cli_window_under_xvfb(void **state)
 {
     (void)state;
@@ -219,6 +310,9 @@ int main(void)
         cmocka_unit_test(test_cli_headless_turntable_writes_pngs),
         cmocka_unit_test(test_cli_headless_bad_model_fails_without_output),
         cmocka_unit_test(test_cli_unknown_device_fails_cleanly),
+        cmocka_unit_test(test_cli_partition_json_and_png),
+        cmocka_unit_test(test_cli_partition_bad_input),
+        cmocka_unit_test(test_cli_headless_part_view),
         cmocka_unit_test(test_cli_window_under_xvfb),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -2,6 +2,13 @@
 mt_sources += files(
   'mesh.c',
   'normals.c',
+  'generate.c',
+  'curvature.c',
+  'geodesic.c',
+  'partition.c',
+  'partition_cache.c',
+  'segment.c',
+  'merge.c',
   'io.c',
   'io_gltf.c',
   'io_obj.c',

@@ -35,6 +35,39 @@ static void render_fail(render_resource_t *rr, int err, const char *msg)
     snprintf(rr->error_msg, sizeof rr->error_msg, "%s", msg);
 }
 
+/* Uploads part colours when the part view, k or the segmentation changed
+ * (an event, not every frame). */
+static int update_part_colors(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e,
+                              const mesh_component_t *mc, render_t *r)
+{
+    parts_t *p = ecs_get(w, e, sc->parts);
+    if (!p)
+        return 0;
+    uint32_t want = p->show && p->seg ? p->k : 0;
+    if (want == p->shown_k)
+        return 0;
+    int err;
+    if (want) {
+        const partition_result_t *res = segment_result(p->seg, want);
+        float *part_rgb = malloc(sizeof(float) * 3 * (res->part_count ? res->part_count : 1));
+        if (!part_rgb)
+            return MT_ERR_NOMEM;
+        segment_part_colors(res, part_rgb);
+        for (uint32_t i = 0; i < mc->rest.vertex_count; i++) {
+            uint32_t part = res->part_of_vertex[mc->topology.weld[i]];
+            for (int c = 0; c < 3; c++)
+                p->rgb[3 * i + c] = part == MESH_NONE ? 0.5f : part_rgb[3 * part + c];
+        }
+        free(part_rgb);
+        err = render_set_colors(r, p->rgb);
+    } else {
+        err = render_set_colors(r, NULL);
+    }
+    if (!err)
+        p->shown_k = want;
+    return err;
+}
+
 /* Render (phase RENDER): uploads changed positions, draws the model, and in
  * headless capture mode writes the frame as DIR/frame_NNNN.png. */
 static void render_system(ecs_world_t *w, void *user, double dt)
@@ -60,6 +93,8 @@ static void render_system(ecs_world_t *w, void *user, double dt)
             err = render_update_positions(rr->renderer, mc->current);
             mc->positions_dirty = false;
         }
+        if (!err)
+            err = update_part_colors(w, sc, it.entity, mc, rr->renderer);
         if (err) {
             render_fail(rr, err, "cannot upload the mesh to the renderer");
             continue;
@@ -91,7 +126,9 @@ static void render_system(ecs_world_t *w, void *user, double dt)
 
 int scene_register(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d)
 {
-    int err;
+    int err = scene_register_parts(w, sc, d);
+    if (err)
+        return err;
     if ((err = ecs_component_register(w, &ECS_COMPONENT_DESC(transform_t), &sc->transform)) ||
         (err = ecs_component_register(w, &ECS_COMPONENT_DESC(mesh_component_t), &sc->mesh)) ||
         (err = ecs_component_register(w, &ECS_COMPONENT_DESC(turntable_t), &sc->turntable)) ||
@@ -153,7 +190,19 @@ static void release_mesh(ecs_iter_t *it, void *user)
     mesh_free(&mc->rest);
 }
 
+static void release_parts(ecs_iter_t *it, void *user)
+{
+    (void)user;
+    parts_t *p = it->fields[0];
+    segmentation_free(p->seg);
+    free(p->seg);
+    free(p->rgb);
+    p->seg = NULL;
+    p->rgb = NULL;
+}
+
 void scene_release(ecs_world_t *w, const scene_components_t *sc)
 {
+    ecs_query_each(w, &(ecs_query_desc_t){.with = {sc->parts}}, release_parts, NULL);
     ecs_query_each(w, &(ecs_query_desc_t){.with = {sc->mesh}}, release_mesh, NULL);
 }

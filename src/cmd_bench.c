@@ -1,0 +1,324 @@
+/* `morphtable bench partition [--json] [--runs N]`: per-stage partition timings and the approximation's error. */
+#include "cli.h"
+
+#include "core/clock.h"
+#include "core/json.h"
+#include "mesh/curvature.h"
+#include "mesh/generate.h"
+#include "mesh/geodesic.h"
+#include "mesh/io.h"
+#include "mesh/partition.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* One benchmark mesh: a file under ../shared/assets (skipped when absent) or
+ * a generated capsule of rings × segments. */
+typedef struct bench_mesh {
+    const char *name;
+    const char *path;
+    uint32_t rings, segments;
+} bench_mesh_t;
+
+static const bench_mesh_t partition_meshes[] = {
+    {"spot_low_resolution (1k, real)", "../shared/assets/organic/spot_low_resolution.obj", 0, 0},
+    {"capsule 1k (generated)", NULL, 40, 25},
+    {"pig (2k, real)", "../shared/assets/organic/pig.off", 0, 0},
+    {"capsule 2k (generated)", NULL, 64, 30},
+    {"camel (10k, real)", "../shared/assets/organic/camel.off", 0, 0},
+    {"capsule 10k (generated)", NULL, 125, 80},
+    {"feline (50k, real)", "../shared/assets/scale/feline.off", 0, 0},
+    {"capsule 50k (generated)", NULL, 313, 160},
+};
+
+/* Above this size the exact reference is sampled instead of complete: exact
+ * sums of every vertex cost O(n² log n) (minutes at 50k on two cores). */
+#define FULL_EXACT_MAX 12000u
+#define ERROR_SAMPLES 256u
+
+typedef struct stage_times {
+    double geodesic, curvature, merge, total;
+    uint32_t parts[PARTITION_K_COUNT];
+} stage_times_t;
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+static double median(double *v, uint32_t n)
+{
+    qsort(v, n, sizeof *v, cmp_double);
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+/* One full partition (all five k) with the given method; g_out keeps the sums. */
+static int run_once(const mesh_t *m, const mesh_topology_t *t, geodesic_method_t method, double *g_out,
+                    stage_times_t *st)
+{
+    geodesic_desc_t gd = {.method = method};
+    double t0 = mt_now();
+    int err = geodesic_sums(t, m->positions, &gd, g_out, NULL);
+    double t1 = mt_now();
+    if (err)
+        return err;
+    curvature_t c = {0};
+    if ((err = curvature_taubin(t, m->positions, &c)))
+        return err;
+    double t2 = mt_now();
+    partition_result_t r[PARTITION_K_COUNT];
+    err = partition_compute_all(t, g_out, c.mean, c.area, r);
+    double t3 = mt_now();
+    curvature_free(&c);
+    if (err)
+        return err;
+    for (int i = 0; i < PARTITION_K_COUNT; i++) {
+        st->parts[i] = r[i].part_count;
+        partition_result_free(&r[i]);
+    }
+    st->geodesic = t1 - t0;
+    st->curvature = t2 - t1;
+    st->merge = t3 - t2;
+    st->total = t3 - t0;
+    return 0;
+}
+
+/* Normalised error of approximate sums against exact ones, per component
+ * min-max normalisation as the partitioner does. With `exact` complete it is
+ * exact; otherwise `exact` holds values only at `sample` (and the normalising
+ * range of the exact sums is taken over the sample, which includes the
+ * vertices where the approximation is smallest and largest). */
+typedef struct error_stats {
+    double mean, max;
+    uint32_t samples;
+} error_stats_t;
+
+static error_stats_t approx_error(const mesh_topology_t *t, const float *pos, const double *approx,
+                                  const double *exact_full)
+{
+    error_stats_t e = {0};
+    uint32_t n = t->welded_count;
+    uint32_t *sample = NULL;
+    double *exact = NULL;
+    uint32_t ns = 0;
+    if (exact_full) {
+        ns = n;
+    } else {
+        sample = malloc(sizeof(uint32_t) * (ERROR_SAMPLES + 2));
+        exact = malloc(sizeof(double) * (ERROR_SAMPLES + 2));
+        double *dist = malloc(sizeof(double) * n);
+        if (!sample || !exact || !dist) {
+            free(sample);
+            free(exact);
+            free(dist);
+            return e;
+        }
+        uint32_t lo = 0, hi = 0;
+        for (uint32_t v = 1; v < n; v++) {
+            if (approx[v] < approx[lo])
+                lo = v;
+            if (approx[v] > approx[hi])
+                hi = v;
+        }
+        sample[ns++] = lo;
+        sample[ns++] = hi;
+        uint64_t x = 0x9e3779b97f4a7c15ull; /* fixed seed: the same vertices every run */
+        for (uint32_t i = 0; i < ERROR_SAMPLES; i++) {
+            x ^= x << 13, x ^= x >> 7, x ^= x << 17;
+            sample[ns++] = (uint32_t)(x % n);
+        }
+        for (uint32_t i = 0; i < ns; i++) {
+            geodesic_dijkstra(t, pos, sample[i], dist);
+            double s = 0.0;
+            for (uint32_t v = 0; v < n; v++)
+                if (isfinite(dist[v]))
+                    s += dist[v];
+            exact[i] = s;
+        }
+        free(dist);
+    }
+    /* Single-component meshes only in this benchmark: one normalising range. */
+    double emin = INFINITY, emax = -INFINITY, amin = INFINITY, amax = -INFINITY;
+    for (uint32_t i = 0; i < ns; i++) {
+        uint32_t v = sample ? sample[i] : i;
+        double ev = sample ? exact[i] : exact_full[v];
+        emin = fmin(emin, ev), emax = fmax(emax, ev);
+    }
+    for (uint32_t v = 0; v < n; v++)
+        amin = fmin(amin, approx[v]), amax = fmax(amax, approx[v]);
+    double sum = 0.0;
+    for (uint32_t i = 0; i < ns; i++) {
+        uint32_t v = sample ? sample[i] : i;
+        double ev = sample ? exact[i] : exact_full[v];
+        double en = emax > emin ? (ev - emin) / (emax - emin) : 0.0;
+        double an = amax > amin ? (approx[v] - amin) / (amax - amin) : 0.0;
+        double d = fabs(en - an);
+        sum += d;
+        e.max = fmax(e.max, d);
+    }
+    e.mean = ns ? sum / ns : 0.0;
+    e.samples = sample ? ns : n;
+    free(sample);
+    free(exact);
+    return e;
+}
+
+static void json_stage(json_writer_t *w, const char *key, const stage_times_t *st, bool have)
+{
+    json_key(w, key);
+    if (!have) {
+        json_null(w);
+        return;
+    }
+    json_begin_object(w);
+    json_key(w, "geodesic");
+    json_double(w, st->geodesic);
+    json_key(w, "curvature");
+    json_double(w, st->curvature);
+    json_key(w, "merge");
+    json_double(w, st->merge);
+    json_key(w, "total");
+    json_double(w, st->total);
+    json_key(w, "parts");
+    json_u32_array(w, st->parts, PARTITION_K_COUNT);
+    json_end_object(w);
+}
+
+/* Median over runs, stage by stage. */
+static stage_times_t median_times(stage_times_t *runs, uint32_t n)
+{
+    stage_times_t m = runs[0];
+    double v[64];
+    double *fields[4] = {&m.geodesic, &m.curvature, &m.merge, &m.total};
+    for (int f = 0; f < 4; f++) {
+        for (uint32_t i = 0; i < n; i++) {
+            double *src[4] = {&runs[i].geodesic, &runs[i].curvature, &runs[i].merge, &runs[i].total};
+            v[i] = *src[f];
+        }
+        *fields[f] = median(v, n);
+    }
+    return m;
+}
+
+static int bench_partition(bool json, uint32_t runs)
+{
+    json_writer_t w;
+    json_init(&w, stdout);
+    if (json) {
+        json_begin_object(&w);
+        json_key(&w, "benchmark");
+        json_string(&w, "partition");
+        json_key(&w, "runs");
+        json_int(&w, runs);
+        json_key(&w, "note");
+        json_string(&w, "seconds are medians over runs; all five k (5..9) per run; error = normalised geodesic-sum difference of the approximation");
+        json_key(&w, "meshes");
+        json_begin_array(&w);
+    } else {
+        printf("%-32s %7s | %-27s | %-27s | %s\n", "mesh", "verts", "exact: geo / curv / merge s",
+               "approx: geo / curv / merge s", "approx error mean / max");
+    }
+    for (size_t i = 0; i < sizeof partition_meshes / sizeof partition_meshes[0]; i++) {
+        const bench_mesh_t *bm = &partition_meshes[i];
+        mesh_t m = {0};
+        mt_diag_t d = {{0}};
+        int err = bm->path ? mesh_load(bm->path, &m, &d) : mesh_generate_capsule(bm->rings, bm->segments, &m);
+        if (err) {
+            fprintf(stderr, "bench partition: skipping %s: %s\n", bm->name, d.msg[0] ? d.msg : mt_strerror(err));
+            continue;
+        }
+        mesh_topology_t t = {0};
+        if (mesh_topology_build(&m, &t)) {
+            mesh_free(&m);
+            continue;
+        }
+        uint32_t n = t.welded_count;
+        double *g_exact = malloc(sizeof(double) * n), *g_approx = malloc(sizeof(double) * n);
+        stage_times_t ex[64], ap[64];
+        bool have_exact = n <= FULL_EXACT_MAX;
+        for (uint32_t r = 0; r < runs && g_exact && g_approx; r++) {
+            fprintf(stderr, "bench partition: %s, run %u/%u\n", bm->name, r + 1, runs);
+            if (have_exact && run_once(&m, &t, GEODESIC_EXACT, g_exact, &ex[r]))
+                have_exact = false;
+            run_once(&m, &t, GEODESIC_APPROX, g_approx, &ap[r]);
+        }
+        if (!g_exact || !g_approx) {
+            free(g_exact);
+            free(g_approx);
+            mesh_topology_free(&t);
+            mesh_free(&m);
+            return cli_fail(MT_EXIT_INPUT, "bench partition: out of memory");
+        }
+        fprintf(stderr, "bench partition: %s, measuring the approximation's error\n", bm->name);
+        error_stats_t es = approx_error(&t, m.positions, g_approx, have_exact ? g_exact : NULL);
+        stage_times_t me = have_exact ? median_times(ex, runs) : (stage_times_t){0};
+        stage_times_t ma = median_times(ap, runs);
+        if (json) {
+            json_begin_object(&w);
+            json_key(&w, "name");
+            json_string(&w, bm->name);
+            json_key(&w, "vertices");
+            json_int(&w, n);
+            json_stage(&w, "exact", &me, have_exact);
+            json_stage(&w, "approx", &ma, true);
+            json_key(&w, "approx_error");
+            json_begin_object(&w);
+            json_key(&w, "mean");
+            json_double(&w, es.mean);
+            json_key(&w, "max");
+            json_double(&w, es.max);
+            json_key(&w, "reference");
+            json_string(&w, have_exact ? "all vertices" : "sampled exact sums");
+            json_key(&w, "samples");
+            json_int(&w, es.samples);
+            json_end_object(&w);
+            json_end_object(&w);
+        } else {
+            char exs[64] = "        (sampled only)";
+            if (have_exact)
+                snprintf(exs, sizeof exs, "%7.4f / %6.4f / %6.4f", me.geodesic, me.curvature, me.merge);
+            printf("%-32s %7u | %-27s | %7.4f / %6.4f / %6.4f | %.4f / %.4f%s\n", bm->name, n, exs,
+                   ma.geodesic, ma.curvature, ma.merge, es.mean, es.max, have_exact ? "" : " (sampled)");
+        }
+        free(g_exact);
+        free(g_approx);
+        mesh_topology_free(&t);
+        mesh_free(&m);
+    }
+    if (json) {
+        json_end_array(&w);
+        json_end_object(&w);
+        fputc('\n', stdout);
+    }
+    return fflush(stdout) == 0 ? MT_EXIT_OK : MT_EXIT_INPUT;
+}
+
+int cmd_bench(int argc, char **argv)
+{
+    const char *what = NULL;
+    bool json = false;
+    uint32_t runs = 3;
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "--json"))
+            json = true;
+        else if (!strcmp(argv[i], "--runs") && i + 1 < argc) {
+            if (!cli_parse_u32(argv[++i], 1, 64, &runs))
+                return cli_fail(MT_EXIT_USAGE, "bench: --runs '%s': expected 1..64", argv[i]);
+        } else if (argv[i][0] == '-')
+            return cli_fail(MT_EXIT_USAGE, "bench: unknown option '%s'", argv[i]);
+        else if (what)
+            return cli_fail(MT_EXIT_USAGE, "bench: more than one benchmark named");
+        else
+            what = argv[i];
+    }
+    if (!what)
+        return cli_fail(MT_EXIT_USAGE, "bench: name a benchmark: partition (deform, volume, frame come later)");
+    if (!strcmp(what, "partition"))
+        return bench_partition(json, runs);
+    if (!strcmp(what, "deform") || !strcmp(what, "volume") || !strcmp(what, "frame"))
+        return cli_fail(MT_EXIT_USAGE, "bench: '%s' is not available in this build yet", what);
+    return cli_fail(MT_EXIT_USAGE, "bench: unknown benchmark '%s' (partition)", what);
+}

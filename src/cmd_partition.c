@@ -1,0 +1,236 @@
+/* `morphtable partition MODEL [--k K | --all] [--json FILE] [--png FILE]`: salient parts of a mesh for k = 5..9. */
+#include "cli.h"
+
+#include "core/atomic_file.h"
+#include "core/json.h"
+#include "mesh/io.h"
+#include "mesh/segment.h"
+#include "render/render.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+static const char partition_usage[] =
+    "usage: morphtable partition MODEL [--k K | --all] [--json FILE] [--png FILE]\n"
+    "                                  [--exact | --approx] [--sources M] [--no-cache] [--size WxH]";
+
+/* Progress on a terminal only, so logs and pipes stay clean. */
+static void progress(void *user, double fraction)
+{
+    int *last = user;
+    int pct = (int)(fraction * 100.0);
+    if (pct != *last) {
+        *last = pct;
+        fprintf(stderr, "\rpartition: geodesic sums %3d%%", pct);
+        if (pct >= 100)
+            fputc('\n', stderr);
+    }
+}
+
+static void write_result_json(json_writer_t *w, const mesh_topology_t *t, const partition_result_t *r,
+                              uint32_t *scratch)
+{
+    json_begin_object(w);
+    json_key(w, "k");
+    json_int(w, r->k);
+    json_key(w, "parts");
+    json_int(w, r->part_count);
+    json_key(w, "nodes");
+    json_int(w, r->node_count);
+    json_key(w, "part_of_vertex");
+    segment_part_of_input_vertex(t, r, scratch);
+    json_begin_array(w);
+    for (uint32_t i = 0; i < t->vertex_count; i++) {
+        if (scratch[i] == MESH_NONE)
+            json_int(w, -1); /* a vertex no face uses belongs to no part */
+        else
+            json_int(w, scratch[i]);
+    }
+    json_end_array(w);
+    json_key(w, "adjacency");
+    json_begin_array(w);
+    for (uint32_t a = 0; a < r->adjacency_count; a++)
+        json_u32_array(w, r->adjacency + 2 * a, 2);
+    json_end_array(w);
+    json_end_object(w);
+}
+
+static int write_json(const char *path, const mesh_topology_t *t, const segmentation_t *s, uint32_t k_lo,
+                      uint32_t k_hi, mt_diag_t *d)
+{
+    uint32_t *scratch = malloc(sizeof(uint32_t) * (t->vertex_count ? t->vertex_count : 1));
+    if (!scratch)
+        return mt_diag_set(d, MT_ERR_NOMEM, "%s: out of memory", path);
+    atomic_file_t af;
+    int err = atomic_file_open(&af, path, d);
+    if (err) {
+        free(scratch);
+        return err;
+    }
+    json_writer_t w;
+    json_init(&w, af.f);
+    json_begin_object(&w);
+    json_key(&w, "vertices");
+    json_int(&w, t->vertex_count);
+    json_key(&w, "welded_vertices");
+    json_int(&w, t->welded_count);
+    json_key(&w, "geodesic");
+    json_string(&w, s->from_cache ? "cached" : s->geodesic.used == GEODESIC_APPROX ? "approximate" : "exact");
+    json_key(&w, "from_cache");
+    json_bool(&w, s->from_cache);
+    json_key(&w, "results");
+    json_begin_array(&w);
+    for (uint32_t k = k_lo; k <= k_hi; k++)
+        write_result_json(&w, t, segment_result(s, k), scratch);
+    json_end_array(&w);
+    json_key(&w, "seconds");
+    json_begin_object(&w);
+    json_key(&w, "geodesic");
+    json_double(&w, s->seconds_geodesic);
+    json_key(&w, "curvature");
+    json_double(&w, s->seconds_curvature);
+    json_key(&w, "merge");
+    json_double(&w, s->seconds_merge);
+    json_key(&w, "total");
+    json_double(&w, s->seconds_total);
+    json_end_object(&w);
+    json_end_object(&w);
+    fputc('\n', af.f);
+    free(scratch);
+    return atomic_file_commit(&af, d);
+}
+
+/* Headless render of the parts of one k, one colour per part. */
+static int write_png(const char *path, const mesh_t *m, const mesh_topology_t *t, const partition_result_t *r,
+                     uint32_t width, uint32_t height, mt_diag_t *d)
+{
+    float *part_rgb = malloc(sizeof(float) * 3 * (r->part_count ? r->part_count : 1));
+    float *rgb = malloc(sizeof(float) * 3 * (m->vertex_count ? m->vertex_count : 1));
+    if (!part_rgb || !rgb) {
+        free(part_rgb);
+        free(rgb);
+        return mt_diag_set(d, MT_ERR_NOMEM, "%s: out of memory", path);
+    }
+    segment_part_colors(r, part_rgb);
+    for (uint32_t i = 0; i < m->vertex_count; i++) {
+        uint32_t p = r->part_of_vertex[t->weld[i]];
+        for (int c = 0; c < 3; c++)
+            rgb[3 * i + c] = p == MESH_NONE ? 0.5f : part_rgb[3 * p + c];
+    }
+    render_t *rd = NULL;
+    int err = render_create(&(render_desc_t){.width = width, .height = height, .headless = true}, &rd, d);
+    if (!err)
+        err = render_set_mesh(rd, m->positions, m->faces, m->vertex_count, m->face_count);
+    if (!err)
+        err = render_set_colors(rd, rgb);
+    if (!err) {
+        float lo[3], hi[3];
+        mesh_bbox(m->positions, m->vertex_count, lo, hi);
+        render_view_t view;
+        render_view_default(&view, lo, hi, width, height);
+        err = render_frame(rd, &view);
+    }
+    if (!err)
+        err = render_capture_png(rd, path, d);
+    else if (!d->msg[0])
+        mt_diag_set(d, err, "%s: rendering failed: %s", path, mt_strerror(err));
+    render_destroy(&rd);
+    free(part_rgb);
+    free(rgb);
+    return err;
+}
+
+int cmd_partition(int argc, char **argv)
+{
+    const char *path = NULL, *json_path = NULL, *png_path = NULL;
+    uint32_t k = 0, width = 800, height = 600;
+    bool all = false;
+    segment_desc_t desc = {0};
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        bool has_value = i + 1 < argc;
+        if (!strcmp(a, "--all")) {
+            all = true;
+        } else if (!strcmp(a, "--k") && has_value) {
+            if (!cli_parse_u32(argv[++i], PARTITION_K_MIN, PARTITION_K_MAX, &k))
+                return cli_fail(MT_EXIT_USAGE, "partition: --k '%s': expected %d..%d", argv[i],
+                                PARTITION_K_MIN, PARTITION_K_MAX);
+        } else if (!strcmp(a, "--json") && has_value) {
+            json_path = argv[++i];
+        } else if (!strcmp(a, "--png") && has_value) {
+            png_path = argv[++i];
+        } else if (!strcmp(a, "--size") && has_value) {
+            if (!cli_parse_size(argv[++i], &width, &height))
+                return cli_fail(MT_EXIT_USAGE, "partition: --size '%s': expected WxH", argv[i]);
+        } else if (!strcmp(a, "--sources") && has_value) {
+            if (!cli_parse_u32(argv[++i], 1, 1u << 20, &desc.geodesic.sources))
+                return cli_fail(MT_EXIT_USAGE, "partition: --sources '%s': expected a positive count", argv[i]);
+        } else if (!strcmp(a, "--exact")) {
+            desc.geodesic.method = GEODESIC_EXACT;
+        } else if (!strcmp(a, "--approx")) {
+            desc.geodesic.method = GEODESIC_APPROX;
+        } else if (!strcmp(a, "--no-cache")) {
+            desc.no_cache = true;
+        } else if (a[0] == '-' && a[1]) {
+            return cli_fail(MT_EXIT_USAGE, "partition: unknown option or missing value '%s' (%s)", a,
+                            partition_usage);
+        } else if (path) {
+            return cli_fail(MT_EXIT_USAGE, "partition: more than one MODEL given");
+        } else {
+            path = a;
+        }
+    }
+    if (!path)
+        return cli_fail(MT_EXIT_USAGE, "partition: missing MODEL (%s)", partition_usage);
+    if (all && k)
+        return cli_fail(MT_EXIT_USAGE, "partition: give --k K or --all, not both");
+    uint32_t k_lo = all || !k ? PARTITION_K_MIN : k, k_hi = all || !k ? PARTITION_K_MAX : k;
+
+    mesh_t m = {0};
+    mt_diag_t d = {{0}};
+    if (mesh_load(path, &m, &d))
+        return cli_fail(MT_EXIT_INPUT, "%s", d.msg);
+    mesh_topology_t t = {0};
+    if (mesh_topology_build(&m, &t)) {
+        mesh_free(&m);
+        return cli_fail(MT_EXIT_INPUT, "%s: cannot build the topology", path);
+    }
+    int last = -1;
+    if (isatty(STDERR_FILENO)) {
+        desc.geodesic.progress = progress;
+        desc.geodesic.user = &last;
+    }
+    segmentation_t s;
+    int status = MT_EXIT_OK;
+    if (segment_mesh(&m, &t, &desc, &s, &d)) {
+        status = cli_fail(MT_EXIT_INPUT, "%s: %s", path, d.msg);
+        goto out;
+    }
+    if (s.cache_note[0])
+        fprintf(stderr, "morphtable: %s\n", s.cache_note);
+    if (json_path && write_json(json_path, &t, &s, k_lo, k_hi, &d)) {
+        status = cli_fail(MT_EXIT_INPUT, "%s", d.msg);
+        goto out_seg;
+    }
+    if (png_path && write_png(png_path, &m, &t, segment_result(&s, k ? k : PARTITION_K_DEFAULT), width,
+                              height, &d)) {
+        status = cli_fail(MT_EXIT_INPUT, "%s", d.msg);
+        goto out_seg;
+    }
+    printf("%s: %u vertices, geodesics %s\n", path, m.vertex_count,
+           s.from_cache ? "from the cache" : s.geodesic.used == GEODESIC_APPROX ? "approximate" : "exact");
+    for (uint32_t kk = k_lo; kk <= k_hi; kk++) {
+        const partition_result_t *r = segment_result(&s, kk);
+        printf("  k=%u: %u parts (from %u nodes)\n", kk, r->part_count, r->node_count);
+    }
+    printf("  seconds: geodesic %.4f, curvature %.4f, merge %.4f, total %.4f\n", s.seconds_geodesic,
+           s.seconds_curvature, s.seconds_merge, s.seconds_total);
+out_seg:
+    segmentation_free(&s);
+out:
+    mesh_topology_free(&t);
+    mesh_free(&m);
+    return status;
+}
