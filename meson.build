@@ -27,6 +27,13 @@ glfw_dep = dependency('glfw3', required : get_option('window'))
 stb_dep = dependency('stb')
 tinygltf_dep = dependency('tinygltf')
 cmocka_dep = dependency('cmocka', required : get_option('tests'))
+# CHOLMOD (SuiteSparse): Debian's libsuitesparse-dev ships no pkg-config file, so
+# the library and its header folder are named here. Link it against OpenBLAS
+# (the libblas.so.3 alternative; DESIGN §10) for fast supernodal factorization.
+cholmod_inc = include_directories('/usr/include/suitesparse')
+cholmod_lib = cc.find_library('cholmod', has_headers : ['cholmod.h'],
+  header_include_directories : cholmod_inc)
+cholmod_dep = declare_dependency(dependencies : cholmod_lib, include_directories : cholmod_inc)
 glslang = find_program('glslangValidator')
 
 inc = include_directories('src', 'third_party')
@@ -43,19 +50,22 @@ subdir('scripts')
 subdir('src/core')
 subdir('src/ecs')
 subdir('src/mesh')
+subdir('src/solver')
 subdir('third_party')
 subdir('shaders')
 subdir('assets')
 subdir('src/render')
 subdir('src/systems')
 mt_app_sources += files('src/app.c', 'src/cli.c', 'src/cmd_info.c', 'src/cmd_partition.c',
-  'src/cmd_bench.c')
+  'src/cmd_bench.c', 'src/bench_deform.c', 'src/cmd_deform.c', 'src/bench_volume.c')
 
 mt_lib = static_library('mt', mt_sources,
   include_directories : inc,
-  dependencies : [m_dep, threads_dep, tinygltf_dep, stb_dep])
+  dependencies : [m_dep, threads_dep, dl_dep, tinygltf_dep, stb_dep, cholmod_dep])
 mt_dep = declare_dependency(link_with : mt_lib, include_directories : inc,
-  dependencies : [m_dep, threads_dep])
+  dependencies : [m_dep, threads_dep, dl_dep, cholmod_dep])
+# The example solver plugin links the solvers out of mt_lib.
+subdir('src/solver/plugin')
 
 mt_render_lib = static_library('mt_render', mt_render_sources, mt_generated,
   include_directories : inc,

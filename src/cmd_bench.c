@@ -1,4 +1,4 @@
-/* `morphtable bench partition [--json] [--runs N]`: per-stage partition timings and the approximation's error. */
+/* `morphtable bench partition|deform|volume [--json] [--runs N]`: dispatch, and the partition benchmark (stage timings, approximation error). */
 #include "cli.h"
 
 #include "core/clock.h"
@@ -8,11 +8,13 @@
 #include "mesh/geodesic.h"
 #include "mesh/io.h"
 #include "mesh/partition.h"
+#include "solver/registry.h"
 
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h> /* sysconf */
 
 /* One benchmark mesh: a file under ../shared/assets (skipped when absent) or
  * a generated capsule of rings × segments. */
@@ -42,18 +44,6 @@ typedef struct stage_times {
     double geodesic, curvature, merge, total;
     uint32_t parts[PARTITION_K_COUNT];
 } stage_times_t;
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
-static double median(double *v, uint32_t n)
-{
-    qsort(v, n, sizeof *v, cmp_double);
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 /* One full partition (all five k) with the given method; g_out keeps the sums. */
 static int run_once(const mesh_t *m, const mesh_topology_t *t, geodesic_method_t method, double *g_out,
@@ -198,7 +188,7 @@ static stage_times_t median_times(stage_times_t *runs, uint32_t n)
             double *src[4] = {&runs[i].geodesic, &runs[i].curvature, &runs[i].merge, &runs[i].total};
             v[i] = *src[f];
         }
-        *fields[f] = median(v, n);
+        *fields[f] = cli_median(v, n);
     }
     return m;
 }
@@ -301,12 +291,19 @@ int cmd_bench(int argc, char **argv)
     const char *what = NULL;
     bool json = false;
     uint32_t runs = 3;
+    const char *solver = NULL;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--json"))
             json = true;
         else if (!strcmp(argv[i], "--runs") && i + 1 < argc) {
             if (!cli_parse_u32(argv[++i], 1, 64, &runs))
                 return cli_fail(MT_EXIT_USAGE, "bench: --runs '%s': expected 1..64", argv[i]);
+        } else if (!strcmp(argv[i], "--solver") && i + 1 < argc) {
+            solver = argv[++i]; /* bench deform: only this solver */
+        } else if (!strcmp(argv[i], "--solver-plugin") && i + 1 < argc) {
+            i++; /* loaded below, before the benchmark runs */
+        } else if (!strncmp(argv[i], "--solver-plugin=", 16)) {
+            continue;
         } else if (argv[i][0] == '-')
             return cli_fail(MT_EXIT_USAGE, "bench: unknown option '%s'", argv[i]);
         else if (what)
@@ -315,10 +312,20 @@ int cmd_bench(int argc, char **argv)
             what = argv[i];
     }
     if (!what)
-        return cli_fail(MT_EXIT_USAGE, "bench: name a benchmark: partition (deform, volume, frame come later)");
+        return cli_fail(MT_EXIT_USAGE, "bench: name a benchmark: partition, deform or volume (frame comes later)");
     if (!strcmp(what, "partition"))
         return bench_partition(json, runs);
-    if (!strcmp(what, "deform") || !strcmp(what, "volume") || !strcmp(what, "frame"))
+    if (!strcmp(what, "deform")) {
+        mt_diag_t d = {{0}};
+        int err = solver_load_plugins_from_args(argc, argv, 1, &d);
+        int rc = err < 0 ? cli_fail(err == MT_ERR_USAGE ? MT_EXIT_USAGE : MT_EXIT_INPUT, "bench deform: %s", d.msg)
+                         : bench_deform(json, runs, solver);
+        solver_unload_all();
+        return rc;
+    }
+    if (!strcmp(what, "volume"))
+        return bench_volume(json, runs);
+    if (!strcmp(what, "frame"))
         return cli_fail(MT_EXIT_USAGE, "bench: '%s' is not available in this build yet", what);
-    return cli_fail(MT_EXIT_USAGE, "bench: unknown benchmark '%s' (partition)", what);
+    return cli_fail(MT_EXIT_USAGE, "bench: unknown benchmark '%s' (partition, deform, volume)", what);
 }

@@ -10,7 +10,9 @@ static const char usage[] =
     "                  [--parts K] [--device NAME] [--validation]\n"
     "       morphtable info MODEL [--json]\n"
     "       morphtable partition MODEL [--k K | --all] [--json FILE] [--png FILE]\n"
-    "       morphtable bench partition [--json] [--runs N]\n"
+    "       morphtable deform MODEL --handle V:DX,DY,DZ [--handle ...] [--k K] [--solver NAME]\n"
+    "                         [--solver-plugin PATH] [--out FILE] [--json FILE]\n"
+    "       morphtable bench partition|deform|volume [--json] [--runs N]\n"
     "\n"
     "  MODEL            OBJ, OFF, PLY, STL, glTF (.gltf/.glb); default: the embedded Spot model\n"
     "  --headless       render offscreen (automatic when there is no display) and write PNGs\n"
@@ -23,8 +25,8 @@ static const char usage[] =
     "                   (also MORPHTABLE_DEVICE)\n"
     "  --validation     enable the Khronos validation layer (also MORPHTABLE_VALIDATION=1)\n"
     "\n"
-    "Subcommands not built yet (deform, export; bench deform|volume|frame) and options of later\n"
-    "releases (--replay, --report, --kiosk) exit with status 2.\n";
+    "Subcommands not built yet (export, bench frame) and options of later releases\n"
+    "(--replay, --report, --kiosk) exit with status 2.\n";
 
 /* Flags taking a value, so "--capture DIR" is not mistaken for MODEL. */
 static const char *need_value(int argc, char **argv, int *i)
@@ -99,8 +101,9 @@ int main(int argc, char **argv)
             return cmd_partition(argc - 1, argv + 1);
         if (!strcmp(sub, "bench"))
             return cmd_bench(argc - 1, argv + 1);
-        if (!strcmp(sub, "deform") ||
-            !strcmp(sub, "export"))
+        if (!strcmp(sub, "deform"))
+            return cmd_deform(argc - 1, argv + 1);
+        if (!strcmp(sub, "export"))
             return cli_fail(MT_EXIT_USAGE, "subcommand '%s' is not available in this build yet", sub);
     }
     return run_app(argc, argv);

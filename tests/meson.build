@@ -11,6 +11,13 @@ test_env.set('MORPHTABLE_BUILD_ROOT', meson.project_build_root())
 # Sanitizer builds: leaks inside the Vulkan validation layer are not ours (see the file).
 test_env.set('LSAN_OPTIONS', 'suppressions=' + meson.project_source_root() / 'tests' / 'lsan.supp')
 test_env.set('MORPHTABLE_BIN', morphtable.full_path())
+# Solver plugins (tests/test_registry.c): the example mod and the broken test ones.
+test_env.set('MORPHTABLE_SOLVER_PLUGIN_LAPLACIAN', solver_plugin_laplacian.full_path())
+subdir('plugins')
+# Extra targets a test needs built before it runs (name : targets).
+unit_test_depends = {
+  'registry' : test_plugins + [solver_plugin_laplacian],
+}
 
 # name : dependencies (each test is tests/test_<name>.c). One line per test.
 unit_tests = {
@@ -26,6 +33,13 @@ unit_tests = {
   'segment' : [],
   'curvature' : [],
   'geodesic' : [],
+  'registry' : [],
+  'roi' : [],
+  'sparse' : [],
+  'laplacian' : [],
+  'arap' : [],
+  'polar' : [],
+  'volume' : [],
 }
 render_tests = {
   'render' : [stb_dep],
@@ -35,7 +49,7 @@ foreach name, deps : unit_tests
   t = executable('test_' + name, 'test_' + name + '.c',
     include_directories : inc, dependencies : [mt_dep, test_helpers_dep] + deps)
   test(name, t, suite : 'unit', workdir : meson.project_source_root(), env : test_env,
-    timeout : 300)
+    depends : unit_test_depends.get(name, []), timeout : 300)
 endforeach
 
 foreach name, deps : render_tests
@@ -43,6 +57,17 @@ foreach name, deps : render_tests
     include_directories : inc, dependencies : [mt_render_dep, test_helpers_dep] + deps)
   test(name, t, suite : 'render', workdir : meson.project_source_root(), env : test_env,
     timeout : 600, is_parallel : false)
+endforeach
+
+# The systems in a real world (no renderer): the app library.
+system_tests = {
+  'deform_system' : [],
+}
+foreach name, deps : system_tests
+  t = executable('test_' + name, 'test_' + name + '.c',
+    include_directories : inc, dependencies : [mt_app_dep, test_helpers_dep] + deps)
+  test(name, t, suite : 'unit', workdir : meson.project_source_root(), env : test_env,
+    timeout : 300)
 endforeach
 
 # The command-line contract, end to end through the built binary.

@@ -1,6 +1,8 @@
 /* End-to-end tests of the command-line contract: exit statuses, one-line errors, info output, headless capture. */
 #include "helpers.h"
 
+#include <stdbool.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -299,6 +301,285 @@ static void test_cli_window_under_xvfb(void **state)
     free(err);
 }
 
+/* ---- deform ---------------------------------------------------------------- */
+
+/* The "v x y z" lines of an OBJ as floats (strtof, as the savers' "%.9g"
+ * round-trips bit-exactly). Returns a malloc'd array and the vertex count. */
+static float *obj_vertices(const char *path, uint32_t *count)
+{
+    size_t len = 0;
+    char *text = mt_test_read_file(path, &len);
+    assert_non_null(text);
+    uint32_t n = 0, cap = 1024;
+    float *v = malloc(sizeof(float) * 3 * cap);
+    assert_non_null(v);
+    for (char *line = text; line && *line;) {
+        char *next = strchr(line, '\n');
+        if (line[0] == 'v' && line[1] == ' ') {
+            if (n == cap) {
+                cap *= 2;
+                v = realloc(v, sizeof(float) * 3 * cap);
+                assert_non_null(v);
+            }
+            char *p = line + 2;
+            for (int c = 0; c < 3; c++)
+                v[3 * n + c] = strtof(p, &p);
+            n++;
+        }
+        line = next ? next + 1 : NULL;
+    }
+    free(text);
+    *count = n;
+    return v;
+}
+
+/* Marks every id of every `"key":[...]` array in the JSON text (ids < n). */
+static uint32_t json_mark_ids(const char *json, const char *key, bool *mark, uint32_t n)
+{
+    char pat[64];
+    snprintf(pat, sizeof pat, "\"%s\":[", key);
+    uint32_t total = 0;
+    for (const char *a = strstr(json, pat); a; a = strstr(a, pat)) {
+        a += strlen(pat);
+        while (*a && *a != ']') {
+            char *end;
+            unsigned long id = strtoul(a, &end, 10);
+            if (end == a)
+                break;
+            assert_true(id < n);
+            mark[id] = true;
+            total++;
+            a = *end == ',' ? end + 1 : end;
+        }
+    }
+    return total;
+}
+
+static void test_cli_deform_keeps_order_and_outside(void **state)
+{
+    (void)state;
+    const char *root = getenv("MORPHTABLE_SOURCE_ROOT");
+    char args[4200];
+    snprintf(args, sizeof args,
+             "deform '%s/assets/spot.obj' --handle 100:0,0.05,0 --out d.obj --json d.json "
+             "--no-cache", root);
+    run_result_t r = run(args);
+    if (r.status != 0)
+        fail_msg("deform failed (status %d): %s", r.status, r.err);
+    char p[4300];
+    snprintf(p, sizeof p, "%s/assets/spot.obj", root);
+    uint32_t nin = 0, nout = 0;
+    float *in = obj_vertices(p, &nin);
+    snprintf(p, sizeof p, "%s/d.obj", r.dir);
+    float *out = obj_vertices(p, &nout);
+    assert_int_equal(nin, 829);
+    assert_int_equal(nout, nin);
+    snprintf(p, sizeof p, "%s/d.json", r.dir);
+    size_t len = 0;
+    char *json = mt_test_read_file(p, &len);
+    assert_non_null(json);
+    assert_non_null(strstr(json, "{\"solver\":\"laplacian\","));
+    assert_non_null(strstr(json, "\"rois\":[{\"vertices\":["));
+    assert_non_null(strstr(json, "\"boundary\":["));
+    assert_non_null(strstr(json, "\"handles\":["));
+    assert_non_null(strstr(json, "\"seconds\":{\"bind\":"));
+    assert_non_null(strstr(json, "\"solve\":"));
+    const char *e = strstr(json, "\"max_handle_error\":");
+    assert_non_null(e);
+    /* Hard handle constraints: the handle sits on its target (float precision). */
+    assert_true(strtod(e + strlen("\"max_handle_error\":"), NULL) < 1e-5);
+    bool *moved = calloc(nin, 1), *fixed = calloc(nin, 1), *handle = calloc(nin, 1);
+    assert_non_null(moved);
+    assert_non_null(fixed);
+    assert_non_null(handle);
+    assert_true(json_mark_ids(json, "vertices", moved, nin) > 0);
+    assert_true(json_mark_ids(json, "boundary", fixed, nin) > 0);
+    assert_true(json_mark_ids(json, "handles", handle, nin) >= 1);
+    assert_true(handle[100]);
+    assert_true(moved[100]);
+    /* The handle moved by its displacement. */
+    assert_float_equal(out[3 * 100 + 1], in[3 * 100 + 1] + 0.05f, 1e-5f);
+    assert_float_equal(out[3 * 100], in[3 * 100], 1e-6f);
+    for (uint32_t i = 0; i < nin; i++) {
+        assert_false(moved[i] && fixed[i]);
+        assert_true(!handle[i] || moved[i]);
+        /* Outside the ROIs (the ring included): bit-identical to the file. */
+        if (!moved[i])
+            assert_memory_equal(out + 3 * i, in + 3 * i, sizeof(float) * 3);
+    }
+    free(moved);
+    free(fixed);
+    free(handle);
+    free(json);
+    free(in);
+    free(out);
+    run_free(&r);
+}
+
+static void test_cli_deform_bad_input(void **state)
+{
+    (void)state;
+    const char *root = getenv("MORPHTABLE_SOURCE_ROOT");
+    char args[4200];
+    /* A vertex the file does not have: exit 1, a one-line message, no output file. */
+    snprintf(args, sizeof args,
+             "deform '%s/assets/spot.obj' --handle 829:0,0,0 --out x.obj --json x.json --no-cache",
+             root);
+    run_result_t r = run(args);
+    assert_int_equal(r.status, 1);
+    assert_int_equal(count_lines(r.err), 1);
+    assert_non_null(strstr(r.err, "829"));
+    char p[4300];
+    struct stat st;
+    snprintf(p, sizeof p, "%s/x.obj", r.dir);
+    assert_int_not_equal(stat(p, &st), 0);
+    snprintf(p, sizeof p, "%s/x.json", r.dir);
+    assert_int_not_equal(stat(p, &st), 0);
+    run_free(&r);
+    /* Malformed --handle values, usage mistakes: exit 2, no output file. */
+    static const char *const bad[] = {
+        "--handle 12:0,0",
+        "--handle x:0,0,0",
+        "--handle 12:0,0,0,0",
+        "--handle '12;0,0,0'",
+        "--handle 12:0,,0",
+        "--handle 12:nan,0,0",
+        "--handle -1:0,0,0",
+        "--handle :0,0,0",
+        "--handle 12:0,0,1e999",
+        "--handle 1:0,0,0 --handle 1:0,1,0",
+        "--handle 1:0,0,0 --k 4",
+        "--handle 1:0,0,0 --out x.txt",
+        "--handle 1:0,0,0 --solver no-such-solver",
+        "",         /* no --handle */
+        "--handle", /* (its value would be the next flag) */
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        snprintf(args, sizeof args, "deform '%s/assets/spot.obj' %s --no-cache --out y.obj",
+                 root, bad[i]);
+        r = run(args);
+        if (r.status != 2)
+            fail_msg("'%s': exit %d, expected 2 (%s)", bad[i], r.status, r.err);
+        assert_int_equal(count_lines(r.err), 1);
+        snprintf(p, sizeof p, "%s/y.obj", r.dir);
+        assert_int_not_equal(stat(p, &st), 0);
+        if (strstr(bad[i], "no-such-solver"))
+            assert_non_null(strstr(r.err, "laplacian"));
+        run_free(&r);
+    }
+    /* A model that does not exist: exit 1 naming it. */
+    r = run("deform missing-model.obj --handle 0:0,0,0");
+    assert_int_equal(r.status, 1);
+    assert_non_null(strstr(r.err, "missing-model.obj"));
+    run_free(&r);
+}
+
+/* The number after `key` in `json`, or NAN. */
+static double json_number(const char *json, const char *key)
+{
+    const char *p = strstr(json, key);
+    return p ? strtod(p + strlen(key), NULL) : NAN;
+}
+
+static void test_cli_deform_volume(void **state)
+{
+    (void)state;
+    const char *root = getenv("MORPHTABLE_SOURCE_ROOT");
+    const char *solvers[] = {"laplacian", "laplacian-rot", "arap"};
+    for (int i = 0; i < 3; i++) {
+        /* A large drag of a horn, with and without the correction. */
+        char args[4400];
+        snprintf(args, sizeof args,
+                 "deform '%s/assets/spot.obj' --handle 36:0,0.25,0.1 --solver %s --no-cache --volume "
+                 "--json v.json && '%s' deform '%s/assets/spot.obj' --handle 36:0,0.25,0.1 --solver %s "
+                 "--no-cache --json plain.json",
+                 root, solvers[i], bin(), root, solvers[i]);
+        run_result_t r = run(args);
+        if (r.status != 0)
+            fail_msg("%s: %s", solvers[i], r.err);
+        char p[4300];
+        size_t len;
+        snprintf(p, sizeof p, "%s/v.json", r.dir);
+        char *json = mt_test_read_file(p, &len);
+        assert_non_null(json);
+        double rest = json_number(json, "\"rest\":"), before = json_number(json, "\"before\":"),
+               after = json_number(json, "\"after\":");
+        assert_true(rest > 0.0);
+        /* The drag changed the volume measurably; the correction restored it. */
+        assert_true(fabs(before - rest) / rest > 1e-4);
+        assert_true(fabs(after - rest) / rest <= 1e-6);
+        assert_non_null(strstr(json, "\"status\":\"corrected\""));
+        free(json);
+        snprintf(p, sizeof p, "%s/plain.json", r.dir);
+        json = mt_test_read_file(p, &len);
+        assert_non_null(json);
+        assert_null(strstr(json, "\"volume\""));
+        free(json);
+        run_free(&r);
+    }
+}
+
+static void test_cli_deform_volume_refuses_open_mesh(void **state)
+{
+    (void)state;
+    MT_REQUIRE_SHARED("assets/organic/hand_lowres.obj");
+    char args[4400];
+    snprintf(args, sizeof args,
+             "deform '%s/../shared/assets/organic/hand_lowres.obj' --handle 10:0,0.1,0 --volume --out o.obj "
+             "--json o.json", getenv("MORPHTABLE_SOURCE_ROOT"));
+    run_result_t r = run(args);
+    assert_int_equal(r.status, 1);
+    assert_int_equal(count_lines(r.err), 1);
+    assert_non_null(strstr(r.err, "open"));
+    char p[4300];
+    struct stat st;
+    snprintf(p, sizeof p, "%s/o.obj", r.dir);
+    assert_int_not_equal(stat(p, &st), 0);
+    snprintf(p, sizeof p, "%s/o.json", r.dir);
+    assert_int_not_equal(stat(p, &st), 0);
+    run_free(&r);
+}
+
+static void test_cli_deform_solver_plugins(void **state)
+{
+    (void)state;
+    const char *root = getenv("MORPHTABLE_SOURCE_ROOT");
+    const char *good = getenv("MORPHTABLE_TEST_PLUGIN_GOOD");
+    const char *bad_abi = getenv("MORPHTABLE_TEST_PLUGIN_BAD_ABI");
+    if (!good || !bad_abi) {
+        fprintf(stderr, "SKIP: the test plugins are not built\n");
+        skip();
+    }
+    char args[8400];
+    /* Without --solver, the loaded plugin is the solver. */
+    snprintf(args, sizeof args,
+             "deform '%s/assets/spot.obj' --handle 100:0,0.05,0 --solver-plugin '%s' --json d.json "
+             "--no-cache", root, good);
+    run_result_t r = run(args);
+    if (r.status != 0)
+        fail_msg("deform with a plugin failed (status %d): %s", r.status, r.err);
+    char p[4300];
+    snprintf(p, sizeof p, "%s/d.json", r.dir);
+    size_t len = 0;
+    char *json = mt_test_read_file(p, &len);
+    assert_non_null(json);
+    assert_non_null(strstr(json, "{\"solver\":\"test-translate\","));
+    free(json);
+    run_free(&r);
+    /* A plugin of another ABI: refused in one line, exit 1, nothing written. */
+    snprintf(args, sizeof args,
+             "deform '%s/assets/spot.obj' --handle 100:0,0.05,0 --solver-plugin '%s' --out d.obj "
+             "--no-cache", root, bad_abi);
+    r = run(args);
+    assert_int_equal(r.status, 1);
+    assert_int_equal(count_lines(r.err), 1);
+    assert_non_null(strstr(r.err, "ABI"));
+    snprintf(p, sizeof p, "%s/d.obj", r.dir);
+    struct stat st;
+    assert_int_not_equal(stat(p, &st), 0);
+    run_free(&r);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -313,6 +594,11 @@ int main(void)
         cmocka_unit_test(test_cli_partition_json_and_png),
         cmocka_unit_test(test_cli_partition_bad_input),
         cmocka_unit_test(test_cli_headless_part_view),
+        cmocka_unit_test(test_cli_deform_keeps_order_and_outside),
+        cmocka_unit_test(test_cli_deform_bad_input),
+        cmocka_unit_test(test_cli_deform_solver_plugins),
+        cmocka_unit_test(test_cli_deform_volume),
+        cmocka_unit_test(test_cli_deform_volume_refuses_open_mesh),
         cmocka_unit_test(test_cli_window_under_xvfb),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

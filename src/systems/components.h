@@ -42,6 +42,47 @@ typedef struct parts {
     uint32_t shown_k;        /* what the renderer has now: 0 = white */
 } parts_t;
 
+/* Handles and regions of interest of a model (issue 4). Handles are set by
+ * deform_grab / deform_move / deform_release (the touch system calls them);
+ * binding a new set of ROIs runs on the job thread while the frame keeps
+ * showing the last result; every frame the bound solvers are evaluated. */
+#define DEFORM_MAX_HANDLES 16u
+
+typedef struct deform_handle {
+    bool active;
+    uint32_t slot;       /* touch slot (or any caller id) */
+    uint32_t welded;     /* grabbed welded vertex */
+    float t[3];          /* translation from rest, model space */
+} deform_handle_t;
+
+typedef struct deform_binding deform_binding_t; /* systems/deform.c */
+typedef struct prebind_cache prebind_cache_t;   /* systems/deform.c */
+
+typedef struct deform {
+    const void *solver;           /* mt_solver_vtable_t of the solver in use */
+    deform_handle_t handles[DEFORM_MAX_HANDLES];
+    uint32_t generation;          /* bumps whenever the set of handles changes */
+    deform_binding_t *bound;      /* ROIs + solver states for `bound->generation`, or NULL */
+    bool bind_pending;            /* a bind job is running */
+    int error;                    /* last bind failure (negative MT_ERR_*), 0 if none */
+    char error_msg[600];
+    double last_bind_wait;        /* seconds from the handle change to the bound result */
+    double change_time;           /* when the handle set last changed */
+    bool dirty;                   /* targets moved since the last solve */
+    prebind_cache_t *prebind;     /* single parts factored in the background (owned) */
+    bool last_bind_prebound;      /* the last bind took the prebound fast path */
+
+    /* Volume preservation (issue 5, DESIGN §4): after every solve, one λ per
+     * ROI restores the whole closed mesh's volume. The solvers never see the
+     * corrected positions (thesis fig. 3.12): they are written to the shown
+     * mesh only, so switching off shows the uncorrected shape at once. */
+    bool volume_on;
+    void *volume_mesh;            /* volume_mesh_t (owned), made when first switched on */
+    double volume_rest;           /* V0 */
+    double volume_shown;          /* volume of what is shown now */
+    uint32_t volume_status;       /* volume_status_t of the last correction */
+} deform_t;
+
 /* Spins the model about the vertical axis through its box centre. */
 typedef struct turntable {
     float angle;         /* radians, current */
@@ -69,6 +110,7 @@ typedef struct scene_components {
     ecs_comp_t mesh;
     ecs_comp_t turntable;
     ecs_comp_t parts;
+    ecs_comp_t deform;
     ecs_comp_t render;
     ecs_comp_t jobs;
 } scene_components_t;
@@ -89,6 +131,30 @@ ecs_entity_t scene_spawn_model(ecs_world_t *w, const scene_components_t *sc, mes
 /* Starts partitioning the model `e` on the job thread (see parts_t). Returns
  * 0, MT_ERR_BUSY (already pending or the pool is full) or MT_ERR_INVALID. */
 int scene_request_parts(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, uint32_t k, bool show);
+
+/* The deform module's share of scene_register (deform_t, the bind and solve systems). */
+int scene_register_deform(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d);
+/* Frees the deform bindings (solver states); part of scene_release. */
+void scene_release_deform(ecs_world_t *w, const scene_components_t *sc);
+
+/* Grabs input vertex `vertex` of model `e` with caller id `slot` (a touch
+ * slot): the handle starts at rest (translation 0). Returns 0, MT_ERR_RANGE
+ * (vertex out of range), MT_ERR_LIMIT (DEFORM_MAX_HANDLES held), MT_ERR_BUSY
+ * (slot already holds a handle) or MT_ERR_INVALID (no such model). */
+int deform_grab(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, uint32_t slot, uint32_t vertex);
+/* Sets the handle's translation from rest (model space). MT_ERR_INVALID for an unknown slot. */
+int deform_move(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, uint32_t slot, const float t[3]);
+/* Releases the handle of `slot`; the remaining handles are re-bound. */
+int deform_release(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, uint32_t slot);
+/* Parts currently prebound (factored with their boundary fixed, waiting for a grab). */
+uint32_t deform_prebound_count(const deform_t *df);
+/* Switches volume preservation on or off. On needs a closed mesh: an open one
+ * gives MT_ERR_UNSUPPORTED with the reason in `d` (shown to the user). */
+int deform_set_volume(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, bool on, mt_diag_t *d);
+/* ROIs of the bound handle set (0 while nothing is bound or a bind is stale). */
+uint32_t deform_bound_roi_count(const deform_t *df);
+/* Chooses the solver by name (registry); takes effect at the next bind. */
+int deform_set_solver(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, const char *name);
 
 /* Frees what the mesh components own; call before destroying the world
  * and after the job threads are gone. */

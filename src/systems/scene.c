@@ -127,6 +127,8 @@ static void render_system(ecs_world_t *w, void *user, double dt)
 int scene_register(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d)
 {
     int err = scene_register_parts(w, sc, d);
+    if (!err)
+        err = scene_register_deform(w, sc, d);
     if (err)
         return err;
     if ((err = ecs_component_register(w, &ECS_COMPONENT_DESC(transform_t), &sc->transform)) ||
@@ -166,7 +168,8 @@ ecs_entity_t scene_spawn_model(ecs_world_t *w, const scene_components_t *sc, mes
     turntable_t tt = {0.0f, turntable_speed};
     if (!ecs_is_alive(w, e) || ecs_set(w, e, sc->transform, &tr, sizeof tr) ||
         ecs_set(w, e, sc->mesh, &mc, sizeof mc) ||
-        (turntable_speed != 0.0f && ecs_set(w, e, sc->turntable, &tt, sizeof tt))) {
+        (turntable_speed != 0.0f && ecs_set(w, e, sc->turntable, &tt, sizeof tt)) ||
+        !ecs_add(w, e, sc->deform)) {
         mt_diag_set(d, MT_ERR_NOMEM, "cannot create the model entity: %s", ecs_last_error_msg(w));
         mesh_topology_free(&mc.topology);
         free(mc.current);
@@ -203,6 +206,7 @@ static void release_parts(ecs_iter_t *it, void *user)
 
 void scene_release(ecs_world_t *w, const scene_components_t *sc)
 {
+    scene_release_deform(w, sc);
     ecs_query_each(w, &(ecs_query_desc_t){.with = {sc->parts}}, release_parts, NULL);
     ecs_query_each(w, &(ecs_query_desc_t){.with = {sc->mesh}}, release_mesh, NULL);
 }

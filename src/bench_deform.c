@@ -1,0 +1,791 @@
+/* `morphtable bench deform`: bind and per-frame times of every solver on geodesic-ball ROIs, and distortion on fixed drags. */
+#include "cli.h"
+
+#include "core/clock.h"
+#include "core/json.h"
+#include "mesh/geodesic.h"
+#include "mesh/io.h"
+#include "mesh/mesh.h"
+#include "solver/registry.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h> /* sysconf */
+
+/* ---- bench deform ------------------------------------------------------------
+ *
+ * Every solver on the same ROIs as the peers of DESIGN §10: a geodesic ball
+ * (Dijkstra along edges) of about 1k, 10k and 50k vertices around a fixed
+ * vertex, the 1-ring outside it fixed, and 1 or 4 handles of ROI/100 vertices
+ * each. Bind is timed whole (and split by the solver's own stats when it has
+ * them); a frame is one solve with targets that move every frame; distortion
+ * is measured on a fixed set of drags, each reached in DRAG_STEPS frames from
+ * the previous one as a finger would, so that warm-started solvers (arap) see
+ * what they see in the app. */
+
+typedef struct deform_case {
+    const char *mesh;     /* short name in the output */
+    const char *path;
+    uint32_t roi_target;  /* ball size (FREE + HANDLE vertices) */
+} deform_case_t;
+
+/* The largest ball is 90% of feline (49,864 vertices, closed, one component):
+ * no closed mesh of the shared assets has the 60k+ vertices a true 50k ball
+ * with room around it needs (maneki-neko has 62k but 7 components and holes). */
+static const deform_case_t deform_cases[] = {
+    {"armadillo", "../shared/assets/scale/armadillo.obj", 1000},
+    {"armadillo", "../shared/assets/scale/armadillo.obj", 10000},
+    {"feline", "../shared/assets/scale/feline.off", 45000},
+};
+static const uint32_t deform_handle_counts[] = {1, 4};
+
+#define DRAG_COUNT 3
+#define DRAG_STEPS 10
+#define FRAME_WARMUP 3
+#define FRAME_MIN 10
+#define FRAME_MAX 200
+#define FRAME_BUDGET_S 2.0
+/* Drags scale with the ball, but a ball that is most of the mesh would get
+ * drags larger than the mesh: cap the unit at a quarter of the diagonal. */
+#define DRAG_UNIT_MAX 0.25
+static const char *const drag_names[DRAG_COUNT] = {"pull", "slide", "pull_far"};
+
+/* Targets of issue 4 (seconds); 0 = none. arap's is CGAL 5.5's time per
+ * iteration at ROI 10k on the reference machine (DESIGN §10). */
+typedef struct deform_target {
+    const char *solver;
+    uint32_t roi_target;
+    double bind, frame, per_iteration;
+} deform_target_t;
+
+static const deform_target_t deform_targets[] = {
+    {"laplacian", 1000, 0.015, 0.05e-3, 0},
+    {"laplacian", 10000, 0.300, 0.5e-3, 0},
+    {"arap", 10000, 0, 0, 10.8e-3},
+};
+
+/* One ROI in the solver's local indexing: local ids 0..interior-1 are the
+ * ball in order of distance from the centre, then the boundary ring. */
+typedef struct bench_roi {
+    uint32_t n, interior;
+    double radius;              /* geodesic distance of the farthest ball vertex */
+    double drag_unit;           /* L: Euclidean radius of the ball, at most DRAG_UNIT_MAX × diagonal */
+    uint32_t *global;           /* n: local -> welded id */
+    uint32_t *local_of;         /* welded_count: welded id -> local, UINT32_MAX outside */
+    float *rest;                /* n×3 */
+    uint32_t *nbr_offset, *nbr; /* local CSR, sorted */
+    uint32_t face_count;
+    uint32_t *faces;
+    uint8_t *role;
+    uint32_t *handle_of;
+    uint32_t handle_count, handle_vertices;
+    double *dist;               /* welded_count scratch for handle balls */
+    mt_solver_roi_t roi;
+} bench_roi_t;
+
+static void bench_roi_free(bench_roi_t *r)
+{
+    free(r->global);
+    free(r->local_of);
+    free(r->rest);
+    free(r->nbr_offset);
+    free(r->nbr);
+    free(r->faces);
+    free(r->role);
+    free(r->handle_of);
+    free(r->dist);
+    *r = (bench_roi_t){0};
+}
+
+typedef struct dist_vertex {
+    double d;
+    uint32_t v;
+} dist_vertex_t;
+
+static int cmp_dist_vertex(const void *a, const void *b)
+{
+    const dist_vertex_t *x = a, *y = b;
+    if (x->d != y->d)
+        return x->d < y->d ? -1 : 1;
+    return x->v < y->v ? -1 : x->v > y->v;
+}
+
+static int cmp_u32(const void *a, const void *b)
+{
+    uint32_t x = *(const uint32_t *)a, y = *(const uint32_t *)b;
+    return x < y ? -1 : x > y;
+}
+
+static double dist3(const float *a, const float *b)
+{
+    double x = (double)a[0] - b[0], y = (double)a[1] - b[1], z = (double)a[2] - b[2];
+    return sqrt(x * x + y * y + z * z);
+}
+
+/* Welded vertices sorted by Dijkstra distance from `source` (finite ones
+ * only); returns their count, or 0 on failure. `out` holds welded_count. */
+static uint32_t sorted_by_distance(const mesh_topology_t *t, const float *pos, uint32_t source, double *dist,
+                                   dist_vertex_t *out)
+{
+    if (geodesic_dijkstra(t, pos, source, dist))
+        return 0;
+    uint32_t k = 0;
+    for (uint32_t v = 0; v < t->welded_count; v++)
+        if (isfinite(dist[v]))
+            out[k++] = (dist_vertex_t){dist[v], v};
+    qsort(out, k, sizeof *out, cmp_dist_vertex);
+    return k;
+}
+
+/* The ball of `target` vertices around welded vertex `centre` and its ring. */
+static int bench_roi_build(const mesh_topology_t *t, const float *pos, uint32_t centre, uint32_t target,
+                           double diagonal, bench_roi_t *r)
+{
+    uint32_t nw = t->welded_count;
+    *r = (bench_roi_t){0};
+    dist_vertex_t *order = malloc(sizeof *order * nw);
+    r->dist = malloc(sizeof(double) * nw);
+    r->local_of = malloc(sizeof(uint32_t) * nw);
+    r->global = malloc(sizeof(uint32_t) * nw);
+    if (!order || !r->dist || !r->local_of || !r->global)
+        goto fail;
+    uint32_t reach = sorted_by_distance(t, pos, centre, r->dist, order);
+    if (reach < 2)
+        goto fail;
+    /* Keep at least one ring outside the ball. */
+    r->interior = target < reach ? target : reach - 1;
+    r->radius = order[r->interior - 1].d;
+    for (uint32_t v = 0; v < nw; v++)
+        r->local_of[v] = UINT32_MAX;
+    for (uint32_t i = 0; i < r->interior; i++) {
+        r->local_of[order[i].v] = i;
+        r->global[i] = order[i].v;
+    }
+    r->n = r->interior;
+    for (uint32_t i = 0; i < r->interior; i++) {
+        uint32_t g = r->global[i];
+        for (uint32_t k = t->vv_offset[g]; k < t->vv_offset[g + 1]; k++) {
+            uint32_t u = t->vv[k];
+            if (r->local_of[u] == UINT32_MAX) {
+                r->local_of[u] = r->n;
+                r->global[r->n++] = u;
+            }
+        }
+    }
+    free(order);
+    order = NULL;
+    uint32_t n = r->n;
+    r->rest = malloc(sizeof(float) * 3 * n);
+    r->nbr_offset = malloc(sizeof(uint32_t) * (n + 1));
+    r->role = malloc(n);
+    r->handle_of = malloc(sizeof(uint32_t) * n);
+    size_t nnz = 0;
+    for (uint32_t i = 0; i < n; i++)
+        nnz += t->vv_offset[r->global[i] + 1] - t->vv_offset[r->global[i]];
+    r->nbr = malloc(sizeof(uint32_t) * (nnz ? nnz : 1));
+    r->faces = malloc(sizeof(uint32_t) * 3 * (t->face_count ? t->face_count : 1));
+    if (!r->rest || !r->nbr_offset || !r->role || !r->handle_of || !r->nbr || !r->faces)
+        goto fail;
+    uint32_t at = 0;
+    for (uint32_t i = 0; i < n; i++) {
+        uint32_t g = r->global[i];
+        memcpy(r->rest + 3 * i, pos + 3 * (size_t)t->welded_rep[g], sizeof(float) * 3);
+        r->nbr_offset[i] = at;
+        for (uint32_t k = t->vv_offset[g]; k < t->vv_offset[g + 1]; k++)
+            if (r->local_of[t->vv[k]] != UINT32_MAX)
+                r->nbr[at++] = r->local_of[t->vv[k]];
+        qsort(r->nbr + r->nbr_offset[i], at - r->nbr_offset[i], sizeof(uint32_t), cmp_u32);
+    }
+    r->nbr_offset[n] = at;
+    for (uint32_t i = 0; i < r->interior; i++)
+        r->drag_unit = fmax(r->drag_unit, dist3(r->rest, r->rest + 3 * i));
+    r->drag_unit = fmin(r->drag_unit, DRAG_UNIT_MAX * diagonal);
+    for (uint32_t f = 0; f < t->face_count; f++) {
+        const uint32_t *c = t->faces + 3 * (size_t)f;
+        uint32_t a = r->local_of[c[0]], b = r->local_of[c[1]], d = r->local_of[c[2]];
+        if (a != UINT32_MAX && b != UINT32_MAX && d != UINT32_MAX && a != b && b != d && a != d) {
+            uint32_t *o = r->faces + 3 * (size_t)r->face_count++;
+            o[0] = a, o[1] = b, o[2] = d;
+        }
+    }
+    return 0;
+fail:
+    free(order);
+    bench_roi_free(r);
+    return MT_ERR_NOMEM;
+}
+
+/* Handles of ROI/100 vertices each: one at the centre, or `count` spread by
+ * farthest-point sampling over the ball's vertices at 0.5–0.7 of its radius.
+ * Each handle is the nearest (geodesically) still-free ball vertices around
+ * its centre. Fills role, handle_of and the solver ROI. */
+static int bench_roi_set_handles(bench_roi_t *r, const mesh_topology_t *t, const float *pos, uint32_t count)
+{
+    uint32_t per = r->interior / 100 ? r->interior / 100 : 1;
+    for (uint32_t i = 0; i < r->n; i++) {
+        r->role[i] = i < r->interior ? MT_SOLVER_FREE : MT_SOLVER_BOUNDARY;
+        r->handle_of[i] = UINT32_MAX;
+    }
+    uint32_t centres[4] = {0};
+    if (count > 1) {
+        /* r->dist still holds the distances from the ball's centre. */
+        uint32_t cand_count = 0, *cand = malloc(sizeof(uint32_t) * r->interior);
+        if (!cand)
+            return MT_ERR_NOMEM;
+        for (uint32_t i = 0; i < r->interior; i++) {
+            double d = r->dist[r->global[i]];
+            if (d >= 0.5 * r->radius && d <= 0.7 * r->radius)
+                cand[cand_count++] = i;
+        }
+        if (cand_count < count) {
+            free(cand);
+            return MT_ERR_RANGE;
+        }
+        centres[0] = cand[0];
+        for (uint32_t h = 1; h < count; h++) {
+            double best = -1.0;
+            for (uint32_t c = 0; c < cand_count; c++) {
+                double m = INFINITY;
+                for (uint32_t k = 0; k < h; k++)
+                    m = fmin(m, dist3(r->rest + 3 * cand[c], r->rest + 3 * centres[k]));
+                if (m > best)
+                    best = m, centres[h] = cand[c];
+            }
+        }
+        free(cand);
+    }
+    dist_vertex_t *order = malloc(sizeof *order * t->welded_count);
+    double *hd = malloc(sizeof(double) * t->welded_count);
+    if (!order || !hd) {
+        free(order);
+        free(hd);
+        return MT_ERR_NOMEM;
+    }
+    r->handle_vertices = 0;
+    for (uint32_t h = 0; h < count; h++) {
+        uint32_t k = sorted_by_distance(t, pos, r->global[centres[h]], hd, order), got = 0;
+        for (uint32_t i = 0; i < k && got < per; i++) {
+            uint32_t l = r->local_of[order[i].v];
+            if (l < r->interior && r->role[l] == MT_SOLVER_FREE) {
+                r->role[l] = MT_SOLVER_HANDLE;
+                r->handle_of[l] = h;
+                got++;
+            }
+        }
+        r->handle_vertices += got;
+    }
+    free(order);
+    free(hd);
+    r->handle_count = count;
+    r->roi = (mt_solver_roi_t){
+        .n = r->n,
+        .rest = r->rest,
+        .nbr_offset = r->nbr_offset,
+        .nbr = r->nbr,
+        .face_count = r->face_count,
+        .faces = r->faces,
+        .role = r->role,
+        .handle_of = r->handle_of,
+        .handle_count = count,
+    };
+    return 0;
+}
+
+/* The welded vertex nearest to the centroid of the vertices: on the torso of
+ * a figure, and the same vertex every run. */
+static uint32_t central_vertex(const mesh_topology_t *t, const float *pos)
+{
+    double c[3] = {0, 0, 0};
+    uint32_t used = 0;
+    for (uint32_t w = 0; w < t->welded_count; w++) {
+        if (t->component[w] == MESH_NONE)
+            continue;
+        for (int k = 0; k < 3; k++)
+            c[k] += pos[3 * (size_t)t->welded_rep[w] + k];
+        used++;
+    }
+    float cf[3] = {(float)(c[0] / used), (float)(c[1] / used), (float)(c[2] / used)};
+    uint32_t best = 0;
+    double bd = INFINITY;
+    for (uint32_t w = 0; w < t->welded_count; w++) {
+        if (t->component[w] == MESH_NONE)
+            continue;
+        double d = dist3(pos + 3 * (size_t)t->welded_rep[w], cf);
+        if (d < bd)
+            bd = d, best = w;
+    }
+    return best;
+}
+
+/* The drags, per handle, in a frame of the ball: n points from the boundary
+ * ring's centroid to the centre (outwards on a convex patch), u is tangent;
+ * lengths in units of L = drag_unit. */
+static void drag_set(const bench_roi_t *r, float drags[DRAG_COUNT][4][3])
+{
+    double m[3] = {0, 0, 0}, nv[3];
+    for (uint32_t i = r->interior; i < r->n; i++)
+        for (int k = 0; k < 3; k++)
+            m[k] += r->rest[3 * i + k];
+    for (int k = 0; k < 3; k++)
+        nv[k] = r->rest[k] - m[k] / (double)(r->n - r->interior);
+    double len = sqrt(nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2]);
+    if (!(len > 0))
+        nv[0] = 0, nv[1] = 0, nv[2] = 1, len = 1;
+    for (int k = 0; k < 3; k++)
+        nv[k] /= len;
+    int ax = fabs(nv[0]) < fabs(nv[1]) ? (fabs(nv[0]) < fabs(nv[2]) ? 0 : 2) : (fabs(nv[1]) < fabs(nv[2]) ? 1 : 2);
+    double e[3] = {0, 0, 0}, u[3];
+    e[ax] = 1;
+    u[0] = nv[1] * e[2] - nv[2] * e[1];
+    u[1] = nv[2] * e[0] - nv[0] * e[2];
+    u[2] = nv[0] * e[1] - nv[1] * e[0];
+    len = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+    double R = r->drag_unit;
+    for (uint32_t h = 0; h < 4; h++)
+        for (int k = 0; k < 3; k++) {
+            drags[0][h][k] = (float)(0.25 * R * nv[k]);
+            drags[1][h][k] = (float)(0.25 * R * u[k] / len);
+            drags[2][h][k] = (float)(0.5 * R * nv[k]);
+        }
+}
+
+/* Targets of frame f: every handle on its own small loop of 0.2 L. */
+static void frame_targets(uint32_t f, uint32_t handles, double R, float *t)
+{
+    for (uint32_t h = 0; h < handles; h++) {
+        double p = 2.0 * M_PI * (double)f / 50.0 + 1.7 * h;
+        t[3 * h + 0] = (float)(0.2 * R * sin(p));
+        t[3 * h + 1] = (float)(0.1 * R * sin(2 * p));
+        t[3 * h + 2] = (float)(0.2 * R * (cos(p) - cos(1.7 * h)));
+    }
+}
+
+typedef struct drag_result {
+    double edge_change, volume_change, handle_error;
+} drag_result_t;
+
+typedef struct deform_result {
+    bool ok;
+    char error[600];
+    double bind, assemble, analyze, factorize, response;
+    bool have_stats;
+    size_t factor_nonzeros;
+    double frame_median, frame_min, frame_max, iterations, per_iteration;
+    uint32_t frames;
+    drag_result_t drag[DRAG_COUNT];
+} deform_result_t;
+
+/* Mean relative edge-length change over edges with a ball end, the relative
+ * volume change of the whole mesh (NAN when it is not closed) and the largest
+ * distance of a handle vertex from its target. */
+static drag_result_t measure_drag(const bench_roi_t *r, const mesh_t *m, const mesh_topology_t *t, bool closed,
+                                  double v0, const float *out, const float *tr, float *scratch)
+{
+    drag_result_t d = {0};
+    double sum = 0;
+    size_t edges = 0;
+    for (uint32_t i = 0; i < r->interior; i++)
+        for (uint32_t k = r->nbr_offset[i]; k < r->nbr_offset[i + 1]; k++) {
+            uint32_t j = r->nbr[k];
+            if (j < r->interior && j < i)
+                continue; /* counted from j */
+            double l0 = dist3(r->rest + 3 * i, r->rest + 3 * j), l1 = dist3(out + 3 * i, out + 3 * j);
+            if (l0 > 0) {
+                sum += fabs(l1 - l0) / l0;
+                edges++;
+            }
+        }
+    d.edge_change = edges ? sum / (double)edges : 0;
+    for (uint32_t i = 0; i < r->n; i++)
+        if (r->role[i] == MT_SOLVER_HANDLE)
+            for (int c = 0; c < 3; c++)
+                d.handle_error =
+                    fmax(d.handle_error, fabs((double)out[3 * i + c] - r->rest[3 * i + c] - tr[3 * r->handle_of[i] + c]));
+    if (closed && v0 != 0) {
+        memcpy(scratch, m->positions, sizeof(float) * 3 * m->vertex_count);
+        for (uint32_t v = 0; v < m->vertex_count; v++) {
+            uint32_t l = r->local_of[t->weld[v]];
+            if (l != UINT32_MAX)
+                memcpy(scratch + 3 * (size_t)v, out + 3 * (size_t)l, sizeof(float) * 3);
+        }
+        d.volume_change = mesh_signed_volume(scratch, m->faces, m->face_count) / v0 - 1.0;
+    } else {
+        d.volume_change = NAN;
+    }
+    return d;
+}
+
+static void stats_of(const mt_solver_vtable_t *vt, const void *state, mt_solver_stats_t *s)
+{
+    *s = (mt_solver_stats_t){0};
+    if (vt->stats)
+        vt->stats(state, s);
+}
+
+/* Binds `runs` times, measures distortion on the first state and frame times
+ * on it afterwards. */
+static void bench_one_solver(const mt_solver_vtable_t *vt, const bench_roi_t *r, const mesh_t *m,
+                             const mesh_topology_t *t, bool closed, double v0, uint32_t runs, uint32_t threads,
+                             const char *label, deform_result_t *res)
+{
+    *res = (deform_result_t){0};
+    mt_solver_options_t opt = {.threads = threads};
+    double bind_s[64], asm_s[64], ana_s[64], fac_s[64], resp_s[64], frame_s[FRAME_MAX];
+    float *out = malloc(sizeof(float) * 3 * r->n), *scratch = malloc(sizeof(float) * 3 * m->vertex_count);
+    void *state = NULL;
+    if (!out || !scratch) {
+        snprintf(res->error, sizeof res->error, "out of memory");
+        goto done;
+    }
+    for (uint32_t run = 0; run < runs; run++) {
+        fprintf(stderr, "bench deform: %s: bind %u/%u\n", label, run + 1, runs);
+        void *s = NULL;
+        char err[512] = "";
+        double t0 = mt_now();
+        int rc = vt->bind(&r->roi, &opt, &s, err, sizeof err);
+        bind_s[run] = mt_now() - t0;
+        if (rc) {
+            snprintf(res->error, sizeof res->error, "bind: %s", err[0] ? err : "failed");
+            vt->release(s);
+            goto done;
+        }
+        mt_solver_stats_t st;
+        stats_of(vt, s, &st);
+        asm_s[run] = st.seconds_assemble, ana_s[run] = st.seconds_analyze;
+        fac_s[run] = st.seconds_factorize, resp_s[run] = st.seconds_response;
+        res->factor_nonzeros = st.factor_nonzeros;
+        if (run == 0)
+            state = s;
+        else
+            vt->release(s);
+    }
+    res->have_stats = vt->stats != NULL;
+    res->bind = cli_median(bind_s, runs);
+    res->assemble = cli_median(asm_s, runs), res->analyze = cli_median(ana_s, runs);
+    res->factorize = cli_median(fac_s, runs), res->response = cli_median(resp_s, runs);
+
+    /* Distortion: the drags in order, each approached in DRAG_STEPS frames. */
+    fprintf(stderr, "bench deform: %s: distortion on %d drags\n", label, DRAG_COUNT);
+    float drags[DRAG_COUNT][4][3], prev[12] = {0}, tr[12];
+    drag_set(r, drags);
+    char err[512] = "";
+    for (int dgi = 0; dgi < DRAG_COUNT; dgi++) {
+        for (int step = 1; step <= DRAG_STEPS; step++) {
+            for (uint32_t h = 0; h < r->handle_count; h++)
+                for (int c = 0; c < 3; c++)
+                    tr[3 * h + c] = prev[3 * h + c] + (drags[dgi][h][c] - prev[3 * h + c]) * (float)step / DRAG_STEPS;
+            if (vt->solve(state, tr, out, err, sizeof err)) {
+                snprintf(res->error, sizeof res->error, "solve: %s", err[0] ? err : "failed");
+                goto done;
+            }
+        }
+        res->drag[dgi] = measure_drag(r, m, t, closed, v0, out, tr, scratch);
+        memcpy(prev, tr, sizeof prev);
+    }
+
+    /* Frames: moving targets, warm-up excluded, within a time budget. */
+    fprintf(stderr, "bench deform: %s: frames\n", label);
+    double spent = 0, iters = 0;
+    uint32_t f = 0;
+    for (uint32_t w = 0; w < FRAME_WARMUP + FRAME_MAX; w++) {
+        frame_targets(w, r->handle_count, r->drag_unit, tr);
+        double t0 = mt_now();
+        int rc = vt->solve(state, tr, out, err, sizeof err);
+        double dt = mt_now() - t0;
+        if (rc) {
+            snprintf(res->error, sizeof res->error, "solve: %s", err[0] ? err : "failed");
+            goto done;
+        }
+        if (w < FRAME_WARMUP)
+            continue;
+        mt_solver_stats_t st;
+        stats_of(vt, state, &st);
+        iters += st.iterations_run;
+        frame_s[f++] = dt;
+        spent += dt;
+        if (f >= FRAME_MIN && spent > FRAME_BUDGET_S)
+            break;
+    }
+    res->frames = f;
+    res->iterations = iters / f;
+    res->frame_median = cli_median(frame_s, f);
+    res->frame_min = frame_s[0], res->frame_max = frame_s[f - 1]; /* sorted by cli_median() */
+    res->per_iteration = res->iterations > 0 ? res->frame_median / res->iterations : NAN;
+    res->ok = true;
+done:
+    if (state)
+        vt->release(state);
+    free(out);
+    free(scratch);
+}
+
+static void json_seconds_or_null(json_writer_t *w, const char *key, bool have, double v)
+{
+    json_key(w, key);
+    if (have)
+        json_double(w, v);
+    else
+        json_null(w);
+}
+
+/* Writes the row's "targets" array and returns false when one is missed. */
+static bool deform_targets_json(json_writer_t *w, const char *solver, uint32_t roi_target, const deform_result_t *res,
+                                char *text, size_t text_len)
+{
+    bool all = true;
+    if (w) {
+        json_key(w, "targets");
+        json_begin_array(w);
+    }
+    if (text_len)
+        text[0] = 0;
+    for (size_t i = 0; i < sizeof deform_targets / sizeof deform_targets[0]; i++) {
+        const deform_target_t *tg = &deform_targets[i];
+        if (strcmp(tg->solver, solver) || tg->roi_target != roi_target)
+            continue;
+        const char *names[3] = {"bind", "frame", "per_iteration"};
+        double limits[3] = {tg->bind, tg->frame, tg->per_iteration};
+        double values[3] = {res->bind, res->frame_median, res->per_iteration};
+        for (int k = 0; k < 3; k++) {
+            if (limits[k] <= 0)
+                continue;
+            bool met = res->ok && values[k] <= limits[k];
+            all = all && met;
+            if (w) {
+                json_begin_object(w);
+                json_key(w, "name");
+                json_string(w, names[k]);
+                json_key(w, "limit");
+                json_double(w, limits[k]);
+                json_key(w, "value");
+                json_double(w, res->ok ? values[k] : NAN);
+                json_key(w, "met");
+                json_bool(w, met);
+                json_end_object(w);
+            }
+            size_t at = strlen(text);
+            if (at < text_len)
+                snprintf(text + at, text_len - at, "%s%s %s", at ? ", " : "", names[k], met ? "met" : "MISSED");
+        }
+    }
+    if (w)
+        json_end_array(w);
+    return all;
+}
+
+static void deform_result_json(json_writer_t *w, const deform_result_t *res)
+{
+    json_key(w, "ok");
+    json_bool(w, res->ok);
+    json_key(w, "error");
+    if (res->ok)
+        json_null(w);
+    else
+        json_string(w, res->error);
+    json_key(w, "bind");
+    json_begin_object(w);
+    json_key(w, "total");
+    json_double(w, res->ok ? res->bind : NAN);
+    json_seconds_or_null(w, "assemble", res->have_stats, res->assemble);
+    json_seconds_or_null(w, "analyze", res->have_stats, res->analyze);
+    json_seconds_or_null(w, "factorize", res->have_stats, res->factorize);
+    json_seconds_or_null(w, "response", res->have_stats, res->response);
+    json_key(w, "factor_nonzeros");
+    if (res->have_stats)
+        json_int(w, (int64_t)res->factor_nonzeros);
+    else
+        json_null(w);
+    json_end_object(w);
+    json_key(w, "frame");
+    json_begin_object(w);
+    json_key(w, "median");
+    json_double(w, res->ok ? res->frame_median : NAN);
+    json_key(w, "min");
+    json_double(w, res->ok ? res->frame_min : NAN);
+    json_key(w, "max");
+    json_double(w, res->ok ? res->frame_max : NAN);
+    json_key(w, "frames");
+    json_int(w, res->frames);
+    json_key(w, "iterations");
+    json_double(w, res->ok ? res->iterations : NAN);
+    json_key(w, "per_iteration");
+    json_double(w, res->ok ? res->per_iteration : NAN);
+    json_end_object(w);
+    json_key(w, "distortion");
+    json_begin_array(w);
+    for (int k = 0; k < DRAG_COUNT && res->ok; k++) {
+        json_begin_object(w);
+        json_key(w, "drag");
+        json_string(w, drag_names[k]);
+        json_key(w, "edge_length_change");
+        json_double(w, res->drag[k].edge_change);
+        json_key(w, "volume_change");
+        json_double(w, res->drag[k].volume_change);
+        json_key(w, "max_handle_error");
+        json_double(w, res->drag[k].handle_error);
+        json_end_object(w);
+    }
+    json_end_array(w);
+}
+
+int bench_deform(bool json, uint32_t runs, const char *only_solver)
+{
+    if (only_solver && !solver_find(only_solver)) {
+        char list[256];
+        solver_list(list, sizeof list);
+        return cli_fail(MT_EXIT_USAGE, "bench deform: unknown solver '%s' (%s)", only_solver, list);
+    }
+    long cores = sysconf(_SC_NPROCESSORS_ONLN);
+    uint32_t threads = cores > 0 && cores < 64 ? (uint32_t)cores : 1;
+    json_writer_t w;
+    json_init(&w, stdout);
+    if (json) {
+        json_begin_object(&w);
+        json_key(&w, "benchmark");
+        json_string(&w, "deform");
+        json_key(&w, "runs");
+        json_int(&w, runs);
+        json_key(&w, "threads");
+        json_int(&w, threads);
+        json_key(&w, "note");
+        json_string(&w, "seconds; bind = median over runs of the whole bind call (parts from the solver's stats, "
+                        "null without them); frame = median solve with moving targets; per_iteration = frame / "
+                        "iterations (iterative solvers); distortion: mean relative edge-length change over ROI "
+                        "edges and relative volume change of the whole mesh (null when open) after each drag "
+                        "(pull = 0.25 L along the patch normal, slide = 0.25 L tangential, pull_far = 0.5 L "
+                        "normal; L = drag_unit = Euclidean ball radius, at most 0.25 of the mesh diagonal), each "
+                        "reached in 10 frames from the previous; frame targets loop with amplitude 0.2 L");
+        json_key(&w, "results");
+        json_begin_array(&w);
+    } else {
+        printf("%-11s %6s %2s %-16s | %-38s | %-19s | %-20s | %-9s | %s\n", "mesh", "roi", "h", "solver",
+               "bind ms (asm / ana / fac / resp)", "frame ms (it, /it)", "edge chg pull/sl/far", "vol far",
+               "targets");
+    }
+    bool all_met = true;
+    mesh_t m = {0};
+    mesh_topology_t t = {0};
+    const char *loaded = NULL;
+    bool closed = false;
+    double v0 = 0;
+    for (size_t ci = 0; ci < sizeof deform_cases / sizeof deform_cases[0]; ci++) {
+        const deform_case_t *dc = &deform_cases[ci];
+        const char *name = dc->mesh, *path = dc->path;
+        if (!loaded || strcmp(loaded, path)) {
+            mesh_topology_free(&t);
+            mesh_free(&m);
+            loaded = NULL;
+            mt_diag_t d = {{0}};
+            fprintf(stderr, "bench deform: loading %s\n", path);
+            int err = mesh_load(path, &m, &d);
+            if (!err && (err = mesh_topology_build(&m, &t)))
+                mt_diag_set(&d, err, "%s: topology: %s", path, mt_strerror(err));
+            if (err) {
+                fprintf(stderr, "bench deform: skipping ROI %u: %s\n", dc->roi_target, d.msg[0] ? d.msg : mt_strerror(err));
+                mesh_free(&m);
+                continue;
+            }
+            loaded = path;
+            closed = mesh_topology_closed(&t);
+            v0 = mesh_signed_volume(m.positions, m.faces, m.face_count);
+        }
+        bench_roi_t r;
+        uint32_t centre = central_vertex(&t, m.positions);
+        if (bench_roi_build(&t, m.positions, centre, dc->roi_target, mesh_bbox_diagonal(m.positions, m.vertex_count),
+                            &r)) {
+            fprintf(stderr, "bench deform: skipping ROI %u on %s: could not build the ball\n", dc->roi_target, name);
+            continue;
+        }
+        for (size_t hi = 0; hi < sizeof deform_handle_counts / sizeof deform_handle_counts[0]; hi++) {
+            uint32_t hc = deform_handle_counts[hi];
+            if (bench_roi_set_handles(&r, &t, m.positions, hc)) {
+                fprintf(stderr, "bench deform: skipping %u handles on ROI %u: no room for them\n", hc, r.interior);
+                continue;
+            }
+            for (uint32_t si = 0; si < solver_count(); si++) {
+                const mt_solver_vtable_t *vt = solver_at(si);
+                if (only_solver && strcmp(vt->name, only_solver))
+                    continue;
+                char label[160];
+                snprintf(label, sizeof label, "%s ROI %u, %u handle%s, %s", name, r.interior, hc, hc > 1 ? "s" : "",
+                         vt->name);
+                deform_result_t res;
+                bench_one_solver(vt, &r, &m, &t, closed, v0, runs, threads, label, &res);
+                if (!res.ok)
+                    fprintf(stderr, "bench deform: %s: %s\n", label, res.error);
+                char tgt[128];
+                bool met;
+                if (json) {
+                    json_begin_object(&w);
+                    json_key(&w, "mesh");
+                    json_string(&w, name);
+                    json_key(&w, "mesh_vertices");
+                    json_int(&w, t.welded_count);
+                    json_key(&w, "closed");
+                    json_bool(&w, closed);
+                    json_key(&w, "roi_target");
+                    json_int(&w, dc->roi_target);
+                    json_key(&w, "roi_vertices");
+                    json_int(&w, r.interior);
+                    json_key(&w, "boundary_vertices");
+                    json_int(&w, r.n - r.interior);
+                    json_key(&w, "radius");
+                    json_double(&w, r.radius);
+                    json_key(&w, "drag_unit");
+                    json_double(&w, r.drag_unit);
+                    json_key(&w, "handles");
+                    json_int(&w, hc);
+                    json_key(&w, "handle_vertices");
+                    json_int(&w, r.handle_vertices);
+                    json_key(&w, "solver");
+                    json_string(&w, vt->name);
+                    json_key(&w, "plugin");
+                    json_bool(&w, solver_is_plugin(vt));
+                    deform_result_json(&w, &res);
+                    met = deform_targets_json(&w, vt->name, dc->roi_target, &res, tgt, sizeof tgt);
+                    json_end_object(&w);
+                } else {
+                    met = deform_targets_json(NULL, vt->name, dc->roi_target, &res, tgt, sizeof tgt);
+                    if (res.ok) {
+                        char bind[64] = "", frame[32], edge[32], vol[16];
+                        if (res.have_stats)
+                            snprintf(bind, sizeof bind, "%8.2f (%.1f / %.1f / %.1f / %.1f)", res.bind * 1e3,
+                                     res.assemble * 1e3, res.analyze * 1e3, res.factorize * 1e3, res.response * 1e3);
+                        else
+                            snprintf(bind, sizeof bind, "%8.2f", res.bind * 1e3);
+                        if (res.iterations > 0)
+                            snprintf(frame, sizeof frame, "%.4f (%.1f, %.3f)", res.frame_median * 1e3,
+                                     res.iterations, res.per_iteration * 1e3);
+                        else
+                            snprintf(frame, sizeof frame, "%.4f", res.frame_median * 1e3);
+                        snprintf(edge, sizeof edge, "%.4f/%.4f/%.4f", res.drag[0].edge_change,
+                                 res.drag[1].edge_change, res.drag[2].edge_change);
+                        snprintf(vol, sizeof vol, "%+.2e", res.drag[2].volume_change);
+                        printf("%-11s %6u %2u %-16s | %-38s | %-19s | %-20s | %-9s | %s\n", name, r.interior, hc,
+                               vt->name, bind, frame, edge, vol, tgt);
+                    } else {
+                        printf("%-11s %6u %2u %-16s | failed: %s\n", name, r.interior, hc, vt->name, res.error);
+                    }
+                }
+                all_met = all_met && met;
+                fflush(stdout);
+            }
+        }
+        bench_roi_free(&r);
+    }
+    mesh_topology_free(&t);
+    mesh_free(&m);
+    if (json) {
+        json_end_array(&w);
+        json_key(&w, "targets_met");
+        json_bool(&w, all_met);
+        json_end_object(&w);
+        fputc('\n', stdout);
+    } else {
+        printf("targets %s\n", all_met ? "met" : "MISSED (see the rows)");
+    }
+    return fflush(stdout) == 0 ? MT_EXIT_OK : MT_EXIT_INPUT;
+}
+

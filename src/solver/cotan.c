@@ -1,0 +1,457 @@
+/* Cotangent weights and the per-coordinate Laplacian (shared by arap and laplacian-rot). */
+#include "solver/cotan.h"
+
+#include "core/clock.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Largest ROI accepted: keeps 3n and the CSR offsets far inside uint32. */
+#define LAP_MAX_VERTICES (1u << 26)
+
+/* Position of `j` in the sorted CSR row of `i`, or UINT32_MAX. */
+static uint32_t csr_find(const uint32_t *off, const uint32_t *nbr, uint32_t i, uint32_t j)
+{
+    uint32_t lo = off[i], hi = off[i + 1];
+    while (lo < hi) {
+        uint32_t mid = lo + (hi - lo) / 2;
+        if (nbr[mid] < j)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    return lo < off[i + 1] && nbr[lo] == j ? lo : UINT32_MAX;
+}
+
+int cotan_weights(const mt_solver_roi_t *roi, uint32_t kind, double *w_out,
+                  cotan_weight_info_t *info)
+{
+    cotan_weight_info_t in = {0};
+    uint32_t n = roi->n, m = roi->nbr_offset[n];
+    if (kind != MT_SOLVER_WEIGHTS_UNIFORM && kind != MT_SOLVER_WEIGHTS_COTAN)
+        return MT_ERR_INVALID;
+    if (kind == MT_SOLVER_WEIGHTS_UNIFORM) {
+        for (uint32_t k = 0; k < m; k++)
+            w_out[k] = 1.0;
+        if (info)
+            *info = in;
+        return 0;
+    }
+    for (uint32_t k = 0; k < m; k++)
+        w_out[k] = 0.0;
+    for (uint32_t f = 0; f < roi->face_count; f++) {
+        const uint32_t *c = roi->faces + 3 * f;
+        if (c[0] >= n || c[1] >= n || c[2] >= n || c[0] == c[1] || c[1] == c[2] || c[0] == c[2]) {
+            in.degenerate_faces++;
+            continue;
+        }
+        double p[3][3];
+        for (int a = 0; a < 3; a++)
+            for (int k = 0; k < 3; k++)
+                p[a][k] = roi->rest[3 * c[a] + k];
+        double e[3][3], len2[3]; /* e[a] = edge opposite corner a: p[a+2] - p[a+1] */
+        for (int a = 0; a < 3; a++) {
+            int b = (a + 1) % 3, q = (a + 2) % 3;
+            for (int k = 0; k < 3; k++)
+                e[a][k] = p[q][k] - p[b][k];
+            len2[a] = e[a][0] * e[a][0] + e[a][1] * e[a][1] + e[a][2] * e[a][2];
+        }
+        double cx = e[1][1] * e[2][2] - e[1][2] * e[2][1];
+        double cy = e[1][2] * e[2][0] - e[1][0] * e[2][2];
+        double cz = e[1][0] * e[2][1] - e[1][1] * e[2][0];
+        double area2 = sqrt(cx * cx + cy * cy + cz * cz); /* twice the area */
+        double lmax2 = fmax(len2[0], fmax(len2[1], len2[2]));
+        if (!isfinite(area2) || !isfinite(lmax2) || !(area2 > COTAN_DEGENERATE * lmax2)) {
+            in.degenerate_faces++;
+            continue;
+        }
+        /* Corner a sits between edges e[b] and e[q] (pointing away from and
+         * towards it): cot a = (u·v)/|u×v| with u = p[b]-p[a], v = p[q]-p[a],
+         * and |u×v| is twice the area for every corner. */
+        for (int a = 0; a < 3; a++) {
+            int b = (a + 1) % 3, q = (a + 2) % 3;
+            double dot = 0.0;
+            for (int k = 0; k < 3; k++)
+                dot += (p[b][k] - p[a][k]) * (p[q][k] - p[a][k]);
+            double half_cot = 0.5 * dot / area2;
+            uint32_t i = c[b], j = c[q];
+            uint32_t kij = csr_find(roi->nbr_offset, roi->nbr, i, j);
+            uint32_t kji = csr_find(roi->nbr_offset, roi->nbr, j, i);
+            if (kij == UINT32_MAX || kji == UINT32_MAX) {
+                in.unmatched_face_edges++;
+                continue;
+            }
+            w_out[kij] += half_cot;
+            w_out[kji] += half_cot;
+        }
+    }
+    /* An edge without a face keeps 0 and is raised like a negative one; so
+     * is the diagonal of a split axis-aligned square (two right angles). */
+    for (uint32_t k = 0; k < m; k++) {
+        double w = w_out[k];
+        if (!(w >= COTAN_WEIGHT_MIN)) { /* also catches NaN, which cannot occur here */
+            w_out[k] = COTAN_WEIGHT_MIN;
+            in.clamped_low++;
+        } else if (w > COTAN_WEIGHT_MAX) {
+            w_out[k] = COTAN_WEIGHT_MAX;
+            in.clamped_high++;
+        }
+    }
+    /* Each undirected edge is counted twice above (ij and ji). */
+    in.clamped_low /= 2;
+    in.clamped_high /= 2;
+    if (info)
+        *info = in;
+    return 0;
+}
+
+void lap_system_free(lap_system_t *s)
+{
+    if (!s)
+        return;
+    if (s->ctx) {
+        sparse_factor_destroy(s->ctx, &s->factor);
+        sparse_ctx_destroy(&s->ctx);
+    }
+    free(s->nbr_offset);
+    free(s->nbr);
+    free(s->rev);
+    free(s->w);
+    free(s->role);
+    free(s->handle_of);
+    free(s->free_index);
+    free(s->free_vertex);
+    free(s->rest_f);
+    free(s->rest);
+    memset(s, 0, sizeof *s);
+}
+
+/* The CSR offsets, before anything is sized from them. */
+static int check_offsets(const mt_solver_roi_t *roi, mt_diag_t *d)
+{
+    uint32_t n = roi->n;
+    const uint32_t *off = roi->nbr_offset;
+    if (off[0] != 0)
+        return mt_diag_set(d, MT_ERR_INVALID, "roi.nbr_offset[0] is %u, expected 0", off[0]);
+    for (uint32_t i = 0; i < n; i++) {
+        if (off[i + 1] < off[i])
+            return mt_diag_set(d, MT_ERR_INVALID,
+                               "roi.nbr_offset decreases at vertex %u (%u -> %u)", i, off[i],
+                               off[i + 1]);
+        if (off[i + 1] - off[i] > n)
+            return mt_diag_set(d, MT_ERR_INVALID,
+                               "roi.nbr_offset: vertex %u has %u neighbours in a ROI of %u", i,
+                               off[i + 1] - off[i], n);
+    }
+    if (off[n] > 0 && !roi->nbr)
+        return mt_diag_set(d, MT_ERR_INVALID, "roi.nbr is NULL with %u CSR entries", off[n]);
+    return 0;
+}
+
+/* The rest of the structural checks; fills s->rev on the way. */
+static int check_roi(const mt_solver_roi_t *roi, lap_system_t *s, mt_diag_t *d)
+{
+    uint32_t n = roi->n;
+    const uint32_t *off = roi->nbr_offset;
+    for (uint32_t i = 0; i < n; i++)
+        for (uint32_t k = off[i]; k < off[i + 1]; k++) {
+            uint32_t j = roi->nbr[k];
+            if (j >= n)
+                return mt_diag_set(d, MT_ERR_RANGE,
+                                   "roi.nbr: neighbour %u of vertex %u is out of range (n = %u)", j,
+                                   i, n);
+            if (j == i)
+                return mt_diag_set(d, MT_ERR_INVALID,
+                                   "roi.nbr: vertex %u lists itself as a neighbour", i);
+            if (k > off[i] && roi->nbr[k - 1] >= j)
+                return mt_diag_set(
+                    d, MT_ERR_INVALID,
+                    "roi.nbr: neighbours of vertex %u are not sorted and unique (%u then %u)", i,
+                    roi->nbr[k - 1], j);
+        }
+    for (uint32_t i = 0; i < n; i++)
+        for (uint32_t k = off[i]; k < off[i + 1]; k++) {
+            uint32_t j = roi->nbr[k], r = csr_find(off, roi->nbr, j, i);
+            if (r == UINT32_MAX)
+                return mt_diag_set(d, MT_ERR_INVALID,
+                                   "roi.nbr is not symmetric: %u lists %u but %u does not list %u",
+                                   i, j, j, i);
+            s->rev[k] = r;
+        }
+    for (uint32_t i = 0; i < n; i++) {
+        uint8_t r = roi->role[i];
+        if (r > MT_SOLVER_HANDLE)
+            return mt_diag_set(d, MT_ERR_INVALID,
+                               "roi.role[%u] = %u is not FREE, BOUNDARY or HANDLE", i, r);
+        if (r == MT_SOLVER_HANDLE && roi->handle_of[i] >= roi->handle_count)
+            return mt_diag_set(d, MT_ERR_RANGE, "roi.handle_of[%u] = %u, but handle_count is %u", i,
+                               roi->handle_of[i], roi->handle_count);
+        for (int k = 0; k < 3; k++)
+            if (!isfinite(roi->rest[3 * i + k]))
+                return mt_diag_set(d, MT_ERR_INVALID,
+                                   "roi.rest: vertex %u has a non-finite coordinate", i);
+    }
+    if (roi->face_count > 0 && !roi->faces)
+        return mt_diag_set(d, MT_ERR_INVALID, "roi.faces is NULL with face_count %u",
+                           roi->face_count);
+    return 0;
+}
+
+/* Every FREE vertex must reach a constrained one through edges, otherwise
+ * L_FF is singular (a free island floats). Breadth-first search from all
+ * constrained vertices at once; `queue` has room for n ids. */
+static int check_pinned(const lap_system_t *s, uint32_t *queue, uint8_t *seen, mt_diag_t *d)
+{
+    uint32_t head = 0, tail = 0;
+    for (uint32_t i = 0; i < s->n; i++) {
+        seen[i] = s->role[i] != MT_SOLVER_FREE;
+        if (seen[i])
+            queue[tail++] = i;
+    }
+    while (head < tail) {
+        uint32_t i = queue[head++];
+        for (uint32_t k = s->nbr_offset[i]; k < s->nbr_offset[i + 1]; k++) {
+            uint32_t j = s->nbr[k];
+            if (!seen[j])
+                seen[j] = 1, queue[tail++] = j;
+        }
+    }
+    if (tail == s->n)
+        return 0;
+    uint32_t first = UINT32_MAX;
+    for (uint32_t i = 0; i < s->n && first == UINT32_MAX; i++)
+        if (!seen[i])
+            first = i;
+    return mt_diag_set(
+        d, MT_ERR_INVALID,
+        "%u free vertices (the first is %u) are not connected to any BOUNDARY or HANDLE vertex: "
+        "nothing holds them, the system is singular (add a constraint to that piece)",
+        s->n - tail, first);
+}
+
+int lap_system_bind(lap_system_t *s, const mt_solver_roi_t *roi, uint32_t weights, mt_diag_t *d)
+{
+    memset(s, 0, sizeof *s);
+    if (!roi)
+        return mt_diag_set(d, MT_ERR_INVALID, "roi is NULL");
+    if (roi->n == 0)
+        return mt_diag_set(d, MT_ERR_INVALID, "roi.n is 0: an empty region of interest");
+    if (roi->n > LAP_MAX_VERTICES)
+        return mt_diag_set(d, MT_ERR_LIMIT, "roi.n = %u is over the limit of %u vertices", roi->n,
+                           LAP_MAX_VERTICES);
+    if (!roi->rest || !roi->nbr_offset || !roi->role || !roi->handle_of)
+        return mt_diag_set(d, MT_ERR_INVALID, "roi.%s is NULL",
+                           !roi->rest         ? "rest"
+                           : !roi->nbr_offset ? "nbr_offset"
+                           : !roi->role       ? "role"
+                                              : "handle_of");
+    if (weights != MT_SOLVER_WEIGHTS_UNIFORM && weights != MT_SOLVER_WEIGHTS_COTAN)
+        return mt_diag_set(d, MT_ERR_INVALID,
+                           "options.weights = %u is neither uniform (0) nor cotangent (1)",
+                           weights);
+    int rc = check_offsets(roi, d);
+    if (rc)
+        return rc;
+    double t0 = mt_now();
+    uint32_t n = roi->n, m = roi->nbr_offset[n];
+    s->n = n;
+    s->handle_count = roi->handle_count;
+    s->nbr_offset = malloc(sizeof(uint32_t) * (n + 1));
+    s->nbr = malloc(sizeof(uint32_t) * (m ? m : 1));
+    s->rev = malloc(sizeof(uint32_t) * (m ? m : 1));
+    s->w = malloc(sizeof(double) * (m ? m : 1));
+    s->role = malloc(n);
+    s->handle_of = malloc(sizeof(uint32_t) * n);
+    s->free_index = malloc(sizeof(uint32_t) * n);
+    s->free_vertex = malloc(sizeof(uint32_t) * n);
+    s->rest_f = malloc(sizeof(float) * 3 * n);
+    s->rest = malloc(sizeof(double) * 3 * n);
+    if (!s->nbr_offset || !s->nbr || !s->rev || !s->w || !s->role || !s->handle_of ||
+        !s->free_index || !s->free_vertex || !s->rest_f || !s->rest) {
+        lap_system_free(s);
+        return mt_diag_set(d, MT_ERR_NOMEM, "out of memory copying a ROI of %u vertices", n);
+    }
+    rc = check_roi(roi, s, d);
+    if (rc) {
+        lap_system_free(s);
+        return rc;
+    }
+    memcpy(s->nbr_offset, roi->nbr_offset, sizeof(uint32_t) * (n + 1));
+    if (m)
+        memcpy(s->nbr, roi->nbr, sizeof(uint32_t) * m);
+    memcpy(s->role, roi->role, n);
+    memcpy(s->handle_of, roi->handle_of, sizeof(uint32_t) * n);
+    memcpy(s->rest_f, roi->rest, sizeof(float) * 3 * n);
+    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    for (uint32_t i = 0; i < 3 * n; i++) {
+        s->rest[i] = roi->rest[i];
+        lo[i % 3] = fmin(lo[i % 3], s->rest[i]);
+        hi[i % 3] = fmax(hi[i % 3], s->rest[i]);
+    }
+    s->diagonal = sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +
+                       (hi[2] - lo[2]) * (hi[2] - lo[2]));
+    for (uint32_t i = 0; i < n; i++) {
+        s->free_index[i] = UINT32_MAX;
+        if (s->role[i] == MT_SOLVER_FREE) {
+            s->free_index[i] = s->n_free;
+            s->free_vertex[s->n_free++] = i;
+        }
+    }
+    uint32_t *queue = malloc(sizeof(uint32_t) * n);
+    uint8_t *seen = malloc(n);
+    if (!queue || !seen) {
+        free(queue), free(seen);
+        lap_system_free(s);
+        return mt_diag_set(d, MT_ERR_NOMEM, "out of memory checking a ROI of %u vertices", n);
+    }
+    rc = check_pinned(s, queue, seen, d);
+    free(queue), free(seen);
+    if (rc) {
+        lap_system_free(s);
+        return rc;
+    }
+    cotan_weights(roi, weights, s->w, &s->weight_info);
+
+    rc = sparse_ctx_create(&s->ctx, d);
+    if (rc) {
+        lap_system_free(s);
+        return rc;
+    }
+    if (s->n_free == 0) { /* everything constrained: nothing to factor */
+        s->seconds_assemble = mt_now() - t0;
+        return 0;
+    }
+    sparse_triplets_t tr;
+    rc = sparse_triplets_init(&tr, s->n_free, (size_t)s->n_free + m / 2);
+    if (rc) {
+        lap_system_free(s);
+        return mt_diag_set(d, rc, "out of memory for the Laplacian of %u free vertices", s->n_free);
+    }
+    for (uint32_t r = 0; r < s->n_free && rc == 0; r++) {
+        uint32_t i = s->free_vertex[r];
+        double diag = 0.0;
+        for (uint32_t k = s->nbr_offset[i]; k < s->nbr_offset[i + 1]; k++) {
+            uint32_t j = s->nbr[k];
+            diag += s->w[k];
+            if (j < i && s->free_index[j] != UINT32_MAX) /* lower triangle, once per edge */
+                rc = sparse_triplets_add(&tr, r, s->free_index[j], -s->w[k]);
+        }
+        if (rc == 0)
+            rc = sparse_triplets_add(&tr, r, r, diag);
+    }
+    if (rc) {
+        sparse_triplets_free(&tr);
+        lap_system_free(s);
+        return mt_diag_set(d, rc, "out of memory assembling the Laplacian of %u free vertices",
+                           s->n_free);
+    }
+    s->seconds_assemble = mt_now() - t0;
+    rc = sparse_factor_create(s->ctx, &tr, &s->factor, d);
+    sparse_triplets_free(&tr);
+    if (rc) {
+        mt_diag_prefix(d, "factorizing the per-coordinate Laplacian");
+        lap_system_free(s);
+        return rc;
+    }
+    sparse_factor_info_t fi;
+    sparse_factor_get_info(s->factor, &fi);
+    s->seconds_analyze = fi.seconds_analyze;
+    s->seconds_factorize = fi.seconds_factorize;
+    s->factor_nonzeros = fi.nonzeros;
+    /* One solve of the width used per frame, so that CHOLMOD's workspaces
+     * exist before the first frame (sparse.h: no allocation afterwards). */
+    double *tmp = calloc((size_t)s->n_free * 3, sizeof(double));
+    if (!tmp) {
+        lap_system_free(s);
+        return mt_diag_set(d, MT_ERR_NOMEM, "out of memory for a solve of %u free vertices",
+                           s->n_free);
+    }
+    rc = sparse_factor_solve(s->ctx, s->factor, tmp, tmp, 3, d);
+    free(tmp);
+    if (rc) {
+        lap_system_free(s);
+        return rc;
+    }
+    return 0;
+}
+
+int lap_system_set_constraints(const lap_system_t *s, const float *t, double *x)
+{
+    for (uint32_t i = 0; i < s->n; i++) {
+        if (s->role[i] == MT_SOLVER_FREE)
+            continue;
+        for (int k = 0; k < 3; k++)
+            x[3 * i + k] = s->rest[3 * i + k];
+        if (s->role[i] == MT_SOLVER_HANDLE) {
+            const float *th = t + 3 * (size_t)s->handle_of[i];
+            if (!isfinite(th[0]) || !isfinite(th[1]) || !isfinite(th[2]))
+                return MT_ERR_INVALID;
+            /* rest + t in float, as lap_system_write reports it, so the free
+             * vertices are solved against exactly the positions returned. */
+            for (int k = 0; k < 3; k++)
+                x[3 * i + k] = (double)(s->rest_f[3 * i + k] + th[k]);
+        }
+    }
+    return 0;
+}
+
+void lap_system_add_constraint_terms(const lap_system_t *s, const double *x, double *b)
+{
+    uint32_t nf = s->n_free;
+    for (uint32_t r = 0; r < nf; r++) {
+        uint32_t i = s->free_vertex[r];
+        double bx = 0, by = 0, bz = 0;
+        for (uint32_t k = s->nbr_offset[i]; k < s->nbr_offset[i + 1]; k++) {
+            uint32_t j = s->nbr[k];
+            if (s->role[j] == MT_SOLVER_FREE)
+                continue;
+            double w = s->w[k];
+            bx += w * x[3 * j], by += w * x[3 * j + 1], bz += w * x[3 * j + 2];
+        }
+        b[r] += bx, b[nf + r] += by, b[2 * (size_t)nf + r] += bz;
+    }
+}
+
+int lap_system_solve(lap_system_t *s, double *b, double *x, double *max_step, mt_diag_t *d)
+{
+    uint32_t nf = s->n_free;
+    double step2 = 0.0;
+    if (nf > 0) {
+        int rc = sparse_factor_solve(s->ctx, s->factor, b, b, 3, d);
+        if (rc)
+            return rc;
+        for (uint32_t r = 0; r < nf; r++) {
+            double *xi = x + 3 * (size_t)s->free_vertex[r];
+            double nx = b[r], ny = b[nf + r], nz = b[2 * (size_t)nf + r];
+            double dx = nx - xi[0], dy = ny - xi[1], dz = nz - xi[2];
+            double d2 = dx * dx + dy * dy + dz * dz;
+            if (d2 > step2)
+                step2 = d2;
+            xi[0] = nx, xi[1] = ny, xi[2] = nz;
+        }
+    }
+    if (max_step)
+        *max_step = sqrt(step2);
+    return 0;
+}
+
+int lap_system_write(const lap_system_t *s, const double *x, const float *t, float *out)
+{
+    for (uint32_t i = 0; i < s->n; i++) {
+        float *o = out + 3 * (size_t)i;
+        const float *r = s->rest_f + 3 * (size_t)i;
+        if (s->role[i] == MT_SOLVER_BOUNDARY) {
+            o[0] = r[0], o[1] = r[1], o[2] = r[2];
+        } else if (s->role[i] == MT_SOLVER_HANDLE) {
+            const float *th = t + 3 * (size_t)s->handle_of[i];
+            o[0] = r[0] + th[0], o[1] = r[1] + th[1], o[2] = r[2] + th[2];
+        } else {
+            const double *xi = x + 3 * (size_t)i;
+            if (!isfinite(xi[0]) || !isfinite(xi[1]) || !isfinite(xi[2]))
+                return MT_ERR_RANGE;
+            o[0] = (float)xi[0], o[1] = (float)xi[1], o[2] = (float)xi[2];
+        }
+    }
+    return 0;
+}

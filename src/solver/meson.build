@@ -1,0 +1,15 @@
+# src/solver: the swappable deformation solvers, their registry and the CHOLMOD wrapper.
+# sparse.c is the only file that includes cholmod.h (STYLE: boundaries).
+mt_sources += files(
+  'sparse.c',
+  'laplacian.c',
+  'laplacian_assemble.c',
+  'registry.c',
+  'roi.c',
+  'polar.c',
+  'cotan.c',
+  'arap.c',
+  'laplacian_rot.c',
+  'volume.c',
+  'volume_cubic.c',
+)

@@ -1,0 +1,1008 @@
+/* Regions of interest from handles and parts (thesis Algorithm 3.1 for several handles, DESIGN §3.1). */
+#include "solver/roi.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* ---- small containers ---------------------------------------------------- */
+
+typedef struct vec {
+    uint32_t *v;
+    uint32_t n, cap;
+} vec_t;
+
+static int vec_push(vec_t *a, uint32_t x)
+{
+    if (a->n == a->cap) {
+        uint32_t cap = a->cap ? 2 * a->cap : 64;
+        uint32_t *p = realloc(a->v, sizeof(uint32_t) * cap);
+        if (!p)
+            return MT_ERR_NOMEM;
+        a->v = p;
+        a->cap = cap;
+    }
+    a->v[a->n++] = x;
+    return 0;
+}
+
+static void vec_free(vec_t *a)
+{
+    free(a->v);
+    *a = (vec_t){0};
+}
+
+static int cmp_u32(const void *a, const void *b)
+{
+    uint32_t x = *(const uint32_t *)a, y = *(const uint32_t *)b;
+    return (x > y) - (x < y);
+}
+
+static void *xcalloc(size_t count, size_t size)
+{
+    return calloc(count ? count : 1, size);
+}
+
+/* ---- workspace ----------------------------------------------------------- */
+
+typedef struct heap_entry {
+    double key;
+    uint32_t id;
+} heap_entry_t;
+
+typedef struct work {
+    const mesh_topology_t *t;
+    const float *pos;
+    uint32_t n; /* welded count */
+
+    /* Bounded Dijkstra: dist is INFINITY everywhere except the `touched`
+     * vertices of the last run, which ball_reset puts back. */
+    double *dist;
+    vec_t touched, settled;
+    heap_entry_t *heap;
+    size_t heap_count, heap_cap;
+
+    /* Handles: nearest-handle owner of every vertex (MESH_NONE if none) and
+     * CSR handle -> its vertices (ascending). */
+    double *best;
+    uint32_t *owner;
+    uint32_t *hv_offset, *hv;
+
+    /* Set membership by epoch stamps, so no set is ever cleared in O(n). */
+    uint32_t *in_s, *in_b, *in_part;
+    uint32_t epoch_s, epoch_b, epoch_p;
+
+    /* Parts: CSR part -> vertices; sorted copy of the adjacency pairs. */
+    uint32_t part_count;
+    uint32_t *pv_offset, *pv;
+    uint32_t *adj; /* 2×adj_count, sorted by (a, b) with a < b */
+    uint32_t adj_count;
+} work_t;
+
+static void work_free(work_t *w)
+{
+    free(w->dist);
+    vec_free(&w->touched);
+    vec_free(&w->settled);
+    free(w->heap);
+    free(w->best);
+    free(w->owner);
+    free(w->hv_offset);
+    free(w->hv);
+    free(w->in_s);
+    free(w->in_b);
+    free(w->in_part);
+    free(w->pv_offset);
+    free(w->pv);
+    free(w->adj);
+}
+
+static const float *wpos(const work_t *w, uint32_t v)
+{
+    return w->pos + 3 * (size_t)w->t->welded_rep[v];
+}
+
+static double edge_length(const work_t *w, uint32_t a, uint32_t b)
+{
+    const float *p = wpos(w, a), *q = wpos(w, b);
+    double dx = (double)p[0] - q[0], dy = (double)p[1] - q[1], dz = (double)p[2] - q[2];
+    return sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+/* ---- bounded multi-source Dijkstra ---------------------------------------- */
+
+static bool heap_less(heap_entry_t a, heap_entry_t b)
+{
+    return a.key < b.key || (a.key == b.key && a.id < b.id);
+}
+
+static int heap_push(work_t *w, double key, uint32_t id)
+{
+    if (w->heap_count == w->heap_cap) {
+        size_t cap = w->heap_cap ? 2 * w->heap_cap : 256;
+        heap_entry_t *h = realloc(w->heap, sizeof(heap_entry_t) * cap);
+        if (!h)
+            return MT_ERR_NOMEM;
+        w->heap = h;
+        w->heap_cap = cap;
+    }
+    heap_entry_t e = {key, id};
+    size_t i = w->heap_count++;
+    while (i > 0) {
+        size_t p = (i - 1) / 2;
+        if (!heap_less(e, w->heap[p]))
+            break;
+        w->heap[i] = w->heap[p];
+        i = p;
+    }
+    w->heap[i] = e;
+    return 0;
+}
+
+static heap_entry_t heap_pop(work_t *w)
+{
+    heap_entry_t *h = w->heap;
+    heap_entry_t top = h[0];
+    heap_entry_t last = h[--w->heap_count];
+    size_t m = w->heap_count, i = 0;
+    for (;;) {
+        size_t c = 2 * i + 1;
+        if (c >= m)
+            break;
+        if (c + 1 < m && heap_less(h[c + 1], h[c]))
+            c++;
+        if (!heap_less(h[c], last))
+            break;
+        h[i] = h[c];
+        i = c;
+    }
+    if (m)
+        h[i] = last;
+    return top;
+}
+
+static void ball_reset(work_t *w)
+{
+    for (uint32_t i = 0; i < w->touched.n; i++)
+        w->dist[w->touched.v[i]] = INFINITY;
+    w->touched.n = 0;
+    w->settled.n = 0;
+    w->heap_count = 0;
+}
+
+/* Settles every vertex within `radius` of the sources (distance 0) into
+ * w->settled, in settle order; their distances stay in w->dist until
+ * ball_reset. Only the ball and its ring are visited: nothing beyond the
+ * radius enters the queue, so the search dies out at the ball's edge instead
+ * of sweeping the mesh (a full geodesic_dijkstra per handle would cost
+ * O(n log n) each). *beyond says
+ * whether some vertex outside the ball was reached, i.e. whether the ball
+ * leaves part of the sources' components out. */
+static int ball(work_t *w, const uint32_t *src, uint32_t src_count, double radius, bool *beyond)
+{
+    const uint32_t *off = w->t->vv_offset, *vv = w->t->vv;
+    int err = 0;
+    *beyond = false;
+    for (uint32_t i = 0; i < src_count && !err; i++) {
+        uint32_t s = src[i];
+        if (w->dist[s] == 0.0)
+            continue;
+        if (w->dist[s] == INFINITY)
+            err = vec_push(&w->touched, s);
+        w->dist[s] = 0.0;
+        if (!err)
+            err = heap_push(w, 0.0, s);
+    }
+    while (!err && w->heap_count) {
+        heap_entry_t e = heap_pop(w);
+        if (e.key > w->dist[e.id])
+            continue; /* stale entry of a vertex reached again, closer */
+        if ((err = vec_push(&w->settled, e.id)))
+            break;
+        for (uint32_t k = off[e.id]; k < off[e.id + 1]; k++) {
+            uint32_t u = vv[k];
+            double nd = e.key + edge_length(w, e.id, u);
+            if (!(nd < w->dist[u]) || nd > radius)
+                continue; /* also skips NaN lengths */
+            if (w->dist[u] == INFINITY && (err = vec_push(&w->touched, u)))
+                break;
+            w->dist[u] = nd;
+            if ((err = heap_push(w, nd, u)))
+                break;
+        }
+    }
+    /* Every vertex given a distance was settled (the heap ran dry), so a
+     * neighbour still at INFINITY lies beyond the radius. */
+    for (uint32_t i = 0; i < w->settled.n && !err && !*beyond; i++)
+        for (uint32_t k = off[w->settled.v[i]]; k < off[w->settled.v[i] + 1] && !*beyond; k++)
+            *beyond = w->dist[vv[k]] == INFINITY;
+    return err;
+}
+
+/* ---- handles --------------------------------------------------------------- */
+
+/* Each handle's vertex set: a ball of its radius around the hit vertex; a
+ * vertex in several balls goes to the nearest hit vertex (ties: the lower
+ * handle index, since handles are visited in order and only a strictly
+ * smaller distance takes a vertex over). */
+static int handles_build(work_t *w, const roi_desc_t *desc, double default_radius)
+{
+    uint32_t n = w->n, hc = desc->handle_count;
+    for (uint32_t v = 0; v < n; v++) {
+        w->best[v] = INFINITY;
+        w->owner[v] = MESH_NONE;
+    }
+    for (uint32_t h = 0; h < hc; h++) {
+        const roi_handle_t *rh = &desc->handles[h];
+        double r = rh->radius > 0.0f ? (double)rh->radius : rh->radius < 0.0f ? 0.0 : default_radius;
+        bool beyond;
+        int err = ball(w, &rh->vertex, 1, r, &beyond);
+        if (err)
+            return err;
+        if (!beyond && w->settled.n > 1) {
+            /* The radius swallows the whole component (a small separate piece,
+             * e.g. an eye): nothing would be left to deform. Keep the half of
+             * it nearest to the hit vertex, as for the fallback ball. */
+            double dmax = 0.0;
+            for (uint32_t i = 0; i < w->settled.n; i++)
+                dmax = fmax(dmax, w->dist[w->settled.v[i]]);
+            r = 0.5 * dmax;
+        }
+        for (uint32_t i = 0; i < w->settled.n; i++) {
+            uint32_t v = w->settled.v[i];
+            if (w->dist[v] <= r && w->dist[v] < w->best[v]) {
+                w->best[v] = w->dist[v];
+                w->owner[v] = h;
+            }
+        }
+        ball_reset(w);
+    }
+    w->hv_offset = xcalloc((size_t)hc + 1, sizeof(uint32_t));
+    if (!w->hv_offset)
+        return MT_ERR_NOMEM;
+    for (uint32_t v = 0; v < n; v++)
+        if (w->owner[v] != MESH_NONE)
+            w->hv_offset[w->owner[v] + 1]++;
+    for (uint32_t h = 0; h < hc; h++)
+        w->hv_offset[h + 1] += w->hv_offset[h];
+    w->hv = xcalloc(w->hv_offset[hc], sizeof(uint32_t));
+    uint32_t *fill = xcalloc(hc, sizeof(uint32_t));
+    if (!w->hv || !fill) {
+        free(fill);
+        return MT_ERR_NOMEM;
+    }
+    for (uint32_t v = 0; v < n; v++)
+        if (w->owner[v] != MESH_NONE) {
+            uint32_t h = w->owner[v];
+            w->hv[w->hv_offset[h] + fill[h]++] = v;
+        }
+    free(fill);
+    return 0;
+}
+
+/* ---- parts ------------------------------------------------------------------ */
+
+static int cmp_pair(const void *a, const void *b)
+{
+    const uint32_t *x = a, *y = b;
+    if (x[0] != y[0])
+        return (x[0] > y[0]) - (x[0] < y[0]);
+    return (x[1] > y[1]) - (x[1] < y[1]);
+}
+
+static int parts_build(work_t *w, const partition_result_t *p, mt_diag_t *d)
+{
+    if (p->vertex_count != w->n || !p->part_of_vertex || (p->adjacency_count && !p->adjacency))
+        return mt_diag_set(d, MT_ERR_INVALID,
+                           "roi: the partition has %u vertices and the mesh %u welded vertices",
+                           p->vertex_count, w->n);
+    w->part_count = p->part_count;
+    w->pv_offset = xcalloc((size_t)p->part_count + 1, sizeof(uint32_t));
+    w->pv = xcalloc(w->n, sizeof(uint32_t));
+    w->in_part = xcalloc(p->part_count, sizeof(uint32_t));
+    w->adj = xcalloc(2 * (size_t)p->adjacency_count, sizeof(uint32_t));
+    if (!w->pv_offset || !w->pv || !w->in_part || !w->adj)
+        return MT_ERR_NOMEM;
+    for (uint32_t v = 0; v < w->n; v++) {
+        uint32_t q = p->part_of_vertex[v];
+        if (q == MESH_NONE)
+            continue;
+        if (q >= p->part_count)
+            return mt_diag_set(d, MT_ERR_INVALID,
+                               "roi: the partition puts vertex %u in part %u of %u", v, q,
+                               p->part_count);
+        w->pv_offset[q + 1]++;
+    }
+    for (uint32_t q = 0; q < p->part_count; q++)
+        w->pv_offset[q + 1] += w->pv_offset[q];
+    for (uint32_t v = 0; v < w->n; v++) {
+        uint32_t q = p->part_of_vertex[v];
+        if (q != MESH_NONE)
+            w->pv[w->pv_offset[q] + w->in_part[q]++] = v;
+    }
+    memset(w->in_part, 0, sizeof(uint32_t) * (p->part_count ? p->part_count : 1));
+    for (uint32_t a = 0; a < p->adjacency_count; a++) {
+        uint32_t x = p->adjacency[2 * a], y = p->adjacency[2 * a + 1];
+        if (x >= p->part_count || y >= p->part_count)
+            return mt_diag_set(d, MT_ERR_INVALID,
+                               "roi: partition adjacency pair %u (%u, %u) names a part >= %u", a, x,
+                               y, p->part_count);
+        w->adj[2 * a] = x < y ? x : y;
+        w->adj[2 * a + 1] = x < y ? y : x;
+    }
+    w->adj_count = p->adjacency_count;
+    qsort(w->adj, w->adj_count, 2 * sizeof(uint32_t), cmp_pair);
+    return 0;
+}
+
+static bool parts_touch(const work_t *w, uint32_t a, uint32_t b)
+{
+    if (a == b)
+        return true;
+    uint32_t key[2] = {a < b ? a : b, a < b ? b : a};
+    return bsearch(key, w->adj, w->adj_count, 2 * sizeof(uint32_t), cmp_pair) != NULL;
+}
+
+/* ---- groups: the ROIs under construction --------------------------------- */
+
+typedef struct group {
+    vec_t members; /* handle indices, ascending */
+    vec_t s, b;    /* ROI vertices (FREE + HANDLE) and boundary, welded ids */
+    bool bounded;
+    double bound_radius;
+    uint32_t grown;
+    int err;
+    char why[sizeof(((mt_diag_t *)0)->msg)];
+} group_t;
+
+static void group_free(group_t *g)
+{
+    vec_free(&g->members);
+    vec_free(&g->s);
+    vec_free(&g->b);
+}
+
+static bool in_s(const work_t *w, uint32_t v) { return w->in_s[v] == w->epoch_s; }
+
+static int s_add(work_t *w, group_t *g, uint32_t v)
+{
+    if (in_s(w, v))
+        return 0;
+    w->in_s[v] = w->epoch_s;
+    return vec_push(&g->s, v);
+}
+
+/* Boundary = 1-ring of S outside S (thesis Algorithm 3.1's inner loop). */
+static int ring(work_t *w, group_t *g)
+{
+    const uint32_t *off = w->t->vv_offset, *vv = w->t->vv;
+    w->epoch_b++;
+    g->b.n = 0;
+    for (uint32_t i = 0; i < g->s.n; i++) {
+        uint32_t v = g->s.v[i];
+        for (uint32_t k = off[v]; k < off[v + 1]; k++) {
+            uint32_t u = vv[k];
+            if (in_s(w, u) || w->in_b[u] == w->epoch_b)
+                continue;
+            w->in_b[u] = w->epoch_b;
+            int err = vec_push(&g->b, u);
+            if (err)
+                return err;
+        }
+    }
+    return 0;
+}
+
+/* The handle vertices of the group's members. */
+static int group_sources(const work_t *w, const group_t *g, bool partless_only,
+                         const uint32_t *home, vec_t *src)
+{
+    src->n = 0;
+    for (uint32_t i = 0; i < g->members.n; i++) {
+        uint32_t h = g->members.v[i];
+        if (partless_only && home[h] != MESH_NONE)
+            continue;
+        for (uint32_t k = w->hv_offset[h]; k < w->hv_offset[h + 1]; k++) {
+            int err = vec_push(src, w->hv[k]);
+            if (err)
+                return err;
+        }
+    }
+    return 0;
+}
+
+/* Replaces S by the geodesic ball of `radius` around `src` (restricted to S
+ * when `restrict_to_s`, else added to S). When the ball covers the whole of
+ * the sources' components no ring would be left, so it shrinks to half of
+ * the largest distance reached: the farthest vertex then lies outside. */
+static int apply_ball(work_t *w, group_t *g, const vec_t *src, double radius, bool restrict_to_s)
+{
+    bool beyond;
+    int err = ball(w, src->v, src->n, radius, &beyond);
+    if (err) {
+        ball_reset(w);
+        return err;
+    }
+    double r = radius;
+    if (!beyond) {
+        double dmax = 0.0;
+        for (uint32_t i = 0; i < w->settled.n; i++)
+            if (w->dist[w->settled.v[i]] > dmax)
+                dmax = w->dist[w->settled.v[i]];
+        r = 0.5 * dmax;
+    }
+    if (restrict_to_s) {
+        uint32_t old_epoch = w->epoch_s++;
+        g->s.n = 0;
+        for (uint32_t i = 0; i < w->settled.n && !err; i++) {
+            uint32_t v = w->settled.v[i];
+            if (w->in_s[v] == old_epoch && w->dist[v] <= r)
+                err = s_add(w, g, v);
+        }
+    } else {
+        for (uint32_t i = 0; i < w->settled.n && !err; i++)
+            if (w->dist[w->settled.v[i]] <= r)
+                err = s_add(w, g, w->settled.v[i]);
+    }
+    ball_reset(w);
+    g->bounded = true;
+    g->bound_radius = r;
+    return err;
+}
+
+/* The first member handle without a FREE vertex in the 1-ring of its
+ * vertices, or MESH_NONE. FREE = in S and not a handle vertex. */
+static uint32_t walled_in_handle(const work_t *w, const group_t *g)
+{
+    const uint32_t *off = w->t->vv_offset, *vv = w->t->vv;
+    for (uint32_t i = 0; i < g->members.n; i++) {
+        uint32_t h = g->members.v[i];
+        bool ok = false;
+        for (uint32_t k = w->hv_offset[h]; k < w->hv_offset[h + 1] && !ok; k++) {
+            uint32_t v = w->hv[k];
+            for (uint32_t e = off[v]; e < off[v + 1] && !ok; e++)
+                ok = in_s(w, vv[e]) && w->owner[vv[e]] == MESH_NONE;
+        }
+        if (!ok)
+            return h;
+    }
+    return MESH_NONE;
+}
+
+/* Builds S and B of one group. On a refusal, g->err and g->why are set and S
+ * and B are left as they were (the caller still looks at them for overlaps:
+ * merging with a neighbouring ROI may cure the problem). */
+static int group_build(work_t *w, group_t *g, const roi_desc_t *desc, const uint32_t *home,
+                       double fallback, vec_t *src)
+{
+    int err = 0;
+    w->epoch_s++;
+    w->epoch_p++;
+    g->s.n = g->b.n = 0;
+    g->bounded = false;
+    g->bound_radius = 0.0;
+    g->grown = 0;
+    g->err = 0;
+    g->why[0] = 0;
+    bool partless = false;
+    for (uint32_t i = 0; i < g->members.n && !err; i++) {
+        uint32_t h = g->members.v[i];
+        for (uint32_t k = w->hv_offset[h]; k < w->hv_offset[h + 1] && !err; k++)
+            err = s_add(w, g, w->hv[k]);
+        uint32_t q = home[h];
+        if (q == MESH_NONE) {
+            partless = true;
+            continue;
+        }
+        if (w->in_part[q] == w->epoch_p)
+            continue;
+        w->in_part[q] = w->epoch_p;
+        for (uint32_t k = w->pv_offset[q]; k < w->pv_offset[q + 1] && !err; k++)
+            err = s_add(w, g, w->pv[k]);
+    }
+    /* A handle in no part (or no partition at all): a geodesic ball around it. */
+    if (!err && partless && !(err = group_sources(w, g, true, home, src)))
+        err = apply_ball(w, g, src, fallback, false);
+    if (!err)
+        err = ring(w, g);
+    for (uint32_t round = 0; !err; round++) {
+        if (g->b.n == 0) {
+            /* The ROI is a whole component: nothing would hold it in place. */
+            if (!(err = group_sources(w, g, false, home, src)) &&
+                !(err = apply_ball(w, g, src, fallback, true)))
+                err = ring(w, g);
+            if (err)
+                break;
+        }
+        uint32_t h = walled_in_handle(w, g);
+        if (h == MESH_NONE && g->b.n == 0) {
+            /* Cannot happen after apply_ball (its farthest vertex lies outside);
+             * refuse rather than hand a solver a region held by nothing. */
+            g->err = MT_ERR_EMPTY;
+            snprintf(g->why, sizeof g->why,
+                     "handle %u (welded vertex %u): its region of %u vertices has no boundary to "
+                     "hold it in place", g->members.v[0], desc->handles[g->members.v[0]].vertex,
+                     g->s.n);
+            break;
+        }
+        if (h == MESH_NONE)
+            break;
+        if (round == ROI_MAX_GROW_RINGS || g->b.n == 0) {
+            uint32_t size = w->hv_offset[h + 1] - w->hv_offset[h];
+            g->err = MT_ERR_EMPTY;
+            snprintf(g->why, sizeof g->why,
+                     "handle %u (welded vertex %u, %u vertices): no free vertex around it even "
+                     "after growing the region by %u rings (%u vertices, all held by handles or "
+                     "walled in); use a smaller handle radius or fewer handles",
+                     h, desc->handles[h].vertex, size, g->grown, g->s.n);
+            break;
+        }
+        /* Grow by the ring (a tiny part swallowed by the handle radius). */
+        for (uint32_t i = 0; i < g->b.n && !err; i++)
+            err = s_add(w, g, g->b.v[i]);
+        g->grown++;
+        if (!err)
+            err = ring(w, g);
+    }
+    return err;
+}
+
+/* ---- union-find over handles ------------------------------------------------ */
+
+static uint32_t uf_find(uint32_t *uf, uint32_t x)
+{
+    while (uf[x] != x) {
+        uf[x] = uf[uf[x]];
+        x = uf[x];
+    }
+    return x;
+}
+
+static void uf_union(uint32_t *uf, uint32_t a, uint32_t b)
+{
+    a = uf_find(uf, a);
+    b = uf_find(uf, b);
+    /* The lower index is the root, so a group is named by its lowest handle. */
+    if (a < b)
+        uf[b] = a;
+    else if (b < a)
+        uf[a] = b;
+}
+
+/* ---- output ----------------------------------------------------------------- */
+
+static void roi_free(roi_t *r)
+{
+    free(r->welded);
+    free(r->rest);
+    free(r->nbr_offset);
+    free(r->nbr);
+    free(r->faces);
+    free(r->role);
+    free(r->handle_of);
+    free(r->handle_request);
+    free(r->vertices);
+    free(r->boundary);
+    free(r->handle_vertices);
+    free(r->parts);
+    *r = (roi_t){0};
+}
+
+static uint32_t *copy_sorted(const vec_t *a)
+{
+    uint32_t *p = xcalloc(a->n, sizeof(uint32_t));
+    if (p && a->n) {
+        memcpy(p, a->v, sizeof(uint32_t) * a->n);
+        qsort(p, a->n, sizeof(uint32_t), cmp_u32);
+    }
+    return p;
+}
+
+/* Turns a finished group into an roi_t. `lmap` (welded_count, all MESH_NONE)
+ * is used as the welded -> local map and left all MESH_NONE again. */
+static int roi_make(work_t *w, group_t *g, const uint32_t *home, uint32_t index, roi_set_t *set,
+                    uint32_t *lmap, roi_t *r)
+{
+    const mesh_topology_t *t = w->t;
+    uint32_t n = g->s.n + g->b.n;
+    r->n = n;
+    r->vertex_count = g->s.n;
+    r->boundary_count = g->b.n;
+    r->handle_count = g->members.n;
+    r->welded = xcalloc(n, sizeof(uint32_t));
+    r->rest = xcalloc(3 * (size_t)n, sizeof(float));
+    r->nbr_offset = xcalloc((size_t)n + 1, sizeof(uint32_t));
+    r->role = xcalloc(n, sizeof(uint8_t));
+    r->handle_of = xcalloc(n, sizeof(uint32_t));
+    r->handle_request = xcalloc(g->members.n, sizeof(uint32_t));
+    r->vertices = copy_sorted(&g->s);
+    r->boundary = copy_sorted(&g->b);
+    r->parts = xcalloc(g->members.n, sizeof(uint32_t));
+    if (!r->welded || !r->rest || !r->nbr_offset || !r->role || !r->handle_of ||
+        !r->handle_request || !r->vertices || !r->boundary || !r->parts)
+        return MT_ERR_NOMEM;
+
+    /* Local order = ascending welded id over ROI ∪ boundary (a merge of the
+     * two sorted lists), so neighbour rows come out sorted from vv. */
+    for (uint32_t i = 0, a = 0, b = 0; i < n; i++) {
+        bool take_s = b == g->b.n || (a < g->s.n && r->vertices[a] < r->boundary[b]);
+        r->welded[i] = take_s ? r->vertices[a++] : r->boundary[b++];
+        lmap[r->welded[i]] = i;
+    }
+    for (uint32_t h = 0; h < g->members.n; h++) {
+        r->handle_request[h] = g->members.v[h];
+        uint32_t q = home[g->members.v[h]];
+        if (q != MESH_NONE)
+            r->parts[r->part_count++] = q;
+        set->handle_roi[g->members.v[h]] = index;
+        set->handle_local[g->members.v[h]] = h;
+    }
+    qsort(r->parts, r->part_count, sizeof(uint32_t), cmp_u32);
+    uint32_t unique = 0;
+    for (uint32_t i = 0; i < r->part_count; i++)
+        if (!unique || r->parts[unique - 1] != r->parts[i])
+            r->parts[unique++] = r->parts[i];
+    r->part_count = unique;
+
+    size_t arcs = 0, faces = 0, handle_vertices = 0;
+    for (uint32_t i = 0; i < n; i++) {
+        uint32_t v = r->welded[i];
+        const float *p = wpos(w, v);
+        memcpy(r->rest + 3 * (size_t)i, p, sizeof(float) * 3);
+        bool boundary = !in_s(w, v);
+        uint32_t h = boundary ? MESH_NONE : w->owner[v];
+        r->handle_of[i] = UINT32_MAX;
+        if (boundary) {
+            r->role[i] = MT_SOLVER_BOUNDARY;
+        } else if (h != MESH_NONE) {
+            /* Members are ascending, so the local handle id is a search. */
+            const uint32_t *m = bsearch(&h, g->members.v, g->members.n, sizeof(uint32_t), cmp_u32);
+            if (!m)
+                return MT_ERR_INVALID; /* internal: overlapping groups are merged before */
+            r->role[i] = MT_SOLVER_HANDLE;
+            r->handle_of[i] = (uint32_t)(m - g->members.v);
+            handle_vertices++;
+        } else {
+            r->role[i] = MT_SOLVER_FREE;
+        }
+        if (!boundary) {
+            set->roi_of[v] = index;
+            set->local_of[v] = i;
+        }
+        for (uint32_t k = t->vv_offset[v]; k < t->vv_offset[v + 1]; k++)
+            arcs += lmap[t->vv[k]] != MESH_NONE;
+        for (uint32_t k = t->vf_offset[v]; k < t->vf_offset[v + 1]; k++) {
+            const uint32_t *f = t->faces + 3 * (size_t)t->vf[k];
+            uint32_t a = lmap[f[0]], b = lmap[f[1]], c = lmap[f[2]];
+            /* Counted once, at its lowest corner; degenerate faces are left out. */
+            if (a != MESH_NONE && b != MESH_NONE && c != MESH_NONE && a != b && b != c &&
+                a != c && i == (a < b ? (a < c ? a : c) : (b < c ? b : c)))
+                faces++;
+        }
+    }
+    r->free_count = r->vertex_count - (uint32_t)handle_vertices;
+    r->handle_vertex_count = (uint32_t)handle_vertices;
+    r->nbr = xcalloc(arcs, sizeof(uint32_t));
+    r->faces = xcalloc(3 * faces, sizeof(uint32_t));
+    r->handle_vertices = xcalloc(handle_vertices, sizeof(uint32_t));
+    if (!r->nbr || !r->faces || !r->handle_vertices)
+        return MT_ERR_NOMEM;
+    uint32_t na = 0, nf = 0, nh = 0;
+    for (uint32_t i = 0; i < n; i++) {
+        uint32_t v = r->welded[i];
+        if (r->role[i] == MT_SOLVER_HANDLE)
+            r->handle_vertices[nh++] = v;
+        for (uint32_t k = t->vv_offset[v]; k < t->vv_offset[v + 1]; k++)
+            if (lmap[t->vv[k]] != MESH_NONE)
+                r->nbr[na++] = lmap[t->vv[k]];
+        r->nbr_offset[i + 1] = na;
+        for (uint32_t k = t->vf_offset[v]; k < t->vf_offset[v + 1]; k++) {
+            const uint32_t *f = t->faces + 3 * (size_t)t->vf[k];
+            uint32_t a = lmap[f[0]], b = lmap[f[1]], c = lmap[f[2]];
+            if (a != MESH_NONE && b != MESH_NONE && c != MESH_NONE && a != b && b != c &&
+                a != c && i == (a < b ? (a < c ? a : c) : (b < c ? b : c))) {
+                r->faces[3 * nf] = a;
+                r->faces[3 * nf + 1] = b;
+                r->faces[3 * nf + 2] = c;
+                nf++;
+            }
+        }
+    }
+    r->face_count = nf;
+    for (uint32_t i = 0; i < n; i++)
+        lmap[r->welded[i]] = MESH_NONE;
+    r->bounded_by_radius = g->bounded;
+    r->bound_radius = (float)g->bound_radius;
+    r->grown_rings = g->grown;
+    r->view = (mt_solver_roi_t){
+        .n = n,
+        .rest = r->rest,
+        .nbr_offset = r->nbr_offset,
+        .nbr = r->nbr,
+        .face_count = r->face_count,
+        .faces = r->faces,
+        .role = r->role,
+        .handle_of = r->handle_of,
+        .handle_count = r->handle_count,
+    };
+    return 0;
+}
+
+/* ---- the driver --------------------------------------------------------------- */
+
+static int check_desc(const roi_desc_t *desc, mt_diag_t *d)
+{
+    if (!desc || !desc->topology || !desc->positions)
+        return mt_diag_set(d, MT_ERR_INVALID, "roi: no mesh given (NULL topology or positions)");
+    const mesh_topology_t *t = desc->topology;
+    if (t->welded_count && (!t->weld || !t->welded_rep || !t->vv_offset || !t->vv ||
+                            !t->vf_offset || !t->component))
+        return mt_diag_set(d, MT_ERR_INVALID, "roi: the topology has no adjacency arrays");
+    if (!desc->handle_count)
+        return mt_diag_set(d, MT_ERR_EMPTY, "roi: no handles");
+    if (!desc->handles)
+        return mt_diag_set(d, MT_ERR_INVALID, "roi: handle_count %u but no handle array",
+                           desc->handle_count);
+    if (!isfinite(desc->handle_radius) || desc->handle_radius < 0.0f)
+        return mt_diag_set(d, MT_ERR_INVALID, "roi: handle_radius %g: expected a finite value >= 0",
+                           (double)desc->handle_radius);
+    if (!isfinite(desc->fallback_radius) || desc->fallback_radius < 0.0f)
+        return mt_diag_set(d, MT_ERR_INVALID,
+                           "roi: fallback_radius %g: expected a finite value >= 0",
+                           (double)desc->fallback_radius);
+    for (uint32_t h = 0; h < desc->handle_count; h++) {
+        const roi_handle_t *rh = &desc->handles[h];
+        if (rh->vertex >= t->welded_count)
+            return mt_diag_set(d, MT_ERR_RANGE,
+                               "handle %u: vertex %u out of range (the mesh has %u welded vertices)",
+                               h, rh->vertex, t->welded_count);
+        if (t->component[rh->vertex] == MESH_NONE)
+            return mt_diag_set(d, MT_ERR_INVALID,
+                               "handle %u: welded vertex %u is used by no face, nothing to deform",
+                               h, rh->vertex);
+        if (isnan(rh->radius) || isinf(rh->radius))
+            return mt_diag_set(d, MT_ERR_INVALID, "handle %u: radius %g is not finite", h,
+                               (double)rh->radius);
+        for (uint32_t g = 0; g < h; g++)
+            if (desc->handles[g].vertex == rh->vertex)
+                return mt_diag_set(d, MT_ERR_INVALID,
+                                   "handles %u and %u grab the same welded vertex %u", g, h,
+                                   rh->vertex);
+    }
+    return 0;
+}
+
+int roi_set_build(const roi_desc_t *desc, roi_set_t *out, mt_diag_t *d)
+{
+    if (!out)
+        return mt_diag_set(d, MT_ERR_INVALID, "roi: NULL output");
+    *out = (roi_set_t){0};
+    int err = check_desc(desc, d);
+    if (err)
+        return err;
+    const mesh_topology_t *t = desc->topology;
+    uint32_t n = t->welded_count, hc = desc->handle_count;
+    double diag = mesh_bbox_diagonal(desc->positions, t->vertex_count);
+    double handle_r = desc->handle_radius > 0.0f ? (double)desc->handle_radius
+                                                 : ROI_DEFAULT_HANDLE_RADIUS * diag;
+    double fallback = desc->fallback_radius > 0.0f ? (double)desc->fallback_radius
+                                                   : ROI_DEFAULT_FALLBACK_RADIUS * diag;
+
+    work_t w = {.t = t, .pos = desc->positions, .n = n};
+    group_t *groups = NULL;
+    uint32_t group_count = 0;
+    uint32_t *uf = xcalloc(hc, sizeof(uint32_t));
+    uint32_t *home = xcalloc(hc, sizeof(uint32_t));
+    uint32_t *group_of_root = xcalloc(hc, sizeof(uint32_t));
+    uint32_t *gowner = xcalloc(n, sizeof(uint32_t));
+    uint32_t *lmap = xcalloc(n, sizeof(uint32_t));
+    vec_t src = {0};
+    w.dist = xcalloc(n, sizeof(double));
+    w.best = xcalloc(n, sizeof(double));
+    w.owner = xcalloc(n, sizeof(uint32_t));
+    w.in_s = xcalloc(n, sizeof(uint32_t));
+    w.in_b = xcalloc(n, sizeof(uint32_t));
+    out->roi_of = xcalloc(n, sizeof(uint32_t));
+    out->local_of = xcalloc(n, sizeof(uint32_t));
+    out->handle_roi = xcalloc(hc, sizeof(uint32_t));
+    out->handle_local = xcalloc(hc, sizeof(uint32_t));
+    out->handle_size = xcalloc(hc, sizeof(uint32_t));
+    if (!uf || !home || !group_of_root || !gowner || !lmap || !w.dist || !w.best || !w.owner || !w.in_s ||
+        !w.in_b || !out->roi_of || !out->local_of || !out->handle_roi || !out->handle_local ||
+        !out->handle_size) {
+        err = MT_ERR_NOMEM;
+        goto fail;
+    }
+    out->welded_count = n;
+    out->handle_count = hc;
+    out->handle_radius = (float)handle_r;
+    out->fallback_radius = (float)fallback;
+    for (uint32_t v = 0; v < n; v++) {
+        w.dist[v] = INFINITY;
+        gowner[v] = lmap[v] = out->roi_of[v] = out->local_of[v] = MESH_NONE;
+    }
+
+    if (desc->parts && (err = parts_build(&w, desc->parts, d)))
+        goto fail;
+    if (!desc->parts && !(w.in_part = xcalloc(1, sizeof(uint32_t)))) {
+        err = MT_ERR_NOMEM;
+        goto fail;
+    }
+    if ((err = handles_build(&w, desc, handle_r)))
+        goto fail;
+    for (uint32_t h = 0; h < hc; h++) {
+        out->handle_size[h] = w.hv_offset[h + 1] - w.hv_offset[h];
+        home[h] = desc->parts ? desc->parts->part_of_vertex[desc->handles[h].vertex] : MESH_NONE;
+        uf[h] = h;
+    }
+    /* Algorithm 3.1 for several handles: handles on equal or touching parts
+     * share one ROI. A handle in no part joins no one here. */
+    for (uint32_t h = 0; h < hc; h++)
+        for (uint32_t g = 0; g < h; g++)
+            if (home[h] != MESH_NONE && home[g] != MESH_NONE && parts_touch(&w, home[g], home[h]))
+                uf_union(uf, g, h);
+
+    /* Build the groups; merge any two whose vertices overlap or whose ROI
+     * lies in the other's ring (extensions can make that happen), and build
+     * again. Every pass that merges lowers the group count, so this ends. */
+    for (;;) {
+        for (uint32_t i = 0; i < group_count; i++)
+            group_free(&groups[i]);
+        free(groups);
+        group_count = 0;
+        groups = xcalloc(hc, sizeof(group_t));
+        if (!groups) {
+            err = MT_ERR_NOMEM;
+            goto fail;
+        }
+        /* Group order: by lowest handle (the union-find root). */
+        for (uint32_t h = 0; h < hc; h++)
+            group_of_root[h] = MESH_NONE;
+        for (uint32_t h = 0; h < hc && !err; h++) {
+            uint32_t root = uf_find(uf, h);
+            if (group_of_root[root] == MESH_NONE)
+                group_of_root[root] = group_count++;
+            err = vec_push(&groups[group_of_root[root]].members, h);
+        }
+        if (err)
+            goto fail;
+        for (uint32_t i = 0; i < group_count; i++)
+            if ((err = group_build(&w, &groups[i], desc, home, fallback, &src)))
+                goto fail;
+        bool merged = false;
+        for (uint32_t i = 0; i < group_count; i++)
+            for (uint32_t k = 0; k < groups[i].s.n; k++) {
+                uint32_t v = groups[i].s.v[k];
+                if (gowner[v] != MESH_NONE && gowner[v] != i) {
+                    uf_union(uf, groups[gowner[v]].members.v[0], groups[i].members.v[0]);
+                    merged = true;
+                }
+                gowner[v] = i;
+            }
+        for (uint32_t i = 0; i < group_count; i++)
+            for (uint32_t k = 0; k < groups[i].b.n; k++) {
+                uint32_t v = groups[i].b.v[k];
+                if (gowner[v] != MESH_NONE && gowner[v] != i) {
+                    uf_union(uf, groups[gowner[v]].members.v[0], groups[i].members.v[0]);
+                    merged = true;
+                }
+            }
+        for (uint32_t i = 0; i < group_count; i++)
+            for (uint32_t k = 0; k < groups[i].s.n; k++)
+                gowner[groups[i].s.v[k]] = MESH_NONE;
+        if (!merged)
+            break;
+    }
+    for (uint32_t i = 0; i < group_count; i++)
+        if (groups[i].err) {
+            err = mt_diag_set(d, groups[i].err, "%s", groups[i].why);
+            goto fail;
+        }
+
+    out->rois = xcalloc(group_count, sizeof(roi_t));
+    if (!out->rois) {
+        err = MT_ERR_NOMEM;
+        goto fail;
+    }
+    out->count = group_count;
+    for (uint32_t i = 0; i < group_count; i++) {
+        /* roi_make reads S membership from the stamps: rebuild them for this group. */
+        w.epoch_s++;
+        for (uint32_t k = 0; k < groups[i].s.n; k++)
+            w.in_s[groups[i].s.v[k]] = w.epoch_s;
+        if ((err = roi_make(&w, &groups[i], home, i, out, lmap, &out->rois[i])))
+            goto fail;
+    }
+    goto done;
+
+fail:
+    if (err == MT_ERR_NOMEM)
+        mt_diag_set(d, err, "roi: out of memory");
+    else if (err == MT_ERR_INVALID && d && !d->msg[0])
+        mt_diag_set(d, err, "roi: internal inconsistency while building the regions");
+    roi_set_free(out);
+done:
+    for (uint32_t i = 0; i < group_count; i++)
+        group_free(&groups[i]);
+    free(groups);
+    free(uf);
+    free(home);
+    free(group_of_root);
+    free(gowner);
+    free(lmap);
+    vec_free(&src);
+    work_free(&w);
+    return err;
+}
+
+void roi_set_free(roi_set_t *s)
+{
+    if (!s)
+        return;
+    for (uint32_t i = 0; i < s->count && s->rois; i++)
+        roi_free(&s->rois[i]);
+    free(s->rois);
+    free(s->roi_of);
+    free(s->local_of);
+    free(s->handle_roi);
+    free(s->handle_local);
+    free(s->handle_size);
+    *s = (roi_set_t){0};
+}
+
+uint32_t roi_local_of(const roi_t *r, uint32_t w)
+{
+    if (!r || !r->welded)
+        return MESH_NONE;
+    const uint32_t *p = bsearch(&w, r->welded, r->n, sizeof(uint32_t), cmp_u32);
+    return p ? (uint32_t)(p - r->welded) : MESH_NONE;
+}
+
+void roi_gather_translations(const roi_t *r, const float *t_request, float *t_local)
+{
+    for (uint32_t h = 0; h < r->handle_count; h++)
+        memcpy(t_local + 3 * (size_t)h, t_request + 3 * (size_t)r->handle_request[h],
+               sizeof(float) * 3);
+}
+
+double roi_handle_error(const roi_t *r, const float *t_local, const float *solved)
+{
+    double worst = 0.0;
+    for (uint32_t i = 0; i < r->n; i++) {
+        if (r->role[i] != MT_SOLVER_HANDLE)
+            continue;
+        const float *tr = t_local + 3 * (size_t)r->handle_of[i];
+        double e2 = 0.0;
+        for (int c = 0; c < 3; c++) {
+            double target = (double)r->rest[3 * (size_t)i + c] + (double)tr[c];
+            double diff = (double)solved[3 * (size_t)i + c] - target;
+            e2 += diff * diff;
+        }
+        double e = sqrt(e2);
+        if (isnan(e))
+            return NAN;
+        if (e > worst)
+            worst = e;
+    }
+    return worst;
+}
+
+int roi_set_apply(const roi_set_t *s, const mesh_topology_t *t, const float *const *solved,
+                  float *positions)
+{
+    if (!s || !t || !positions || (s->count && !solved) || t->welded_count != s->welded_count ||
+        (t->vertex_count && !t->weld))
+        return MT_ERR_INVALID;
+    for (uint32_t r = 0; r < s->count; r++)
+        if (!solved[r])
+            return MT_ERR_INVALID;
+    for (uint32_t i = 0; i < t->vertex_count; i++) {
+        uint32_t w = t->weld[i];
+        uint32_t r = s->roi_of[w];
+        if (r == MESH_NONE)
+            continue;
+        memcpy(positions + 3 * (size_t)i, solved[r] + 3 * (size_t)s->local_of[w], sizeof(float) * 3);
+    }
+    return 0;
+}

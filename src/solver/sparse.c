@@ -1,0 +1,827 @@
+/* Sparse SPD factorization over CHOLMOD: the only file that includes cholmod.h. */
+#define _GNU_SOURCE /* RTLD_DEFAULT, to ask the dynamic linker which BLAS is loaded */
+
+#include "solver/sparse.h"
+
+#include "core/clock.h"
+
+#include <cholmod.h>
+#include <dlfcn.h>
+#include <limits.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* CHOLMOD's error handler has no user pointer, so the last message it reports
+ * is kept per thread; a context is used by one thread at a time and the
+ * handler runs synchronously inside the CHOLMOD call, so the message read
+ * back right after a call is that call's. */
+static _Thread_local int tl_status;
+static _Thread_local char tl_message[160];
+
+static void on_cholmod_error(int status, const char *file, int line, const char *message)
+{
+    (void)file;
+    (void)line;
+    tl_status = status;
+    snprintf(tl_message, sizeof tl_message, "%s", message ? message : "");
+}
+
+/* Debian's CHOLMOD 3 (SuiteSparse 5.12) asks for num_threads(4) in the
+ * OpenMP loops of its supernodal factorization and solves, whatever the
+ * machine has (CHOLMOD_OMP_NUM_THREADS is a compile-time constant). On a
+ * 2-core machine that oversubscribes the cores and the spinning/futex
+ * wake-ups made a 30k×30k factorization about 3× slower (measured: 500 ms vs
+ * 155 ms with the threads capped). libgomp's dynamic adjustment caps a team
+ * at the free cores (online cores minus the load average), and it is a
+ * per-thread setting (the dyn-var ICV of the calling thread), so it is set
+ * before every CHOLMOD call that may fork: no global state is changed and
+ * other OpenMP users keep their settings. Resolved with dlsym so that a
+ * CHOLMOD built without OpenMP needs nothing. */
+typedef void (*omp_set_dynamic_fn)(int);
+static omp_set_dynamic_fn g_omp_set_dynamic;
+static pthread_once_t g_omp_once = PTHREAD_ONCE_INIT;
+
+static void omp_resolve(void)
+{
+    void *sym = dlsym(RTLD_DEFAULT, "omp_set_dynamic");
+    if (sym)
+        memcpy(&g_omp_set_dynamic, &sym, sizeof g_omp_set_dynamic);
+}
+
+static void omp_cap_threads(void)
+{
+    pthread_once(&g_omp_once, omp_resolve);
+    if (g_omp_set_dynamic)
+        g_omp_set_dynamic(1);
+}
+
+struct sparse_ctx {
+    cholmod_common c;
+    sparse_options_t opt;
+};
+
+/* One reusable set of cholmod_solve2 workspaces. Slot 0 serves one
+ * right-hand side (the per-frame back substitution), slot 1 every wider
+ * solve, so alternating between the two never reallocates. */
+typedef struct solve_ws {
+    cholmod_dense *X, *Y, *E;
+} solve_ws_t;
+
+struct sparse_factor {
+    uint32_t n;
+    int *pat_p, *pat_i; /* the analysed pattern (lower CSC), to check later updates */
+    cholmod_factor *L;
+    int factored; /* 0 after a failed numeric factorization: solves are refused */
+    solve_ws_t ws[2];
+    sparse_factor_info_t info;
+};
+
+/* ---------------------------------------------------------------- triplets */
+
+int sparse_triplets_init(sparse_triplets_t *t, uint32_t n, size_t capacity_hint)
+{
+    if (!t)
+        return MT_ERR_INVALID;
+    memset(t, 0, sizeof *t);
+    t->n = n;
+    size_t cap = capacity_hint ? capacity_hint : 16;
+    if (cap > SIZE_MAX / sizeof(double))
+        return MT_ERR_LIMIT;
+    t->row = malloc(cap * sizeof *t->row);
+    t->col = malloc(cap * sizeof *t->col);
+    t->val = malloc(cap * sizeof *t->val);
+    if (!t->row || !t->col || !t->val) {
+        sparse_triplets_free(t);
+        t->n = n;
+        return MT_ERR_NOMEM;
+    }
+    t->capacity = cap;
+    return 0;
+}
+
+static int triplets_grow(sparse_triplets_t *t)
+{
+    if (t->capacity > SIZE_MAX / 2 / sizeof(double))
+        return MT_ERR_LIMIT;
+    size_t cap = t->capacity ? t->capacity * 2 : 16;
+    uint32_t *r = realloc(t->row, cap * sizeof *r);
+    if (!r)
+        return MT_ERR_NOMEM;
+    t->row = r;
+    uint32_t *c = realloc(t->col, cap * sizeof *c);
+    if (!c)
+        return MT_ERR_NOMEM;
+    t->col = c;
+    double *v = realloc(t->val, cap * sizeof *v);
+    if (!v)
+        return MT_ERR_NOMEM;
+    t->val = v;
+    t->capacity = cap;
+    return 0;
+}
+
+int sparse_triplets_add(sparse_triplets_t *t, uint32_t i, uint32_t j, double v)
+{
+    if (i >= t->n || j >= t->n)
+        return MT_ERR_RANGE;
+    if (t->count == t->capacity) {
+        int rc = triplets_grow(t);
+        if (rc)
+            return rc;
+    }
+    if (i < j) { /* keep the lower triangle */
+        uint32_t s = i;
+        i = j;
+        j = s;
+    }
+    t->row[t->count] = i;
+    t->col[t->count] = j;
+    t->val[t->count] = v;
+    t->count++;
+    return 0;
+}
+
+void sparse_triplets_free(sparse_triplets_t *t)
+{
+    if (!t)
+        return;
+    free(t->row);
+    free(t->col);
+    free(t->val);
+    memset(t, 0, sizeof *t);
+}
+
+/* ----------------------------------------------------------------- context */
+
+int sparse_ctx_create(sparse_ctx_t **out, mt_diag_t *d)
+{
+    if (!out)
+        return mt_diag_set(d, MT_ERR_INVALID, "sparse_ctx_create: NULL output pointer");
+    *out = NULL;
+    sparse_ctx_t *ctx = calloc(1, sizeof *ctx);
+    if (!ctx)
+        return mt_diag_set(d, MT_ERR_NOMEM, "sparse context: out of memory");
+    if (!cholmod_start(&ctx->c)) {
+        int st = ctx->c.status;
+        free(ctx);
+        return mt_diag_set(d, MT_ERR_NOMEM, "sparse context: cholmod_start failed (status %d)", st);
+    }
+    /* Our messages replace CHOLMOD's printing; the handler keeps its text. */
+    ctx->c.print = 0;
+    ctx->c.error_handler = on_cholmod_error;
+    /* Deterministic: no GPU even when CHOLMOD_USE_GPU is set in the environment. */
+    ctx->c.useGPU = 0;
+    /* A matrix that is not positive definite stops the supernodal
+     * factorization at the failing supernode; L->minor still names the column. */
+    ctx->c.quick_return_if_not_posdef = 1;
+    /* Simplicial factors as LLᵀ too: CHOLMOD's LDLᵀ accepts negative pivots
+     * (it only stops at an exact zero), so an indefinite matrix would pass. */
+    ctx->c.final_ll = 1;
+    *out = ctx;
+    return 0;
+}
+
+void sparse_ctx_destroy(sparse_ctx_t **ctx)
+{
+    if (!ctx || !*ctx)
+        return;
+    cholmod_finish(&(*ctx)->c);
+    free(*ctx);
+    *ctx = NULL;
+}
+
+static const char *ordering_name(int ordering)
+{
+    switch (ordering) {
+    case CHOLMOD_NATURAL:
+        return "natural";
+    case CHOLMOD_GIVEN:
+        return "given";
+    case CHOLMOD_AMD:
+        return "amd";
+    case CHOLMOD_METIS:
+        return "metis";
+    case CHOLMOD_NESDIS:
+        return "nesdis";
+    case CHOLMOD_COLAMD:
+        return "colamd";
+    case CHOLMOD_POSTORDERED:
+        return "postordered";
+    default:
+        return "unknown";
+    }
+}
+
+int sparse_ctx_set_options(sparse_ctx_t *ctx, const sparse_options_t *opt, mt_diag_t *d)
+{
+    if (!ctx || !opt)
+        return mt_diag_set(d, MT_ERR_INVALID, "sparse_ctx_set_options: NULL argument");
+    if (opt->ordering >= SPARSE_ORDER_COUNT)
+        return mt_diag_set(
+            d, MT_ERR_INVALID,
+            "sparse options: ordering %u out of range (expected 0..%d: default, amd, "
+            "metis, nesdis)",
+            opt->ordering, SPARSE_ORDER_COUNT - 1);
+    if (opt->kind > SPARSE_KIND_SUPERNODAL)
+        return mt_diag_set(d, MT_ERR_INVALID,
+                           "sparse options: kind %u out of range (expected 0 auto, 1 simplicial, "
+                           "2 supernodal)",
+                           opt->kind);
+    if (opt->block > 64)
+        return mt_diag_set(d, MT_ERR_INVALID,
+                           "sparse options: block %u out of range (expected 0..64)", opt->block);
+    cholmod_common *c = &ctx->c;
+    switch (opt->ordering) {
+    case SPARSE_ORDER_DEFAULT:
+        c->nmethods = 0;
+        break;
+    case SPARSE_ORDER_AMD:
+        c->nmethods = 1;
+        c->method[0].ordering = CHOLMOD_AMD;
+        break;
+    case SPARSE_ORDER_METIS:
+        c->nmethods = 1;
+        c->method[0].ordering = CHOLMOD_METIS;
+        break;
+    case SPARSE_ORDER_NESDIS:
+        c->nmethods = 1;
+        c->method[0].ordering = CHOLMOD_NESDIS;
+        break;
+    }
+    c->postorder = 1;
+    c->supernodal = opt->kind == SPARSE_KIND_SIMPLICIAL   ? CHOLMOD_SIMPLICIAL
+                    : opt->kind == SPARSE_KIND_SUPERNODAL ? CHOLMOD_SUPERNODAL
+                                                          : CHOLMOD_AUTO;
+    ctx->opt = *opt;
+    return 0;
+}
+
+/* Turns a CHOLMOD status into our code and a sentence; `what` names the
+ * operation ("analyze 3021×3021"). The original status and CHOLMOD's own text
+ * are kept in the message (STYLE: the original value is logged). */
+static int map_status(int status, const char *what, mt_diag_t *d)
+{
+    const char *text = tl_message[0] ? tl_message : "no detail";
+    switch (status) {
+    case CHOLMOD_OK:
+        return 0;
+    case CHOLMOD_NOT_INSTALLED:
+        return mt_diag_set(d, MT_ERR_UNSUPPORTED,
+                           "%s: CHOLMOD method not installed (status %d: %s); hint: this "
+                           "libcholmod was built without it, choose another ordering",
+                           what, status, text);
+    case CHOLMOD_OUT_OF_MEMORY:
+        return mt_diag_set(d, MT_ERR_NOMEM,
+                           "%s: CHOLMOD ran out of memory (status %d: %s); hint: use a smaller "
+                           "region",
+                           what, status, text);
+    case CHOLMOD_TOO_LARGE:
+        return mt_diag_set(d, MT_ERR_LIMIT,
+                           "%s: problem too large for CHOLMOD's 32-bit indices (status %d: %s)",
+                           what, status, text);
+    case CHOLMOD_INVALID:
+        return mt_diag_set(d, MT_ERR_INVALID, "%s: CHOLMOD refused its input (status %d: %s)", what,
+                           status, text);
+    case CHOLMOD_GPU_PROBLEM:
+        return mt_diag_set(d, MT_ERR_UNSUPPORTED,
+                           "%s: CHOLMOD GPU failure (status %d: %s); hint: unset CHOLMOD_USE_GPU",
+                           what, status, text);
+    case CHOLMOD_NOT_POSDEF:
+        return mt_diag_set(d, MT_ERR_INVALID, "%s: matrix is not positive definite (status %d: %s)",
+                           what, status, text);
+    case CHOLMOD_DSMALL:
+        return mt_diag_set(d, MT_ERR_RANGE,
+                           "%s: a pivot of the factor is tiny (CHOLMOD status %d: %s): the matrix "
+                           "is numerically singular",
+                           what, status, text);
+    default:
+        return mt_diag_set(d, status < 0 ? MT_ERR_INVALID : MT_ERR_RANGE,
+                           "%s: unexpected CHOLMOD status %d (%s)", what, status, text);
+    }
+}
+
+static void clear_last_error(cholmod_common *c)
+{
+    tl_status = 0;
+    tl_message[0] = '\0';
+    c->status = CHOLMOD_OK;
+}
+
+/* A cholmod_triplet header over the caller's arrays (no copy): uint32 and
+ * int have the same representation for indices below INT_MAX, checked here. */
+static int to_sparse(sparse_ctx_t *ctx, const sparse_triplets_t *t, cholmod_sparse **out,
+                     mt_diag_t *d)
+{
+    *out = NULL;
+    if (!t || (t->count && (!t->row || !t->col || !t->val)))
+        return mt_diag_set(d, MT_ERR_INVALID, "sparse factor: NULL triplets");
+    if (t->n == 0)
+        return mt_diag_set(d, MT_ERR_INVALID, "sparse factor: empty matrix (n = 0)");
+    if (t->n > (uint32_t)INT_MAX || t->count > (size_t)INT_MAX)
+        return mt_diag_set(d, MT_ERR_LIMIT,
+                           "sparse factor: %u×%u matrix with %zu triplets exceeds 32-bit indices",
+                           t->n, t->n, t->count);
+    for (size_t k = 0; k < t->count; k++) {
+        if (t->row[k] >= t->n || t->col[k] >= t->n)
+            return mt_diag_set(d, MT_ERR_RANGE,
+                               "sparse factor: triplet %zu at (%u, %u) is outside the %u×%u matrix",
+                               k, t->row[k], t->col[k], t->n, t->n);
+        if (t->row[k] < t->col[k])
+            return mt_diag_set(d, MT_ERR_RANGE,
+                               "sparse factor: triplet %zu at (%u, %u) is above the diagonal "
+                               "(expected the lower triangle; use sparse_triplets_add)",
+                               k, t->row[k], t->col[k]);
+        if (!isfinite(t->val[k]))
+            return mt_diag_set(d, MT_ERR_INVALID,
+                               "sparse factor: triplet %zu at (%u, %u) is not finite", k, t->row[k],
+                               t->col[k]);
+    }
+    cholmod_triplet T = {
+        .nrow = t->n,
+        .ncol = t->n,
+        .nzmax = t->count ? t->count : 1,
+        .nnz = t->count,
+        .i = t->row,
+        .j = t->col,
+        .x = t->val,
+        .z = NULL,
+        .stype = -1,
+        .itype = CHOLMOD_INT,
+        .xtype = CHOLMOD_REAL,
+        .dtype = CHOLMOD_DOUBLE,
+    };
+    uint32_t dummy_i = 0, dummy_j = 0;
+    double dummy_x = 0.0;
+    if (!t->count) { /* CHOLMOD wants non-NULL arrays even for an empty matrix */
+        T.i = &dummy_i;
+        T.j = &dummy_j;
+        T.x = &dummy_x;
+    }
+    clear_last_error(&ctx->c);
+    cholmod_sparse *A = cholmod_triplet_to_sparse(&T, 0, &ctx->c);
+    if (!A || ctx->c.status != CHOLMOD_OK) {
+        int st = ctx->c.status != CHOLMOD_OK ? ctx->c.status : CHOLMOD_INVALID;
+        cholmod_free_sparse(&A, &ctx->c);
+        char what[96];
+        snprintf(what, sizeof what, "sparse assembly %u×%u", t->n, t->n);
+        return map_status(st, what, d);
+    }
+    *out = A;
+    return 0;
+}
+
+/* A cholmod_sparse header over a caller's lower CSC (no copy), after
+ * checking what CHOLMOD would otherwise trust: monotone column pointers,
+ * rows in range, on or below the diagonal, strictly ascending, finite values. */
+static int csc_header(const sparse_csc_t *m, cholmod_sparse *A, mt_diag_t *d)
+{
+    if (!m || !m->colptr || (m->n && m->colptr[m->n] && (!m->rowidx || !m->val)))
+        return mt_diag_set(d, MT_ERR_INVALID, "sparse factor: NULL CSC matrix");
+    if (m->n == 0)
+        return mt_diag_set(d, MT_ERR_INVALID, "sparse factor: empty matrix (n = 0)");
+    if (m->n > (uint32_t)INT_MAX || m->colptr[m->n] > (uint32_t)INT_MAX)
+        return mt_diag_set(d, MT_ERR_LIMIT,
+                           "sparse factor: %u×%u matrix with %u entries exceeds 32-bit indices",
+                           m->n, m->n, m->colptr[m->n]);
+    if (m->colptr[0] != 0)
+        return mt_diag_set(d, MT_ERR_INVALID, "sparse factor: colptr[0] = %u (expected 0)",
+                           m->colptr[0]);
+    for (uint32_t j = 0; j < m->n; j++) {
+        if (m->colptr[j + 1] < m->colptr[j])
+            return mt_diag_set(d, MT_ERR_INVALID, "sparse factor: colptr decreases at column %u",
+                               j);
+        for (uint32_t k = m->colptr[j]; k < m->colptr[j + 1]; k++) {
+            uint32_t i = m->rowidx[k];
+            if (i >= m->n || i < j || (k > m->colptr[j] && i <= m->rowidx[k - 1]))
+                return mt_diag_set(
+                    d, MT_ERR_RANGE,
+                    "sparse factor: column %u entry %u has row %u (expected ascending rows "
+                    "from %u to %u: the lower triangle)",
+                    j, k - m->colptr[j], i, j, m->n - 1);
+            if (!isfinite(m->val[k]))
+                return mt_diag_set(d, MT_ERR_INVALID, "sparse factor: entry (%u, %u) is not finite",
+                                   i, j);
+        }
+    }
+    static const int zero_i = 0;
+    static const double zero_x = 0.0;
+    *A = (cholmod_sparse){
+        .nrow = m->n,
+        .ncol = m->n,
+        .nzmax = m->colptr[m->n] ? m->colptr[m->n] : 1,
+        .p = (void *)m->colptr,
+        .i = m->colptr[m->n] ? (void *)m->rowidx : (void *)&zero_i,
+        .nz = NULL,
+        .x = m->colptr[m->n] ? (void *)m->val : (void *)&zero_x,
+        .z = NULL,
+        .stype = -1,
+        .itype = CHOLMOD_INT,
+        .xtype = CHOLMOD_REAL,
+        .dtype = CHOLMOD_DOUBLE,
+        .sorted = 1,
+        .packed = 1,
+    };
+    return 0;
+}
+
+/* Numeric factorization of A with the analysis already in f->L. */
+static int factorize(sparse_ctx_t *ctx, sparse_factor_t *f, cholmod_sparse *A, mt_diag_t *d)
+{
+    double t0 = mt_now();
+    omp_cap_threads();
+    clear_last_error(&ctx->c);
+    int ok = cholmod_factorize(A, f->L, &ctx->c);
+    f->info.seconds_factorize = mt_now() - t0;
+    int st = ctx->c.status;
+    f->factored = 0;
+    f->info.rcond = 0.0;
+    if (st == CHOLMOD_NOT_POSDEF || (ok && f->L->minor < f->L->n)) {
+        size_t k = f->L->minor;
+        const int *perm = f->L->Perm;
+        long col = (perm && k < f->L->n) ? (long)perm[k] : (long)k;
+        return mt_diag_set(
+            d, MT_ERR_INVALID,
+            "sparse factorization %u×%u: matrix is not positive definite: the pivot "
+            "of column %ld (position %zu of the fill-reducing order) is not positive "
+            "(CHOLMOD status %d: %s); hint: the system is singular or indefinite "
+            "there, e.g. an unconstrained region",
+            f->n, f->n, col, k, st, tl_message[0] ? tl_message : "not positive definite");
+    }
+    if (!ok || st != CHOLMOD_OK) {
+        char what[96];
+        snprintf(what, sizeof what, "sparse factorization %u×%u", f->n, f->n);
+        return map_status(st != CHOLMOD_OK ? st : CHOLMOD_INVALID, what, d);
+    }
+    f->info.supernodal = f->L->is_super ? 1 : 0;
+    f->info.rcond = cholmod_rcond(f->L, &ctx->c);
+    f->factored = 1;
+    return 0;
+}
+
+static int cmp_int(const void *a, const void *b)
+{
+    int x = *(const int *)a, y = *(const int *)b;
+    return (x > y) - (x < y);
+}
+
+/* Fill-reducing ordering of the compressed node graph (block×block blocks),
+ * expanded to the scalar permutation `perm` (n entries). */
+static int block_ordering(sparse_ctx_t *ctx, cholmod_sparse *A, uint32_t b, int *perm, mt_diag_t *d)
+{
+    cholmod_common *c = &ctx->c;
+    const size_t n = A->nrow, nb = n / b;
+    const int *Ap = A->p, *Ai = A->i;
+    int *mark = malloc(nb * sizeof *mark);
+    int *cp = malloc((nb + 1) * sizeof *cp);
+    int *ci = NULL, *cperm = NULL, *cparent = NULL, *cmember = NULL;
+    cholmod_sparse *C = NULL;
+    int rc = 0;
+    if (!mark || !cp) {
+        rc = mt_diag_set(d, MT_ERR_NOMEM, "sparse analysis: out of memory");
+        goto done;
+    }
+    /* Count, then fill, the distinct row nodes of each column node. */
+    for (size_t k = 0; k < nb; k++)
+        mark[k] = -1;
+    cp[0] = 0;
+    for (size_t J = 0; J < nb; J++) {
+        int cnt = 0;
+        for (size_t j = J * b; j < (J + 1) * b; j++)
+            for (int k = Ap[j]; k < Ap[j + 1]; k++) {
+                int I = Ai[k] / (int)b;
+                if (mark[I] != (int)J) {
+                    mark[I] = (int)J;
+                    cnt++;
+                }
+            }
+        cp[J + 1] = cp[J] + cnt;
+    }
+    ci = malloc(((size_t)cp[nb] ? (size_t)cp[nb] : 1) * sizeof *ci);
+    cperm = malloc(nb * sizeof *cperm);
+    if (!ci || !cperm) {
+        rc = mt_diag_set(d, MT_ERR_NOMEM, "sparse analysis: out of memory");
+        goto done;
+    }
+    for (size_t k = 0; k < nb; k++)
+        mark[k] = -1;
+    for (size_t J = 0; J < nb; J++) {
+        int at = cp[J];
+        for (size_t j = J * b; j < (J + 1) * b; j++)
+            for (int k = Ap[j]; k < Ap[j + 1]; k++) {
+                int I = Ai[k] / (int)b;
+                if (mark[I] != (int)J) {
+                    mark[I] = (int)J;
+                    ci[at++] = I;
+                }
+            }
+        qsort(ci + cp[J], (size_t)(cp[J + 1] - cp[J]), sizeof *ci, cmp_int);
+    }
+    cholmod_sparse Ch = {
+        .nrow = nb,
+        .ncol = nb,
+        .nzmax = cp[nb] ? (size_t)cp[nb] : 1,
+        .p = cp,
+        .i = ci,
+        .nz = NULL,
+        .x = NULL,
+        .z = NULL,
+        .stype = -1,
+        .itype = CHOLMOD_INT,
+        .xtype = CHOLMOD_PATTERN,
+        .dtype = CHOLMOD_DOUBLE,
+        .sorted = 1,
+        .packed = 1,
+    };
+    C = &Ch;
+    clear_last_error(c);
+    int ok;
+    switch (ctx->opt.ordering) {
+    case SPARSE_ORDER_METIS:
+        ok = cholmod_metis(C, NULL, 0, 1, cperm, c);
+        break;
+    case SPARSE_ORDER_NESDIS:
+        cparent = malloc(nb * sizeof *cparent);
+        cmember = malloc(nb * sizeof *cmember);
+        ok = cparent && cmember &&
+             cholmod_nested_dissection(C, NULL, 0, cperm, cparent, cmember, c) >= 0;
+        break;
+    default:
+        ok = cholmod_amd(C, NULL, 0, cperm, c);
+        break;
+    }
+    if (!ok || c->status != CHOLMOD_OK) {
+        char what[96];
+        snprintf(what, sizeof what, "sparse ordering of the %zu-node block graph", nb);
+        rc = map_status(c->status != CHOLMOD_OK ? c->status : CHOLMOD_OUT_OF_MEMORY, what, d);
+        goto done;
+    }
+    for (size_t k = 0; k < nb; k++)
+        for (size_t r = 0; r < b; r++)
+            perm[k * b + r] = cperm[k] * (int)b + (int)r;
+done:
+    free(mark);
+    free(cp);
+    free(ci);
+    free(cperm);
+    free(cparent);
+    free(cmember);
+    return rc;
+}
+
+/* Symbolic analysis: CHOLMOD's own ordering, or the block ordering given. */
+static int analyze(sparse_ctx_t *ctx, sparse_factor_t *f, cholmod_sparse *A, mt_diag_t *d)
+{
+    cholmod_common *c = &ctx->c;
+    uint32_t b = ctx->opt.block;
+    int *perm = NULL;
+    const char *perm_label = NULL;
+    double t0 = mt_now();
+    if (b > 1 && f->n % b == 0) {
+        perm_label = ctx->opt.ordering == SPARSE_ORDER_METIS    ? "metis (node graph)"
+                     : ctx->opt.ordering == SPARSE_ORDER_NESDIS ? "nesdis (node graph)"
+                                                                : "amd (node graph)";
+        perm = malloc((size_t)f->n * sizeof *perm);
+        if (!perm)
+            return mt_diag_set(d, MT_ERR_NOMEM, "sparse analysis: out of memory");
+        int rc = block_ordering(ctx, A, b, perm, d);
+        if (rc) {
+            free(perm);
+            return rc;
+        }
+    }
+    int nm = c->nmethods, ord = c->method[0].ordering;
+    if (perm) {
+        c->nmethods = 1;
+        c->method[0].ordering = CHOLMOD_GIVEN;
+    }
+    clear_last_error(c);
+    f->L = cholmod_analyze_p(A, perm, NULL, 0, c);
+    c->nmethods = nm;
+    c->method[0].ordering = ord;
+    free(perm);
+    f->info.seconds_analyze = mt_now() - t0;
+    if (!f->L || c->status != CHOLMOD_OK) {
+        char what[96];
+        snprintf(what, sizeof what, "sparse analysis %u×%u", f->n, f->n);
+        return map_status(c->status != CHOLMOD_OK ? c->status : CHOLMOD_INVALID, what, d);
+    }
+    f->info.nonzeros = (size_t)c->lnz;
+    f->info.flops = c->fl;
+    f->info.ordering = perm_label ? perm_label : ordering_name(f->L->ordering);
+    return 0;
+}
+
+/* Analyze + factorize A (a header or CHOLMOD's own matrix, not kept). */
+static int create_from(sparse_ctx_t *ctx, cholmod_sparse *A, double seconds_convert,
+                       sparse_factor_t **out, mt_diag_t *d)
+{
+    sparse_factor_t *f = calloc(1, sizeof *f);
+    if (!f)
+        return mt_diag_set(d, MT_ERR_NOMEM, "sparse factor: out of memory");
+    f->n = (uint32_t)A->nrow;
+    f->info.n = f->n;
+    f->info.seconds_convert = seconds_convert;
+    const int *Ap = A->p;
+    size_t nnz = (size_t)Ap[f->n];
+    f->pat_p = malloc(((size_t)f->n + 1) * sizeof *f->pat_p);
+    f->pat_i = malloc((nnz ? nnz : 1) * sizeof *f->pat_i);
+    if (!f->pat_p || !f->pat_i) {
+        sparse_factor_destroy(ctx, &f);
+        return mt_diag_set(d, MT_ERR_NOMEM, "sparse factor: out of memory");
+    }
+    memcpy(f->pat_p, A->p, ((size_t)f->n + 1) * sizeof *f->pat_p);
+    memcpy(f->pat_i, A->i, nnz * sizeof *f->pat_i);
+    int rc = analyze(ctx, f, A, d);
+    if (!rc)
+        rc = factorize(ctx, f, A, d);
+    if (rc) {
+        sparse_factor_destroy(ctx, &f);
+        return rc;
+    }
+    *out = f;
+    return 0;
+}
+
+static int update_from(sparse_ctx_t *ctx, sparse_factor_t *f, cholmod_sparse *A, mt_diag_t *d)
+{
+    const int *p1 = A->p, *i1 = A->i;
+    int same = A->nrow == f->n && p1[f->n] == f->pat_p[f->n] &&
+               memcmp(f->pat_p, p1, ((size_t)f->n + 1) * sizeof(int)) == 0 &&
+               memcmp(f->pat_i, i1, (size_t)p1[f->n] * sizeof(int)) == 0;
+    if (!same)
+        return mt_diag_set(d, MT_ERR_INVALID,
+                           "sparse_factor_update_values: the nonzero pattern differs from the "
+                           "analysed one (%d vs %d entries); create a new factor instead",
+                           p1[f->n], f->pat_p[f->n]);
+    return factorize(ctx, f, A, d);
+}
+
+int sparse_factor_create(sparse_ctx_t *ctx, const sparse_triplets_t *lower, sparse_factor_t **out,
+                         mt_diag_t *d)
+{
+    if (!out)
+        return mt_diag_set(d, MT_ERR_INVALID, "sparse_factor_create: NULL output pointer");
+    *out = NULL;
+    if (!ctx)
+        return mt_diag_set(d, MT_ERR_INVALID, "sparse_factor_create: NULL context");
+    double t0 = mt_now();
+    cholmod_sparse *A = NULL;
+    int rc = to_sparse(ctx, lower, &A, d);
+    if (rc)
+        return rc;
+    rc = create_from(ctx, A, mt_now() - t0, out, d);
+    cholmod_free_sparse(&A, &ctx->c);
+    return rc;
+}
+
+int sparse_factor_create_csc(sparse_ctx_t *ctx, const sparse_csc_t *lower, sparse_factor_t **out,
+                             mt_diag_t *d)
+{
+    if (!out)
+        return mt_diag_set(d, MT_ERR_INVALID, "sparse_factor_create_csc: NULL output pointer");
+    *out = NULL;
+    if (!ctx)
+        return mt_diag_set(d, MT_ERR_INVALID, "sparse_factor_create_csc: NULL context");
+    double t0 = mt_now();
+    cholmod_sparse A;
+    int rc = csc_header(lower, &A, d);
+    if (rc)
+        return rc;
+    return create_from(ctx, &A, mt_now() - t0, out, d);
+}
+
+int sparse_factor_update_values(sparse_ctx_t *ctx, sparse_factor_t *f,
+                                const sparse_triplets_t *lower, mt_diag_t *d)
+{
+    if (!ctx || !f || !f->L)
+        return mt_diag_set(d, MT_ERR_USAGE, "sparse_factor_update_values: no factor to update");
+    if (!lower || lower->n != f->n)
+        return mt_diag_set(d, MT_ERR_INVALID,
+                           "sparse_factor_update_values: matrix is %u×%u, the factor is %u×%u",
+                           lower ? lower->n : 0, lower ? lower->n : 0, f->n, f->n);
+    cholmod_sparse *A = NULL;
+    int rc = to_sparse(ctx, lower, &A, d);
+    if (rc)
+        return rc;
+    rc = update_from(ctx, f, A, d);
+    cholmod_free_sparse(&A, &ctx->c);
+    return rc;
+}
+
+int sparse_factor_update_csc(sparse_ctx_t *ctx, sparse_factor_t *f, const sparse_csc_t *lower,
+                             mt_diag_t *d)
+{
+    if (!ctx || !f || !f->L)
+        return mt_diag_set(d, MT_ERR_USAGE, "sparse_factor_update_csc: no factor to update");
+    if (!lower || lower->n != f->n)
+        return mt_diag_set(d, MT_ERR_INVALID,
+                           "sparse_factor_update_csc: matrix is %u×%u, the factor is %u×%u",
+                           lower ? lower->n : 0, lower ? lower->n : 0, f->n, f->n);
+    cholmod_sparse A;
+    int rc = csc_header(lower, &A, d);
+    if (rc)
+        return rc;
+    return update_from(ctx, f, &A, d);
+}
+
+int sparse_factor_solve(sparse_ctx_t *ctx, sparse_factor_t *f, const double *b, double *x,
+                        uint32_t nrhs, mt_diag_t *d)
+{
+    if (!ctx || !f || !f->L || !f->factored)
+        return mt_diag_set(d, MT_ERR_USAGE,
+                           "sparse_factor_solve: no valid factorization (solve before a successful "
+                           "factorization)");
+    if (!b || !x || nrhs == 0)
+        return mt_diag_set(d, MT_ERR_INVALID,
+                           "sparse_factor_solve: NULL vector or zero right-hand sides");
+    if ((size_t)nrhs > SIZE_MAX / f->n / sizeof(double))
+        return mt_diag_set(d, MT_ERR_LIMIT, "sparse_factor_solve: %u right-hand sides is too many",
+                           nrhs);
+    size_t len = (size_t)f->n * nrhs;
+    /* A header over the caller's b: CHOLMOD reads B and writes X, its own. */
+    cholmod_dense B = {
+        .nrow = f->n,
+        .ncol = nrhs,
+        .nzmax = len,
+        .d = f->n,
+        .x = (void *)b,
+        .z = NULL,
+        .xtype = CHOLMOD_REAL,
+        .dtype = CHOLMOD_DOUBLE,
+    };
+    solve_ws_t *ws = &f->ws[nrhs == 1 ? 0 : 1];
+    omp_cap_threads();
+    clear_last_error(&ctx->c);
+    int ok = cholmod_solve2(CHOLMOD_A, f->L, &B, NULL, &ws->X, NULL, &ws->Y, &ws->E, &ctx->c);
+    if (!ok || ctx->c.status != CHOLMOD_OK || !ws->X) {
+        char what[96];
+        snprintf(what, sizeof what, "sparse solve %u×%u with %u right-hand sides", f->n, f->n,
+                 nrhs);
+        return map_status(ctx->c.status != CHOLMOD_OK ? ctx->c.status : CHOLMOD_INVALID, what, d);
+    }
+    memcpy(x, ws->X->x, len * sizeof(double));
+    return 0;
+}
+
+uint32_t sparse_factor_size(const sparse_factor_t *f)
+{
+    return f ? f->n : 0;
+}
+
+size_t sparse_factor_nonzeros(const sparse_factor_t *f)
+{
+    return f ? f->info.nonzeros : 0;
+}
+
+void sparse_factor_get_info(const sparse_factor_t *f, sparse_factor_info_t *out)
+{
+    if (!out)
+        return;
+    if (!f) {
+        memset(out, 0, sizeof *out);
+        out->ordering = "none";
+        return;
+    }
+    *out = f->info;
+    if (!out->ordering)
+        out->ordering = "none";
+}
+
+void sparse_factor_destroy(sparse_ctx_t *ctx, sparse_factor_t **f)
+{
+    if (!f || !*f)
+        return;
+    sparse_factor_t *p = *f;
+    if (ctx) {
+        for (int k = 0; k < 2; k++) {
+            cholmod_free_dense(&p->ws[k].X, &ctx->c);
+            cholmod_free_dense(&p->ws[k].Y, &ctx->c);
+            cholmod_free_dense(&p->ws[k].E, &ctx->c);
+        }
+        cholmod_free_factor(&p->L, &ctx->c);
+    }
+    free(p->pat_p);
+    free(p->pat_i);
+    free(p);
+    *f = NULL;
+}
+
+const char *sparse_blas_name(void)
+{
+    /* OpenBLAS exports openblas_get_config; the reference BLAS does not. */
+    typedef char *(*config_fn)(void);
+    void *sym = dlsym(RTLD_DEFAULT, "openblas_get_config");
+    if (sym) {
+        static _Thread_local char name[160];
+        config_fn fn;
+        memcpy(&fn, &sym, sizeof fn);
+        snprintf(name, sizeof name, "openblas (%s)", fn());
+        return name;
+    }
+    if (dlsym(RTLD_DEFAULT, "dgemm_"))
+        return "reference (or another BLAS without openblas_get_config)";
+    return "unknown";
+}

@@ -1,0 +1,749 @@
+/* Deform systems: handles → ROIs bound on the job thread → solver evaluated every frame (issue 4, DESIGN §3). */
+#include "systems/components.h"
+
+#include "core/clock.h"
+#include "core/log.h"
+#include "ecs/jobs.h"
+#include "solver/registry.h"
+#include "solver/roi.h"
+#include "solver/volume.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* A bound set of ROIs for one generation of the handle set. Built on the job
+ * thread, installed and used on the frame thread only. */
+struct deform_binding {
+    uint32_t generation;
+    const mt_solver_vtable_t *vt;
+    roi_set_t rois;
+    void **states;        /* rois.count solver states */
+    float **solved;       /* rois.count arrays of n×3 */
+    float **t_local;      /* rois.count arrays of handle_count×3 */
+    float *t_request;     /* handle requests ×3, request order */
+    uint32_t *slot_of;    /* handle request -> slot */
+    uint32_t handle_count;
+    roi_set_t *prebound;  /* rois.count: the ROI a prebound state was made from (zeroed if none) */
+    volume_state_t **vstates; /* rois.count, when bound with volume preservation */
+    volume_set_t *vset;
+    float **corrected;        /* rois.count arrays of n×3: v'' (never fed back to the solver) */
+};
+
+/* Prebinding (DESIGN §3.3, issue 4 item 6): after load every part of the
+ * current k is bound on the job thread with only its boundary ring fixed
+ * (no handles), one part at a time, so that a grab on any single part only
+ * adds its handle constraints (set_handles: a Schur complement, no
+ * refactorization) and answers in the same frame. Memory is bounded by
+ * PREBIND_MAX_ENTRIES and PREBIND_MAX_VERTICES; beyond, the least recently
+ * used entry is evicted. A grabbed entry moves into the binding and its part
+ * is prebound again after release. */
+#define PREBIND_MAX_ENTRIES 32u
+#define PREBIND_MAX_VERTICES 400000u
+
+typedef struct prebound {
+    uint32_t part;
+    roi_set_t rois;   /* one ROI: the part and its ring */
+    void *state;      /* bound with no handles */
+    uint64_t used;    /* LRU clock */
+} prebound_t;
+
+struct prebind_cache {
+    uint32_t k;
+    const mt_solver_vtable_t *vt;
+    prebound_t entries[PREBIND_MAX_ENTRIES];
+    uint32_t count;
+    uint64_t clock;
+    uint64_t vertices;
+    uint8_t *attempted;   /* part_count flags for this k */
+    uint32_t part_count;
+    bool pending;
+};
+
+static deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, const uint32_t *slots,
+                                            const mt_solver_vtable_t *vt);
+
+static void prebound_free(const mt_solver_vtable_t *vt, prebound_t *e)
+{
+    if (e->state)
+        vt->release(e->state);
+    roi_set_free(&e->rois);
+    memset(e, 0, sizeof *e);
+}
+
+static void prebind_flush(prebind_cache_t *c)
+{
+    for (uint32_t i = 0; i < c->count; i++)
+        prebound_free(c->vt, &c->entries[i]);
+    c->count = 0;
+    c->vertices = 0;
+    free(c->attempted);
+    c->attempted = NULL;
+    c->part_count = 0;
+}
+
+/* Removes entry i (swap with the last). */
+static void prebind_take(prebind_cache_t *c, uint32_t i, prebound_t *out)
+{
+    *out = c->entries[i];
+    c->vertices -= out->rois.rois[0].n;
+    c->entries[i] = c->entries[--c->count];
+    memset(&c->entries[c->count], 0, sizeof c->entries[0]);
+}
+
+static void binding_free(deform_binding_t *b)
+{
+    if (!b)
+        return;
+    for (uint32_t r = 0; r < b->rois.count; r++) {
+        if (b->states && b->states[r])
+            b->vt->release(b->states[r]);
+        if (b->solved)
+            free(b->solved[r]);
+        if (b->t_local)
+            free(b->t_local[r]);
+        if (b->prebound)
+            roi_set_free(&b->prebound[r]);
+    }
+    free(b->prebound);
+    volume_set_destroy(&b->vset);
+    for (uint32_t r = 0; r < b->rois.count; r++) {
+        if (b->vstates)
+            volume_state_destroy(&b->vstates[r]);
+        if (b->corrected)
+            free(b->corrected[r]);
+    }
+    free(b->vstates);
+    free(b->corrected);
+    free(b->states);
+    free(b->solved);
+    free(b->t_local);
+    free(b->t_request);
+    free(b->slot_of);
+    roi_set_free(&b->rois);
+    free(b);
+}
+
+/* What the job thread gets: read-only views of the rest mesh, its topology
+ * and the partition (heap arrays that live as long as the entity; the app
+ * destroys the job pool before the meshes), plus copies of the handles. */
+typedef struct bind_job {
+    ecs_world_t *world;
+    const scene_components_t *sc;
+    ecs_entity_t entity;
+    mesh_topology_t topology;
+    const float *rest;
+    const partition_result_t *parts;
+    const mt_solver_vtable_t *vt;
+    const volume_mesh_t *volume_mesh; /* non-NULL: attach volume preservation */
+    uint32_t generation;
+    uint32_t handle_count;
+    roi_handle_t handles[DEFORM_MAX_HANDLES];
+    uint32_t slots[DEFORM_MAX_HANDLES];
+    deform_binding_t *result;
+    mt_diag_t diag;
+} bind_job_t;
+
+/* Allocates the per-ROI buffers of a binding whose `rois` are built. */
+static int binding_alloc(deform_binding_t *b, const uint32_t *slots)
+{
+    uint32_t nr = b->rois.count;
+    b->states = calloc(nr ? nr : 1, sizeof *b->states);
+    b->solved = calloc(nr ? nr : 1, sizeof *b->solved);
+    b->t_local = calloc(nr ? nr : 1, sizeof *b->t_local);
+    b->prebound = calloc(nr ? nr : 1, sizeof *b->prebound);
+    b->t_request = calloc(3 * (size_t)b->handle_count, sizeof *b->t_request);
+    b->slot_of = malloc(sizeof(uint32_t) * b->handle_count);
+    if (!b->states || !b->solved || !b->t_local || !b->prebound || !b->t_request || !b->slot_of)
+        return MT_ERR_NOMEM;
+    memcpy(b->slot_of, slots, sizeof(uint32_t) * b->handle_count);
+    for (uint32_t r = 0; r < nr; r++) {
+        const roi_t *roi = &b->rois.rois[r];
+        b->solved[r] = malloc(sizeof(float) * 3 * roi->n);
+        b->t_local[r] = calloc(3 * (size_t)(roi->view.handle_count ? roi->view.handle_count : 1), sizeof(float));
+        if (!b->solved[r] || !b->t_local[r])
+            return MT_ERR_NOMEM;
+    }
+    return 0;
+}
+
+/* Volume states for every ROI of `b` (any thread: the volume mesh is read-only). */
+static int binding_attach_volume(deform_binding_t *b, const volume_mesh_t *vm, const partition_result_t *parts,
+                                 mt_diag_t *d)
+{
+    uint32_t nr = b->rois.count;
+    b->vstates = calloc(nr ? nr : 1, sizeof *b->vstates);
+    b->corrected = calloc(nr ? nr : 1, sizeof *b->corrected);
+    if (!b->vstates || !b->corrected)
+        return mt_diag_set(d, MT_ERR_NOMEM, "out of memory");
+    for (uint32_t r = 0; r < nr; r++) {
+        const roi_t *roi = &b->rois.rois[r];
+        uint32_t *part = malloc(sizeof(uint32_t) * roi->n);
+        b->corrected[r] = malloc(sizeof(float) * 3 * roi->n);
+        if (!part || !b->corrected[r]) {
+            free(part);
+            return mt_diag_set(d, MT_ERR_NOMEM, "out of memory");
+        }
+        for (uint32_t i = 0; i < roi->n; i++)
+            part[i] = parts ? parts->part_of_vertex[roi->welded[i]] : 0;
+        int err = volume_bind(vm, &(volume_bind_desc_t){.roi = &roi->view, .welded = roi->welded, .part = part},
+                              &b->vstates[r], d);
+        free(part);
+        if (err)
+            return err;
+    }
+    return volume_set_create(b->vstates, nr, &b->vset, d);
+}
+
+static int bind_job_run(void *user)
+{
+    bind_job_t *job = user;
+    deform_binding_t *b = calloc(1, sizeof *b);
+    if (!b)
+        return mt_diag_set(&job->diag, MT_ERR_NOMEM, "out of memory");
+    b->generation = job->generation;
+    b->vt = job->vt;
+    b->handle_count = job->handle_count;
+    roi_desc_t rd = {.topology = &job->topology, .positions = job->rest, .parts = job->parts,
+                     .handles = job->handles, .handle_count = job->handle_count};
+    int err = roi_set_build(&rd, &b->rois, &job->diag);
+    if (err) {
+        free(b);
+        return err;
+    }
+    if (binding_alloc(b, job->slots)) {
+        binding_free(b);
+        return mt_diag_set(&job->diag, MT_ERR_NOMEM, "out of memory");
+    }
+    mt_solver_options_t opt = {0};
+    for (uint32_t r = 0; r < b->rois.count; r++) {
+        const roi_t *roi = &b->rois.rois[r];
+        char msg[256] = "";
+        if (job->vt->bind(&roi->view, &opt, &b->states[r], msg, sizeof msg) != 0) {
+            b->states[r] = NULL;
+            binding_free(b);
+            return mt_diag_set(&job->diag, MT_ERR_INVALID, "solver %s cannot bind ROI %u (%u vertices): %s",
+                               job->vt->name, r, roi->n, msg);
+        }
+    }
+    if (job->volume_mesh && (err = binding_attach_volume(b, job->volume_mesh, job->parts, &job->diag))) {
+        binding_free(b);
+        return err;
+    }
+    job->result = b;
+    return 0;
+}
+
+static void bind_job_done(void *user, int status)
+{
+    bind_job_t *job = user;
+    deform_t *df = ecs_is_alive(job->world, job->entity) ? ecs_get(job->world, job->entity, job->sc->deform) : NULL;
+    if (df) {
+        df->bind_pending = false;
+        if (status == 0 && job->result->generation == df->generation) {
+            binding_free(df->bound);
+            df->bound = job->result;
+            job->result = NULL;
+            df->error = 0;
+            df->dirty = true;
+            df->last_bind_wait = mt_now() - df->change_time;
+            MT_INFO("deform", "bound %u ROI(s) for %u handle(s) in %.1f ms", df->bound->rois.count,
+                    df->bound->handle_count, 1e3 * df->last_bind_wait);
+        } else if (status != 0) {
+            df->error = status;
+            snprintf(df->error_msg, sizeof df->error_msg, "%s",
+                     status == JOBS_CANCELLED ? "cancelled" : job->diag.msg);
+            MT_WARN("deform", "cannot bind the handles: %s", df->error_msg);
+        }
+        /* A stale result (the handles changed meanwhile) is dropped; the
+         * bind system starts the next job. */
+    }
+    binding_free(job->result);
+    free(job);
+}
+
+static uint32_t active_handles(const deform_t *df)
+{
+    uint32_t n = 0;
+    for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++)
+        n += df->handles[i].active;
+    return n;
+}
+
+/* Bind (phase ROI_BIND): when the handle set changed and no job is running,
+ * starts a bind job; the last result stays on screen meanwhile. */
+static void bind_system(ecs_world_t *w, void *user, double dt)
+{
+    const scene_components_t *sc = user;
+    jobs_resource_t *jr = ecs_singleton_get(w, sc->jobs);
+    ecs_iter_t it;
+    ecs_query_iter(w, &(ecs_query_desc_t){.with = {sc->deform, sc->mesh}}, &it);
+    while (ecs_iter_next(&it)) {
+        deform_t *df = it.fields[0];
+        const mesh_component_t *mc = it.fields[1];
+        uint32_t n = active_handles(df);
+        if (n == 0) {
+            if (df->bound) {
+                binding_free(df->bound);
+                df->bound = NULL;
+                df->dirty = true;
+            }
+            continue;
+        }
+        if (df->bind_pending || (df->bound && df->bound->generation == df->generation) ||
+            df->error || !jr || !jr->jobs)
+            continue;
+        /* Parts first: a grab during partitioning waits (the model shows that
+         * its parts are still being prepared) rather than binding twice. */
+        const parts_t *p = ecs_get(w, it.entity, sc->parts);
+        if (p && p->pending)
+            continue;
+        bind_job_t *job = calloc(1, sizeof *job);
+        if (!job)
+            continue;
+        job->world = w;
+        job->sc = sc;
+        job->entity = it.entity;
+        job->topology = mc->topology;
+        job->rest = mc->rest.positions;
+        job->parts = p && p->seg ? segment_result(p->seg, p->k) : NULL;
+        job->vt = df->solver ? df->solver : solver_find(SOLVER_DEFAULT_NAME);
+        job->volume_mesh = df->volume_on ? df->volume_mesh : NULL;
+        job->generation = df->generation;
+        for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++) {
+            if (!df->handles[i].active)
+                continue;
+            job->handles[job->handle_count] = (roi_handle_t){.vertex = df->handles[i].welded};
+            job->slots[job->handle_count++] = df->handles[i].slot;
+        }
+        roi_desc_t rd = {.topology = &mc->topology, .positions = mc->rest.positions, .parts = job->parts,
+                         .handles = job->handles, .handle_count = job->handle_count};
+        deform_binding_t *fast = job->vt ? bind_from_prebound(df, &rd, job->slots, job->vt) : NULL;
+        if (fast && job->volume_mesh && binding_attach_volume(fast, job->volume_mesh, job->parts, NULL)) {
+            binding_free(fast);
+            fast = NULL;
+        }
+        if (fast) {
+            binding_free(df->bound);
+            df->bound = fast;
+            df->dirty = true;
+            df->error = 0;
+            df->last_bind_prebound = true;
+            df->last_bind_wait = mt_now() - df->change_time;
+            free(job);
+            continue;
+        }
+        df->last_bind_prebound = false;
+        if (!job->vt || jobs_submit(jr->jobs, bind_job_run, bind_job_done, job, NULL) != 0) {
+            free(job);
+            continue;
+        }
+        df->bind_pending = true;
+    }
+}
+
+/* ---- prebinding ---------------------------------------------------------- */
+
+typedef struct prebind_job {
+    ecs_world_t *world;
+    const scene_components_t *sc;
+    ecs_entity_t entity;
+    mesh_topology_t topology;
+    const float *rest;
+    const partition_result_t *parts;
+    const mt_solver_vtable_t *vt;
+    uint32_t k, part, vertex;
+    prebound_t result;
+    mt_diag_t diag;
+} prebind_job_t;
+
+static int prebind_job_run(void *user)
+{
+    prebind_job_t *job = user;
+    roi_handle_t h = {.vertex = job->vertex, .radius = ROI_HANDLE_VERTEX_ONLY};
+    roi_desc_t rd = {.topology = &job->topology, .positions = job->rest, .parts = job->parts,
+                     .handles = &h, .handle_count = 1};
+    int err = roi_set_build(&rd, &job->result.rois, &job->diag);
+    if (err)
+        return err;
+    roi_t *r = &job->result.rois.rois[0];
+    /* Only a plain part + ring can be matched by a later grab. */
+    if (job->result.rois.count != 1 || r->bounded_by_radius || r->grown_rings || r->part_count != 1)
+        return mt_diag_set(&job->diag, MT_ERR_UNSUPPORTED, "part %u is not a plain ROI", job->part);
+    for (uint32_t i = 0; i < r->n; i++) {
+        if (r->role[i] == MT_SOLVER_HANDLE)
+            r->role[i] = MT_SOLVER_FREE;
+        r->handle_of[i] = UINT32_MAX;
+    }
+    r->view.handle_count = 0;
+    char msg[256] = "";
+    mt_solver_options_t opt = {0};
+    if (job->vt->bind(&r->view, &opt, &job->result.state, msg, sizeof msg) != 0) {
+        job->result.state = NULL;
+        return mt_diag_set(&job->diag, MT_ERR_INVALID, "prebinding part %u: %s", job->part, msg);
+    }
+    job->result.part = job->part;
+    return 0;
+}
+
+static void prebind_job_done(void *user, int status)
+{
+    prebind_job_t *job = user;
+    deform_t *df = ecs_is_alive(job->world, job->entity) ? ecs_get(job->world, job->entity, job->sc->deform) : NULL;
+    prebind_cache_t *c = df ? df->prebind : NULL;
+    if (c)
+        c->pending = false;
+    if (c && status == 0 && c->k == job->k && c->vt == job->vt) {
+        uint32_t n = job->result.rois.rois[0].n;
+        /* Least recently used out until the new entry fits. */
+        while (c->count && (c->count == PREBIND_MAX_ENTRIES || c->vertices + n > PREBIND_MAX_VERTICES)) {
+            uint32_t lru = 0;
+            for (uint32_t i = 1; i < c->count; i++)
+                if (c->entries[i].used < c->entries[lru].used)
+                    lru = i;
+            prebound_t old;
+            prebind_take(c, lru, &old);
+            prebound_free(c->vt, &old);
+        }
+        job->result.used = ++c->clock;
+        c->entries[c->count++] = job->result;
+        c->vertices += n;
+        memset(&job->result, 0, sizeof job->result);
+    } else if (status != 0 && status != MT_ERR_UNSUPPORTED) {
+        MT_DEBUG("deform", "prebinding skipped: %s", job->diag.msg);
+    }
+    if (job->result.state)
+        job->vt->release(job->result.state);
+    roi_set_free(&job->result.rois);
+    free(job);
+}
+
+/* Prebind (phase ROI_BIND, after bind): one part at a time while the job
+ * thread has nothing better to do. */
+static void prebind_system(ecs_world_t *w, void *user, double dt)
+{
+    const scene_components_t *sc = user;
+    jobs_resource_t *jr = ecs_singleton_get(w, sc->jobs);
+    if (!jr || !jr->jobs)
+        return;
+    ecs_iter_t it;
+    ecs_query_iter(w, &(ecs_query_desc_t){.with = {sc->deform, sc->mesh, sc->parts}}, &it);
+    while (ecs_iter_next(&it)) {
+        deform_t *df = it.fields[0];
+        const mesh_component_t *mc = it.fields[1];
+        const parts_t *p = it.fields[2];
+        const mt_solver_vtable_t *vt = df->solver ? df->solver : solver_find(SOLVER_DEFAULT_NAME);
+        if (!p->seg || !vt || !vt->set_handles || df->bind_pending)
+            continue;
+        if (!df->prebind && !(df->prebind = calloc(1, sizeof *df->prebind)))
+            continue;
+        prebind_cache_t *c = df->prebind;
+        if (c->pending)
+            continue;
+        const partition_result_t *res = segment_result(p->seg, p->k);
+        if (c->k != p->k || c->vt != vt || !c->attempted) {
+            prebind_flush(c);
+            c->k = p->k;
+            c->vt = vt;
+            c->part_count = res->part_count;
+            c->attempted = calloc(res->part_count ? res->part_count : 1, 1);
+            if (!c->attempted)
+                continue;
+        }
+        uint32_t part = 0;
+        while (part < c->part_count && c->attempted[part])
+            part++;
+        if (part == c->part_count)
+            continue;
+        c->attempted[part] = 1;
+        uint32_t vertex = MESH_NONE;
+        for (uint32_t v = 0; v < res->vertex_count && vertex == MESH_NONE; v++)
+            if (res->part_of_vertex[v] == part && mc->topology.vf_offset[v + 1] > mc->topology.vf_offset[v])
+                vertex = v;
+        if (vertex == MESH_NONE)
+            continue;
+        prebind_job_t *job = calloc(1, sizeof *job);
+        if (!job)
+            continue;
+        *job = (prebind_job_t){.world = w, .sc = sc, .entity = it.entity, .topology = mc->topology,
+                               .rest = mc->rest.positions, .parts = res, .vt = vt, .k = p->k,
+                               .part = part, .vertex = vertex};
+        if (jobs_submit(jr->jobs, prebind_job_run, prebind_job_done, job, NULL) != 0) {
+            free(job);
+            continue;
+        }
+        c->pending = true;
+    }
+}
+
+uint32_t deform_prebound_count(const deform_t *df) { return df->prebind ? df->prebind->count : 0; }
+
+/* The same-frame path: when every ROI of the new handle set is a prebound
+ * part, take those states and add the handles (set_handles) right here. */
+static deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, const uint32_t *slots,
+                                            const mt_solver_vtable_t *vt)
+{
+    prebind_cache_t *c = df->prebind;
+    if (!c || c->vt != vt || !vt->set_handles || c->count == 0)
+        return NULL;
+    deform_binding_t *b = calloc(1, sizeof *b);
+    if (!b)
+        return NULL;
+    b->generation = df->generation;
+    b->vt = vt;
+    b->handle_count = rd->handle_count;
+    if (roi_set_build(rd, &b->rois, NULL) != 0) {
+        free(b);
+        return NULL;
+    }
+    uint32_t match[DEFORM_MAX_HANDLES];
+    bool all = b->rois.count <= DEFORM_MAX_HANDLES;
+    for (uint32_t r = 0; r < b->rois.count && all; r++) {
+        const roi_t *roi = &b->rois.rois[r];
+        match[r] = UINT32_MAX;
+        for (uint32_t i = 0; i < c->count && match[r] == UINT32_MAX; i++) {
+            const roi_t *pre = &c->entries[i].rois.rois[0];
+            if (pre->n == roi->n && !memcmp(pre->welded, roi->welded, sizeof(uint32_t) * roi->n))
+                match[r] = i;
+        }
+        all = match[r] != UINT32_MAX;
+    }
+    if (!all || binding_alloc(b, slots) != 0) {
+        binding_free(b);
+        return NULL;
+    }
+    /* Take the entries out (highest index first, so swaps don't move the others we need). */
+    for (uint32_t pass = 0; pass < b->rois.count; pass++) {
+        uint32_t best = UINT32_MAX, best_r = 0;
+        for (uint32_t r = 0; r < b->rois.count; r++)
+            if (!b->states[r] && (best == UINT32_MAX || match[r] > best))
+                best = match[r], best_r = r;
+        prebound_t e;
+        uint32_t moved_from = c->count - 1;
+        prebind_take(c, best, &e);
+        for (uint32_t r = 0; r < b->rois.count; r++)
+            if (!b->states[r] && match[r] == moved_from)
+                match[r] = best;
+        b->states[best_r] = e.state;
+        b->prebound[best_r] = e.rois;
+        if (c->attempted && e.part < c->part_count)
+            c->attempted[e.part] = 0; /* prebound again after release */
+    }
+    for (uint32_t r = 0; r < b->rois.count; r++) {
+        const roi_t *roi = &b->rois.rois[r];
+        char msg[256] = "";
+        if (vt->set_handles(b->states[r], roi->handle_of, roi->view.handle_count, msg, sizeof msg) != 0) {
+            MT_WARN("deform", "adding handles to a prebound part failed: %s", msg);
+            binding_free(b);
+            return NULL;
+        }
+    }
+    return b;
+}
+
+static const deform_handle_t *handle_of_slot(const deform_t *df, uint32_t slot)
+{
+    for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++)
+        if (df->handles[i].active && df->handles[i].slot == slot)
+            return &df->handles[i];
+    return NULL;
+}
+
+/* Solve (phase SOLVE_SUBMIT): evaluates the bound solvers with the current
+ * handle translations and writes the shown positions. Per frame: no
+ * allocation (the binding holds every buffer). */
+static void solve_system(ecs_world_t *w, void *user, double dt)
+{
+    const scene_components_t *sc = user;
+    ecs_iter_t it;
+    ecs_query_iter(w, &(ecs_query_desc_t){.with = {sc->deform, sc->mesh}}, &it);
+    while (ecs_iter_next(&it)) {
+        deform_t *df = it.fields[0];
+        mesh_component_t *mc = it.fields[1];
+        if (!df->dirty)
+            continue;
+        df->dirty = false;
+        size_t bytes = sizeof(float) * 3 * mc->rest.vertex_count;
+        deform_binding_t *b = df->bound;
+        if (!b || b->generation != df->generation) {
+            /* No handles: the rest shape. A re-bind in flight: keep the last result. */
+            if (!b && active_handles(df) == 0) {
+                memcpy(mc->current, mc->rest.positions, bytes);
+                mc->positions_dirty = true;
+                df->volume_shown = df->volume_rest;
+            }
+            continue;
+        }
+        for (uint32_t h = 0; h < b->handle_count; h++) {
+            const deform_handle_t *dh = handle_of_slot(df, b->slot_of[h]);
+            for (int c = 0; c < 3; c++)
+                b->t_request[3 * h + c] = dh ? dh->t[c] : 0.0f;
+        }
+        bool ok = true;
+        for (uint32_t r = 0; r < b->rois.count && ok; r++) {
+            char msg[256] = "";
+            roi_gather_translations(&b->rois.rois[r], b->t_request, b->t_local[r]);
+            if (b->vt->solve(b->states[r], b->t_local[r], b->solved[r], msg, sizeof msg) != 0) {
+                MT_WARN("deform", "solver %s failed on ROI %u: %s", b->vt->name, r, msg);
+                ok = false;
+            }
+        }
+        if (!ok)
+            continue;
+        const float *const *shown = (const float *const *)b->solved;
+        if (df->volume_on && b->vset) {
+            volume_report_t total;
+            if (volume_set_correct(b->vset, (const float *const *)b->solved, b->corrected, NULL, &total) == 0) {
+                shown = (const float *const *)b->corrected;
+                df->volume_shown = total.status == VOLUME_NO_ROOT ? total.before : total.after;
+                df->volume_status = total.status;
+            }
+        }
+        memcpy(mc->current, mc->rest.positions, bytes);
+        roi_set_apply(&b->rois, &mc->topology, shown, mc->current);
+        mc->positions_dirty = true;
+    }
+}
+
+static deform_t *deform_of(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e)
+{
+    if (!ecs_is_alive(w, e) || !ecs_has(w, e, sc->mesh))
+        return NULL;
+    return ecs_add(w, e, sc->deform);
+}
+
+static void handles_changed(deform_t *df)
+{
+    df->generation++;
+    df->error = 0;
+    df->dirty = true;
+    df->change_time = mt_now();
+}
+
+int deform_grab(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, uint32_t slot, uint32_t vertex)
+{
+    deform_t *df = deform_of(w, sc, e);
+    const mesh_component_t *mc = ecs_get(w, e, sc->mesh);
+    if (!df || !mc)
+        return MT_ERR_INVALID;
+    if (vertex >= mc->rest.vertex_count)
+        return MT_ERR_RANGE;
+    if (handle_of_slot(df, slot))
+        return MT_ERR_BUSY;
+    uint32_t welded = mc->topology.weld[vertex];
+    for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++)
+        if (df->handles[i].active && df->handles[i].welded == welded)
+            return MT_ERR_BUSY; /* two fingers on one vertex: the first keeps it */
+    for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++) {
+        if (!df->handles[i].active) {
+            df->handles[i] = (deform_handle_t){.active = true, .slot = slot, .welded = welded};
+            handles_changed(df);
+            return 0;
+        }
+    }
+    return MT_ERR_LIMIT;
+}
+
+int deform_move(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, uint32_t slot, const float t[3])
+{
+    deform_t *df = ecs_is_alive(w, e) ? ecs_get(w, e, sc->deform) : NULL;
+    deform_handle_t *h = df ? (deform_handle_t *)handle_of_slot(df, slot) : NULL;
+    if (!h || !isfinite(t[0]) || !isfinite(t[1]) || !isfinite(t[2]))
+        return MT_ERR_INVALID;
+    memcpy(h->t, t, sizeof h->t);
+    df->dirty = true;
+    return 0;
+}
+
+int deform_release(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, uint32_t slot)
+{
+    deform_t *df = ecs_is_alive(w, e) ? ecs_get(w, e, sc->deform) : NULL;
+    deform_handle_t *h = df ? (deform_handle_t *)handle_of_slot(df, slot) : NULL;
+    if (!h)
+        return MT_ERR_INVALID;
+    h->active = false;
+    handles_changed(df);
+    return 0;
+}
+
+int deform_set_solver(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, const char *name)
+{
+    deform_t *df = deform_of(w, sc, e);
+    const mt_solver_vtable_t *vt = solver_find(name);
+    if (!df || !vt)
+        return MT_ERR_INVALID;
+    if (df->solver != vt) {
+        df->solver = vt;
+        handles_changed(df);
+    }
+    return 0;
+}
+
+int deform_set_volume(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, bool on, mt_diag_t *d)
+{
+    deform_t *df = deform_of(w, sc, e);
+    const mesh_component_t *mc = ecs_get(w, e, sc->mesh);
+    if (!df || !mc)
+        return mt_diag_set(d, MT_ERR_INVALID, "no model");
+    if (on && !df->volume_mesh) {
+        volume_mesh_t *vm = NULL;
+        int err = volume_mesh_create(&(volume_mesh_desc_t){.topology = &mc->topology,
+                                                           .positions = mc->rest.positions}, &vm, d);
+        if (err)
+            return err;
+        df->volume_mesh = vm;
+        df->volume_rest = volume_mesh_rest_volume(vm);
+        df->volume_shown = df->volume_rest;
+    }
+    if (on == df->volume_on)
+        return 0;
+    df->volume_on = on;
+    df->dirty = true;
+    /* On: the binding needs volume states, so bind again (the prebound path
+     * makes that immediate). Off: the next solve shows v' at once. */
+    if (on && df->bound && !df->bound->vset)
+        handles_changed(df);
+    return 0;
+}
+
+uint32_t deform_bound_roi_count(const deform_t *df)
+{
+    return df->bound && df->bound->generation == df->generation ? df->bound->rois.count : 0;
+}
+
+static void release_deform(ecs_iter_t *it, void *user)
+{
+    (void)user;
+    deform_t *df = it->fields[0];
+    binding_free(df->bound);
+    df->bound = NULL;
+    if (df->prebind) {
+        prebind_flush(df->prebind);
+        free(df->prebind);
+        df->prebind = NULL;
+    }
+    volume_mesh_t *vm = df->volume_mesh;
+    volume_mesh_destroy(&vm);
+    df->volume_mesh = NULL;
+}
+
+void scene_release_deform(ecs_world_t *w, const scene_components_t *sc)
+{
+    ecs_query_each(w, &(ecs_query_desc_t){.with = {sc->deform}}, release_deform, NULL);
+}
+
+int scene_register_deform(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d)
+{
+    int err;
+    if ((err = ecs_component_register(w, &ECS_COMPONENT_DESC(deform_t), &sc->deform)))
+        return mt_diag_set(d, err, "cannot register the deform component: %s", ecs_last_error_msg(w));
+    if ((err = ecs_system_register(w, &(ecs_system_desc_t){.name = "roi_bind", .phase = ECS_PHASE_ROI_BIND,
+                                                           .fn = bind_system, .user = sc}, NULL)) ||
+        (err = ecs_system_register(w, &(ecs_system_desc_t){.name = "prebind", .phase = ECS_PHASE_ROI_BIND,
+                                                           .fn = prebind_system, .user = sc}, NULL)) ||
+        (err = ecs_system_register(w, &(ecs_system_desc_t){.name = "solve", .phase = ECS_PHASE_SOLVE_SUBMIT,
+                                                           .fn = solve_system, .user = sc}, NULL)))
+        return mt_diag_set(d, err, "cannot register the deform systems: %s", ecs_last_error_msg(w));
+    return 0;
+}

@@ -1,0 +1,356 @@
+/* Tests of the deform systems in a real world: grab → bind on the job thread → per-frame solve → release. */
+#include "helpers.h"
+
+#include "ecs/jobs.h"
+#include "solver/registry.h"
+#include "solver/roi.h"
+#include "mesh/io.h"
+#include "systems/components.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct fixture {
+    ecs_world_t *w;
+    scene_components_t sc;
+    jobs_t *jobs;
+    ecs_entity_t model;
+} fixture_t;
+
+static int setup(void **state)
+{
+    fixture_t *f = calloc(1, sizeof *f);
+    mesh_t m = {0};
+    if (!f || ecs_world_create(NULL, &f->w, NULL) || scene_register(f->w, &f->sc, NULL) ||
+        mesh_load("assets/spot.obj", &m, NULL))
+        return -1;
+    f->model = scene_spawn_model(f->w, &f->sc, &m, 0.0f, NULL);
+    jobs_resource_t *jr = ecs_singleton_add(f->w, f->sc.jobs);
+    if (!ecs_is_alive(f->w, f->model) || !jr || jobs_create(&(jobs_desc_t){.n_workers = 1}, &f->jobs, NULL))
+        return -1;
+    jr->jobs = f->jobs;
+    if (scene_request_parts(f->w, &f->sc, f->model, 7, false))
+        return -1;
+    *state = f;
+    return 0;
+}
+
+static int teardown(void **state)
+{
+    fixture_t *f = *state;
+    jobs_destroy(&f->jobs);
+    scene_release(f->w, &f->sc);
+    ecs_world_destroy(&f->w);
+    free(f);
+    return 0;
+}
+
+/* Runs frames, letting the job thread finish between them, until nothing is pending. */
+static void settle(fixture_t *f)
+{
+    for (int i = 0; i < 20; i++) {
+        jobs_wait_idle(f->jobs);
+        assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+        const deform_t *df = ecs_get(f->w, f->model, f->sc.deform);
+        const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
+        if ((!df || !df->bind_pending) && (!p || !p->pending) && jobs_outstanding(f->jobs) == 0)
+            return;
+    }
+    fail_msg("jobs did not settle");
+}
+
+static const mesh_component_t *mesh_of(fixture_t *f) { return ecs_get(f->w, f->model, f->sc.mesh); }
+
+static bool parts_touch(const partition_result_t *r, uint32_t pa, uint32_t pb)
+{
+    for (uint32_t k = 0; k < r->adjacency_count; k++)
+        if ((r->adjacency[2 * k] == pa && r->adjacency[2 * k + 1] == pb) ||
+            (r->adjacency[2 * k] == pb && r->adjacency[2 * k + 1] == pa))
+            return true;
+    return pa == pb;
+}
+
+/* The first input vertex of part `part` (k = 7), and the part's size. */
+static uint32_t vertex_in_part(fixture_t *f, uint32_t part, uint32_t *size)
+{
+    const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
+    const partition_result_t *r = segment_result(p->seg, 7);
+    const mesh_component_t *mc = mesh_of(f);
+    uint32_t first = MESH_NONE, n = 0;
+    for (uint32_t i = 0; i < mc->rest.vertex_count; i++)
+        if (r->part_of_vertex[mc->topology.weld[i]] == part) {
+            if (first == MESH_NONE)
+                first = i;
+            n++;
+        }
+    if (size)
+        *size = n;
+    return first;
+}
+
+static void test_deform_system_grab_drag_release(void **state)
+{
+    fixture_t *f = *state;
+    settle(f);
+    /* Grab the smallest part with some room (a horn or a hoof of Spot). */
+    const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
+    assert_non_null(p);
+    assert_non_null(p->seg);
+    const partition_result_t *r = segment_result(p->seg, 7);
+    uint32_t best = MESH_NONE, best_size = UINT32_MAX;
+    for (uint32_t part = 0; part < r->part_count; part++) {
+        uint32_t size;
+        vertex_in_part(f, part, &size);
+        if (size >= 10 && size < best_size)
+            best = part, best_size = size;
+    }
+    assert_int_not_equal(best, MESH_NONE);
+    uint32_t v = vertex_in_part(f, best, NULL);
+    assert_int_equal(deform_grab(f->w, &f->sc, f->model, 3, v), 0);
+    const float t[3] = {0.0f, 0.05f, 0.02f};
+    assert_int_equal(deform_move(f->w, &f->sc, f->model, 3, t), 0);
+    settle(f);
+    const deform_t *df = ecs_get(f->w, f->model, f->sc.deform);
+    assert_non_null(df);
+    assert_int_equal(df->error, 0);
+    assert_int_equal(deform_bound_roi_count(df), 1);
+    const mesh_component_t *mc = mesh_of(f);
+    /* The handle vertex sits on its target. */
+    for (int c = 0; c < 3; c++)
+        assert_true(fabsf(mc->current[3 * v + c] - (mc->rest.positions[3 * v + c] + t[c])) < 1e-5f);
+    /* Something besides the handle moved, and only inside the grabbed part:
+     * every other vertex is bit-identical to rest. */
+    uint32_t moved = 0;
+    for (uint32_t i = 0; i < mc->rest.vertex_count; i++) {
+        bool same = memcmp(mc->current + 3 * i, mc->rest.positions + 3 * i, 12) == 0;
+        moved += !same;
+        if (!same)
+            assert_int_equal(r->part_of_vertex[mc->topology.weld[i]], best);
+    }
+    assert_true(moved > 1);
+
+    /* Release: back to the rest shape, bit for bit. */
+    assert_int_equal(deform_release(f->w, &f->sc, f->model, 3), 0);
+    settle(f);
+    mc = mesh_of(f);
+    assert_memory_equal(mc->current, mc->rest.positions, sizeof(float) * 3 * mc->rest.vertex_count);
+}
+
+static void test_deform_system_bad_calls(void **state)
+{
+    fixture_t *f = *state;
+    assert_int_equal(deform_grab(f->w, &f->sc, f->model, 0, 829), MT_ERR_RANGE);
+    assert_int_equal(deform_grab(f->w, &f->sc, f->model, 0, 5), 0);
+    assert_int_equal(deform_grab(f->w, &f->sc, f->model, 0, 6), MT_ERR_BUSY); /* slot held */
+    assert_int_equal(deform_grab(f->w, &f->sc, f->model, 1, 5), MT_ERR_BUSY); /* vertex held */
+    const float nan3[3] = {NAN, 0, 0};
+    assert_int_equal(deform_move(f->w, &f->sc, f->model, 0, nan3), MT_ERR_INVALID);
+    assert_int_equal(deform_move(f->w, &f->sc, f->model, 9, (float[3]){0, 0, 0}), MT_ERR_INVALID);
+    assert_int_equal(deform_release(f->w, &f->sc, f->model, 9), MT_ERR_INVALID);
+    assert_int_equal(deform_set_solver(f->w, &f->sc, f->model, "no-such-solver"), MT_ERR_INVALID);
+    settle(f);
+}
+
+static void test_deform_system_two_far_handles_every_solver(void **state)
+{
+    fixture_t *f = *state;
+    settle(f);
+    const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
+    assert_non_null(p);
+    assert_non_null(p->seg);
+    const partition_result_t *r = segment_result(p->seg, 7);
+    const mesh_component_t *mc = mesh_of(f);
+    /* Two vertices in two parts that do not touch (two hooves of Spot). */
+    uint32_t a = MESH_NONE, b = MESH_NONE;
+    for (uint32_t pa = 0; pa < r->part_count && b == MESH_NONE; pa++)
+        for (uint32_t pb = pa + 1; pb < r->part_count && b == MESH_NONE; pb++)
+            if (!parts_touch(r, pa, pb)) {
+                a = vertex_in_part(f, pa, NULL);
+                b = vertex_in_part(f, pb, NULL);
+            }
+    assert_int_not_equal(b, MESH_NONE);
+    const char *solvers[] = {"laplacian", "laplacian-rot", "arap"};
+    for (int s = 0; s < 3; s++) {
+        assert_int_equal(deform_set_solver(f->w, &f->sc, f->model, solvers[s]), 0);
+        assert_int_equal(deform_grab(f->w, &f->sc, f->model, 0, a), 0);
+        assert_int_equal(deform_grab(f->w, &f->sc, f->model, 1, b), 0);
+        assert_int_equal(deform_move(f->w, &f->sc, f->model, 0, (float[3]){0.03f, 0, 0}), 0);
+        assert_int_equal(deform_move(f->w, &f->sc, f->model, 1, (float[3]){0, -0.03f, 0}), 0);
+        settle(f);
+        const deform_t *df = ecs_get(f->w, f->model, f->sc.deform);
+        if (df->error)
+            fail_msg("%s: %s", solvers[s], df->error_msg);
+        assert_int_equal(deform_bound_roi_count(df), 2);
+        mc = mesh_of(f);
+        assert_true(fabsf(mc->current[3 * a] - (mc->rest.positions[3 * a] + 0.03f)) < 1e-4f);
+        assert_true(fabsf(mc->current[3 * b + 1] - (mc->rest.positions[3 * b + 1] - 0.03f)) < 1e-4f);
+        assert_int_equal(deform_release(f->w, &f->sc, f->model, 0), 0);
+        assert_int_equal(deform_release(f->w, &f->sc, f->model, 1), 0);
+        settle(f);
+    }
+}
+
+static void test_deform_system_prebound_grab_answers_in_the_same_frame(void **state)
+{
+    fixture_t *f = *state;
+    settle(f);
+    /* Let the background prebinding cover every part of k = 7. */
+    const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
+    assert_non_null(p->seg);
+    const partition_result_t *r = segment_result(p->seg, 7);
+    const deform_t *df = NULL;
+    for (int i = 0; i < 200; i++) {
+        jobs_wait_idle(f->jobs);
+        assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+        df = ecs_get(f->w, f->model, f->sc.deform);
+        if (df && deform_prebound_count(df) + 1 >= r->part_count) /* a part may not be a plain ROI */
+            break;
+    }
+    assert_non_null(df);
+    assert_true(deform_prebound_count(df) + 1 >= r->part_count);
+    uint32_t before = deform_prebound_count(df);
+
+    /* The smallest part again; one frame, no waiting for the job thread. */
+    uint32_t best = MESH_NONE, best_size = UINT32_MAX;
+    for (uint32_t part = 0; part < r->part_count; part++) {
+        uint32_t size;
+        vertex_in_part(f, part, &size);
+        if (size >= 10 && size < best_size)
+            best = part, best_size = size;
+    }
+    uint32_t v = vertex_in_part(f, best, NULL);
+    const float t[3] = {0.02f, 0.04f, -0.01f};
+    assert_int_equal(deform_grab(f->w, &f->sc, f->model, 7, v), 0);
+    assert_int_equal(deform_move(f->w, &f->sc, f->model, 7, t), 0);
+    assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    df = ecs_get(f->w, f->model, f->sc.deform);
+    assert_true(df->last_bind_prebound);
+    assert_int_equal(deform_bound_roi_count(df), 1);
+    assert_int_equal(deform_prebound_count(df), before - 1);
+    const mesh_component_t *mc = mesh_of(f);
+    for (int c = 0; c < 3; c++)
+        assert_true(fabsf(mc->current[3 * v + c] - (mc->rest.positions[3 * v + c] + t[c])) < 1e-5f);
+
+    /* The same handle bound directly (elimination, not the Schur path) gives the same shape. */
+    const mt_solver_vtable_t *vt = solver_find("laplacian");
+    roi_handle_t h = {.vertex = mc->topology.weld[v]};
+    roi_set_t rs;
+    assert_int_equal(roi_set_build(&(roi_desc_t){.topology = &mc->topology, .positions = mc->rest.positions,
+                                                 .parts = r, .handles = &h, .handle_count = 1}, &rs, NULL), 0);
+    assert_int_equal(rs.count, 1);
+    void *st = NULL;
+    char msg[256];
+    assert_int_equal(vt->bind(&rs.rois[0].view, &(mt_solver_options_t){0}, &st, msg, sizeof msg), 0);
+    float *out = malloc(sizeof(float) * 3 * rs.rois[0].n);
+    float *pos = malloc(sizeof(float) * 3 * mc->rest.vertex_count);
+    assert_non_null(out);
+    assert_non_null(pos);
+    assert_int_equal(vt->solve(st, t, out, msg, sizeof msg), 0);
+    memcpy(pos, mc->rest.positions, sizeof(float) * 3 * mc->rest.vertex_count);
+    const float *solved[1] = {out};
+    assert_int_equal(roi_set_apply(&rs, &mc->topology, solved, pos), 0);
+    double diag = mesh_bbox_diagonal(mc->rest.positions, mc->rest.vertex_count), worst = 0;
+    for (uint32_t i = 0; i < 3 * mc->rest.vertex_count; i++)
+        worst = fmax(worst, fabs((double)pos[i] - mc->current[i]));
+    assert_true(worst <= 1e-5 * diag);
+    vt->release(st);
+    roi_set_free(&rs);
+    free(out);
+    free(pos);
+    assert_int_equal(deform_release(f->w, &f->sc, f->model, 7), 0);
+    settle(f);
+}
+
+static double volume_of(const mesh_component_t *mc)
+{
+    return mesh_signed_volume(mc->current, mc->rest.faces, mc->rest.face_count);
+}
+
+static void test_deform_system_volume_toggle(void **state)
+{
+    fixture_t *f = *state;
+    settle(f);
+    assert_int_equal(deform_set_volume(f->w, &f->sc, f->model, true, NULL), 0);
+    const mesh_component_t *mc = mesh_of(f);
+    double v0 = mesh_signed_volume(mc->rest.positions, mc->rest.faces, mc->rest.face_count);
+    /* A big drag of a small part (a horn or a hoof). */
+    const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
+    const partition_result_t *r = segment_result(p->seg, 7);
+    uint32_t best = MESH_NONE, best_size = UINT32_MAX;
+    for (uint32_t part = 0; part < r->part_count; part++) {
+        uint32_t size;
+        vertex_in_part(f, part, &size);
+        if (size >= 10 && size < best_size)
+            best = part, best_size = size;
+    }
+    uint32_t v = vertex_in_part(f, best, NULL);
+    assert_int_equal(deform_grab(f->w, &f->sc, f->model, 2, v), 0);
+    assert_int_equal(deform_move(f->w, &f->sc, f->model, 2, (float[3]){0.0f, 0.1f, 0.04f}), 0);
+    settle(f);
+    mc = mesh_of(f);
+    const deform_t *df = ecs_get(f->w, f->model, f->sc.deform);
+    assert_int_equal(df->volume_status, 0 /* VOLUME_CORRECTED */);
+    double corrected = volume_of(mc);
+    assert_true(fabs(corrected - v0) / v0 <= 1e-6);
+    assert_true(fabs(df->volume_shown - v0) / v0 <= 1e-6);
+
+    /* Off: the very next frame shows the uncorrected shape, whose volume differs. */
+    assert_int_equal(deform_set_volume(f->w, &f->sc, f->model, false, NULL), 0);
+    assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    mc = mesh_of(f);
+    double plain = volume_of(mc);
+    assert_true(fabs(plain - v0) / v0 > 1e-4);
+    /* On again: corrected again, and the solver never started from v'' (the
+     * uncorrected shape is reproduced exactly after switching off once more). */
+    float *first_plain = malloc(sizeof(float) * 3 * mc->rest.vertex_count);
+    assert_non_null(first_plain);
+    memcpy(first_plain, mc->current, sizeof(float) * 3 * mc->rest.vertex_count);
+    assert_int_equal(deform_set_volume(f->w, &f->sc, f->model, true, NULL), 0);
+    settle(f);
+    mc = mesh_of(f);
+    assert_true(fabs(volume_of(mc) - v0) / v0 <= 1e-6);
+    assert_int_equal(deform_set_volume(f->w, &f->sc, f->model, false, NULL), 0);
+    assert_int_equal(deform_move(f->w, &f->sc, f->model, 2, (float[3]){0.0f, 0.1f, 0.04f}), 0);
+    assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    mc = mesh_of(f);
+    assert_memory_equal(mc->current, first_plain, sizeof(float) * 3 * mc->rest.vertex_count);
+    free(first_plain);
+}
+
+static void test_deform_system_volume_refused_on_open_mesh(void **state)
+{
+    (void)state;
+    ecs_world_t *w = NULL;
+    scene_components_t sc;
+    assert_int_equal(ecs_world_create(NULL, &w, NULL), 0);
+    assert_int_equal(scene_register(w, &sc, NULL), 0);
+    /* An open square of two triangles. */
+    mesh_t m = {0};
+    assert_int_equal(mesh_alloc(&m, 4, 2), 0);
+    const float pos[12] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
+    const uint32_t tri[6] = {0, 1, 2, 0, 2, 3};
+    memcpy(m.positions, pos, sizeof pos);
+    memcpy(m.faces, tri, sizeof tri);
+    ecs_entity_t e = scene_spawn_model(w, &sc, &m, 0.0f, NULL);
+    mt_diag_t d = {{0}};
+    assert_int_equal(deform_set_volume(w, &sc, e, true, &d), MT_ERR_UNSUPPORTED);
+    assert_non_null(strstr(d.msg, "open"));
+    const deform_t *df = ecs_get(w, e, sc.deform);
+    assert_false(df->volume_on);
+    scene_release(w, &sc);
+    ecs_world_destroy(&w);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup_teardown(test_deform_system_grab_drag_release, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_deform_system_bad_calls, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_deform_system_two_far_handles_every_solver, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_deform_system_prebound_grab_answers_in_the_same_frame, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_deform_system_volume_toggle, setup, teardown),
+        cmocka_unit_test(test_deform_system_volume_refused_on_open_mesh),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

@@ -1,0 +1,446 @@
+/* The CHOLMOD wrapper: SPD solves vs a dense reference, refusals with messages, reuse, options. */
+#include "helpers.h"
+
+#include "core/error.h"
+#include "solver/sparse.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* 2D Poisson (5-point stencil) on a g×g grid plus `shift` on the diagonal:
+ * SPD for shift > -λ_min. Lower triangle triplets; also fills the dense copy. */
+static void poisson(uint32_t g, double shift, sparse_triplets_t *t, double *dense)
+{
+    uint32_t n = g * g;
+    assert_int_equal(sparse_triplets_init(t, n, 0), 0);
+    if (dense)
+        memset(dense, 0, sizeof(double) * n * n);
+    for (uint32_t j = 0; j < g; j++)
+        for (uint32_t i = 0; i < g; i++) {
+            uint32_t v = j * g + i;
+            assert_int_equal(sparse_triplets_add(t, v, v, 4.0 + shift), 0);
+            if (dense)
+                dense[(size_t)v * n + v] += 4.0 + shift;
+            if (i + 1 < g) {
+                /* Upper-triangle input: mirrored to the lower triangle. */
+                assert_int_equal(sparse_triplets_add(t, v, v + 1, -1.0), 0);
+                if (dense)
+                    dense[(size_t)v * n + v + 1] += -1.0, dense[(size_t)(v + 1) * n + v] += -1.0;
+            }
+            if (j + 1 < g) {
+                assert_int_equal(sparse_triplets_add(t, v + g, v, -1.0), 0);
+                if (dense)
+                    dense[(size_t)v * n + v + g] += -1.0, dense[(size_t)(v + g) * n + v] += -1.0;
+            }
+        }
+}
+
+/* Dense Gaussian elimination with partial pivoting: the reference. */
+static void dense_solve(const double *A_in, uint32_t n, const double *b, double *x)
+{
+    double *A = malloc(sizeof(double) * n * n);
+    memcpy(A, A_in, sizeof(double) * n * n);
+    memcpy(x, b, sizeof(double) * n);
+    for (uint32_t k = 0; k < n; k++) {
+        uint32_t p = k;
+        for (uint32_t i = k + 1; i < n; i++)
+            if (fabs(A[(size_t)i * n + k]) > fabs(A[(size_t)p * n + k]))
+                p = i;
+        if (p != k) {
+            for (uint32_t j = 0; j < n; j++) {
+                double s = A[(size_t)k * n + j];
+                A[(size_t)k * n + j] = A[(size_t)p * n + j];
+                A[(size_t)p * n + j] = s;
+            }
+            double s = x[k];
+            x[k] = x[p];
+            x[p] = s;
+        }
+        for (uint32_t i = k + 1; i < n; i++) {
+            double f = A[(size_t)i * n + k] / A[(size_t)k * n + k];
+            for (uint32_t j = k; j < n; j++)
+                A[(size_t)i * n + j] -= f * A[(size_t)k * n + j];
+            x[i] -= f * x[k];
+        }
+    }
+    for (uint32_t k = n; k-- > 0;) {
+        double s = x[k];
+        for (uint32_t j = k + 1; j < n; j++)
+            s -= A[(size_t)k * n + j] * x[j];
+        x[k] = s / A[(size_t)k * n + k];
+    }
+    free(A);
+}
+
+static double max_abs_diff(const double *a, const double *b, size_t n)
+{
+    double m = 0.0;
+    for (size_t k = 0; k < n; k++)
+        m = fmax(m, fabs(a[k] - b[k]));
+    return m;
+}
+
+static void test_sparse_spd_matches_dense(void **state)
+{
+    (void)state;
+    const uint32_t g = 12, n = g * g;
+    sparse_triplets_t t;
+    double *A = malloc(sizeof(double) * n * n);
+    poisson(g, 0.0, &t, A);
+    sparse_ctx_t *ctx = NULL;
+    mt_diag_t d = {{0}};
+    assert_int_equal(sparse_ctx_create(&ctx, &d), 0);
+    sparse_factor_t *f = NULL;
+    assert_int_equal(sparse_factor_create(ctx, &t, &f, &d), 0);
+    assert_int_equal(sparse_factor_size(f), n);
+    assert_true(sparse_factor_nonzeros(f) >= n);
+    double b[144], x[144], ref[144];
+    for (uint32_t k = 0; k < n; k++)
+        b[k] = sin(0.37 * k) + 0.1 * k;
+    assert_int_equal(sparse_factor_solve(ctx, f, b, x, 1, &d), 0);
+    dense_solve(A, n, b, ref);
+    assert_true(max_abs_diff(x, ref, n) < 1e-11);
+    /* b and x may alias. */
+    memcpy(x, b, sizeof b);
+    assert_int_equal(sparse_factor_solve(ctx, f, x, x, 1, &d), 0);
+    assert_true(max_abs_diff(x, ref, n) < 1e-11);
+    sparse_factor_info_t info;
+    sparse_factor_get_info(f, &info);
+    assert_int_equal(info.n, n);
+    assert_true(info.rcond > 0.0 && info.rcond <= 1.0);
+    assert_non_null(info.ordering);
+    sparse_factor_destroy(ctx, &f);
+    assert_null(f);
+    sparse_factor_destroy(ctx, &f); /* NULL-safe */
+    sparse_triplets_free(&t);
+    sparse_ctx_destroy(&ctx);
+    assert_null(ctx);
+    sparse_ctx_destroy(&ctx);
+    free(A);
+}
+
+static void test_sparse_multiple_rhs(void **state)
+{
+    (void)state;
+    const uint32_t g = 10, n = g * g, k = 5;
+    sparse_triplets_t t;
+    double *A = malloc(sizeof(double) * n * n);
+    poisson(g, 0.5, &t, A);
+    sparse_ctx_t *ctx = NULL;
+    assert_int_equal(sparse_ctx_create(&ctx, NULL), 0);
+    sparse_factor_t *f = NULL;
+    assert_int_equal(sparse_factor_create(ctx, &t, &f, NULL), 0);
+    double *B = malloc(sizeof(double) * n * k), *X = malloc(sizeof(double) * n * k);
+    double ref[100];
+    for (uint32_t c = 0; c < k; c++)
+        for (uint32_t r = 0; r < n; r++)
+            B[c * n + r] = cos(0.1 * r * (c + 1)) + c;
+    /* Repeated solves of the same width reuse the workspace; interleave widths. */
+    for (int rep = 0; rep < 3; rep++) {
+        assert_int_equal(sparse_factor_solve(ctx, f, B, X, k, NULL), 0);
+        for (uint32_t c = 0; c < k; c++) {
+            dense_solve(A, n, B + c * n, ref);
+            assert_true(max_abs_diff(X + c * n, ref, n) < 1e-11);
+        }
+        assert_int_equal(sparse_factor_solve(ctx, f, B + n, X, 1, NULL), 0);
+        dense_solve(A, n, B + n, ref);
+        assert_true(max_abs_diff(X, ref, n) < 1e-11);
+    }
+    sparse_factor_destroy(ctx, &f);
+    sparse_triplets_free(&t);
+    sparse_ctx_destroy(&ctx);
+    free(A);
+    free(B);
+    free(X);
+}
+
+static void test_sparse_not_spd_names_column(void **state)
+{
+    (void)state;
+    /* Diagonal with a negative entry at column 3: CHOLMOD fails there. */
+    sparse_triplets_t t;
+    assert_int_equal(sparse_triplets_init(&t, 6, 6), 0);
+    for (uint32_t v = 0; v < 6; v++)
+        assert_int_equal(sparse_triplets_add(&t, v, v, v == 3 ? -2.0 : 1.0 + v), 0);
+    sparse_ctx_t *ctx = NULL;
+    assert_int_equal(sparse_ctx_create(&ctx, NULL), 0);
+    sparse_factor_t *f = NULL;
+    mt_diag_t d = {{0}};
+    assert_int_equal(sparse_factor_create(ctx, &t, &f, &d), MT_ERR_INVALID);
+    assert_null(f);
+    fprintf(stderr, "message: %s\n", d.msg);
+    assert_non_null(strstr(d.msg, "not positive definite"));
+    assert_non_null(strstr(d.msg, "column 3 "));
+    sparse_triplets_free(&t);
+
+    /* An indefinite Poisson shift, supernodal forced: still refused, a column named. */
+    sparse_options_t o = {.ordering = SPARSE_ORDER_AMD, .kind = SPARSE_KIND_SUPERNODAL};
+    assert_int_equal(sparse_ctx_set_options(ctx, &o, NULL), 0);
+    poisson(20, -4.5, &t, NULL);
+    memset(&d, 0, sizeof d);
+    assert_int_equal(sparse_factor_create(ctx, &t, &f, &d), MT_ERR_INVALID);
+    assert_null(f);
+    assert_non_null(strstr(d.msg, "column "));
+    sparse_triplets_free(&t);
+    sparse_ctx_destroy(&ctx);
+}
+
+static void test_sparse_solve_before_factor(void **state)
+{
+    (void)state;
+    sparse_ctx_t *ctx = NULL;
+    assert_int_equal(sparse_ctx_create(&ctx, NULL), 0);
+    double b[2] = {1, 2}, x[2];
+    mt_diag_t d = {{0}};
+    assert_int_equal(sparse_factor_solve(ctx, NULL, b, x, 1, &d), MT_ERR_USAGE);
+    assert_non_null(strstr(d.msg, "factor"));
+    /* A failed re-factorization leaves the factor unusable until a good one. */
+    sparse_triplets_t t;
+    assert_int_equal(sparse_triplets_init(&t, 2, 0), 0);
+    assert_int_equal(sparse_triplets_add(&t, 0, 0, 2.0), 0);
+    assert_int_equal(sparse_triplets_add(&t, 1, 1, 3.0), 0);
+    assert_int_equal(sparse_triplets_add(&t, 1, 0, 1.0), 0);
+    sparse_factor_t *f = NULL;
+    assert_int_equal(sparse_factor_create(ctx, &t, &f, NULL), 0);
+    assert_int_equal(sparse_factor_solve(ctx, f, b, x, 1, NULL), 0);
+    /* [2 1; 1 3] x = [1; 2] -> x = (0.2, 0.6) */
+    assert_true(fabs(x[0] - 0.2) < 1e-14 && fabs(x[1] - 0.6) < 1e-14);
+    t.val[1] = -3.0;
+    memset(&d, 0, sizeof d);
+    assert_int_equal(sparse_factor_update_values(ctx, f, &t, &d), MT_ERR_INVALID);
+    assert_non_null(strstr(d.msg, "column 1 "));
+    memset(&d, 0, sizeof d);
+    assert_int_equal(sparse_factor_solve(ctx, f, b, x, 1, &d), MT_ERR_USAGE);
+    t.val[1] = 3.0;
+    t.val[0] = 4.0;
+    assert_int_equal(sparse_factor_update_values(ctx, f, &t, NULL), 0);
+    assert_int_equal(sparse_factor_solve(ctx, f, b, x, 1, NULL), 0);
+    /* [4 1; 1 3] x = [1; 2] -> x = (1/11, 7/11) */
+    assert_true(fabs(x[0] - 1.0 / 11) < 1e-14 && fabs(x[1] - 7.0 / 11) < 1e-14);
+    /* A different pattern is refused. */
+    sparse_triplets_t t2;
+    assert_int_equal(sparse_triplets_init(&t2, 2, 0), 0);
+    assert_int_equal(sparse_triplets_add(&t2, 0, 0, 2.0), 0);
+    assert_int_equal(sparse_triplets_add(&t2, 1, 1, 3.0), 0);
+    memset(&d, 0, sizeof d);
+    assert_int_equal(sparse_factor_update_values(ctx, f, &t2, &d), MT_ERR_INVALID);
+    assert_non_null(strstr(d.msg, "pattern"));
+    /* ... and the factor stays usable. */
+    assert_int_equal(sparse_factor_solve(ctx, f, b, x, 1, NULL), 0);
+    sparse_triplets_free(&t2);
+    sparse_triplets_free(&t);
+    sparse_factor_destroy(ctx, &f);
+    sparse_ctx_destroy(&ctx);
+}
+
+static void test_sparse_bad_input(void **state)
+{
+    (void)state;
+    sparse_triplets_t t;
+    assert_int_equal(sparse_triplets_init(&t, 3, 1), 0);
+    assert_int_equal(sparse_triplets_add(&t, 3, 0, 1.0), MT_ERR_RANGE);
+    assert_int_equal(sparse_triplets_add(&t, 0, 7, 1.0), MT_ERR_RANGE);
+    for (int k = 0; k < 100; k++) /* grows past the hint */
+        assert_int_equal(sparse_triplets_add(&t, (uint32_t)k % 3, (uint32_t)k % 3, 1.0), 0);
+    assert_int_equal(t.count, 100);
+    sparse_ctx_t *ctx = NULL;
+    assert_int_equal(sparse_ctx_create(&ctx, NULL), 0);
+    sparse_factor_t *f = NULL;
+    mt_diag_t d = {{0}};
+    t.val[5] = NAN;
+    assert_int_equal(sparse_factor_create(ctx, &t, &f, &d), MT_ERR_INVALID);
+    assert_non_null(strstr(d.msg, "not finite"));
+    t.val[5] = 1.0;
+    t.row[7] = 0, t.col[7] = 2; /* hand-made upper entry */
+    memset(&d, 0, sizeof d);
+    assert_int_equal(sparse_factor_create(ctx, &t, &f, &d), MT_ERR_RANGE);
+    assert_non_null(strstr(d.msg, "above the diagonal"));
+    sparse_triplets_free(&t);
+    assert_int_equal(sparse_triplets_init(&t, 0, 0), 0);
+    assert_int_equal(sparse_factor_create(ctx, &t, &f, &d), MT_ERR_INVALID);
+    sparse_triplets_free(&t);
+    sparse_options_t o = {.ordering = 99};
+    memset(&d, 0, sizeof d);
+    assert_int_equal(sparse_ctx_set_options(ctx, &o, &d), MT_ERR_INVALID);
+    assert_non_null(strstr(d.msg, "ordering"));
+    assert_int_equal(sparse_factor_create(ctx, NULL, &f, NULL), MT_ERR_INVALID);
+    assert_int_equal(sparse_factor_create(NULL, NULL, &f, NULL), MT_ERR_INVALID);
+    sparse_ctx_destroy(&ctx);
+}
+
+/* Every ordering gives the same solution (the METIS/NESDIS ones need METIS,
+ * which Debian's CHOLMOD has). */
+static void test_sparse_orderings_agree(void **state)
+{
+    (void)state;
+    const uint32_t g = 30, n = g * g;
+    sparse_triplets_t t;
+    poisson(g, 0.01, &t, NULL);
+    double *b = malloc(sizeof(double) * n), *x0 = malloc(sizeof(double) * n),
+           *x = malloc(sizeof(double) * n);
+    for (uint32_t k = 0; k < n; k++)
+        b[k] = (double)(k % 7) - 3.0;
+    sparse_ctx_t *ctx = NULL;
+    assert_int_equal(sparse_ctx_create(&ctx, NULL), 0);
+    for (uint32_t ord = 0; ord < SPARSE_ORDER_COUNT; ord++)
+        for (uint32_t kind = 0; kind <= SPARSE_KIND_SUPERNODAL; kind++) {
+            sparse_options_t o = {.ordering = ord, .kind = kind};
+            assert_int_equal(sparse_ctx_set_options(ctx, &o, NULL), 0);
+            sparse_factor_t *f = NULL;
+            mt_diag_t d = {{0}};
+            int rc = sparse_factor_create(ctx, &t, &f, &d);
+            if (rc == MT_ERR_UNSUPPORTED) {
+                fprintf(stderr, "ordering %u not installed: %s\n", ord, d.msg);
+                continue;
+            }
+            assert_int_equal(rc, 0);
+            sparse_factor_info_t info;
+            sparse_factor_get_info(f, &info);
+            if (kind == SPARSE_KIND_SUPERNODAL)
+                assert_int_equal(info.supernodal, 1);
+            if (kind == SPARSE_KIND_SIMPLICIAL)
+                assert_int_equal(info.supernodal, 0);
+            assert_int_equal(sparse_factor_solve(ctx, f, b, x, 1, NULL), 0);
+            if (ord == 0 && kind == 0)
+                memcpy(x0, x, sizeof(double) * n);
+            else
+                assert_true(max_abs_diff(x, x0, n) < 1e-9);
+            sparse_factor_destroy(ctx, &f);
+        }
+    fprintf(stderr, "BLAS: %s\n", sparse_blas_name());
+    sparse_ctx_destroy(&ctx);
+    sparse_triplets_free(&t);
+    free(b);
+    free(x0);
+    free(x);
+}
+
+/* Poisson ⊗ [[2, 1], [1, 2]] (2×2 blocks per grid node) as a lower CSC. */
+typedef struct csc_fix {
+    uint32_t n;
+    uint32_t *colptr, *rowidx;
+    double *val;
+} csc_fix_t;
+
+static void block_poisson(uint32_t g, csc_fix_t *m)
+{
+    uint32_t nn = g * g, n = 2 * nn;
+    m->n = n;
+    m->colptr = malloc(sizeof(uint32_t) * (n + 1));
+    m->rowidx = malloc(sizeof(uint32_t) * 12 * n);
+    m->val = malloc(sizeof(double) * 12 * n);
+    const double B[2][2] = {{2, 1}, {1, 2}};
+    uint32_t at = 0;
+    m->colptr[0] = 0;
+    for (uint32_t v = 0; v < nn; v++) {
+        uint32_t i = v % g, j = v / g;
+        /* Node neighbours at or below v in the lower triangle: v, v+1, v+g. */
+        uint32_t nb[3], k = 0;
+        nb[k++] = v;
+        if (i + 1 < g)
+            nb[k++] = v + 1;
+        if (j + 1 < g)
+            nb[k++] = v + g;
+        for (uint32_t c = 0; c < 2; c++) {
+            for (uint32_t q = 0; q < k; q++)
+                for (uint32_t r = (q == 0 ? c : 0); r < 2; r++) {
+                    double s = q == 0 ? 4.1 : -1.0;
+                    m->rowidx[at] = 2 * nb[q] + r;
+                    m->val[at++] = s * B[r][c];
+                }
+            m->colptr[2 * v + c + 1] = at;
+        }
+    }
+}
+
+static void csc_free(csc_fix_t *m)
+{
+    free(m->colptr);
+    free(m->rowidx);
+    free(m->val);
+}
+
+static void test_sparse_csc_and_block_ordering(void **state)
+{
+    (void)state;
+    csc_fix_t m;
+    block_poisson(16, &m);
+    const uint32_t n = m.n;
+    sparse_triplets_t t;
+    assert_int_equal(sparse_triplets_init(&t, n, 0), 0);
+    for (uint32_t c = 0; c < n; c++)
+        for (uint32_t k = m.colptr[c]; k < m.colptr[c + 1]; k++)
+            assert_int_equal(sparse_triplets_add(&t, m.rowidx[k], c, m.val[k]), 0);
+    double *b = malloc(sizeof(double) * n), *x0 = malloc(sizeof(double) * n),
+           *x = malloc(sizeof(double) * n);
+    for (uint32_t k = 0; k < n; k++)
+        b[k] = sin(0.3 * k);
+    sparse_ctx_t *ctx = NULL;
+    assert_int_equal(sparse_ctx_create(&ctx, NULL), 0);
+    sparse_factor_t *f = NULL;
+    assert_int_equal(sparse_factor_create(ctx, &t, &f, NULL), 0);
+    assert_int_equal(sparse_factor_solve(ctx, f, b, x0, 1, NULL), 0);
+    sparse_factor_destroy(ctx, &f);
+    sparse_csc_t A = {.n = n, .colptr = m.colptr, .rowidx = m.rowidx, .val = m.val};
+    for (uint32_t ord = 0; ord < SPARSE_ORDER_COUNT; ord++)
+        for (uint32_t block = 0; block <= 2; block += 2) {
+            sparse_options_t o = {.ordering = ord, .block = block};
+            assert_int_equal(sparse_ctx_set_options(ctx, &o, NULL), 0);
+            mt_diag_t d = {{0}};
+            if (sparse_factor_create_csc(ctx, &A, &f, &d))
+                fail_msg("%s", d.msg);
+            sparse_factor_info_t info;
+            sparse_factor_get_info(f, &info);
+            if (block == 2)
+                assert_non_null(strstr(info.ordering, "node graph"));
+            assert_int_equal(sparse_factor_solve(ctx, f, b, x, 1, NULL), 0);
+            assert_true(max_abs_diff(x, x0, n) < 1e-10);
+            sparse_factor_destroy(ctx, &f);
+        }
+    /* Same pattern, new values: refactor without analysis. */
+    assert_int_equal(sparse_factor_create_csc(ctx, &A, &f, NULL), 0);
+    for (uint32_t k = 0; k < m.colptr[n]; k++)
+        m.val[k] *= 2.0;
+    assert_int_equal(sparse_factor_update_csc(ctx, f, &A, NULL), 0);
+    assert_int_equal(sparse_factor_solve(ctx, f, b, x, 1, NULL), 0);
+    for (uint32_t k = 0; k < n; k++)
+        assert_true(fabs(2.0 * x[k] - x0[k]) < 1e-10);
+    /* Bad CSC input is refused with a message. */
+    mt_diag_t d = {{0}};
+    uint32_t keep = m.rowidx[1];
+    m.rowidx[1] = 0; /* column 0 lists row 0 twice: not strictly ascending */
+    assert_int_equal(sparse_factor_update_csc(ctx, f, &A, &d), MT_ERR_RANGE);
+    assert_non_null(strstr(d.msg, "ascending"));
+    m.rowidx[1] = keep;
+    assert_int_equal(sparse_factor_solve(ctx, f, b, x, 1, NULL), 0); /* still usable */
+    sparse_factor_destroy(ctx, &f);
+    m.val[3] = INFINITY;
+    assert_int_equal(sparse_factor_create_csc(ctx, &A, &f, &d), MT_ERR_INVALID);
+    assert_null(f);
+    assert_non_null(strstr(d.msg, "not finite"));
+    sparse_options_t o = {.block = 999};
+    assert_int_equal(sparse_ctx_set_options(ctx, &o, &d), MT_ERR_INVALID);
+    assert_non_null(strstr(d.msg, "block"));
+    sparse_ctx_destroy(&ctx);
+    sparse_triplets_free(&t);
+    csc_free(&m);
+    free(b);
+    free(x0);
+    free(x);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_sparse_spd_matches_dense),
+        cmocka_unit_test(test_sparse_multiple_rhs),
+        cmocka_unit_test(test_sparse_not_spd_names_column),
+        cmocka_unit_test(test_sparse_solve_before_factor),
+        cmocka_unit_test(test_sparse_bad_input),
+        cmocka_unit_test(test_sparse_orderings_agree),
+        cmocka_unit_test(test_sparse_csc_and_block_ordering),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
