@@ -82,6 +82,7 @@ typedef struct app {
     render_resource_t *rr;
     jobs_t *jobs;
     ecs_entity_t model;
+    char notice[600]; /* a message for the user (window title until the UI has text) */
 #ifdef MT_HAVE_GLFW
     GLFWwindow *window;
 #endif
@@ -139,7 +140,8 @@ static void on_framebuffer_size(GLFWwindow *win, int w, int h)
 }
 
 /* Keyboard shortcuts until the touch controls exist: Esc quits, P toggles the
- * part view, 5..9 pick k (instantly: every k is computed at once). */
+ * part view, 5..9 pick k (instantly: every k is computed at once), V toggles
+ * volume preservation (refused with a message on open meshes). */
 static app_t *key_app;
 
 static void on_key(GLFWwindow *win, int key, int scancode, int action, int mods)
@@ -150,6 +152,13 @@ static void on_key(GLFWwindow *win, int key, int scancode, int action, int mods)
         return;
     if (key == GLFW_KEY_ESCAPE) {
         glfwSetWindowShouldClose(win, GLFW_TRUE);
+        return;
+    }
+    if (key == GLFW_KEY_V && key_app) {
+        deform_t *df = ecs_get(key_app->world, key_app->model, key_app->sc.deform);
+        mt_diag_t d = {{0}};
+        if (df && deform_set_volume(key_app->world, &key_app->sc, key_app->model, !df->volume_on, &d))
+            snprintf(key_app->notice, sizeof key_app->notice, "volume preservation unavailable: %s", d.msg);
         return;
     }
     parts_t *p = key_app ? ecs_get(key_app->world, key_app->model, key_app->sc.parts) : NULL;
@@ -165,6 +174,25 @@ static void on_key(GLFWwindow *win, int key, int scancode, int action, int mods)
     }
 }
 
+/* The window title carries the state a novice needs until the on-screen
+ * controls exist: parts being prepared, k, and the volume change in percent. */
+static void update_title(app_t *a)
+{
+    const parts_t *p = ecs_get(a->world, a->model, a->sc.parts);
+    const deform_t *df = ecs_get(a->world, a->model, a->sc.deform);
+    char parts[64] = "", volume[96] = "", title[900];
+    if (p && p->pending)
+        snprintf(parts, sizeof parts, " | preparing parts...");
+    else if (p && p->seg)
+        snprintf(parts, sizeof parts, " | parts k=%u%s", p->k, p->show ? "" : " (P to show)");
+    if (df && df->volume_on && df->volume_rest != 0.0)
+        snprintf(volume, sizeof volume, " | volume %+.2f%%%s",
+                 100.0 * (df->volume_shown - df->volume_rest) / df->volume_rest,
+                 df->volume_status == 3 /* VOLUME_NO_ROOT */ ? " (cannot restore this drag)" : "");
+    snprintf(title, sizeof title, "morphtable%s%s%s%s", parts, volume, a->notice[0] ? " | " : "", a->notice);
+    glfwSetWindowTitle(a->window, title);
+}
+
 /* Runs until the window closes, or for `frames` frames when non-zero (tests). */
 static int run_window(app_t *a, uint32_t frames)
 {
@@ -173,8 +201,13 @@ static int run_window(app_t *a, uint32_t frames)
     key_app = a;
     glfwSetKeyCallback(a->window, on_key);
     double last = mt_now();
+    double last_title = 0.0;
     for (uint32_t i = 0; !glfwWindowShouldClose(a->window) && (frames == 0 || i < frames); i++) {
         glfwPollEvents();
+        if (mt_now() - last_title > 0.25) {
+            last_title = mt_now();
+            update_title(a);
+        }
         double now = mt_now();
         double dt = now - last;
         last = now;

@@ -20,7 +20,7 @@ static const char usage[] =
     "  --size WxH       framebuffer size (default 1280x800)\n"
     "  --frames N       frames of the headless turntable (default 12); in a window,\n"
     "                   quit after N frames (default: run until closed)\n"
-    "  --parts K        show the salient parts for k = 5..9 (window: P toggles, 5-9 pick k)\n"
+    "  --parts K        show the salient parts for k = 5..9 (window keys: P parts, 5-9 k, V volume)\n"
     "  --device NAME    force a Vulkan device: part of its name, its index, 'gpu' or 'cpu'\n"
     "                   (also MORPHTABLE_DEVICE)\n"
     "  --validation     enable the Khronos validation layer (also MORPHTABLE_VALIDATION=1)\n"
