@@ -21,6 +21,8 @@ unit_test_depends = {
 
 # name : dependencies (each test is tests/test_<name>.c). One line per test.
 unit_tests = {
+  'bvh' : [],
+  'pick' : [],
   'mesh' : [],
   'ecs' : [],
   'jobs' : [],
@@ -40,6 +42,9 @@ unit_tests = {
   'arap' : [],
   'polar' : [],
   'volume' : [],
+  'replay' : [],
+  'gesture' : [],
+  'arcball' : [],
 }
 render_tests = {
   'render' : [stb_dep],

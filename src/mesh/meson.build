@@ -17,4 +17,6 @@ mt_sources += files(
   'io_stl.c',
   'io_save.c',
   'topology.c',
+  'bvh.c',
+  'pick.c',
 )

@@ -7,6 +7,7 @@ fuzz_targets = [
   'stl',
   'gltf',
   'glb',
+  'replay',
 ]
 if get_option('fuzz')
   foreach name : fuzz_targets
