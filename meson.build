@@ -57,7 +57,7 @@ subdir('shaders')
 subdir('assets')
 subdir('src/render')
 subdir('src/systems')
-mt_app_sources += files('src/app.c', 'src/cli.c', 'src/cmd_info.c', 'src/cmd_partition.c',
+mt_app_sources += files('src/app.c', 'src/app_replay.c', 'src/cli.c', 'src/cmd_info.c', 'src/cmd_partition.c',
   'src/cmd_bench.c', 'src/bench_deform.c', 'src/cmd_deform.c', 'src/bench_volume.c')
 
 mt_lib = static_library('mt', mt_sources,

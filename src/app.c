@@ -1,5 +1,6 @@
 /* The application: loads the model, builds the world and its systems, runs the frame loop. */
 #include "app.h"
+#include "app_replay.h"
 
 #include "cli.h"
 #include "core/clock.h"
@@ -228,11 +229,24 @@ int app_run(const app_options_t *o)
     uint32_t width = o->width ? o->width : 1280, height = o->height ? o->height : 800;
     uint32_t frames = o->frames ? o->frames : APP_DEFAULT_FRAMES;
     const char *capture_dir = o->capture_dir ? o->capture_dir : APP_DEFAULT_CAPTURE_DIR;
-    bool headless = o->headless || !display_available();
+    bool headless = o->headless || !display_available() || o->replay_path;
     int status = MT_EXIT_INPUT;
+    replay_script_t script = {0};
 
-    if (load_model(o->model_path, &m))
+    /* A bad script fails before anything is loaded or written. */
+    if (o->replay_path) {
+        if (replay_read(o->replay_path, &script, &d))
+            return cli_fail(MT_EXIT_INPUT, "%s", d.msg);
+        /* `0 size W H` sets the frame size unless --size did. */
+        if (!o->width && script.count && script.cmds[0].kind == REPLAY_SIZE && script.cmds[0].time_ms == 0.0) {
+            width = script.cmds[0].width;
+            height = script.cmds[0].height;
+        }
+    }
+    if (load_model(o->model_path, &m)) {
+        replay_script_free(&script);
         return MT_EXIT_INPUT;
+    }
 
 #ifdef MT_HAVE_GLFW
     if (!headless) {
@@ -264,7 +278,7 @@ int app_run(const app_options_t *o)
         goto out;
     }
     /* Headless: one full turn over the captured frames; windowed: 20°/s. */
-    float speed = headless ? (float)(6.28318531 * TURNTABLE_FPS / frames) : 0.35f;
+    float speed = o->replay_path ? 0.0f : headless ? (float)(6.28318531 * TURNTABLE_FPS / frames) : 0.35f;
     ecs_entity_t model = scene_spawn_model(a.world, &a.sc, &m, speed, &d);
     if (!ecs_is_alive(a.world, model)) {
         status = cli_fail(MT_EXIT_INPUT, "%s", d.msg);
@@ -281,7 +295,7 @@ int app_run(const app_options_t *o)
     jr->jobs = a.jobs;
     if (scene_request_parts(a.world, &a.sc, model, o->parts_k, o->parts_k != 0))
         MT_WARN("app", "cannot start partitioning the model");
-    if (headless) {
+    if (headless && !o->replay_path) {
         /* Start one step back so frame 0 shows the default three-quarter view. */
         turntable_t *tt = ecs_get(a.world, model, a.sc.turntable);
         if (tt)
@@ -312,6 +326,12 @@ int app_run(const app_options_t *o)
     a.rr->height = height;
     a.rr->capture_dir = headless ? capture_dir : NULL;
 
+    if (o->replay_path) {
+        a.rr->capture_dir = NULL; /* captures come from the script's `capture` lines */
+        app_replay_world_t aw = {.world = a.world, .sc = &a.sc, .model = a.model, .rr = a.rr};
+        status = app_replay_run(&aw, &script, capture_dir, o->report_path);
+        goto out;
+    }
     double t0 = mt_now();
 #ifdef MT_HAVE_GLFW
     status = headless ? run_headless(&a, frames) : run_window(&a, o->frames);
@@ -332,5 +352,6 @@ int app_run(const app_options_t *o)
     }
 out:
     app_teardown(&a);
+    replay_script_free(&script);
     return status;
 }

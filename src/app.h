@@ -14,6 +14,8 @@ typedef struct app_options {
     const char *device;      /* forced Vulkan device (substring, index, "cpu" or "gpu"); NULL: auto */
     bool validation;         /* Khronos validation layer */
     uint32_t parts_k;        /* show part colours for this k (5..9) from the start; 0: plain */
+    const char *replay_path; /* run headless, driven by this replay script */
+    const char *report_path; /* with replay_path: the JSON state at the end */
 } app_options_t;
 
 #define APP_DEFAULT_CAPTURE_DIR "morphtable-capture"

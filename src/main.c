@@ -8,6 +8,7 @@
 static const char usage[] =
     "usage: morphtable [MODEL] [--headless] [--capture DIR] [--size WxH] [--frames N]\n"
     "                  [--parts K] [--device NAME] [--validation]\n"
+    "       morphtable [MODEL] --headless --replay SCRIPT [--capture DIR] [--report FILE]\n"
     "       morphtable info MODEL [--json]\n"
     "       morphtable partition MODEL [--k K | --all] [--json FILE] [--png FILE]\n"
     "       morphtable deform MODEL --handle V:DX,DY,DZ [--handle ...] [--k K] [--solver NAME]\n"
@@ -24,9 +25,11 @@ static const char usage[] =
     "  --device NAME    force a Vulkan device: part of its name, its index, 'gpu' or 'cpu'\n"
     "                   (also MORPHTABLE_DEVICE)\n"
     "  --validation     enable the Khronos validation layer (also MORPHTABLE_VALIDATION=1)\n"
+    "  --replay SCRIPT  drive the app by a replay script (docs/replay-format.md), headless,\n"
+    "                   60 Hz fixed step; `capture FILE` lines write DIR/FILE\n"
+    "  --report FILE    with --replay: the state at the end as JSON\n"
     "\n"
-    "Subcommands not built yet (export, bench frame) and options of later releases\n"
-    "(--replay, --report, --kiosk) exit with status 2.\n";
+    "Not built yet, exiting with status 2: export, bench frame, --kiosk.\n";
 
 /* Flags taking a value, so "--capture DIR" is not mistaken for MODEL. */
 static const char *need_value(int argc, char **argv, int *i)
@@ -77,8 +80,15 @@ static int run_app(int argc, char **argv)
             if (!(v = need_value(argc, argv, &i)))
                 return MT_EXIT_USAGE;
             o.device = v;
-        } else if (!strcmp(a, "--replay") || !strcmp(a, "--report") || !strcmp(a, "--kiosk") ||
-                   !strcmp(a, "--config")) {
+        } else if (!strcmp(a, "--replay")) {
+            if (!(v = need_value(argc, argv, &i)))
+                return MT_EXIT_USAGE;
+            o.replay_path = v;
+        } else if (!strcmp(a, "--report")) {
+            if (!(v = need_value(argc, argv, &i)))
+                return MT_EXIT_USAGE;
+            o.report_path = v;
+        } else if (!strcmp(a, "--kiosk") || !strcmp(a, "--config")) {
             return cli_fail(MT_EXIT_USAGE, "option '%s' is not available in this build yet", a);
         } else if (a[0] == '-' && a[1]) {
             return cli_fail(MT_EXIT_USAGE, "unknown option '%s' (see --help)", a);
@@ -88,6 +98,8 @@ static int run_app(int argc, char **argv)
             o.model_path = a;
         }
     }
+    if (o.report_path && !o.replay_path)
+        return cli_fail(MT_EXIT_USAGE, "--report needs --replay SCRIPT");
     return app_run(&o);
 }
 

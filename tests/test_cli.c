@@ -275,6 +275,86 @@ static void test_cli_headless_part_view(void **state)
     run_free(&r);
 }
 
+static double json_number(const char *json, const char *key);
+
+static void test_cli_replay_grab_drag_report(void **state)
+{
+    (void)state;
+    /* A finger on the middle of the cow in Animation mode, dragged right and up. */
+    const char *args = "--headless --replay s.replay --capture shots --report r.json";
+    char script[] = "morphtable-replay 1\n0 size 320 240\n0 ui animation on\n100 down 0 0.5 0.5\n"
+                    "116 move 0 0.55 0.5\n200 move 0 0.6 0.45\n300 capture pose1.png\n";
+    const char *dir = mt_test_tmpdir();
+    char p[4300];
+    snprintf(p, sizeof p, "%s/s.replay", dir);
+    FILE *f = fopen(p, "w");
+    assert_non_null(f);
+    fputs(script, f);
+    fclose(f);
+    char cmd[16400];
+    snprintf(cmd, sizeof cmd, "cd '%s' && '%s' %s >out.txt 2>err.txt", dir, bin(), args);
+    assert_int_equal(system(cmd), 0);
+    size_t len = 0;
+    snprintf(p, sizeof p, "%s/r.json", dir);
+    char *json = mt_test_read_file(p, &len);
+    assert_non_null(json);
+    assert_non_null(strstr(json, "\"frames\":19,"));
+    assert_non_null(strstr(json, "\"animation\":true"));
+    assert_non_null(strstr(json, "\"widget\":{\"open\":false}"));
+    assert_non_null(strstr(json, "\"input_to_frame_latency_frames\":{\"max\":"));
+    /* One handle, on its target (the drag math put the target in the
+     * screen-parallel plane; the solver put the vertex there). */
+    const char *t = strstr(json, "\"target\":[");
+    const char *q = strstr(json, "\"position\":[");
+    assert_non_null(t);
+    assert_non_null(q);
+    double tx = strtod(t + 10, NULL), qx = strtod(q + 12, NULL);
+    assert_true(fabs(tx - qx) < 1e-5);
+    assert_true(json_number(json, "\"max_displacement\":") > 0.01);
+    free(json);
+    snprintf(p, sizeof p, "%s/shots/pose1.png", dir);
+    char *png = mt_test_read_file(p, &len);
+    assert_non_null(png);
+    assert_memory_equal(png, "\x89PNG", 4);
+    free(png);
+    /* Deterministic: the same script gives the same report. */
+    snprintf(cmd, sizeof cmd, "cd '%s' && cp r.json r1.json && '%s' %s >out.txt 2>err.txt && "
+             "sed 's/\"frame_ms\":{[^}]*}//' r.json > a && sed 's/\"frame_ms\":{[^}]*}//' r1.json > b && cmp a b",
+             dir, bin(), args);
+    assert_int_equal(system(cmd), 0);
+}
+
+static void test_cli_replay_bad_script(void **state)
+{
+    (void)state;
+    const char *dir = mt_test_tmpdir();
+    char cmd[8400];
+    snprintf(cmd, sizeof cmd,
+             "cd '%s' && printf 'morphtable-replay 1\\n0 size 640 480\\n10 frobnicate\\n' > bad.replay && "
+             "'%s' --headless --replay bad.replay --report r.json 2>err.txt; echo $? > rc.txt",
+             dir, bin());
+    assert_int_equal(system(cmd), 0);
+    char p[4300];
+    size_t len;
+    snprintf(p, sizeof p, "%s/rc.txt", dir);
+    char *rc = mt_test_read_file(p, &len);
+    assert_non_null(rc);
+    assert_int_equal(atoi(rc), 1);
+    free(rc);
+    snprintf(p, sizeof p, "%s/err.txt", dir);
+    char *err = mt_test_read_file(p, &len);
+    assert_non_null(err);
+    assert_non_null(strstr(err, "line 3"));
+    assert_int_equal(count_lines(err), 1);
+    free(err);
+    struct stat st;
+    snprintf(p, sizeof p, "%s/r.json", dir);
+    assert_int_not_equal(stat(p, &st), 0); /* nothing half-written */
+    run_result_t r = run("--report r.json");
+    assert_int_equal(r.status, 2);
+    run_free(&r);
+}
+
 static void test_cli_window_under_xvfb(void **state)
 {
     (void)state;
@@ -599,6 +679,8 @@ int main(void)
         cmocka_unit_test(test_cli_deform_solver_plugins),
         cmocka_unit_test(test_cli_deform_volume),
         cmocka_unit_test(test_cli_deform_volume_refuses_open_mesh),
+        cmocka_unit_test(test_cli_replay_grab_drag_report),
+        cmocka_unit_test(test_cli_replay_bad_script),
         cmocka_unit_test(test_cli_window_under_xvfb),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -6,6 +6,9 @@
 #include "ecs/ecs.h"
 #include "mesh/mesh.h"
 #include "mesh/segment.h"
+#include "input/events.h"
+#include "input/gesture.h"
+#include "render/render.h"
 
 #include <stdbool.h>
 #include <stdint.h>
@@ -97,7 +100,32 @@ typedef struct render_resource {
     uint32_t captured;         /* frames written so far */
     int error;                 /* first render/capture error (negative MT_ERR_*), 0 if none */
     char error_msg[512];
+    render_view_t view;        /* the camera of the last frame drawn (picking uses it) */
+    bool have_view;
 } render_resource_t;
+
+/* World resource: the touch events of this frame (filled by the input
+ * backend before the frame, consumed by the touch system) and what the
+ * fingers hold. Issue 6: gestures, picking and handle drags. */
+#define TOUCH_QUEUE_MAX 256u
+
+typedef struct touch_slot {
+    bool grabbed;
+    uint32_t vertex;        /* grabbed input vertex */
+    vec3_t target;          /* model-space target of the handle */
+    uint64_t pending_since; /* frame of a drag not yet shown (latency), 0 = none */
+} touch_slot_t;
+
+typedef struct touch_resource {
+    input_event_t queue[TOUCH_QUEUE_MAX];
+    uint32_t count;
+    gesture_t gesture;
+    bool animation;          /* Animation mode: touches on the model grab handles */
+    touch_slot_t slots[INPUT_MAX_SLOTS];
+    void *bvh;               /* bvh_t of the model (owned) */
+    uint64_t frame;
+    uint32_t latency_max;    /* frames between a drag and the frame that shows it */
+} touch_resource_t;
 
 /* World resource: the job threads (long work off the frame loop). */
 typedef struct jobs_resource {
@@ -113,6 +141,7 @@ typedef struct scene_components {
     ecs_comp_t deform;
     ecs_comp_t render;
     ecs_comp_t jobs;
+    ecs_comp_t touch;
 } scene_components_t;
 
 /* Registers the components above and the systems of this module: turntable
@@ -134,6 +163,13 @@ int scene_request_parts(ecs_world_t *w, const scene_components_t *sc, ecs_entity
 
 /* The deform module's share of scene_register (deform_t, the bind and solve systems). */
 int scene_register_deform(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d);
+/* The touch module's share of scene_register (touch_resource_t and the touch system). */
+int scene_register_touch(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d);
+/* Queues one input event for the next frame (the input backends call it).
+ * Returns 0 or MT_ERR_LIMIT when the frame's queue is full (the event is dropped). */
+int touch_push(ecs_world_t *w, const scene_components_t *sc, const input_event_t *ev);
+void scene_release_touch(ecs_world_t *w, const scene_components_t *sc);
+
 /* Frees the deform bindings (solver states); part of scene_release. */
 void scene_release_deform(ecs_world_t *w, const scene_components_t *sc);
 

@@ -104,6 +104,8 @@ static void render_system(ecs_world_t *w, void *user, double dt)
         render_view_default(&view, mc->bmin, mc->bmax, width ? width : 1, height ? height : 1);
         view.model = tr->model;
         have_view = true;
+        rr->view = view;
+        rr->have_view = true;
     }
     if (!have_view)
         return;
@@ -129,6 +131,8 @@ int scene_register(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d)
     int err = scene_register_parts(w, sc, d);
     if (!err)
         err = scene_register_deform(w, sc, d);
+    if (!err)
+        err = scene_register_touch(w, sc, d);
     if (err)
         return err;
     if ((err = ecs_component_register(w, &ECS_COMPONENT_DESC(transform_t), &sc->transform)) ||
@@ -206,6 +210,7 @@ static void release_parts(ecs_iter_t *it, void *user)
 
 void scene_release(ecs_world_t *w, const scene_components_t *sc)
 {
+    scene_release_touch(w, sc);
     scene_release_deform(w, sc);
     ecs_query_each(w, &(ecs_query_desc_t){.with = {sc->parts}}, release_parts, NULL);
     ecs_query_each(w, &(ecs_query_desc_t){.with = {sc->mesh}}, release_mesh, NULL);

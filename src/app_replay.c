@@ -1,0 +1,263 @@
+/* `morphtable --headless --replay SCRIPT [--capture DIR] [--report FILE]`: the whole app driven by a replay script on a fixed time step. */
+#include "app_replay.h"
+
+#include "cli.h"
+#include "core/atomic_file.h"
+#include "core/clock.h"
+#include "core/json.h"
+#include "core/log.h"
+#include "ecs/jobs.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <errno.h>
+
+#define REPLAY_DT (1.0 / 60.0)
+#define CAPTURES_PER_FRAME 16
+
+typedef struct replay_ctx {
+    app_replay_world_t *aw;
+    const char *capture_dir;
+    const char *captures[CAPTURES_PER_FRAME];
+    uint32_t capture_count;
+    bool ended;
+    int error;
+    char msg[600];
+} replay_ctx_t;
+
+static void release_all(app_replay_world_t *aw)
+{
+    touch_resource_t *tr = ecs_singleton_get(aw->world, aw->sc->touch);
+    for (uint32_t s = 0; tr && s < INPUT_MAX_SLOTS; s++)
+        if (tr->slots[s].grabbed) {
+            deform_release(aw->world, aw->sc, aw->model, s);
+            tr->slots[s] = (touch_slot_t){0};
+        }
+}
+
+/* `ui NAME [on|off|VALUE]`: what a tap on the control does. */
+static void ui_command(replay_ctx_t *c, const replay_cmd_t *cmd)
+{
+    app_replay_world_t *aw = c->aw;
+    bool on = cmd->value_kind != REPLAY_VALUE_OFF;
+    touch_resource_t *tr = ecs_singleton_get(aw->world, aw->sc->touch);
+    if (!strcmp(cmd->name, "animation") && tr) {
+        tr->animation = cmd->value_kind == REPLAY_VALUE_NONE ? !tr->animation : on;
+        if (!tr->animation)
+            release_all(aw);
+    } else if (!strcmp(cmd->name, "volume")) {
+        const deform_t *df = ecs_get(aw->world, aw->model, aw->sc->deform);
+        bool want = cmd->value_kind == REPLAY_VALUE_NONE ? !(df && df->volume_on) : on;
+        mt_diag_t d = {{0}};
+        if (deform_set_volume(aw->world, aw->sc, aw->model, want, &d))
+            fprintf(stderr, "morphtable: line %u: volume preservation unavailable: %s\n", cmd->line, d.msg);
+    } else if (!strcmp(cmd->name, "parts")) {
+        parts_t *p = ecs_get(aw->world, aw->model, aw->sc->parts);
+        if (p && cmd->value_kind == REPLAY_VALUE_NUMBER && cmd->value >= PARTITION_K_MIN &&
+            cmd->value <= PARTITION_K_MAX) {
+            p->k = (uint32_t)cmd->value;
+            p->show = true;
+        } else if (p) {
+            p->show = cmd->value_kind == REPLAY_VALUE_NONE ? !p->show : on;
+        }
+    } else if (!strcmp(cmd->name, "reset")) {
+        release_all(aw);
+    } else {
+        MT_WARN("replay", "line %u: control '%s' is not available yet", cmd->line, cmd->name);
+    }
+}
+
+static int on_item(void *user, const input_event_t *ev, const replay_cmd_t *cmd)
+{
+    replay_ctx_t *c = user;
+    if (ev) {
+        if (ev->type != INPUT_FRAME && touch_push(c->aw->world, c->aw->sc, ev) != 0)
+            MT_WARN("replay", "line %u: more than %u touch events in one frame: dropped", cmd ? cmd->line : 0,
+                    TOUCH_QUEUE_MAX);
+        return 0;
+    }
+    switch (cmd->kind) {
+    case REPLAY_UI:
+        ui_command(c, cmd);
+        break;
+    case REPLAY_CAPTURE:
+        if (c->capture_count < CAPTURES_PER_FRAME)
+            c->captures[c->capture_count++] = cmd->path;
+        break;
+    case REPLAY_SIZE:
+        render_resize(c->aw->rr->renderer, cmd->width, cmd->height);
+        break;
+    case REPLAY_END:
+        c->ended = true;
+        return 1;
+    default:
+        break;
+    }
+    return 0;
+}
+
+/* Writes DIR/PATH, creating the folders of PATH. */
+static int capture(replay_ctx_t *c, const char *rel, mt_diag_t *d)
+{
+    char path[4200];
+    snprintf(path, sizeof path, "%s/%s", c->capture_dir, rel);
+    for (char *p = path + strlen(c->capture_dir) + 1; *p; p++)
+        if (*p == '/') {
+            *p = 0;
+            if (mkdir(path, 0777) != 0 && errno != EEXIST)
+                return mt_diag_set(d, MT_ERR_IO, "%s: cannot create folder: %s", path, strerror(errno));
+            *p = '/';
+        }
+    return render_capture_png(c->aw->rr->renderer, path, d);
+}
+
+static void json_vec3(json_writer_t *w, const float *p) { json_float_array(w, p, 3); }
+
+static int write_report(const char *path, app_replay_world_t *aw, uint64_t frames, double *frame_ms, uint32_t nms,
+                        mt_diag_t *d)
+{
+    const mesh_component_t *mc = ecs_get(aw->world, aw->model, aw->sc->mesh);
+    const transform_t *tf = ecs_get(aw->world, aw->model, aw->sc->transform);
+    const touch_resource_t *tr = ecs_singleton_get(aw->world, aw->sc->touch);
+    const parts_t *p = ecs_get(aw->world, aw->model, aw->sc->parts);
+    const deform_t *df = ecs_get(aw->world, aw->model, aw->sc->deform);
+    if (!mc || !tf || !tr)
+        return mt_diag_set(d, MT_ERR_INVALID, "%s: no model to report on", path);
+    atomic_file_t af;
+    int err = atomic_file_open(&af, path, d);
+    if (err)
+        return err;
+    json_writer_t w;
+    json_init(&w, af.f);
+    json_begin_object(&w);
+    json_key(&w, "frames");
+    json_int(&w, (int64_t)frames);
+    json_key(&w, "model_matrix");
+    json_float_array(&w, tf->model.m, 16);
+    json_key(&w, "widget");
+    json_begin_object(&w);
+    json_key(&w, "open");
+    json_bool(&w, false);
+    json_end_object(&w);
+    json_key(&w, "animation");
+    json_bool(&w, tr->animation);
+    json_key(&w, "parts_k");
+    json_int(&w, p ? p->k : 0);
+    json_key(&w, "handles");
+    json_begin_array(&w);
+    for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++) {
+        const touch_slot_t *ts = &tr->slots[s];
+        if (!ts->grabbed)
+            continue;
+        float target[3] = {ts->target.x, ts->target.y, ts->target.z};
+        json_begin_object(&w);
+        json_key(&w, "slot");
+        json_int(&w, s);
+        json_key(&w, "vertex");
+        json_int(&w, ts->vertex);
+        json_key(&w, "target");
+        json_vec3(&w, target);
+        json_key(&w, "position");
+        json_vec3(&w, mc->current + 3 * ts->vertex);
+        json_end_object(&w);
+    }
+    json_end_array(&w);
+    json_key(&w, "volume");
+    json_begin_object(&w);
+    json_key(&w, "rest");
+    json_double(&w, mesh_signed_volume(mc->rest.positions, mc->rest.faces, mc->rest.face_count));
+    json_key(&w, "current");
+    json_double(&w, mesh_signed_volume(mc->current, mc->rest.faces, mc->rest.face_count));
+    json_key(&w, "preservation");
+    json_bool(&w, df && df->volume_on);
+    json_end_object(&w);
+    double maxd = 0.0;
+    for (uint32_t i = 0; i < mc->rest.vertex_count; i++) {
+        double dx = (double)mc->current[3 * i] - mc->rest.positions[3 * i];
+        double dy = (double)mc->current[3 * i + 1] - mc->rest.positions[3 * i + 1];
+        double dz = (double)mc->current[3 * i + 2] - mc->rest.positions[3 * i + 2];
+        maxd = fmax(maxd, sqrt(dx * dx + dy * dy + dz * dz));
+    }
+    json_key(&w, "max_displacement");
+    json_double(&w, maxd);
+    json_key(&w, "rest_diagonal");
+    json_double(&w, mesh_bbox_diagonal(mc->rest.positions, mc->rest.vertex_count));
+    json_key(&w, "frame_ms");
+    json_begin_object(&w);
+    double p99 = 0.0;
+    if (nms) {
+        double med = cli_median(frame_ms, nms); /* sorts */
+        p99 = frame_ms[(uint32_t)floor(0.99 * (nms - 1))];
+        json_key(&w, "median");
+        json_double(&w, med);
+    } else {
+        json_key(&w, "median");
+        json_double(&w, 0.0);
+    }
+    json_key(&w, "p99");
+    json_double(&w, p99);
+    json_end_object(&w);
+    json_key(&w, "input_to_frame_latency_frames");
+    json_begin_object(&w);
+    json_key(&w, "max");
+    json_int(&w, tr->latency_max);
+    json_end_object(&w);
+    json_end_object(&w);
+    fputc('\n', af.f);
+    return atomic_file_commit(&af, d);
+}
+
+int app_replay_run(app_replay_world_t *aw, const replay_script_t *script, const char *capture_dir,
+                   const char *report_path)
+{
+    replay_player_t pl;
+    mt_diag_t d = {{0}};
+    if (replay_player_init(&pl, script->cmds, script->count, REPLAY_DT, &d))
+        return cli_fail(MT_EXIT_INPUT, "%s", d.msg);
+    double t_last = script->count ? script->cmds[script->count - 1].time_ms / 1000.0 : 0.0;
+    uint64_t steps = (uint64_t)ceil(t_last / REPLAY_DT) + 2;
+    double *frame_ms = malloc(sizeof(double) * (size_t)(steps ? steps : 1));
+    if (!frame_ms)
+        return cli_fail(MT_EXIT_INPUT, "out of memory");
+    replay_ctx_t c = {.aw = aw, .capture_dir = capture_dir};
+    uint64_t frames = 0;
+    int status = MT_EXIT_OK;
+    for (uint64_t step = 0; step < steps && !c.ended; step++) {
+        c.capture_count = 0;
+        replay_events_until(&pl, step * REPLAY_DT, on_item, &c);
+        double t0 = mt_now();
+        if (ecs_progress(aw->world, REPLAY_DT)) {
+            status = cli_fail(MT_EXIT_INPUT, "frame %llu: %s", (unsigned long long)step,
+                              ecs_last_error_msg(aw->world));
+            break;
+        }
+        frame_ms[frames++] = 1e3 * (mt_now() - t0);
+        /* Deterministic: the job thread's work of this frame (partition,
+         * bind, prebind) is finished before the next step, as if each job
+         * took less than a frame; results arrive at the next frame's poll. */
+        jobs_resource_t *jr = ecs_singleton_get(aw->world, aw->sc->jobs);
+        if (jr && jr->jobs)
+            jobs_wait_idle(jr->jobs);
+        if (aw->rr->error) {
+            status = cli_fail(MT_EXIT_INPUT, "frame %llu: %s", (unsigned long long)step, aw->rr->error_msg);
+            break;
+        }
+        for (uint32_t i = 0; i < c.capture_count; i++)
+            if (capture(&c, c.captures[i], &d)) {
+                status = cli_fail(MT_EXIT_INPUT, "%s", d.msg);
+                break;
+            }
+        if (status != MT_EXIT_OK || (replay_player_done(&pl) && step * REPLAY_DT >= t_last))
+            break;
+    }
+    if (status == MT_EXIT_OK && report_path && write_report(report_path, aw, frames, frame_ms, (uint32_t)frames, &d))
+        status = cli_fail(MT_EXIT_INPUT, "%s", d.msg);
+    if (status == MT_EXIT_OK)
+        printf("replayed %llu frames%s%s\n", (unsigned long long)frames, report_path ? "; report: " : "",
+               report_path ? report_path : "");
+    free(frame_ms);
+    return status;
+}

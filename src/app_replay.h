@@ -1,0 +1,23 @@
+/* Headless replay of a script through the whole app (fixed time step, deterministic). */
+#ifndef MT_APP_REPLAY_H
+#define MT_APP_REPLAY_H
+
+#include "input/replay.h"
+#include "systems/components.h"
+
+/* What the replay runner needs of the app's world. */
+typedef struct app_replay_world {
+    ecs_world_t *world;
+    const scene_components_t *sc;
+    ecs_entity_t model;
+    render_resource_t *rr;
+} app_replay_world_t;
+
+/* Runs every step of `script` at 60 Hz: the script's touches become input
+ * events of the touch system, `ui` commands act as taps on the controls,
+ * `capture FILE` writes DIR/FILE after that frame. Writes the JSON report
+ * (issue 6 shape) to `report_path` when given. Returns the exit status. */
+int app_replay_run(app_replay_world_t *aw, const replay_script_t *script, const char *capture_dir,
+                   const char *report_path);
+
+#endif
