@@ -10,6 +10,7 @@
 #include "mesh/io.h"
 #include "render/render.h"
 #include "systems/components.h"
+#include "input/glfw_mouse.h"
 
 #include <errno.h>
 #include <stdio.h>
@@ -84,6 +85,7 @@ typedef struct app {
     jobs_t *jobs;
     ecs_entity_t model;
     char notice[600]; /* a message for the user (window title until the UI has text) */
+    glfw_mouse_t mouse;
 #ifdef MT_HAVE_GLFW
     GLFWwindow *window;
 #endif
@@ -140,7 +142,9 @@ static void on_framebuffer_size(GLFWwindow *win, int w, int h)
         render_resize(rr->renderer, (uint32_t)(w > 0 ? w : 0), (uint32_t)(h > 0 ? h : 0));
 }
 
-/* Keyboard shortcuts until the touch controls exist: Esc quits, P toggles the
+/* Keyboard shortcuts until the touch controls exist: Esc quits, A toggles
+ * Animation mode (then the mouse grabs and drags; Ctrl+click holds a second
+ * finger), P toggles the
  * part view, 5..9 pick k (instantly: every k is computed at once), V toggles
  * volume preservation (refused with a message on open meshes). */
 static app_t *key_app;
@@ -149,8 +153,16 @@ static void on_key(GLFWwindow *win, int key, int scancode, int action, int mods)
 {
     (void)scancode;
     (void)mods;
+    if (key_app)
+        glfw_mouse_key(&key_app->mouse);
     if (action != GLFW_PRESS)
         return;
+    if (key == GLFW_KEY_A && key_app) {
+        touch_resource_t *tr = ecs_singleton_get(key_app->world, key_app->sc.touch);
+        if (tr)
+            tr->animation = !tr->animation;
+        return;
+    }
     if (key == GLFW_KEY_ESCAPE) {
         glfwSetWindowShouldClose(win, GLFW_TRUE);
         return;
@@ -175,6 +187,12 @@ static void on_key(GLFWwindow *win, int key, int scancode, int action, int mods)
     }
 }
 
+static void mouse_sink(void *user, const input_event_t *ev)
+{
+    app_t *a = user;
+    touch_push(a->world, &a->sc, ev);
+}
+
 /* The window title carries the state a novice needs until the on-screen
  * controls exist: parts being prepared, k, and the volume change in percent. */
 static void update_title(app_t *a)
@@ -190,7 +208,9 @@ static void update_title(app_t *a)
         snprintf(volume, sizeof volume, " | volume %+.2f%%%s",
                  100.0 * (df->volume_shown - df->volume_rest) / df->volume_rest,
                  df->volume_status == 3 /* VOLUME_NO_ROOT */ ? " (cannot restore this drag)" : "");
-    snprintf(title, sizeof title, "morphtable%s%s%s%s", parts, volume, a->notice[0] ? " | " : "", a->notice);
+    const touch_resource_t *tr = ecs_singleton_get(a->world, a->sc.touch);
+    snprintf(title, sizeof title, "morphtable%s%s%s%s%s", tr && tr->animation ? " | Animation (drag the model)" : " | A: Animation mode",
+             parts, volume, a->notice[0] ? " | " : "", a->notice);
     glfwSetWindowTitle(a->window, title);
 }
 
@@ -201,6 +221,7 @@ static int run_window(app_t *a, uint32_t frames)
     glfwSetFramebufferSizeCallback(a->window, on_framebuffer_size);
     key_app = a;
     glfwSetKeyCallback(a->window, on_key);
+    glfw_mouse_attach(&a->mouse, a->window, mouse_sink, a);
     double last = mt_now();
     double last_title = 0.0;
     for (uint32_t i = 0; !glfwWindowShouldClose(a->window) && (frames == 0 || i < frames); i++) {
