@@ -331,6 +331,8 @@ static void bind_system(ecs_world_t *w, void *user, double dt)
             df->error = 0;
             df->last_bind_prebound = true;
             df->last_bind_wait = mt_now() - df->change_time;
+            MT_INFO("deform", "bound %u prebound ROI(s) for %u handle(s) in %.2f ms", fast->rois.count,
+                    fast->handle_count, 1e3 * df->last_bind_wait);
             free(job);
             continue;
         }
