@@ -3,6 +3,7 @@
 #include "app_replay.h"
 
 #include "cli.h"
+#include "core/atomic_file.h"
 #include "core/clock.h"
 #include "core/log.h"
 #include "ecs/ecs.h"
@@ -12,11 +13,9 @@
 #include "systems/components.h"
 #include "input/glfw_mouse.h"
 
-#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 
 #ifdef MT_HAVE_GLFW
 #define GLFW_INCLUDE_NONE
@@ -43,29 +42,6 @@ static int load_model(const char *path, mesh_t *m)
     if (err)
         cli_fail(MT_EXIT_INPUT, "%s", d.msg);
     return err;
-}
-
-/* mkdir -p: creates `dir` and its missing parents. */
-static int make_dirs(const char *dir, mt_diag_t *d)
-{
-    char buf[4096];
-    if (snprintf(buf, sizeof buf, "%s", dir) >= (int)sizeof buf)
-        return mt_diag_set(d, MT_ERR_RANGE, "%s: path too long", dir);
-    for (char *p = buf + 1;; p++) {
-        if (*p == '/' || *p == 0) {
-            char c = *p;
-            *p = 0;
-            if (mkdir(buf, 0777) != 0 && errno != EEXIST)
-                return mt_diag_set(d, MT_ERR_IO, "%s: cannot create folder: %s", buf, strerror(errno));
-            *p = c;
-            if (!c)
-                break;
-        }
-    }
-    struct stat st;
-    if (stat(dir, &st) != 0 || !S_ISDIR(st.st_mode))
-        return mt_diag_set(d, MT_ERR_IO, "%s: not a folder", dir);
-    return 0;
 }
 
 static bool display_available(void)
@@ -287,7 +263,7 @@ int app_run(const app_options_t *o)
 #endif
     if (headless && !o->headless)
         fprintf(stderr, "morphtable: no display: rendering headless\n");
-    if (headless && make_dirs(capture_dir, &d)) {
+    if (headless && mt_make_dirs(capture_dir, 0777, &d)) {
         mesh_free(&m);
         status = cli_fail(MT_EXIT_INPUT, "%s", d.msg);
         goto out;

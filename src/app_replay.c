@@ -12,8 +12,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
-#include <errno.h>
 
 #define REPLAY_DT (1.0 / 60.0)
 #define CAPTURES_PER_FRAME 16
@@ -104,14 +102,8 @@ static int capture(replay_ctx_t *c, const char *rel, mt_diag_t *d)
 {
     char path[4200];
     snprintf(path, sizeof path, "%s/%s", c->capture_dir, rel);
-    for (char *p = path + strlen(c->capture_dir) + 1; *p; p++)
-        if (*p == '/') {
-            *p = 0;
-            if (mkdir(path, 0777) != 0 && errno != EEXIST)
-                return mt_diag_set(d, MT_ERR_IO, "%s: cannot create folder: %s", path, strerror(errno));
-            *p = '/';
-        }
-    return render_capture_png(c->aw->rr->renderer, path, d);
+    int err = mt_make_parent_dirs(path, 0777, d);
+    return err ? err : render_capture_png(c->aw->rr->renderer, path, d);
 }
 
 static void json_vec3(json_writer_t *w, const float *p) { json_float_array(w, p, 3); }

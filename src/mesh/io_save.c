@@ -1,14 +1,13 @@
 /* Mesh savers (OBJ text, binary little-endian PLY), atomic: temp file, fsync, rename. */
 #include "mesh/io.h"
 
+#include "core/atomic_file.h"
+
 #include <errno.h>
-#include <fcntl.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 typedef int (*write_fn)(FILE *f, const mesh_t *m);
 
@@ -79,32 +78,8 @@ static int write_ply(FILE *f, const mesh_t *m)
     return 0;
 }
 
-static int io_error(int e)
-{
-    return e == ENOENT || e == ENOTDIR ? MT_ERR_NOENT : MT_ERR_IO;
-}
-
-/* Makes the rename durable; failures here do not undo a complete save. */
-static void sync_parent(const char *path)
-{
-    char *dir = strdup(path);
-    if (!dir)
-        return;
-    char *slash = strrchr(dir, '/');
-    if (slash == dir)
-        dir[1] = 0;
-    else if (slash)
-        *slash = 0;
-    else
-        strcpy(dir, ".");
-    int fd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-    if (fd >= 0) {
-        (void)fsync(fd);
-        close(fd);
-    }
-    free(dir);
-}
-
+/* Every save goes through core/atomic_file: temp file next to the target,
+ * fsync, rename, folder sync; the replaced file's mode is kept. */
 static int save_atomic(const char *path, const mesh_t *m, write_fn w, mt_diag_t *d)
 {
     if (!path || !*path)
@@ -115,69 +90,17 @@ static int save_atomic(const char *path, const mesh_t *m, write_fn w, mt_diag_t 
         mt_diag_prefix(d, path);
         return MT_ERR_INVALID;
     }
-    /* The temp file sits next to the target so that rename() is atomic (same
-     * file system) and a crash leaves at worst a stray "*.tmp-XXXXXX". */
-    size_t len = strlen(path);
-    char *tmp = malloc(len + 12);
-    if (!tmp)
-        return mt_diag_set(d, MT_ERR_NOMEM, "%s: %s", path, mt_strerror(MT_ERR_NOMEM));
-    memcpy(tmp, path, len);
-    memcpy(tmp + len, ".tmp-XXXXXX", 12);
-    int fd = mkstemp(tmp);
-    if (fd < 0) {
-        int e = errno;
-        free(tmp);
-        mt_diag_set(d, io_error(e), "cannot create a file in its folder: %s", strerror(e));
-        mt_diag_prefix(d, path);
-        return io_error(e);
+    atomic_file_t af;
+    int err = atomic_file_open(&af, path, d);
+    if (err)
+        return err;
+    errno = 0;
+    if (w(af.f, m) != 0) {
+        int e = errno ? errno : EIO;
+        atomic_file_abort(&af);
+        return mt_diag_set(d, MT_ERR_IO, "%s: write failed: %s", path, strerror(e));
     }
-    const char *what = NULL;
-    int e = 0;
-    /* mkstemp creates 0600; keep the mode of a file being replaced, else 0644. */
-    struct stat st;
-    mode_t mode = (stat(path, &st) == 0 && S_ISREG(st.st_mode)) ? (st.st_mode & 07777) : 0644;
-    FILE *f = NULL;
-    if (fchmod(fd, mode) != 0) {
-        what = "cannot set permissions";
-        e = errno;
-    } else if (!(f = fdopen(fd, "wb"))) {
-        what = "cannot open the temporary file";
-        e = errno;
-    }
-    if (!f) {
-        close(fd);
-    } else {
-        errno = 0;
-        if (w(f, m) != 0 || fflush(f) != 0) {
-            what = "write failed";
-            e = errno;
-        } else if (fsync(fileno(f)) != 0) {
-            what = "fsync failed";
-            e = errno;
-        }
-        errno = 0;
-        if (fclose(f) != 0 && !what) {
-            what = "close failed";
-            e = errno;
-        }
-    }
-    if (!what && rename(tmp, path) != 0) {
-        what = "cannot rename the temporary file over it";
-        e = errno;
-    }
-    int err = 0;
-    if (what) {
-        if (!e)
-            e = EIO;
-        unlink(tmp);
-        err = io_error(e);
-        mt_diag_set(d, err, "%s: %s", what, strerror(e));
-        mt_diag_prefix(d, path);
-    } else {
-        sync_parent(path);
-    }
-    free(tmp);
-    return err;
+    return atomic_file_commit(&af, d);
 }
 
 int mesh_save_obj(const char *path, const mesh_t *m, mt_diag_t *d)

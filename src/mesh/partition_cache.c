@@ -1,6 +1,8 @@
 /* Partition cache files: little-endian binary layout, FNV-1a checksums, atomic writes. */
 #include "mesh/partition_cache.h"
 
+#include "core/atomic_file.h"
+
 #include <errno.h>
 #include <fcntl.h>
 #include <stdio.h>
@@ -202,7 +204,7 @@ int partition_cache_load(const char *path, uint64_t key, uint32_t welded_count,
     return err;
 }
 
-/* Buffered writer that keeps the running checksum. */
+/* Writer that keeps the running checksum. */
 typedef struct writer {
     FILE *f;
     uint64_t sum;
@@ -220,40 +222,16 @@ static void put(writer_t *w, const void *p, size_t n)
 
 static void put_u32(writer_t *w, uint32_t v) { put(w, &v, sizeof v); }
 
-static int make_parent_dirs(const char *path)
-{
-    char buf[4096];
-    if (snprintf(buf, sizeof buf, "%s", path) >= (int)sizeof buf)
-        return -1;
-    for (char *p = buf + 1; *p; p++) {
-        if (*p != '/')
-            continue;
-        *p = 0;
-        if (mkdir(buf, 0700) != 0 && errno != EEXIST)
-            return -1;
-        *p = '/';
-    }
-    return 0;
-}
-
 int partition_cache_save(const char *path, uint64_t key, uint32_t welded_count,
                          const partition_result_t r[PARTITION_K_COUNT], mt_diag_t *d)
 {
-    char tmp[4200];
-    if (snprintf(tmp, sizeof tmp, "%s.XXXXXX", path) >= (int)sizeof tmp)
-        return mt_diag_set(d, MT_ERR_RANGE, "%s: path too long", path);
-    if (make_parent_dirs(path) != 0)
-        return mt_diag_set(d, MT_ERR_IO, "%s: cannot create the cache folder: %s", path, strerror(errno));
-    int fd = mkstemp(tmp);
-    if (fd < 0)
-        return mt_diag_set(d, MT_ERR_IO, "%s: cannot create a temporary file: %s", path, strerror(errno));
-    FILE *f = fdopen(fd, "wb");
-    if (!f) {
-        close(fd);
-        unlink(tmp);
-        return mt_diag_set(d, MT_ERR_IO, "%s: %s", path, strerror(errno));
-    }
-    writer_t w = {f, FNV_OFFSET, false};
+    if (mt_make_parent_dirs(path, 0700, d))
+        return MT_ERR_IO;
+    atomic_file_t af;
+    int err = atomic_file_open(&af, path, d);
+    if (err)
+        return err;
+    writer_t w = {af.f, FNV_OFFSET, false};
     put(&w, CACHE_MAGIC, 4);
     put_u32(&w, CACHE_FORMAT);
     put_u32(&w, PARTITION_ALGORITHM_VERSION);
@@ -274,15 +252,9 @@ int partition_cache_save(const char *path, uint64_t key, uint32_t welded_count,
     }
     uint64_t sum = w.sum;
     put(&w, &sum, sizeof sum);
-    int bad = w.bad || fflush(f) != 0 || fsync(fileno(f)) != 0;
-    int saved_errno = errno;
-    if (fclose(f) != 0)
-        bad = 1;
-    if (bad || rename(tmp, path) != 0) {
-        if (!bad)
-            saved_errno = errno;
-        unlink(tmp);
-        return mt_diag_set(d, MT_ERR_IO, "%s: cannot write the cache: %s", path, strerror(saved_errno));
+    if (w.bad) {
+        atomic_file_abort(&af);
+        return mt_diag_set(d, MT_ERR_IO, "%s: cannot write the cache", path);
     }
-    return 0;
+    return atomic_file_commit(&af, d);
 }

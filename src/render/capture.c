@@ -1,12 +1,12 @@
 /* Headless capture: resolved image -> host-visible buffer -> RGBA or an atomically written PNG. */
 #include "render/render_internal.h"
 
+#include "core/atomic_file.h"
+
 #include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 #include "stb_image_write.h"
 
@@ -166,46 +166,20 @@ int render_capture_png(render_t *r, const char *path, mt_diag_t *d)
     const render_target_t *t = &r->target;
     convert(r, t->png_rgb, (size_t)t->extent.width * 3, 3);
 
-    /* Temporary file next to the target, so the rename stays on one file
-     * system and a reader never sees a half-written PNG. */
-    char tmp[4096];
-    int n = snprintf(tmp, sizeof tmp, "%s.tmp-XXXXXX", path);
-    if (n < 0 || (size_t)n >= sizeof tmp)
-        return mt_diag_set(d, MT_ERR_INVALID, "%s: path too long", path);
-    int fd = mkstemp(tmp);
-    if (fd < 0)
-        return mt_diag_set(d, MT_ERR_IO, "%s: cannot create a temporary file: %s", path,
-                           strerror(errno));
-    /* mkstemp creates 0600; a capture is an ordinary, readable file. */
-    if (fchmod(fd, 0644) != 0) {
-        int e = errno;
-        close(fd);
-        unlink(tmp);
-        return mt_diag_set(d, MT_ERR_IO, "%s: fchmod: %s", path, strerror(e));
-    }
-    png_sink_t sink = {fdopen(fd, "wb"), 0};
-    if (!sink.f) {
-        int e = errno;
-        close(fd);
-        unlink(tmp);
-        return mt_diag_set(d, MT_ERR_IO, "%s: fdopen: %s", path, strerror(e));
-    }
+    /* All or nothing (core/atomic_file): a reader never sees a half-written PNG. */
+    atomic_file_t af;
+    if (atomic_file_open(&af, path, d))
+        return MT_ERR_IO; /* render.h: any file failure is MT_ERR_IO (d has the reason) */
+    png_sink_t sink = {af.f, 0};
     errno = 0;
     int ok = stbi_write_png_to_func(png_write, &sink, (int)t->extent.width, (int)t->extent.height,
                                     3, t->png_rgb, (int)t->extent.width * 3);
-    if (fflush(sink.f) != 0 && !sink.failed)
-        sink.failed = errno ? errno : EIO;
-    if (fclose(sink.f) != 0 && !sink.failed)
-        sink.failed = errno ? errno : EIO;
     if (!ok || sink.failed) {
-        unlink(tmp);
+        atomic_file_abort(&af);
         return mt_diag_set(d, MT_ERR_IO, "%s: writing the PNG failed: %s", path,
                            sink.failed ? strerror(sink.failed) : "encoder error");
     }
-    if (rename(tmp, path) != 0) {
-        int e = errno;
-        unlink(tmp);
-        return mt_diag_set(d, MT_ERR_IO, "%s: rename from %s: %s", path, tmp, strerror(e));
-    }
+    if (atomic_file_commit(&af, d))
+        return MT_ERR_IO;
     return 0;
 }
