@@ -30,6 +30,7 @@ typedef struct mesh_component {
     mesh_topology_t topology;
     float bmin[3], bmax[3]; /* rest bounding box */
     bool positions_dirty;   /* `current` changed since the renderer last saw it */
+    uint64_t positions_version; /* bumps whenever `current` changes (consumers other than the renderer) */
     bool uploaded;          /* the renderer holds this mesh's topology */
 } mesh_component_t;
 
@@ -123,6 +124,7 @@ typedef struct touch_resource {
     bool animation;          /* Animation mode: touches on the model grab handles */
     touch_slot_t slots[INPUT_MAX_SLOTS];
     void *bvh;               /* bvh_t of the model (owned) */
+    uint64_t bvh_version;    /* positions_version the BVH boxes were fitted to */
     uint64_t frame;
     uint32_t latency_max;    /* frames between a drag and the frame that shows it */
 } touch_resource_t;

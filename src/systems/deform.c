@@ -573,6 +573,7 @@ static void solve_system(ecs_world_t *w, void *user, double dt)
             if (!b && active_handles(df) == 0) {
                 memcpy(mc->current, mc->rest.positions, bytes);
                 mc->positions_dirty = true;
+                mc->positions_version++;
                 df->volume_shown = df->volume_rest;
             }
             continue;
@@ -605,6 +606,7 @@ static void solve_system(ecs_world_t *w, void *user, double dt)
         memcpy(mc->current, mc->rest.positions, bytes);
         roi_set_apply(&b->rois, &mc->topology, shown, mc->current);
         mc->positions_dirty = true;
+        mc->positions_version++;
     }
 }
 

@@ -109,11 +109,18 @@ static void touch_system(ecs_world_t *w, void *user, double dt)
         tr->count = 0;
         return;
     }
-    if (!tr->bvh && bvh_build(mv.mc->current, mv.mc->rest.vertex_count, mv.mc->rest.faces,
-                              mv.mc->rest.face_count, (bvh_t **)&tr->bvh, NULL) != 0)
-        tr->bvh = NULL;
-    if (tr->bvh)
-        bvh_refit(tr->bvh, mv.mc->current); /* the mesh deforms: boxes follow */
+    if (!tr->bvh) {
+        if (bvh_build(mv.mc->current, mv.mc->rest.vertex_count, mv.mc->rest.faces, mv.mc->rest.face_count,
+                      (bvh_t **)&tr->bvh, NULL) != 0)
+            tr->bvh = NULL;
+        tr->bvh_version = mv.mc->positions_version;
+    }
+    /* The mesh deformed since the last fit: the boxes follow (1.5 ms at 50k
+     * vertices, so only when something moved and only when a touch needs it). */
+    if (tr->bvh && tr->count && tr->bvh_version != mv.mc->positions_version) {
+        bvh_refit(tr->bvh, mv.mc->current);
+        tr->bvh_version = mv.mc->positions_version;
+    }
     for (uint32_t i = 0; i < tr->count; i++) {
         const input_event_t *ev = &tr->queue[i];
         gesture_event_t ge[GESTURE_MAX_EVENTS_PER_FEED];
