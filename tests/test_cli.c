@@ -355,6 +355,35 @@ static void test_cli_replay_bad_script(void **state)
     run_free(&r);
 }
 
+static void test_cli_replay_volume_on_open_mesh_says_why(void **state)
+{
+    (void)state;
+    MT_REQUIRE_SHARED("assets/organic/hand_lowres.obj");
+    const char *dir = mt_test_tmpdir();
+    char cmd[16400];
+    snprintf(cmd, sizeof cmd,
+             "cd '%s' && printf 'morphtable-replay 1\\n0 size 160 120\\n0 ui volume on\\n50 wait\\n' > v.replay && "
+             "'%s' '%s/../shared/assets/organic/hand_lowres.obj' --headless --replay v.replay --report r.json "
+             ">out.txt 2>err.txt",
+             dir, bin(), getenv("MORPHTABLE_SOURCE_ROOT"));
+    /* The replay goes on (a control that cannot act is not a crash), and the
+     * user is told why, naming the script line. */
+    assert_int_equal(system(cmd), 0);
+    char p[4300];
+    size_t len;
+    snprintf(p, sizeof p, "%s/err.txt", dir);
+    char *err = mt_test_read_file(p, &len);
+    assert_non_null(err);
+    assert_non_null(strstr(err, "line 3"));
+    assert_non_null(strstr(err, "open"));
+    free(err);
+    snprintf(p, sizeof p, "%s/r.json", dir);
+    char *json = mt_test_read_file(p, &len);
+    assert_non_null(json);
+    assert_non_null(strstr(json, "\"preservation\":false"));
+    free(json);
+}
+
 static void test_cli_window_under_xvfb(void **state)
 {
     (void)state;
@@ -681,6 +710,7 @@ int main(void)
         cmocka_unit_test(test_cli_deform_volume_refuses_open_mesh),
         cmocka_unit_test(test_cli_replay_grab_drag_report),
         cmocka_unit_test(test_cli_replay_bad_script),
+        cmocka_unit_test(test_cli_replay_volume_on_open_mesh_says_why),
         cmocka_unit_test(test_cli_window_under_xvfb),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
