@@ -226,21 +226,28 @@ int app_run(const app_options_t *o)
     uint32_t width = o->width ? o->width : 1280, height = o->height ? o->height : 800;
     uint32_t frames = o->frames ? o->frames : APP_DEFAULT_FRAMES;
     const char *capture_dir = o->capture_dir ? o->capture_dir : APP_DEFAULT_CAPTURE_DIR;
-    bool headless = o->headless || !display_available() || o->replay_path;
+    bool replaying = o->replay_path || o->script;
+    bool headless = o->headless || !display_available() || replaying;
     int status = MT_EXIT_INPUT;
     replay_script_t script = {0};
+    const replay_script_t *run_script = o->script ? o->script : &script;
 
     /* A bad script fails before anything is loaded or written. */
-    if (o->replay_path) {
-        if (replay_read(o->replay_path, &script, &d))
-            return cli_fail(MT_EXIT_INPUT, "%s", d.msg);
-        /* `0 size W H` sets the frame size unless --size did. */
-        if (!o->width && script.count && script.cmds[0].kind == REPLAY_SIZE && script.cmds[0].time_ms == 0.0) {
-            width = script.cmds[0].width;
-            height = script.cmds[0].height;
-        }
+    if (o->replay_path && !o->script && replay_read(o->replay_path, &script, &d)) {
+        if (o->model_mesh)
+            mesh_free(o->model_mesh);
+        return cli_fail(MT_EXIT_INPUT, "%s", d.msg);
     }
-    if (load_model(o->model_path, &m)) {
+    /* `0 size W H` sets the frame size unless --size did. */
+    if (replaying && !o->width && run_script->count && run_script->cmds[0].kind == REPLAY_SIZE &&
+        run_script->cmds[0].time_ms == 0.0) {
+        width = run_script->cmds[0].width;
+        height = run_script->cmds[0].height;
+    }
+    if (o->model_mesh) {
+        m = *o->model_mesh;
+        memset(o->model_mesh, 0, sizeof *o->model_mesh);
+    } else if (load_model(o->model_path, &m)) {
         replay_script_free(&script);
         return MT_EXIT_INPUT;
     }
@@ -275,7 +282,7 @@ int app_run(const app_options_t *o)
         goto out;
     }
     /* Headless: one full turn over the captured frames; windowed: 20°/s. */
-    float speed = o->replay_path ? 0.0f : headless ? (float)(6.28318531 * TURNTABLE_FPS / frames) : 0.35f;
+    float speed = replaying ? 0.0f : headless ? (float)(6.28318531 * TURNTABLE_FPS / frames) : 0.35f;
     ecs_entity_t model = scene_spawn_model(a.world, &a.sc, &m, speed, &d);
     if (!ecs_is_alive(a.world, model)) {
         status = cli_fail(MT_EXIT_INPUT, "%s", d.msg);
@@ -292,7 +299,7 @@ int app_run(const app_options_t *o)
     jr->jobs = a.jobs;
     if (scene_request_parts(a.world, &a.sc, model, o->parts_k, o->parts_k != 0))
         MT_WARN("app", "cannot start partitioning the model");
-    if (headless && !o->replay_path) {
+    if (headless && !replaying) {
         /* Start one step back so frame 0 shows the default three-quarter view. */
         turntable_t *tt = ecs_get(a.world, model, a.sc.turntable);
         if (tt)
@@ -323,10 +330,12 @@ int app_run(const app_options_t *o)
     a.rr->height = height;
     a.rr->capture_dir = headless ? capture_dir : NULL;
 
-    if (o->replay_path) {
+    if (replaying) {
         a.rr->capture_dir = NULL; /* captures come from the script's `capture` lines */
-        app_replay_world_t aw = {.world = a.world, .sc = &a.sc, .model = a.model, .rr = a.rr};
-        status = app_replay_run(&aw, &script, capture_dir, o->report_path);
+        app_replay_world_t aw = {.world = a.world, .sc = &a.sc, .model = a.model, .rr = a.rr,
+                                 .on_frame = o->on_frame, .hook_user = o->hook_user, .stats = o->stats,
+                                 .quiet = o->quiet};
+        status = app_replay_run(&aw, run_script, capture_dir, o->report_path);
         goto out;
     }
     double t0 = mt_now();

@@ -5,6 +5,23 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "input/replay.h"
+#include "mesh/mesh.h"
+
+/* Called after every frame of a replay (export and benchmarks): the shown
+ * positions (nv×3, model space, after volume correction) and the model
+ * matrix (column-major) of that frame. Returning non-zero stops the replay
+ * with exit status 1 (the hook printed why). */
+typedef int (*app_frame_hook_t)(void *user, uint64_t frame, const float *positions, uint32_t nv,
+                                const float model[16]);
+
+/* What a replay measured (filled when app_options_t.stats is set). */
+typedef struct app_replay_stats {
+    uint64_t frames;
+    double frame_ms_median, frame_ms_p99, frame_ms_max;
+    uint32_t latency_max_frames;
+} app_replay_stats_t;
+
 typedef struct app_options {
     const char *model_path;  /* NULL: the embedded default model */
     bool headless;           /* force the offscreen path even when a display exists */
@@ -16,6 +33,14 @@ typedef struct app_options {
     uint32_t parts_k;        /* show part colours for this k (5..9) from the start; 0: plain */
     const char *replay_path; /* run headless, driven by this replay script */
     const char *report_path; /* with replay_path: the JSON state at the end */
+
+    /* Embedding (export, bench): */
+    const replay_script_t *script; /* run headless, driven by this parsed script (instead of replay_path) */
+    mesh_t *model_mesh;            /* the model, already loaded (moved in, zeroed); overrides model_path */
+    app_frame_hook_t on_frame;     /* with a script: called after every frame */
+    void *hook_user;
+    app_replay_stats_t *stats;     /* with a script: filled at the end */
+    bool quiet;                    /* no "replayed N frames" line */
 } app_options_t;
 
 #define APP_DEFAULT_CAPTURE_DIR "morphtable-capture"

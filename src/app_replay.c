@@ -227,6 +227,14 @@ int app_replay_run(app_replay_world_t *aw, const replay_script_t *script, const 
             break;
         }
         frame_ms[frames++] = 1e3 * (mt_now() - t0);
+        if (aw->on_frame) {
+            const mesh_component_t *mc = ecs_get(aw->world, aw->model, aw->sc->mesh);
+            const transform_t *tf = ecs_get(aw->world, aw->model, aw->sc->transform);
+            if (mc && tf && aw->on_frame(aw->hook_user, frames - 1, mc->current, mc->rest.vertex_count, tf->model.m)) {
+                status = MT_EXIT_INPUT;
+                break;
+            }
+        }
         /* Deterministic: the job thread's work of this frame (partition,
          * bind, prebind) is finished before the next step, as if each job
          * took less than a frame; results arrive at the next frame's poll. */
@@ -245,9 +253,24 @@ int app_replay_run(app_replay_world_t *aw, const replay_script_t *script, const 
         if (status != MT_EXIT_OK || (replay_player_done(&pl) && step * REPLAY_DT >= t_last))
             break;
     }
+    if (aw->stats) {
+        const touch_resource_t *tr = ecs_singleton_get(aw->world, aw->sc->touch);
+        app_replay_stats_t *st = aw->stats;
+        *st = (app_replay_stats_t){.frames = frames, .latency_max_frames = tr ? tr->latency_max : 0};
+        if (frames) {
+            double *sorted = malloc(sizeof(double) * (size_t)frames);
+            if (sorted) {
+                memcpy(sorted, frame_ms, sizeof(double) * (size_t)frames);
+                st->frame_ms_median = cli_median(sorted, (uint32_t)frames); /* sorts */
+                st->frame_ms_p99 = sorted[(uint32_t)floor(0.99 * (double)(frames - 1))];
+                st->frame_ms_max = sorted[frames - 1];
+                free(sorted);
+            }
+        }
+    }
     if (status == MT_EXIT_OK && report_path && write_report(report_path, aw, frames, frame_ms, (uint32_t)frames, &d))
         status = cli_fail(MT_EXIT_INPUT, "%s", d.msg);
-    if (status == MT_EXIT_OK)
+    if (status == MT_EXIT_OK && !aw->quiet)
         printf("replayed %llu frames%s%s\n", (unsigned long long)frames, report_path ? "; report: " : "",
                report_path ? report_path : "");
     free(frame_ms);

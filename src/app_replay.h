@@ -2,6 +2,7 @@
 #ifndef MT_APP_REPLAY_H
 #define MT_APP_REPLAY_H
 
+#include "app.h"
 #include "input/replay.h"
 #include "systems/components.h"
 
@@ -11,6 +12,10 @@ typedef struct app_replay_world {
     const scene_components_t *sc;
     ecs_entity_t model;
     render_resource_t *rr;
+    app_frame_hook_t on_frame; /* optional, see app.h */
+    void *hook_user;
+    app_replay_stats_t *stats; /* optional */
+    bool quiet;
 } app_replay_world_t;
 
 /* Runs every step of `script` at 60 Hz: the script's touches become input
