@@ -5,6 +5,8 @@
 shader_sources = [
   'mesh.vert',
   'mesh.frag',
+  'overlay.vert',
+  'overlay.frag',
 ]
 
 foreach src : shader_sources

@@ -1,9 +1,10 @@
-# src/render: Vulkan context, offscreen target, swapchain, pipelines, capture.
+# src/render: Vulkan context, offscreen target, swapchain, pipelines, overlay, capture.
 # swapchain.c compiles to stubs (MT_ERR_UNSUPPORTED) without MT_HAVE_GLFW.
 mt_render_sources += files(
   'buffers.c',
   'capture.c',
   'offscreen.c',
+  'overlay.c',
   'pipeline.c',
   'render.c',
   'swapchain.c',

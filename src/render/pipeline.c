@@ -1,4 +1,4 @@
-/* Render pass, descriptor layout and pool, and the shaded-mesh graphics pipeline. */
+/* Render pass, descriptor layout and pool, shader modules and the shaded-mesh graphics pipeline. */
 #include "render/render_internal.h"
 
 static int render_pass_create(render_t *r, mt_diag_t *d)
@@ -115,8 +115,8 @@ static int render_pass_create(render_t *r, mt_diag_t *d)
     return 0;
 }
 
-static int shader_module(render_t *r, const unsigned char *code, unsigned long size,
-                         const char *name, VkShaderModule *out, mt_diag_t *d)
+int render__shader_module(render_t *r, const unsigned char *code, unsigned long size,
+                          const char *name, VkShaderModule *out, mt_diag_t *d)
 {
     if (size == 0 || size % 4 != 0)
         return mt_diag_set(d, MT_ERR_FORMAT,
@@ -181,10 +181,11 @@ static int layouts_create(render_t *r, mt_diag_t *d)
 static int mesh_pipeline_create(render_t *r, mt_diag_t *d)
 {
     VkShaderModule vs = VK_NULL_HANDLE, fs = VK_NULL_HANDLE;
-    int err = shader_module(r, mt_shader_mesh_vert, mt_shader_mesh_vert_size, "mesh.vert", &vs, d);
+    int err = render__shader_module(r, mt_shader_mesh_vert, mt_shader_mesh_vert_size, "mesh.vert",
+                                    &vs, d);
     if (!err)
-        err = shader_module(r, mt_shader_mesh_frag, mt_shader_mesh_frag_size, "mesh.frag", &fs,
-                            d);
+        err = render__shader_module(r, mt_shader_mesh_frag, mt_shader_mesh_frag_size, "mesh.frag",
+                                    &fs, d);
     if (err)
         goto out;
 

@@ -68,6 +68,8 @@ int render_create(const render_desc_t *desc, render_t **out, mt_diag_t *d)
         err = render__pipeline_create(r, d);
     if (!err)
         err = render__slots_create(r, d);
+    if (!err)
+        err = render__overlay_create(r, d);
     if (!err && r->headless) {
         err = render__target_create(r, (VkExtent2D){r->width, r->height}, d);
         if (!err)
@@ -111,6 +113,7 @@ void render_destroy(render_t **p)
         render__target_destroy(r);
     else
         render__swapchain_destroy(r);
+    render__overlay_destroy(r);
     render__slots_destroy(r);
     render__pipeline_destroy(r);
     render__context_destroy(r);
@@ -324,9 +327,9 @@ static int record(render_t *r, render_slot_t *s, VkFramebuffer fb, const render_
         vkCmdBindIndexBuffer(cmd, r->index_buf.buf, 0, VK_INDEX_TYPE_UINT32);
         vkCmdDrawIndexed(cmd, r->nf * 3, 1, 0, 0, 0);
     }
-    /* Overlays (handle circles, widget rings, UI) belong here, after the
-     * mesh, in the same render pass: a second pipeline made with the same
-     * render pass and sample count, depth test off, alpha blending on. */
+    /* The overlay (handle circles, widget, UI) after the mesh, in the same
+     * render pass and sample count, depth test off, alpha blended. */
+    render__overlay_record(r, s);
     vkCmdEndRenderPass(cmd);
     res = vkEndCommandBuffer(cmd);
     if (res != VK_SUCCESS)

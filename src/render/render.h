@@ -100,6 +100,35 @@ int render_update_positions(render_t *r, const float *positions);
  * Same no-stall, no-allocation path as render_update_positions. */
 int render_set_colors(render_t *r, const float *rgb);
 
+/* The 2D overlay (handle circles, the widget, the controls and their text),
+ * drawn over the shaded mesh in the same frame, without depth test, alpha
+ * blended in linear light. Triangles (3 vertices each) in pixels of the
+ * current target size, from the top-left, y down. */
+typedef struct render_overlay_vertex {
+    float x, y;      /* pixels from the top-left of the target, y down */
+    float u, v;      /* font atlas coordinates in [0,1]; u < 0: a solid colour (no atlas) */
+    uint8_t rgba[4]; /* sRGB display values, straight (not premultiplied) alpha */
+} render_overlay_vertex_t;
+
+#define RENDER_OVERLAY_MAX_VERTICES 98304u
+
+/* Load time: the one-channel coverage atlas the overlay samples (text glyphs;
+ * linear filtering, clamped). `alpha` is width*height bytes, rows top to
+ * bottom (v = 0 is the top row); it is copied, and replaces any earlier
+ * atlas. Waits for frames in flight. Returns 0, MT_ERR_INVALID (NULL alpha,
+ * a zero size), MT_ERR_LIMIT (beyond the device's image size), MT_ERR_NOMEM
+ * or MT_ERR_VULKAN; on failure the previous atlas (or none) stays in use.
+ * Without an atlas, textured vertices sample coverage 1. */
+int render_set_overlay_atlas(render_t *r, const uint8_t *alpha, uint32_t width, uint32_t height,
+                             mt_diag_t *d);
+/* Per frame: the overlay triangles drawn by the next render_frame calls
+ * (copied, so `v` may be reused at once; count 0 draws nothing). Same
+ * no-stall, no-allocation path as render_update_positions. Returns 0,
+ * MT_ERR_INVALID (NULL with count > 0, count not a multiple of 3) or
+ * MT_ERR_LIMIT (count > RENDER_OVERLAY_MAX_VERTICES); after an error the
+ * overlay is cleared and nothing is drawn. */
+int render_set_overlay(render_t *r, const render_overlay_vertex_t *v, uint32_t count);
+
 /* Records and submits one frame. Windowed: acquires a swapchain image,
  * presents it, and recreates the swapchain on VK_ERROR_OUT_OF_DATE_KHR or
  * VK_SUBOPTIMAL_KHR (a frame that could not be acquired is skipped and 0 is
@@ -157,5 +186,11 @@ void render_view_frame_bbox(render_view_t *v, const float bmin[3], const float b
  * a three-quarter view from the front right, slightly above. */
 void render_view_default(render_view_t *v, const float bmin[3], const float bmax[3],
                          uint32_t width, uint32_t height);
+/* Pure helper: moves the picture of `v` into the rows [top_px, height −
+ * bottom_px) of a target `height` pixels tall (e.g. above a control bar),
+ * scaled uniformly by the free fraction and centred horizontally, by
+ * pre-multiplying v->proj. Insets covering 90% of the height or more, or
+ * negative ones, leave `v` as it is. */
+void render_view_inset(render_view_t *v, uint32_t height, float top_px, float bottom_px);
 
 #endif

@@ -44,6 +44,11 @@ typedef struct render_slot {
     VkDescriptorSet set;
     uint64_t vertex_gen;    /* r->vertex_gen last copied into verts */
     uint64_t color_gen;
+    /* RENDER_OVERLAY_MAX_VERTICES render_overlay_vertex_t, host-visible,
+     * made once at render_create (overlay.c). */
+    render_buffer_t overlay;
+    uint64_t overlay_gen;   /* r->overlay.gen last copied into overlay */
+    uint32_t overlay_count; /* vertices in overlay as of overlay_gen */
 } render_slot_t;
 
 /* Attachments shared by all frames (the render pass dependencies order
@@ -72,6 +77,22 @@ typedef struct render_swapchain {
     VkSemaphore *render_done; /* per image: presentation waits on it */
     bool dirty;               /* recreate before the next frame */
 } render_swapchain_t;
+
+/* The 2D overlay (overlay.c): its pipeline, the coverage atlas and the CPU
+ * copy of the triangles that each slot copies when it is next recorded. */
+typedef struct render_overlay {
+    VkDescriptorSetLayout set_layout;
+    VkDescriptorPool desc_pool;
+    VkDescriptorSet set;       /* binding 0: the atlas, or `white` without one */
+    VkPipelineLayout layout;   /* the set + a vec2 push constant (target size) */
+    VkPipeline pipeline;
+    VkSampler sampler;         /* linear, clamp to edge */
+    render_image_t white;      /* 1×1 R8 texel of 255: coverage 1 without an atlas */
+    render_image_t atlas;      /* R8_UNORM, absent until render_set_overlay_atlas */
+    render_overlay_vertex_t *verts; /* RENDER_OVERLAY_MAX_VERTICES, allocated once */
+    uint32_t count;
+    uint64_t gen;              /* bumped by every render_set_overlay */
+} render_overlay_t;
 
 /* Uniform block of shaders/mesh.{vert,frag} (std140; only vec4/mat4 members
  * so the C layout matches without padding rules). */
@@ -138,6 +159,9 @@ struct render {
     uint32_t *faces_cpu;       /* nf×3, for the normals */
     uint64_t vertex_gen, color_gen;
     VkDeviceSize verts_normal_offset, verts_color_offset;
+
+    /* 2D overlay (overlay.c). */
+    render_overlay_t overlay;
 };
 
 /* vk_util.c */
@@ -185,6 +209,18 @@ void render__target_destroy(render_t *r);
 /* pipeline.c */
 int render__pipeline_create(render_t *r, mt_diag_t *d);
 void render__pipeline_destroy(render_t *r);
+/* A shader module from embedded SPIR-V (`name` for messages). */
+int render__shader_module(render_t *r, const unsigned char *code, unsigned long size,
+                          const char *name, VkShaderModule *out, mt_diag_t *d);
+
+/* overlay.c: pipeline, sampler, white texel, per-slot vertex buffers and the
+ * CPU vertex array (needs the render pass and the slots). */
+int render__overlay_create(render_t *r, mt_diag_t *d);
+void render__overlay_destroy(render_t *r);
+/* Inside the render pass, after the mesh: copies the overlay into slot `s`
+ * when it changed since the slot was last recorded (the caller has waited
+ * for the slot's fence), then records its draw. */
+void render__overlay_record(render_t *r, render_slot_t *s);
 
 /* swapchain.c (windowed; without MT_HAVE_GLFW these report MT_ERR_UNSUPPORTED). */
 /* Instance extensions the window system needs (static array, count in *n). */
@@ -209,5 +245,9 @@ extern const unsigned char mt_shader_mesh_vert[];
 extern const unsigned long mt_shader_mesh_vert_size;
 extern const unsigned char mt_shader_mesh_frag[];
 extern const unsigned long mt_shader_mesh_frag_size;
+extern const unsigned char mt_shader_overlay_vert[];
+extern const unsigned long mt_shader_overlay_vert_size;
+extern const unsigned char mt_shader_overlay_frag[];
+extern const unsigned long mt_shader_overlay_frag_size;
 
 #endif

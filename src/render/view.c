@@ -70,3 +70,17 @@ void render_view_default(render_view_t *v, const float bmin[3], const float bmax
     render_view_frame_bbox(v, bmin, bmax, width, height, 135.0f * PI_F / 180.0f,
                            20.0f * PI_F / 180.0f, 0.9f);
 }
+
+void render_view_inset(render_view_t *v, uint32_t height, float top_px, float bottom_px)
+{
+    if (!v || !height || !(top_px >= 0.0f) || !(bottom_px >= 0.0f) ||
+        top_px + bottom_px >= 0.9f * (float)height)
+        return;
+    float f = ((float)height - top_px - bottom_px) / (float)height;
+    float o = (top_px - bottom_px) / (float)height;
+    mat4_t m = m4_identity();
+    m.m[0] = f;
+    m.m[5] = f;
+    m.m[13] = o; /* y_clip' = f·y_clip + o·w_clip (column 3, row 1) */
+    v->proj = m4_mul(m, v->proj);
+}
