@@ -5,7 +5,7 @@ set -euo pipefail
 packages=(
   build-essential meson ninja-build pkg-config
   libvulkan-dev mesa-vulkan-drivers vulkan-tools vulkan-validationlayers glslang-tools
-  libglfw3-dev libtinygltf-dev libstb-dev
+  libglfw3-dev libtinygltf-dev libstb-dev fonts-dejavu-core
   libsuitesparse-dev libopenblas0-pthread
   libinput-dev libudev-dev
   libcmocka-dev
