@@ -1,6 +1,8 @@
 /* GLFW mouse backend: translates mouse buttons and motion into the touch event stream. */
 #include "input/glfw_mouse.h"
 
+#include "core/clock.h"
+
 #ifdef MT_HAVE_GLFW
 #define GLFW_INCLUDE_NONE
 #include <GLFW/glfw3.h>
@@ -11,7 +13,7 @@ static glfw_mouse_t *g_mouse;
 
 static void emit(glfw_mouse_t *m, input_event_type_t type, uint32_t slot)
 {
-    input_event_t ev = {.type = type, .slot = slot, .x = (float)m->x, .y = (float)m->y, .time = glfwGetTime()};
+    input_event_t ev = {.type = type, .slot = slot, .x = (float)m->x, .y = (float)m->y, .time = mt_now()};
     m->sink(m->user, &ev);
 }
 
