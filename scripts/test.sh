@@ -6,6 +6,9 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 
 ./scripts/setup.sh || { echo "setup failed"; echo "0 passed, 1 failed"; exit 1; }
+# Optional test tools (the Khronos glTF validator for tests/test_export.c, via npm, cached); never fatal:
+# without them those checks are skipped.
+./scripts/install-test-tools.sh || true
 if [ -z "${XDG_RUNTIME_DIR:-}" ]; then
   export XDG_RUNTIME_DIR="$(mktemp -d)"
 fi
