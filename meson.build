@@ -52,13 +52,16 @@ subdir('src/ecs')
 subdir('src/mesh')
 subdir('src/solver')
 subdir('src/input')
+subdir('src/anim')
+subdir('src/ui')
 subdir('third_party')
 subdir('shaders')
 subdir('assets')
 subdir('src/render')
 subdir('src/systems')
 mt_app_sources += files('src/app.c', 'src/app_replay.c', 'src/cli.c', 'src/cmd_info.c', 'src/cmd_partition.c',
-  'src/cmd_bench.c', 'src/bench_deform.c', 'src/cmd_deform.c', 'src/bench_volume.c')
+  'src/cmd_bench.c', 'src/bench_deform.c', 'src/cmd_deform.c', 'src/bench_volume.c', 'src/bench_frame.c')
+mt_app_sources += files('src/cmd_export.c', 'src/bench_export.c')
 
 mt_lib = static_library('mt', mt_sources,
   include_directories : inc,
@@ -79,9 +82,9 @@ mt_render_dep = declare_dependency(link_with : mt_render_lib, include_directorie
 mt_app_lib = static_library('mt_app', mt_app_sources, mt_asset_generated,
   include_directories : inc,
   c_args : glfw_args,
-  dependencies : [mt_render_dep])
+  dependencies : [mt_render_dep, mt_libinput_dep])
 mt_app_dep = declare_dependency(link_with : mt_app_lib, include_directories : inc,
-  dependencies : [mt_render_dep])
+  dependencies : [mt_render_dep, mt_libinput_dep])
 
 morphtable = executable('morphtable', 'src/main.c',
   include_directories : inc,

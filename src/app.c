@@ -12,6 +12,7 @@
 #include "render/render.h"
 #include "systems/components.h"
 #include "input/glfw_mouse.h"
+#include "input/libinput_touch.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -60,8 +61,10 @@ typedef struct app {
     render_resource_t *rr;
     jobs_t *jobs;
     ecs_entity_t model;
-    char notice[600]; /* a message for the user (window title until the UI has text) */
     glfw_mouse_t mouse;
+    libinput_touch_t *touch; /* the touch screen (NULL: none, the mouse still works) */
+    const app_options_t *o;
+    uint32_t model_index;    /* into o->model_paths */
 #ifdef MT_HAVE_GLFW
     GLFWwindow *window;
 #endif
@@ -71,6 +74,7 @@ static void app_teardown(app_t *a)
 {
     /* Jobs first: a running job reads the meshes that scene_release frees. */
     jobs_destroy(&a->jobs);
+    libinput_touch_close(&a->touch);
     if (a->rr)
         render_destroy(&a->rr->renderer);
     if (a->world) {
@@ -110,6 +114,45 @@ static int run_headless(app_t *a, uint32_t frames)
     return MT_EXIT_OK;
 }
 
+/* Next model (the control): the next model of the list that loads, in
+ * place of the current one. The job threads finish first (they read the
+ * mesh): at most the partition of the old model in flight. */
+static ecs_entity_t app_next_model(void *user)
+{
+    app_t *a = user;
+    const app_options_t *o = a->o;
+    uint32_t n = o->model_count;
+    for (uint32_t tries = 1; tries <= n; tries++) {
+        uint32_t idx = (a->model_index + tries) % n;
+        mesh_t m = {0};
+        mt_diag_t d = {{0}};
+        if (mesh_load(o->model_paths[idx], &m, &d)) {
+            MT_WARN("app", "skipping the next model: %s", d.msg);
+            ui_notice(a->world, &a->sc, "cannot load %s", d.msg);
+            continue;
+        }
+        jobs_wait_idle(a->jobs);
+        jobs_poll(a->jobs, UINT32_MAX);
+        const parts_t *p = ecs_get(a->world, a->model, a->sc.parts);
+        uint32_t k = p ? p->k : 0;
+        bool show = p && p->show;
+        scene_despawn_model(a->world, &a->sc, a->model);
+        ecs_entity_t e = scene_spawn_model(a->world, &a->sc, &m, 0.0f, &d);
+        if (!ecs_is_alive(a->world, e)) {
+            MT_WARN("app", "%s", d.msg);
+            continue;
+        }
+        a->model = e;
+        a->model_index = idx;
+        if (scene_request_parts(a->world, &a->sc, e, k, show))
+            MT_WARN("app", "cannot start partitioning the model");
+        const char *name = strrchr(o->model_paths[idx], '/');
+        ui_notice(a->world, &a->sc, "model %u of %u: %s", idx + 1, n, name ? name + 1 : o->model_paths[idx]);
+        return e;
+    }
+    return a->model;
+}
+
 #ifdef MT_HAVE_GLFW
 static void on_framebuffer_size(GLFWwindow *win, int w, int h)
 {
@@ -118,11 +161,10 @@ static void on_framebuffer_size(GLFWwindow *win, int w, int h)
         render_resize(rr->renderer, (uint32_t)(w > 0 ? w : 0), (uint32_t)(h > 0 ? h : 0));
 }
 
-/* Keyboard shortcuts until the touch controls exist: Esc quits, A toggles
- * Animation mode (then the mouse grabs and drags; Ctrl+click holds a second
- * finger), P toggles the
- * part view, 5..9 pick k (instantly: every k is computed at once), V toggles
- * volume preservation (refused with a message on open meshes). */
+/* Keyboard shortcuts for the controls on the bar (everything works by touch
+ * or mouse too): Esc quits, A Animation mode, V volume preservation, P the
+ * part view, 5..9 the parts k, R Reset, N Pin, W the widget. The mouse is
+ * finger 0; Ctrl+click holds a second finger. */
 static app_t *key_app;
 
 static void on_key(GLFWwindow *win, int key, int scancode, int action, int mods)
@@ -131,35 +173,39 @@ static void on_key(GLFWwindow *win, int key, int scancode, int action, int mods)
     (void)mods;
     if (key_app)
         glfw_mouse_key(&key_app->mouse);
-    if (action != GLFW_PRESS)
+    if (action != GLFW_PRESS || !key_app)
         return;
-    if (key == GLFW_KEY_A && key_app) {
-        touch_resource_t *tr = ecs_singleton_get(key_app->world, key_app->sc.touch);
-        if (tr)
-            tr->animation = !tr->animation;
-        return;
-    }
-    if (key == GLFW_KEY_ESCAPE) {
+    ecs_world_t *w = key_app->world;
+    const scene_components_t *sc = &key_app->sc;
+    switch (key) {
+    case GLFW_KEY_ESCAPE:
         glfwSetWindowShouldClose(win, GLFW_TRUE);
-        return;
+        break;
+    case GLFW_KEY_A:
+        ui_activate(w, sc, UI_CONTROL_ANIMATION, REPLAY_VALUE_NONE, 0, NULL);
+        break;
+    case GLFW_KEY_V:
+        ui_activate(w, sc, UI_CONTROL_VOLUME, REPLAY_VALUE_NONE, 0, NULL);
+        break;
+    case GLFW_KEY_P:
+        ui_activate(w, sc, UI_CONTROL_PARTS, REPLAY_VALUE_NONE, 0, NULL);
+        break;
+    case GLFW_KEY_R:
+        ui_activate(w, sc, UI_CONTROL_RESET, REPLAY_VALUE_NONE, 0, NULL);
+        break;
+    case GLFW_KEY_N:
+        ui_activate(w, sc, UI_CONTROL_PIN, REPLAY_VALUE_NONE, 0, NULL);
+        break;
+    case GLFW_KEY_W: {
+        const touch_resource_t *tr = ecs_singleton_get(w, sc->touch);
+        if (tr)
+            touch_set_widget(w, sc, !tr->widget.open, 0.5f, 0.5f);
+        break;
     }
-    if (key == GLFW_KEY_V && key_app) {
-        deform_t *df = ecs_get(key_app->world, key_app->model, key_app->sc.deform);
-        mt_diag_t d = {{0}};
-        if (df && deform_set_volume(key_app->world, &key_app->sc, key_app->model, !df->volume_on, &d))
-            snprintf(key_app->notice, sizeof key_app->notice, "volume preservation unavailable: %s", d.msg);
-        return;
-    }
-    parts_t *p = key_app ? ecs_get(key_app->world, key_app->model, key_app->sc.parts) : NULL;
-    if (!p)
-        return;
-    if (key == GLFW_KEY_P) {
-        p->show = !p->show;
-        if (p->show && !p->seg)
-            MT_INFO("app", "the parts are still being prepared");
-    } else if (key >= GLFW_KEY_5 && key <= GLFW_KEY_9) {
-        p->k = (uint32_t)(key - GLFW_KEY_0);
-        p->show = true;
+    default:
+        if (key >= GLFW_KEY_5 && key <= GLFW_KEY_9)
+            ui_activate(w, sc, UI_CONTROL_PARTS, REPLAY_VALUE_NUMBER, (double)(key - GLFW_KEY_0), NULL);
+        break;
     }
 }
 
@@ -169,39 +215,38 @@ static void mouse_sink(void *user, const input_event_t *ev)
     touch_push(a->world, &a->sc, ev);
 }
 
-/* The window title carries the state a novice needs until the on-screen
- * controls exist: parts being prepared, k, and the volume change in percent. */
+/* The window title names the model; the state is on the control bar. */
 static void update_title(app_t *a)
 {
     const parts_t *p = ecs_get(a->world, a->model, a->sc.parts);
-    const deform_t *df = ecs_get(a->world, a->model, a->sc.deform);
-    char parts[64] = "", volume[96] = "", title[900];
-    if (p && p->pending)
-        snprintf(parts, sizeof parts, " | preparing parts...");
-    else if (p && p->seg)
-        snprintf(parts, sizeof parts, " | parts k=%u%s", p->k, p->show ? "" : " (P to show)");
-    if (df && df->volume_on && df->volume_rest != 0.0)
-        snprintf(volume, sizeof volume, " | volume %+.2f%%%s",
-                 100.0 * (df->volume_shown - df->volume_rest) / df->volume_rest,
-                 df->volume_status == 3 /* VOLUME_NO_ROOT */ ? " (cannot restore this drag)" : "");
-    const touch_resource_t *tr = ecs_singleton_get(a->world, a->sc.touch);
-    snprintf(title, sizeof title, "morphtable%s%s%s%s%s", tr && tr->animation ? " | Animation (drag the model)" : " | A: Animation mode",
-             parts, volume, a->notice[0] ? " | " : "", a->notice);
+    char title[256];
+    snprintf(title, sizeof title, "morphtable%s", p && p->pending ? " | preparing parts..." : "");
     glfwSetWindowTitle(a->window, title);
 }
 
 /* Runs until the window closes, or for `frames` frames when non-zero (tests). */
-static int run_window(app_t *a, uint32_t frames)
+static int run_window(app_t *a, const app_options_t *o, uint32_t frames)
 {
     glfwSetWindowUserPointer(a->window, a->rr);
     glfwSetFramebufferSizeCallback(a->window, on_framebuffer_size);
     key_app = a;
     glfwSetKeyCallback(a->window, on_key);
     glfw_mouse_attach(&a->mouse, a->window, mouse_sink, a);
+    libinput_touch_desc_t td = {.device_path = o->touch_device, .rotation = o->touch_rotation, .sink = mouse_sink,
+                                .user = a};
+    if (o->have_touch_calibration)
+        memcpy(td.calibration, o->touch_calibration, sizeof td.calibration);
+    mt_diag_t d = {{0}};
+    if (libinput_touch_open(&td, &a->touch, &d) < 0)
+        MT_WARN("touch", "%s", d.msg); /* the mouse still works */
     double last = mt_now();
     double last_title = 0.0;
     for (uint32_t i = 0; !glfwWindowShouldClose(a->window) && (frames == 0 || i < frames); i++) {
         glfwPollEvents();
+        if (a->touch && libinput_touch_dispatch(a->touch) < 0) {
+            MT_WARN("touch", "reading the touch device failed: touch input is off");
+            libinput_touch_close(&a->touch);
+        }
         if (mt_now() - last_title > 0.25) {
             last_title = mt_now();
             update_title(a);
@@ -213,6 +258,11 @@ static int run_window(app_t *a, uint32_t frames)
             return cli_fail(MT_EXIT_INPUT, "%s", ecs_last_error_msg(a->world));
         if (a->rr->error)
             return cli_fail(MT_EXIT_INPUT, "%s", a->rr->error_msg);
+        ui_resource_t *ui = ecs_singleton_get(a->world, a->sc.ui);
+        if (ui && ui->next_model_requested) {
+            ui->next_model_requested = false;
+            app_next_model(a);
+        }
     }
     return MT_EXIT_OK;
 }
@@ -289,6 +339,10 @@ int app_run(const app_options_t *o)
         goto out;
     }
     a.model = model;
+    a.o = o;
+    ui_resource_t *ui = ecs_singleton_get(a.world, a.sc.ui);
+    if (ui)
+        ui->model_count = o->model_count > 1 ? o->model_count : 1;
 
     /* Partition on the job thread right after load; the model turns meanwhile. */
     jobs_resource_t *jr = ecs_singleton_add(a.world, a.sc.jobs);
@@ -334,13 +388,13 @@ int app_run(const app_options_t *o)
         a.rr->capture_dir = NULL; /* captures come from the script's `capture` lines */
         app_replay_world_t aw = {.world = a.world, .sc = &a.sc, .model = a.model, .rr = a.rr,
                                  .on_frame = o->on_frame, .hook_user = o->hook_user, .stats = o->stats,
-                                 .quiet = o->quiet};
+                                 .quiet = o->quiet, .next_model = app_next_model, .next_user = &a};
         status = app_replay_run(&aw, run_script, capture_dir, o->report_path);
         goto out;
     }
     double t0 = mt_now();
 #ifdef MT_HAVE_GLFW
-    status = headless ? run_headless(&a, frames) : run_window(&a, o->frames);
+    status = headless ? run_headless(&a, frames) : run_window(&a, o, o->frames);
 #else
     status = run_headless(&a, frames);
 #endif

@@ -22,8 +22,14 @@ typedef struct app_replay_stats {
     uint32_t latency_max_frames;
 } app_replay_stats_t;
 
+#define APP_MAX_MODELS 64
+
 typedef struct app_options {
     const char *model_path;  /* NULL: the embedded default model */
+    /* More models to switch between with the Next model control (the
+     * first is model_path); 0 or 1: only model_path. */
+    const char *model_paths[APP_MAX_MODELS];
+    uint32_t model_count;
     bool headless;           /* force the offscreen path even when a display exists */
     const char *capture_dir; /* headless PNG output folder; NULL: APP_DEFAULT_CAPTURE_DIR */
     uint32_t width, height;  /* 0: 1280×800 */
@@ -33,6 +39,11 @@ typedef struct app_options {
     uint32_t parts_k;        /* show part colours for this k (5..9) from the start; 0: plain */
     const char *replay_path; /* run headless, driven by this replay script */
     const char *report_path; /* with replay_path: the JSON state at the end */
+    /* libinput touch (src/input/libinput_touch.h, libinput_touch_desc_t). */
+    const char *touch_device;    /* --touch-device: this evdev node only; NULL: udev seat0 */
+    float touch_calibration[6];  /* --touch-calibration: row-major 2×3 on normalised coordinates */
+    bool have_touch_calibration; /* touch_calibration was given (else the device default) */
+    uint32_t touch_rotation;     /* --touch-rotation: 0, 90, 180, 270 (clockwise, as xrandr) */
 
     /* Embedding (export, bench): */
     const replay_script_t *script; /* run headless, driven by this parsed script (instead of replay_path) */

@@ -26,46 +26,29 @@ typedef struct replay_ctx {
     char msg[600];
 } replay_ctx_t;
 
-static void release_all(app_replay_world_t *aw)
-{
-    touch_resource_t *tr = ecs_singleton_get(aw->world, aw->sc->touch);
-    for (uint32_t s = 0; tr && s < INPUT_MAX_SLOTS; s++)
-        if (tr->slots[s].grabbed) {
-            deform_release(aw->world, aw->sc, aw->model, s);
-            tr->slots[s] = (touch_slot_t){0};
-        }
-}
-
-/* `ui NAME [on|off|VALUE]`: what a tap on the control does. */
+/* `ui NAME [on|off|VALUE]`: what a tap on the control does. Two settings
+ * that have no button are scriptable too: `ui widget [on|off]` opens or
+ * closes the widget (as a double tap on the model does) and
+ * `ui widget-follow on|off` chooses whether it follows the model. */
 static void ui_command(replay_ctx_t *c, const replay_cmd_t *cmd)
 {
     app_replay_world_t *aw = c->aw;
-    bool on = cmd->value_kind != REPLAY_VALUE_OFF;
     touch_resource_t *tr = ecs_singleton_get(aw->world, aw->sc->touch);
-    if (!strcmp(cmd->name, "animation") && tr) {
-        tr->animation = cmd->value_kind == REPLAY_VALUE_NONE ? !tr->animation : on;
-        if (!tr->animation)
-            release_all(aw);
-    } else if (!strcmp(cmd->name, "volume")) {
-        const deform_t *df = ecs_get(aw->world, aw->model, aw->sc->deform);
-        bool want = cmd->value_kind == REPLAY_VALUE_NONE ? !(df && df->volume_on) : on;
-        mt_diag_t d = {{0}};
-        if (deform_set_volume(aw->world, aw->sc, aw->model, want, &d))
-            fprintf(stderr, "morphtable: line %u: volume preservation unavailable: %s\n", cmd->line, d.msg);
-    } else if (!strcmp(cmd->name, "parts")) {
-        parts_t *p = ecs_get(aw->world, aw->model, aw->sc->parts);
-        if (p && cmd->value_kind == REPLAY_VALUE_NUMBER && cmd->value >= PARTITION_K_MIN &&
-            cmd->value <= PARTITION_K_MAX) {
-            p->k = (uint32_t)cmd->value;
-            p->show = true;
-        } else if (p) {
-            p->show = cmd->value_kind == REPLAY_VALUE_NONE ? !p->show : on;
-        }
-    } else if (!strcmp(cmd->name, "reset")) {
-        release_all(aw);
-    } else {
-        MT_WARN("replay", "line %u: control '%s' is not available yet", cmd->line, cmd->name);
+    bool on = cmd->value_kind != REPLAY_VALUE_OFF;
+    if (tr && !strcmp(cmd->name, "widget")) {
+        touch_set_widget(aw->world, aw->sc, cmd->value_kind == REPLAY_VALUE_NONE ? !tr->widget.open : on, 0.5f, 0.5f);
+        return;
     }
+    if (tr && !strcmp(cmd->name, "widget-follow")) {
+        tr->widget.follows = cmd->value_kind == REPLAY_VALUE_NONE ? !tr->widget.follows : on;
+        return;
+    }
+    int ctl = ui_control_from_name(cmd->name);
+    mt_diag_t d = {{0}};
+    if (ctl < 0)
+        MT_WARN("replay", "line %u: no control named '%s'", cmd->line, cmd->name);
+    else if (ui_activate(aw->world, aw->sc, (ui_control_t)ctl, (int)cmd->value_kind, cmd->value, &d))
+        fprintf(stderr, "morphtable: line %u: ui %s: %s\n", cmd->line, cmd->name, d.msg);
 }
 
 static int on_item(void *user, const input_event_t *ev, const replay_cmd_t *cmd)
@@ -129,11 +112,37 @@ static int write_report(const char *path, app_replay_world_t *aw, uint64_t frame
     json_int(&w, (int64_t)frames);
     json_key(&w, "model_matrix");
     json_float_array(&w, tf->model.m, 16);
+    if (aw->rr->have_view) {
+        json_key(&w, "camera");
+        json_begin_object(&w);
+        json_key(&w, "view");
+        json_float_array(&w, aw->rr->view.view.m, 16);
+        json_key(&w, "proj");
+        json_float_array(&w, aw->rr->view.proj.m, 16);
+        json_end_object(&w);
+    }
     json_key(&w, "widget");
     json_begin_object(&w);
     json_key(&w, "open");
-    json_bool(&w, false);
+    json_bool(&w, tr->widget.open);
+    json_key(&w, "follows");
+    json_bool(&w, tr->widget.follows);
+    if (tr->widget.open) {
+        json_key(&w, "centre");
+        json_float_array(&w, (float[2]){tr->widget.ab.cx, tr->widget.ab.cy}, 2);
+    }
     json_end_object(&w);
+    json_key(&w, "pin");
+    json_bool(&w, tr->pin);
+    uint32_t easing = 0, pinned = 0;
+    for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++) {
+        easing += tr->loose[i].active && !tr->loose[i].pinned;
+        pinned += tr->loose[i].active && tr->loose[i].pinned;
+    }
+    json_key(&w, "easing_handles");
+    json_int(&w, easing);
+    json_key(&w, "pinned_handles");
+    json_int(&w, pinned);
     json_key(&w, "animation");
     json_bool(&w, tr->animation);
     json_key(&w, "parts_k");
@@ -157,6 +166,8 @@ static int write_report(const char *path, app_replay_world_t *aw, uint64_t frame
         json_end_object(&w);
     }
     json_end_array(&w);
+    json_key(&w, "rois");
+    json_int(&w, df ? deform_bound_roi_count(df) : 0);
     json_key(&w, "volume");
     json_begin_object(&w);
     json_key(&w, "rest");
@@ -244,6 +255,12 @@ int app_replay_run(app_replay_world_t *aw, const replay_script_t *script, const 
         if (aw->rr->error) {
             status = cli_fail(MT_EXIT_INPUT, "frame %llu: %s", (unsigned long long)step, aw->rr->error_msg);
             break;
+        }
+        ui_resource_t *ui = ecs_singleton_get(aw->world, aw->sc->ui);
+        if (ui && ui->next_model_requested) {
+            ui->next_model_requested = false;
+            if (aw->next_model)
+                aw->model = aw->next_model(aw->next_user);
         }
         for (uint32_t i = 0; i < c.capture_count; i++)
             if (capture(&c, c.captures[i], &d)) {

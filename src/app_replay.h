@@ -15,6 +15,10 @@ typedef struct app_replay_world {
     app_frame_hook_t on_frame; /* optional, see app.h */
     void *hook_user;
     app_replay_stats_t *stats; /* optional */
+    /* The Next model control: loads the next model between frames and
+     * returns the new model entity (the old one on failure). Optional. */
+    ecs_entity_t (*next_model)(void *user);
+    void *next_user;
     bool quiet;
 } app_replay_world_t;
 

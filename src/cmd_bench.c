@@ -1,5 +1,6 @@
 /* `morphtable bench partition|deform|volume [--json] [--runs N]`: dispatch, and the partition benchmark (stage timings, approximation error). */
 #include "cli.h"
+#include "cmd_export.h"
 
 #include "core/clock.h"
 #include "core/json.h"
@@ -286,8 +287,13 @@ static int bench_partition(bool json, uint32_t runs)
     return fflush(stdout) == 0 ? MT_EXIT_OK : MT_EXIT_INPUT;
 }
 
+int bench_frame(int argc, char **argv); /* src/bench_frame.c: its own options (--size, --sizes, --frames) */
+
 int cmd_bench(int argc, char **argv)
 {
+    for (int i = 1; i < argc; i++)
+        if (!strcmp(argv[i], "frame") && strcmp(argv[i - 1], "--runs") && strcmp(argv[i - 1], "--solver"))
+            return bench_frame(argc, argv);
     const char *what = NULL;
     bool json = false;
     uint32_t runs = 3;
@@ -312,7 +318,7 @@ int cmd_bench(int argc, char **argv)
             what = argv[i];
     }
     if (!what)
-        return cli_fail(MT_EXIT_USAGE, "bench: name a benchmark: partition, deform or volume (frame comes later)");
+        return cli_fail(MT_EXIT_USAGE, "bench: name a benchmark: partition, deform, volume or frame");
     if (!strcmp(what, "partition"))
         return bench_partition(json, runs);
     if (!strcmp(what, "deform")) {
@@ -323,9 +329,9 @@ int cmd_bench(int argc, char **argv)
         solver_unload_all();
         return rc;
     }
+    if (!strcmp(what, "export"))
+        return bench_export(json, runs);
     if (!strcmp(what, "volume"))
         return bench_volume(json, runs);
-    if (!strcmp(what, "frame"))
-        return cli_fail(MT_EXIT_USAGE, "bench: '%s' is not available in this build yet", what);
-    return cli_fail(MT_EXIT_USAGE, "bench: unknown benchmark '%s' (partition, deform, volume)", what);
+    return cli_fail(MT_EXIT_USAGE, "bench: unknown benchmark '%s' (partition, deform, volume, frame)", what);
 }

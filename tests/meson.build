@@ -45,6 +45,7 @@ unit_tests = {
   'replay' : [],
   'gesture' : [],
   'arcball' : [],
+  'ui' : [],
 }
 render_tests = {
   'render' : [stb_dep],
@@ -64,6 +65,15 @@ foreach name, deps : render_tests
     timeout : 600, is_parallel : false)
 endforeach
 
+# The libinput backend against a scripted fake libinput: every call it makes is
+# replaced at link time (src/input/meson.build lists them).
+if mt_have_libinput
+  t = executable('test_libinput', 'test_libinput.c', include_directories : inc,
+    link_args : '-Wl,--wrap=' + ',--wrap='.join(mt_libinput_wraps),
+    dependencies : [mt_libinput_test_dep, mt_dep, test_helpers_dep])
+  test('libinput', t, suite : 'unit', workdir : meson.project_source_root(), env : test_env, timeout : 300)
+endif
+
 # The systems in a real world (no renderer): the app library.
 system_tests = {
   'deform_system' : [],
@@ -74,6 +84,27 @@ foreach name, deps : system_tests
   test(name, t, suite : 'unit', workdir : meson.project_source_root(), env : test_env,
     timeout : 300)
 endforeach
+
+# The whole app in-process on lavapipe (replays, captures): the render suite.
+app_tests = {
+  'interaction' : [stb_dep],
+}
+foreach name, deps : app_tests
+  t = executable('test_' + name, 'test_' + name + '.c',
+    include_directories : inc, dependencies : [mt_app_dep, test_helpers_dep] + deps)
+  test(name, t, suite : 'render', workdir : meson.project_source_root(), env : test_env,
+    timeout : 600, is_parallel : false)
+endforeach
+
+# Animation export (src/anim, src/cmd_export.c): the store, the reduction and the .glb in-process, read back
+# with tinygltf (export_gltf_reader.cc) and the Khronos validator when installed (scripts/install-test-tools.sh);
+# `--cli`: `morphtable export` through the binary, which replays through the renderer (render suite).
+test_export = executable('test_export', 'test_export.c', 'export_gltf_reader.cc',
+  include_directories : inc, dependencies : [mt_dep, test_helpers_dep, tinygltf_dep])
+test('export', test_export, suite : 'unit', workdir : meson.project_source_root(), env : test_env,
+  timeout : 300)
+test('export_cli', test_export, args : ['--cli'], suite : 'render', workdir : meson.project_source_root(),
+  env : test_env, depends : morphtable, timeout : 600, is_parallel : false)
 
 # The command-line contract, end to end through the built binary.
 test_cli = executable('test_cli', 'test_cli.c', dependencies : [test_helpers_dep])

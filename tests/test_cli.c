@@ -280,10 +280,11 @@ static double json_number(const char *json, const char *key);
 static void test_cli_replay_grab_drag_report(void **state)
 {
     (void)state;
-    /* A finger on the middle of the cow in Animation mode, dragged right and up. */
+    /* A finger on the middle of the cow in Animation mode (framed above the
+     * control bar, which takes half of this small view), dragged right and up. */
     const char *args = "--headless --replay s.replay --capture shots --report r.json";
-    char script[] = "morphtable-replay 1\n0 size 320 240\n0 ui animation on\n100 down 0 0.5 0.5\n"
-                    "116 move 0 0.55 0.5\n200 move 0 0.6 0.45\n300 capture pose1.png\n";
+    char script[] = "morphtable-replay 1\n0 size 320 240\n0 ui animation on\n100 down 0 0.5 0.28\n"
+                    "116 move 0 0.53 0.28\n200 move 0 0.56 0.25\n300 capture pose1.png\n";
     const char *dir = mt_test_tmpdir();
     char p[4300];
     snprintf(p, sizeof p, "%s/s.replay", dir);
@@ -300,7 +301,7 @@ static void test_cli_replay_grab_drag_report(void **state)
     assert_non_null(json);
     assert_non_null(strstr(json, "\"frames\":19,"));
     assert_non_null(strstr(json, "\"animation\":true"));
-    assert_non_null(strstr(json, "\"widget\":{\"open\":false}"));
+    assert_non_null(strstr(json, "\"widget\":{\"open\":false,"));
     assert_non_null(strstr(json, "\"input_to_frame_latency_frames\":{\"max\":"));
     /* One handle, on its target (the drag math put the target in the
      * screen-parallel plane; the solver put the vertex there). */

@@ -12,7 +12,7 @@
 
 const char *const replay_ui_names[] = {
     "animation", "volume", "parts", "reset",         "record",
-    "play",      "export", "pin",   "widget-follow", "next-model",
+    "play",      "export", "pin",   "widget-follow", "next-model", "widget",
     NULL,
 };
 
@@ -319,7 +319,7 @@ static int parse_command(parser_t *ps, uint32_t line, const tok_t *tok, size_t n
         if (!c.name)
             return mt_diag_set(d, MT_ERR_FORMAT,
                                "line %u: unknown ui control '%.*s' (expected animation, volume, "
-                               "parts, reset, record, play, export, pin, widget-follow or "
+                               "parts, reset, record, play, export, pin, widget, widget-follow or "
                                "next-model)",
                                line, (int)(a[0].n > 40 ? 40 : a[0].n), a[0].s);
         if (nargs == 2) {

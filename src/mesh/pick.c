@@ -217,6 +217,26 @@ int pick_drag_world(const mat4_t *view, const mat4_t *proj, vec3_t handle_world,
     return 0;
 }
 
+int pick_project(const mat4_t *view, const mat4_t *proj, vec3_t world, float *sx, float *sy)
+{
+    if (view == NULL || proj == NULL || sx == NULL || sy == NULL || !finite_m4(view) ||
+        !finite_m4(proj) || !finite_v3(world))
+        return MT_ERR_INVALID;
+    double v[16], p[16], pv[16], c[4] = {0};
+    to_d(view, v);
+    to_d(proj, p);
+    mul_d(p, v, pv);
+    double x[4] = {world.x, world.y, world.z, 1.0};
+    for (int r = 0; r < 4; r++)
+        for (int k = 0; k < 4; k++)
+            c[r] += pv[4 * k + r] * x[k];
+    if (!(c[3] > 1e-12))
+        return MT_ERR_RANGE; /* behind the eye */
+    *sx = (float)(0.5 * (c[0] / c[3] + 1.0));
+    *sy = (float)(0.5 * (c[1] / c[3] + 1.0));
+    return isfinite(*sx) && isfinite(*sy) ? 0 : MT_ERR_RANGE;
+}
+
 int pick_world_to_model(const mat4_t *model, vec3_t world, vec3_t *out_model)
 {
     if (model == NULL || out_model == NULL || !finite_m4(model) || !finite_v3(world))

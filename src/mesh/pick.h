@@ -57,6 +57,11 @@ int pick_ray_to_model(const mat4_t *model, const pick_ray_t *world, pick_ray_t *
 int pick_drag_world(const mat4_t *view, const mat4_t *proj, vec3_t handle_world, float sx,
                     float sy, vec3_t *out_world);
 
+/* The touch point [0,1]² (top-left, y down) where world point `world`
+ * appears: the inverse of pick_ray_from_touch. MT_ERR_RANGE behind the eye,
+ * MT_ERR_INVALID for NULL or non-finite input. */
+int pick_project(const mat4_t *view, const mat4_t *proj, vec3_t world, float *sx, float *sy);
+
 /* World -> model: `model`⁻¹ · p. Returns 0, MT_ERR_INVALID or MT_ERR_RANGE. */
 int pick_world_to_model(const mat4_t *model, vec3_t world, vec3_t *out_model);
 

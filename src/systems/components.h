@@ -7,8 +7,10 @@
 #include "mesh/mesh.h"
 #include "mesh/segment.h"
 #include "input/events.h"
+#include "input/arcball.h"
 #include "input/gesture.h"
 #include "render/render.h"
+#include "ui/ui.h"
 
 #include <stdbool.h>
 #include <stdint.h>
@@ -16,10 +18,21 @@
 typedef struct render render_t;
 typedef struct jobs jobs_t;
 
-/* Model placement: model -> world. */
+/* Model placement: model -> world. The global transform a user makes (the
+ * widget, orbit, pan, pinch, twist) is kept as parts and composed into
+ * `model` = T(translation) · T(c) · R(rotation) · S(scale) · T(−c), with c
+ * the rest box centre, by transform_compose. */
 typedef struct transform {
     mat4_t model;
+    quat_t rotation;    /* world-space orientation about c */
+    vec3_t translation; /* world */
+    float scale;        /* uniform, about c */
 } transform_t;
+
+/* The identity placement. */
+transform_t transform_identity(void);
+/* Recomputes t->model from its parts (box of the rest mesh). */
+void transform_compose(transform_t *t, const float bmin[3], const float bmax[3]);
 
 /* A deformable model. `rest` is the mesh as loaded (never modified);
  * `current` (rest.vertex_count×3) is what is shown; `topology` is the welded
@@ -42,8 +55,6 @@ typedef struct parts {
     bool show;               /* part-colour view */
     bool pending;            /* a partition job is running */
     int error;               /* the job's failure, if it failed (negative MT_ERR_*) */
-    float *rgb;              /* per input vertex colours of the shown k (owned) */
-    uint32_t shown_k;        /* what the renderer has now: 0 = white */
 } parts_t;
 
 /* Handles and regions of interest of a model (issue 4). Handles are set by
@@ -103,30 +114,101 @@ typedef struct render_resource {
     char error_msg[512];
     render_view_t view;        /* the camera of the last frame drawn (picking uses it) */
     bool have_view;
+    /* Colours shown: part colours (or white) with the bound ROIs highlighted. */
+    float *rgb;                /* vertex_count×3 (owned) */
+    uint8_t *roi_mask;         /* vertex_count (owned) */
+    uint32_t shown_k;          /* part colours shown (0: white) */
+    uint32_t shown_roi;        /* ROI generation highlighted (0: none) */
 } render_resource_t;
+
+/* World resource: the on-screen controls and the overlay (systems/ui.c). */
+typedef struct ui_resource {
+    ui_layout_t layout;
+    uint32_t width, height;       /* the view size the layout was made for */
+    bool hidden;                  /* no bar (clean captures) */
+    bool enabled[UI_CONTROL_COUNT];
+    ui_draw_t draw;
+    bool atlas_uploaded;
+    char notice[256];             /* a message for the user, shown in the status line */
+    double notice_left;           /* seconds it stays */
+    bool next_model_requested;    /* the app loads the next model between frames */
+    uint32_t model_count;         /* models the app can switch between (Next needs two) */
+} ui_resource_t;
 
 /* World resource: the touch events of this frame (filled by the input
  * backend before the frame, consumed by the touch system) and what the
  * fingers hold. Issue 6: gestures, picking and handle drags. */
 #define TOUCH_QUEUE_MAX 256u
 
+/* What a finger does, decided where it went down (DESIGN §5): a control of
+ * the bar, the widget, a handle on the model (Animation mode), or the global
+ * transform (outside Animation mode: one finger orbits, two pan, pinch and
+ * twist). */
+typedef enum touch_role {
+    TOUCH_ROLE_NONE,
+    TOUCH_ROLE_CONTROL,
+    TOUCH_ROLE_WIDGET,
+    TOUCH_ROLE_HANDLE,
+    TOUCH_ROLE_GLOBAL,
+} touch_role_t;
+
 typedef struct touch_slot {
-    bool grabbed;
+    touch_role_t role;
+    bool grabbed;           /* role HANDLE with a live handle */
+    uint32_t handle;        /* the deform handle id (unique, not the slot) */
     uint32_t vertex;        /* grabbed input vertex */
     vec3_t target;          /* model-space target of the handle */
     uint64_t pending_since; /* frame of a drag not yet shown (latency), 0 = none */
+    int control;            /* role CONTROL: ui_control_t */
+    arcball_drag_t drag;    /* role WIDGET / GLOBAL (orbit) */
+    quat_t rotation0;       /* the model's rotation when the current arc began */
+    bool drag_open;         /* `drag` is running (orbit restarts when the finger count changes) */
+    vec3_t velocity;        /* role WIDGET: view-space translation velocity now */
+    float x, y;             /* last position */
+    uint32_t released;      /* handle id this slot released last (a double tap drops it) */
 } touch_slot_t;
+
+/* A handle no finger holds: easing back to rest after its release, or
+ * pinned (it keeps the pose until Reset or Pin goes off). */
+typedef struct touch_loose {
+    bool active;
+    bool pinned;
+    uint32_t handle;        /* deform handle id */
+    uint32_t vertex;        /* input vertex */
+    float t0[3];            /* translation when the easing began */
+    double elapsed;         /* seconds of easing so far */
+} touch_loose_t;
+
+/* How long a released part takes to ease back to rest (thesis §3.4.3). */
+#define TOUCH_EASE_SECONDS 0.5
+
+/* The extended Arcball widget (thesis §3.4.2, DESIGN §5). */
+typedef struct widget {
+    bool open;
+    bool follows;           /* setting: the widget follows the model (true) or stays where it opened */
+    arcball_t ab;
+} widget_t;
 
 typedef struct touch_resource {
     input_event_t queue[TOUCH_QUEUE_MAX];
     uint32_t count;
     gesture_t gesture;
     bool animation;          /* Animation mode: touches on the model grab handles */
+    bool pin;                /* Pin: released handles keep the pose */
     touch_slot_t slots[INPUT_MAX_SLOTS];
+    touch_loose_t loose[DEFORM_MAX_HANDLES];
+    uint32_t next_handle;    /* next deform handle id */
+    widget_t widget;
     void *bvh;               /* bvh_t of the model (owned) */
     uint64_t bvh_version;    /* positions_version the BVH boxes were fitted to */
     uint64_t frame;
     uint32_t latency_max;    /* frames between a drag and the frame that shows it */
+    bool touched;            /* any touch so far (stops the turntable) */
+    /* Undoing a double tap's first touch: the placement at each slot's last
+     * down, and at its last tap. */
+    transform_t down_transform[INPUT_MAX_SLOTS];
+    transform_t tap_transform[INPUT_MAX_SLOTS];
+    bool tap_valid[INPUT_MAX_SLOTS];
 } touch_resource_t;
 
 /* World resource: the job threads (long work off the frame loop). */
@@ -144,6 +226,7 @@ typedef struct scene_components {
     ecs_comp_t render;
     ecs_comp_t jobs;
     ecs_comp_t touch;
+    ecs_comp_t ui;
 } scene_components_t;
 
 /* Registers the components above and the systems of this module: turntable
@@ -171,6 +254,45 @@ int scene_register_touch(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d);
  * Returns 0 or MT_ERR_LIMIT when the frame's queue is full (the event is dropped). */
 int touch_push(ecs_world_t *w, const scene_components_t *sc, const input_event_t *ev);
 void scene_release_touch(ecs_world_t *w, const scene_components_t *sc);
+
+/* The touch system's actions that controls and scripts share (systems/touch.c). */
+/* Lets every handle go: fingers' and loose ones; `ease` false drops them at once. */
+void touch_release_all(ecs_world_t *w, const scene_components_t *sc, bool ease);
+/* Pin on/off: off lets the pinned handles ease back to rest. */
+void touch_set_pin(ecs_world_t *w, const scene_components_t *sc, bool on);
+/* Opens (centred on the model, or at (x, y) when it stays put) or closes the widget. */
+void touch_set_widget(ecs_world_t *w, const scene_components_t *sc, bool open, float x, float y);
+/* Reset: every handle dropped, the widget closed, the model back at its rest placement. */
+void touch_reset(ecs_world_t *w, const scene_components_t *sc);
+/* Handles held by fingers plus loose ones (easing or pinned). */
+uint32_t touch_handle_count(const touch_resource_t *tr);
+
+/* Marks the vertices of the bound ROIs per input vertex: 1 moves, 2 fixed
+ * ring, 0 elsewhere (mask has rest.vertex_count bytes). Returns the bound
+ * generation (0: nothing bound), which changes whenever the ROIs do. */
+uint32_t deform_roi_mask(const deform_t *df, const mesh_component_t *mc, uint8_t *mask);
+
+/* Generation of the bound ROIs while handles are bound (0: none). */
+uint32_t deform_bound_generation(const deform_t *df);
+
+/* The ui module's share of scene_register (ui_resource_t and the overlay system, phase RENDER). */
+int scene_register_ui(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d);
+/* What a tap on control `c` does (replay `ui NAME [on|off|VALUE]`, keys,
+ * taps on the bar): `value_kind` is REPLAY_VALUE_NONE (a tap: toggles), _ON,
+ * _OFF or _NUMBER (`value`, the parts slider). Returns 0, or MT_ERR_UNSUPPORTED /
+ * MT_ERR_RANGE with the reason in `d` (also shown to the user). */
+int ui_activate(ecs_world_t *w, const scene_components_t *sc, ui_control_t c, int value_kind, double value,
+                mt_diag_t *d);
+void scene_release_ui(ecs_world_t *w, const scene_components_t *sc);
+/* Shows `msg` in the status line for a few seconds. */
+void ui_notice(ecs_world_t *w, const scene_components_t *sc, const char *fmt, ...);
+
+/* Frees what one deform component owns (bindings, prebound parts, volume mesh). */
+void deform_free(deform_t *df);
+/* Removes the model entity and frees everything it and the touch/render
+ * resources hold for it (handles, widget, BVH, colours). The job threads
+ * must be idle (they read the mesh). */
+void scene_despawn_model(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e);
 
 /* Frees the deform bindings (solver states); part of scene_release. */
 void scene_release_deform(ecs_world_t *w, const scene_components_t *sc);

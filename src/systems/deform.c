@@ -711,15 +711,46 @@ int deform_set_volume(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t
     return 0;
 }
 
+uint32_t deform_bound_generation(const deform_t *df)
+{
+    const deform_binding_t *b = df->bound;
+    return b && b->generation == df->generation && active_handles(df) > 0 ? b->generation : 0;
+}
+
+uint32_t deform_roi_mask(const deform_t *df, const mesh_component_t *mc, uint8_t *mask)
+{
+    uint32_t n = mc->rest.vertex_count;
+    memset(mask, 0, n);
+    const deform_binding_t *b = df->bound;
+    if (!deform_bound_generation(df))
+        return 0;
+    /* Welded marks first, then per input vertex (duplicates share a mark). */
+    uint32_t nw = mc->topology.welded_count;
+    uint8_t *wm = calloc(nw ? nw : 1, 1);
+    if (!wm)
+        return 0;
+    for (uint32_t r = 0; r < b->rois.count; r++) {
+        const roi_t *roi = &b->rois.rois[r];
+        for (uint32_t i = 0; i < roi->vertex_count; i++)
+            wm[roi->vertices[i]] = 1;
+        for (uint32_t i = 0; i < roi->boundary_count; i++)
+            if (!wm[roi->boundary[i]])
+                wm[roi->boundary[i]] = 2;
+    }
+    for (uint32_t i = 0; i < n; i++)
+        mask[i] = wm[mc->topology.weld[i]];
+    free(wm);
+    return b->generation;
+}
+
 uint32_t deform_bound_roi_count(const deform_t *df)
 {
     return df->bound && df->bound->generation == df->generation ? df->bound->rois.count : 0;
 }
 
-static void release_deform(ecs_iter_t *it, void *user)
+
+void deform_free(deform_t *df)
 {
-    (void)user;
-    deform_t *df = it->fields[0];
     binding_free(df->bound);
     df->bound = NULL;
     if (df->prebind) {
@@ -730,6 +761,12 @@ static void release_deform(ecs_iter_t *it, void *user)
     volume_mesh_t *vm = df->volume_mesh;
     volume_mesh_destroy(&vm);
     df->volume_mesh = NULL;
+}
+
+static void release_deform(ecs_iter_t *it, void *user)
+{
+    (void)user;
+    deform_free(it->fields[0]);
 }
 
 void scene_release_deform(ecs_world_t *w, const scene_components_t *sc)

@@ -35,8 +35,7 @@ static void parts_job_done(void *user, int status)
         p->pending = false;
         if (status == 0) {
             p->seg = malloc(sizeof *p->seg);
-            p->rgb = malloc(sizeof(float) * 3 * (job->mesh.vertex_count ? job->mesh.vertex_count : 1));
-            if (p->seg && p->rgb) {
+            if (p->seg) {
                 *p->seg = job->result;
                 memset(&job->result, 0, sizeof job->result);
                 MT_INFO("parts", "partitioned %u vertices in %.3f s%s", job->mesh.vertex_count,
@@ -44,10 +43,7 @@ static void parts_job_done(void *user, int status)
                 if (p->seg->cache_note[0])
                     MT_WARN("parts", "%s", p->seg->cache_note);
             } else {
-                free(p->seg);
-                free(p->rgb);
                 p->seg = NULL;
-                p->rgb = NULL;
                 p->error = MT_ERR_NOMEM;
             }
         } else {

@@ -2,28 +2,49 @@
 #include "systems/components.h"
 
 #include "core/log.h"
+#include "mesh/bvh.h"
 #include "render/render.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 
-/* Turntable (phase WIDGET): model = T(c) · R_y(angle) · T(−c), c = box centre. */
+transform_t transform_identity(void)
+{
+    return (transform_t){.model = m4_identity(), .rotation = {0.0f, 0.0f, 0.0f, 1.0f}, .scale = 1.0f};
+}
+
+void transform_compose(transform_t *t, const float bmin[3], const float bmax[3])
+{
+    vec3_t c = v3(0.5f * (bmin[0] + bmax[0]), 0.5f * (bmin[1] + bmax[1]), 0.5f * (bmin[2] + bmax[2]));
+    float s = t->scale > 0.0f && isfinite(t->scale) ? t->scale : 1.0f;
+    mat4_t r = arcball_quat_to_mat4(arcball_quat_normalize(t->rotation));
+    t->model = m4_mul(m4_translate(v3_add(t->translation, c)),
+                      m4_mul(r, m4_mul(m4_scale(s), m4_translate(v3_scale(c, -1)))));
+}
+
+/* Turntable (phase WIDGET): spins the model about the vertical axis through
+ * its box centre until someone touches the table. */
 static void turntable_system(ecs_world_t *w, void *user, double dt)
 {
     const scene_components_t *sc = user;
+    const touch_resource_t *touch = ecs_singleton_get(w, sc->touch);
     ecs_iter_t it;
     ecs_query_iter(w, &(ecs_query_desc_t){.with = {sc->turntable, sc->transform, sc->mesh}}, &it);
     while (ecs_iter_next(&it)) {
         turntable_t *tt = it.fields[0];
         transform_t *tr = it.fields[1];
         const mesh_component_t *mc = it.fields[2];
+        if (touch && touch->touched)
+            continue;
+        /* Absolute, from the angle, so that turning never drifts; the first
+         * touch leaves the rotation where it is. */
         tt->angle = fmodf(tt->angle + tt->speed * (float)dt, 6.28318531f);
-        vec3_t c = v3(0.5f * (mc->bmin[0] + mc->bmax[0]), 0.5f * (mc->bmin[1] + mc->bmax[1]),
-                      0.5f * (mc->bmin[2] + mc->bmax[2]));
-        tr->model = m4_mul(m4_translate(c),
-                           m4_mul(m4_rotate(v3(0, 1, 0), tt->angle), m4_translate(v3_scale(c, -1))));
+        float h = 0.5f * tt->angle;
+        tr->rotation = (quat_t){0.0f, sinf(h), 0.0f, cosf(h)};
+        transform_compose(tr, mc->bmin, mc->bmax);
     }
 }
 
@@ -35,36 +56,68 @@ static void render_fail(render_resource_t *rr, int err, const char *msg)
     snprintf(rr->error_msg, sizeof rr->error_msg, "%s", msg);
 }
 
-/* Uploads part colours when the part view, k or the segmentation changed
- * (an event, not every frame). */
-static int update_part_colors(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e,
-                              const mesh_component_t *mc, render_t *r)
+/* Colours of the bound ROIs (DESIGN §7 "ROI highlight"): the moving
+ * vertices warm, the fixed ring cool, blended over the part colours. */
+static const float ROI_MOVING_RGB[3] = {1.0f, 0.62f, 0.22f};
+static const float ROI_RING_RGB[3] = {0.30f, 0.70f, 1.0f};
+#define ROI_MOVING_MIX 0.45f
+#define ROI_RING_MIX 0.65f
+
+/* Uploads colours when the part view, k, the segmentation or the bound ROIs
+ * changed (an event, not every frame). */
+static int update_colors(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, const mesh_component_t *mc,
+                         render_resource_t *rr)
 {
     parts_t *p = ecs_get(w, e, sc->parts);
-    if (!p)
+    const deform_t *df = ecs_get(w, e, sc->deform);
+    uint32_t want_k = p && p->show && p->seg ? p->k : 0;
+    uint32_t want_roi = df ? deform_bound_generation(df) : 0;
+    if (want_k == rr->shown_k && want_roi == rr->shown_roi)
         return 0;
-    uint32_t want = p->show && p->seg ? p->k : 0;
-    if (want == p->shown_k)
-        return 0;
-    int err;
-    if (want) {
-        const partition_result_t *res = segment_result(p->seg, want);
+    uint32_t n = mc->rest.vertex_count;
+    if (!want_k && !want_roi) {
+        int err = render_set_colors(rr->renderer, NULL);
+        if (!err)
+            rr->shown_k = rr->shown_roi = 0;
+        return err;
+    }
+    if (!rr->rgb)
+        rr->rgb = malloc(sizeof(float) * 3 * (n ? n : 1));
+    if (!rr->roi_mask)
+        rr->roi_mask = malloc(n ? n : 1);
+    if (!rr->rgb || !rr->roi_mask)
+        return MT_ERR_NOMEM;
+    if (want_k) {
+        const partition_result_t *res = segment_result(p->seg, want_k);
         float *part_rgb = malloc(sizeof(float) * 3 * (res->part_count ? res->part_count : 1));
         if (!part_rgb)
             return MT_ERR_NOMEM;
         segment_part_colors(res, part_rgb);
-        for (uint32_t i = 0; i < mc->rest.vertex_count; i++) {
+        for (uint32_t i = 0; i < n; i++) {
             uint32_t part = res->part_of_vertex[mc->topology.weld[i]];
             for (int c = 0; c < 3; c++)
-                p->rgb[3 * i + c] = part == MESH_NONE ? 0.5f : part_rgb[3 * part + c];
+                rr->rgb[3 * i + c] = part == MESH_NONE ? 0.5f : part_rgb[3 * part + c];
         }
         free(part_rgb);
-        err = render_set_colors(r, p->rgb);
     } else {
-        err = render_set_colors(r, NULL);
+        for (uint32_t i = 0; i < 3 * n; i++)
+            rr->rgb[i] = 1.0f;
     }
-    if (!err)
-        p->shown_k = want;
+    if (want_roi && deform_roi_mask(df, mc, rr->roi_mask)) {
+        for (uint32_t i = 0; i < n; i++) {
+            if (!rr->roi_mask[i])
+                continue;
+            const float *h = rr->roi_mask[i] == 1 ? ROI_MOVING_RGB : ROI_RING_RGB;
+            float a = rr->roi_mask[i] == 1 ? ROI_MOVING_MIX : ROI_RING_MIX;
+            for (int c = 0; c < 3; c++)
+                rr->rgb[3 * i + c] += a * (h[c] - rr->rgb[3 * i + c]);
+        }
+    }
+    int err = render_set_colors(rr->renderer, rr->rgb);
+    if (!err) {
+        rr->shown_k = want_k;
+        rr->shown_roi = want_roi;
+    }
     return err;
 }
 
@@ -94,7 +147,7 @@ static void render_system(ecs_world_t *w, void *user, double dt)
             mc->positions_dirty = false;
         }
         if (!err)
-            err = update_part_colors(w, sc, it.entity, mc, rr->renderer);
+            err = update_colors(w, sc, it.entity, mc, rr);
         if (err) {
             render_fail(rr, err, "cannot upload the mesh to the renderer");
             continue;
@@ -102,6 +155,10 @@ static void render_system(ecs_world_t *w, void *user, double dt)
         uint32_t width, height;
         render_size(rr->renderer, &width, &height);
         render_view_default(&view, mc->bmin, mc->bmax, width ? width : 1, height ? height : 1);
+        /* The model is framed in the space above the control bar. */
+        const ui_resource_t *ui = ecs_singleton_get(w, sc->ui);
+        if (ui && !ui->hidden && ui->height == height && ui->layout.bar.h > 0.0f)
+            render_view_inset(&view, height, 0.0f, (float)height - ui->layout.bar.y);
         view.model = tr->model;
         have_view = true;
         rr->view = view;
@@ -133,6 +190,8 @@ int scene_register(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d)
         err = scene_register_deform(w, sc, d);
     if (!err)
         err = scene_register_touch(w, sc, d);
+    if (!err)
+        err = scene_register_ui(w, sc, d);
     if (err)
         return err;
     if ((err = ecs_component_register(w, &ECS_COMPONENT_DESC(transform_t), &sc->transform)) ||
@@ -168,7 +227,7 @@ ecs_entity_t scene_spawn_model(ecs_world_t *w, const scene_components_t *sc, mes
     memset(m, 0, sizeof *m);
 
     ecs_entity_t e = ecs_create(w);
-    transform_t tr = {m4_identity()};
+    transform_t tr = transform_identity();
     turntable_t tt = {0.0f, turntable_speed};
     if (!ecs_is_alive(w, e) || ecs_set(w, e, sc->transform, &tr, sizeof tr) ||
         ecs_set(w, e, sc->mesh, &mc, sizeof mc) ||
@@ -187,29 +246,77 @@ ecs_entity_t scene_spawn_model(ecs_world_t *w, const scene_components_t *sc, mes
     return e;
 }
 
-static void release_mesh(ecs_iter_t *it, void *user)
+static void free_mesh_component(mesh_component_t *mc)
 {
-    (void)user;
-    mesh_component_t *mc = it->fields[0];
     mesh_topology_free(&mc->topology);
     free(mc->current);
     mc->current = NULL;
     mesh_free(&mc->rest);
 }
 
+static void free_parts(parts_t *p)
+{
+    segmentation_free(p->seg);
+    free(p->seg);
+    p->seg = NULL;
+}
+
+void scene_despawn_model(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e)
+{
+    if (!ecs_is_alive(w, e))
+        return;
+    touch_resource_t *tr = ecs_singleton_get(w, sc->touch);
+    if (tr) {
+        bvh_destroy((bvh_t **)&tr->bvh);
+        memset(tr->slots, 0, sizeof tr->slots);
+        memset(tr->loose, 0, sizeof tr->loose);
+        for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++)
+            tr->slots[s].control = -1;
+        tr->widget.open = false;
+    }
+    render_resource_t *rr = ecs_singleton_get(w, sc->render);
+    if (rr) {
+        free(rr->rgb);
+        free(rr->roi_mask);
+        rr->rgb = NULL;
+        rr->roi_mask = NULL;
+        rr->shown_k = rr->shown_roi = 0;
+        rr->have_view = false;
+    }
+    deform_t *df = ecs_get(w, e, sc->deform);
+    if (df)
+        deform_free(df);
+    parts_t *p = ecs_get(w, e, sc->parts);
+    if (p)
+        free_parts(p);
+    mesh_component_t *mc = ecs_get(w, e, sc->mesh);
+    if (mc)
+        free_mesh_component(mc);
+    ecs_destroy(w, e);
+}
+
+static void release_mesh(ecs_iter_t *it, void *user)
+{
+    (void)user;
+    free_mesh_component(it->fields[0]);
+}
+
 static void release_parts(ecs_iter_t *it, void *user)
 {
     (void)user;
-    parts_t *p = it->fields[0];
-    segmentation_free(p->seg);
-    free(p->seg);
-    free(p->rgb);
-    p->seg = NULL;
-    p->rgb = NULL;
+    free_parts(it->fields[0]);
 }
 
 void scene_release(ecs_world_t *w, const scene_components_t *sc)
 {
+    render_resource_t *rr = ecs_singleton_get(w, sc->render);
+    if (rr) {
+        free(rr->rgb);
+        free(rr->roi_mask);
+        rr->rgb = NULL;
+        rr->roi_mask = NULL;
+    }
+    scene_release_ui(w, sc);
     scene_release_touch(w, sc);
     scene_release_deform(w, sc);
     ecs_query_each(w, &(ecs_query_desc_t){.with = {sc->parts}}, release_parts, NULL);

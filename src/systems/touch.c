@@ -1,12 +1,24 @@
-/* Touch system: input events → gestures → picking → handle grabs and drags (issue 6, DESIGN §5). */
+/* Touch system: input events → gestures → picking → what each finger does:
+ * a control, the Arcball widget, a handle on the model, or the global
+ * transform (issue 6, DESIGN §5, thesis §3.4). */
 #include "systems/components.h"
 
 #include "core/log.h"
+#include "input/replay.h"
 #include "mesh/bvh.h"
 #include "mesh/pick.h"
 
 #include <math.h>
 #include <string.h>
+
+/* The whole-screen arcball that one finger orbits with outside Animation
+ * mode: centred, big enough (view heights) that every point of a 16:9 view
+ * lies inside its circle, so a drag anywhere rotates. */
+#define ORBIT_RADIUS 1.1f
+#define SCALE_MIN 0.05f
+#define SCALE_MAX 20.0f
+/* Deform handle ids start here (ids are never reused within a run). */
+#define HANDLE_ID_FIRST 1000u
 
 int touch_push(ecs_world_t *w, const scene_components_t *sc, const input_event_t *ev)
 {
@@ -17,138 +29,609 @@ int touch_push(ecs_world_t *w, const scene_components_t *sc, const input_event_t
     return 0;
 }
 
-/* The model entity and its pieces (one model in the scene). */
-typedef struct model_view {
+/* Everything one frame of the touch system works with. */
+typedef struct touch_ctx {
+    ecs_world_t *w;
+    const scene_components_t *sc;
+    touch_resource_t *tr;
+    const render_resource_t *rr;
+    const ui_resource_t *ui;
     ecs_entity_t e;
     mesh_component_t *mc;
-    const transform_t *tr;
-} model_view_t;
+    transform_t *tf;
+    float aspect;          /* view width / height */
+    bool transform_changed;
+} touch_ctx_t;
 
-static bool find_model(ecs_world_t *w, const scene_components_t *sc, model_view_t *mv)
+static bool find_model(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t *e, mesh_component_t **mc,
+                       transform_t **tf)
 {
     ecs_iter_t it;
     ecs_query_iter(w, &(ecs_query_desc_t){.with = {sc->mesh, sc->transform}}, &it);
     bool found = ecs_iter_next(&it);
-    if (found)
-        *mv = (model_view_t){it.entity, it.fields[0], it.fields[1]};
+    if (found) {
+        *e = it.entity;
+        *mc = it.fields[0];
+        *tf = it.fields[1];
+    }
     ecs_iter_fini(&it);
     return found;
 }
 
+/* ---- geometry helpers ---------------------------------------------------- */
+
+/* A view-space direction in world space: Rᵀ a with R the view rotation. */
+static vec3_t view_to_world_dir(const mat4_t *view, vec3_t a)
+{
+    const float *m = view->m;
+    return v3(a.x * m[0] + a.y * m[1] + a.z * m[2], a.x * m[4] + a.y * m[5] + a.z * m[6],
+              a.x * m[8] + a.y * m[9] + a.z * m[10]);
+}
+
+/* A view-space rotation as the same rotation in world space. */
+static quat_t view_to_world_quat(const mat4_t *view, quat_t q)
+{
+    vec3_t a = view_to_world_dir(view, v3(q.x, q.y, q.z));
+    return (quat_t){a.x, a.y, a.z, q.w};
+}
+
+static vec3_t box_centre(const mesh_component_t *mc)
+{
+    return v3(0.5f * (mc->bmin[0] + mc->bmax[0]), 0.5f * (mc->bmin[1] + mc->bmax[1]),
+              0.5f * (mc->bmin[2] + mc->bmax[2]));
+}
+
+/* Where the model's box centre is in the world now. */
+static vec3_t centre_world(const touch_ctx_t *c) { return v3_add(box_centre(c->mc), c->tf->translation); }
+
+static float model_size(const touch_ctx_t *c)
+{
+    float d = v3_len(v3(c->mc->bmax[0] - c->mc->bmin[0], c->mc->bmax[1] - c->mc->bmin[1],
+                        c->mc->bmax[2] - c->mc->bmin[2]));
+    return (d > 0.0f ? d : 1.0f) * (c->tf->scale > 0.0f ? c->tf->scale : 1.0f);
+}
+
 /* A touch on the model: ray from the camera through the touch point, into
  * model space, against the BVH of the positions shown now. */
-static bool pick_vertex(touch_resource_t *tr, const render_resource_t *rr, const model_view_t *mv, float x,
-                        float y, uint32_t *vertex)
+static bool pick_vertex(const touch_ctx_t *c, float x, float y, uint32_t *vertex)
 {
     pick_ray_t world, model;
-    if (!rr->have_view || pick_ray_from_touch(&rr->view.view, &rr->view.proj, x, y, &world) ||
-        pick_ray_to_model(&mv->tr->model, &world, &model))
+    if (!c->tr->bvh || !c->rr->have_view || pick_ray_from_touch(&c->rr->view.view, &c->rr->view.proj, x, y, &world) ||
+        pick_ray_to_model(&c->tf->model, &world, &model))
         return false;
     bvh_hit_t hit;
     float o[3] = {model.origin.x, model.origin.y, model.origin.z}, dir[3] = {model.dir.x, model.dir.y, model.dir.z};
-    if (!bvh_raycast(tr->bvh, mv->mc->current, o, dir, INFINITY, &hit))
+    if (!bvh_raycast(c->tr->bvh, c->mc->current, o, dir, INFINITY, &hit))
         return false;
     *vertex = hit.vertex;
     return true;
 }
 
-static void grab(ecs_world_t *w, const scene_components_t *sc, touch_resource_t *tr, const render_resource_t *rr,
-                 const model_view_t *mv, uint32_t slot, float x, float y)
+/* ---- handles ------------------------------------------------------------- */
+
+static touch_loose_t *loose_of(touch_resource_t *tr, uint32_t handle)
 {
-    uint32_t v;
-    if (slot >= INPUT_MAX_SLOTS || !pick_vertex(tr, rr, mv, x, y, &v))
-        return;
-    if (deform_grab(w, sc, mv->e, slot, v) != 0)
-        return;
-    const float *p = mv->mc->current + 3 * v;
-    tr->slots[slot] = (touch_slot_t){.grabbed = true, .vertex = v, .target = v3(p[0], p[1], p[2])};
-    /* The handle starts where the vertex is shown now. */
-    const float *r = mv->mc->rest.positions + 3 * v;
-    deform_move(w, sc, mv->e, slot, (float[3]){p[0] - r[0], p[1] - r[1], p[2] - r[2]});
+    for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++)
+        if (tr->loose[i].active && tr->loose[i].handle == handle)
+            return &tr->loose[i];
+    return NULL;
 }
 
-static void drag(ecs_world_t *w, const scene_components_t *sc, touch_resource_t *tr, const render_resource_t *rr,
-                 const model_view_t *mv, uint32_t slot, float x, float y)
+static void loose_drop(touch_ctx_t *c, touch_loose_t *l)
 {
-    if (slot >= INPUT_MAX_SLOTS || !tr->slots[slot].grabbed || !rr->have_view)
+    deform_release(c->w, c->sc, c->e, l->handle);
+    *l = (touch_loose_t){0};
+}
+
+static void grab(touch_ctx_t *c, uint32_t slot, float x, float y)
+{
+    touch_slot_t *ts = &c->tr->slots[slot];
+    uint32_t v;
+    if (!pick_vertex(c, x, y, &v))
         return;
-    touch_slot_t *ts = &tr->slots[slot];
+    const uint32_t *weld = c->mc->topology.weld;
+    /* A finger on a vertex that a loose handle (easing or pinned) holds takes it over. */
+    uint32_t id = 0;
+    for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++) {
+        touch_loose_t *l = &c->tr->loose[i];
+        if (l->active && weld[l->vertex] == weld[v]) {
+            id = l->handle;
+            v = l->vertex;
+            *l = (touch_loose_t){0};
+            break;
+        }
+    }
+    if (!id) {
+        id = c->tr->next_handle++;
+        int err = deform_grab(c->w, c->sc, c->e, id, v);
+        if (err == MT_ERR_LIMIT)
+            ui_notice(c->w, c->sc, "at most %u handles at once: press Reset to let pinned parts go",
+                      DEFORM_MAX_HANDLES);
+        if (err)
+            return;
+    }
+    const float *p = c->mc->current + 3 * v;
+    ts->role = TOUCH_ROLE_HANDLE;
+    ts->grabbed = true;
+    ts->handle = id;
+    ts->vertex = v;
+    ts->target = v3(p[0], p[1], p[2]);
+    /* The handle starts where the vertex is shown now (a part still easing
+     * back is caught where it is). */
+    const float *r = c->mc->rest.positions + 3 * v;
+    deform_move(c->w, c->sc, c->e, id, (float[3]){p[0] - r[0], p[1] - r[1], p[2] - r[2]});
+}
+
+static void drag_handle(touch_ctx_t *c, uint32_t slot, float x, float y)
+{
+    touch_slot_t *ts = &c->tr->slots[slot];
+    if (!ts->grabbed || !c->rr->have_view)
+        return;
     vec3_t next;
-    if (pick_drag_model(&mv->tr->model, &rr->view.view, &rr->view.proj, ts->target, x, y, &next) != 0)
+    if (pick_drag_model(&c->tf->model, &c->rr->view.view, &c->rr->view.proj, ts->target, x, y, &next) != 0)
         return; /* the ray missed the plane: keep the old target */
     ts->target = next;
-    const float *r = mv->mc->rest.positions + 3 * ts->vertex;
-    deform_move(w, sc, mv->e, slot, (float[3]){next.x - r[0], next.y - r[1], next.z - r[2]});
+    const float *r = c->mc->rest.positions + 3 * ts->vertex;
+    deform_move(c->w, c->sc, c->e, ts->handle, (float[3]){next.x - r[0], next.y - r[1], next.z - r[2]});
     if (!ts->pending_since)
-        ts->pending_since = tr->frame;
+        ts->pending_since = c->tr->frame;
 }
 
-static void release(ecs_world_t *w, const scene_components_t *sc, touch_resource_t *tr, const model_view_t *mv,
-                    uint32_t slot)
+/* The finger lets go: the handle eases back to rest (or stays, pinned). */
+static void let_go(touch_ctx_t *c, uint32_t slot, bool ease)
 {
-    if (slot >= INPUT_MAX_SLOTS || !tr->slots[slot].grabbed)
+    touch_slot_t *ts = &c->tr->slots[slot];
+    if (!ts->grabbed)
         return;
-    deform_release(w, sc, mv->e, slot);
-    tr->slots[slot] = (touch_slot_t){0};
+    ts->released = ts->handle;
+    const float *r = c->mc->rest.positions + 3 * ts->vertex;
+    touch_loose_t *l = NULL;
+    for (uint32_t i = 0; ease && i < DEFORM_MAX_HANDLES && !l; i++)
+        if (!c->tr->loose[i].active)
+            l = &c->tr->loose[i];
+    if (l) {
+        *l = (touch_loose_t){.active = true, .pinned = c->tr->pin, .handle = ts->handle, .vertex = ts->vertex,
+                             .t0 = {ts->target.x - r[0], ts->target.y - r[1], ts->target.z - r[2]}};
+    } else {
+        deform_release(c->w, c->sc, c->e, ts->handle);
+    }
+    ts->grabbed = false;
+    ts->pending_since = 0;
 }
 
-/* Touch (phase PICK): consumes the frame's events. Handles are grabbed at
- * touch-down (no waiting for the double-tap window); a recognised double
- * tap undoes the grab of its second touch. Drags follow the raw motion so
- * that what is under the finger moves with it in the same frame. */
+/* Eases every loose, unpinned handle towards rest with a smoothstep over
+ * TOUCH_EASE_SECONDS; at the end the handle goes and its part is at rest. */
+static void ease(touch_ctx_t *c, double dt)
+{
+    for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++) {
+        touch_loose_t *l = &c->tr->loose[i];
+        if (!l->active || l->pinned)
+            continue;
+        l->elapsed += dt;
+        double s = l->elapsed / TOUCH_EASE_SECONDS;
+        if (s >= 1.0) {
+            loose_drop(c, l);
+            continue;
+        }
+        float f = (float)(1.0 - s * s * (3.0 - 2.0 * s));
+        deform_move(c->w, c->sc, c->e, l->handle, (float[3]){f * l->t0[0], f * l->t0[1], f * l->t0[2]});
+    }
+}
+
+/* ---- the widget and the global transform --------------------------------- */
+
+static void set_rotation(touch_ctx_t *c, quat_t q)
+{
+    c->tf->rotation = arcball_quat_normalize(q);
+    c->transform_changed = true;
+}
+
+/* The widget's centre when it follows the model: where the box centre shows. */
+static bool model_on_screen(const touch_ctx_t *c, float *x, float *y)
+{
+    return c->rr->have_view && pick_project(&c->rr->view.view, &c->rr->view.proj, centre_world(c), x, y) == 0;
+}
+
+static void widget_place(touch_ctx_t *c, float x, float y)
+{
+    widget_t *wd = &c->tr->widget;
+    arcball_init(&wd->ab, &(arcball_desc_t){.aspect = c->aspect}, x, y, NULL);
+}
+
+static bool widget_in_use(const touch_resource_t *tr)
+{
+    for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++)
+        if (tr->slots[s].role == TOUCH_ROLE_WIDGET)
+            return true;
+    return false;
+}
+
+/* The arcball of the orbit (outside Animation mode). */
+static arcball_t orbit_ball(const touch_ctx_t *c)
+{
+    arcball_t ab;
+    arcball_init(&ab, &(arcball_desc_t){.aspect = c->aspect, .inner_radius = ORBIT_RADIUS}, 0.5f, 0.5f, NULL);
+    return ab;
+}
+
+static void drag_begin(touch_ctx_t *c, touch_slot_t *ts, const arcball_t *ab, float x, float y)
+{
+    arcball_drag_begin(ab, &ts->drag, x, y, arcball_quat_identity());
+    ts->rotation0 = c->tf->rotation;
+    ts->drag_open = true;
+    ts->velocity = v3(0, 0, 0);
+}
+
+/* An arcball drag: the arc's view-space rotation, in world space, times
+ * the rotation when the drag began; the ring's and strip's velocity kept
+ * for the per-frame translation. */
+static void drag_update(touch_ctx_t *c, touch_slot_t *ts, const arcball_t *ab, float x, float y)
+{
+    if (!ts->drag_open || !c->rr->have_view)
+        return;
+    arcball_output_t out;
+    arcball_drag_update(ab, &ts->drag, x, y, &out);
+    set_rotation(c, arcball_quat_mul(view_to_world_quat(&c->rr->view.view, out.orientation), ts->rotation0));
+    ts->velocity = out.velocity;
+}
+
+/* The two global fingers, lowest slots first; returns how many are down. */
+static uint32_t global_fingers(const touch_resource_t *tr, uint32_t out[2])
+{
+    uint32_t n = 0;
+    for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++)
+        if (tr->slots[s].role == TOUCH_ROLE_GLOBAL) {
+            if (n < 2)
+                out[n] = s;
+            n++;
+        }
+    return n;
+}
+
+/* One finger of two moved from (x0, y0) to (x1, y1) while the other stays
+ * at (ox, oy): pan by the midpoint, pinch by the distance, twist by the
+ * angle (about the view axis through the model's centre). */
+static void two_finger(touch_ctx_t *c, float x0, float y0, float x1, float y1, float ox, float oy)
+{
+    const mat4_t *view = &c->rr->view.view, *proj = &c->rr->view.proj;
+    vec3_t cw = centre_world(c), p0, p1;
+    if (pick_drag_world(view, proj, cw, 0.5f * (x0 + ox), 0.5f * (y0 + oy), &p0) == 0 &&
+        pick_drag_world(view, proj, cw, 0.5f * (x1 + ox), 0.5f * (y1 + oy), &p1) == 0)
+        c->tf->translation = v3_add(c->tf->translation, v3_sub(p1, p0));
+    /* Isotropic screen vectors (y down) from the other finger. */
+    float ax = (x0 - ox) * c->aspect, ay = y0 - oy, bx = (x1 - ox) * c->aspect, by = y1 - oy;
+    float la = sqrtf(ax * ax + ay * ay), lb = sqrtf(bx * bx + by * by);
+    if (la > 1e-3f && lb > 1e-3f) {
+        float s = c->tf->scale * lb / la;
+        c->tf->scale = s < SCALE_MIN ? SCALE_MIN : s > SCALE_MAX ? SCALE_MAX : s;
+        /* A turn the user sees as counter-clockwise (screen y down) is a
+         * positive rotation about the view's +z (towards the viewer). */
+        float dtheta = -(atan2f(by, bx) - atan2f(ay, ax));
+        vec3_t axis = v3_norm(view_to_world_dir(view, v3(0, 0, 1)));
+        float h = 0.5f * dtheta;
+        quat_t q = {axis.x * sinf(h), axis.y * sinf(h), axis.z * sinf(h), cosf(h)};
+        set_rotation(c, arcball_quat_mul(q, c->tf->rotation));
+    }
+    c->transform_changed = true;
+}
+
+/* The remaining global finger (if exactly one) starts a fresh orbit where it is. */
+static void orbit_restart(touch_ctx_t *c)
+{
+    uint32_t g[2];
+    arcball_t ab = orbit_ball(c);
+    uint32_t n = global_fingers(c->tr, g);
+    for (uint32_t i = 0; i < (n < 2 ? n : 2); i++)
+        c->tr->slots[g[i]].drag_open = false;
+    if (n == 1)
+        drag_begin(c, &c->tr->slots[g[0]], &ab, c->tr->slots[g[0]].x, c->tr->slots[g[0]].y);
+}
+
+/* ---- per touch ------------------------------------------------------------ */
+
+static void touch_down(touch_ctx_t *c, uint32_t slot, float x, float y)
+{
+    touch_resource_t *tr = c->tr;
+    touch_slot_t *ts = &tr->slots[slot];
+    uint32_t released = ts->released;
+    *ts = (touch_slot_t){.x = x, .y = y, .released = released, .control = -1};
+    tr->touched = true;
+    float px = x * (float)c->ui->width, py = y * (float)c->ui->height;
+    int ctl = c->ui->hidden ? -1 : ui_layout_hit(&c->ui->layout, px, py);
+    if (ctl >= 0) {
+        ts->role = TOUCH_ROLE_CONTROL;
+        ts->control = ctl;
+        if (ctl == UI_CONTROL_PARTS && c->ui->enabled[ctl])
+            ui_activate(c->w, c->sc, UI_CONTROL_PARTS, REPLAY_VALUE_NUMBER,
+                        ui_parts_slider_value(&c->ui->layout, px), NULL);
+        return;
+    }
+    if (tr->widget.open && arcball_classify(&tr->widget.ab, x, y) != ARCBALL_ZONE_OUTSIDE) {
+        ts->role = TOUCH_ROLE_WIDGET;
+        drag_begin(c, ts, &tr->widget.ab, x, y);
+        drag_update(c, ts, &tr->widget.ab, x, y); /* a finger that lands in the ring moves at once */
+        return;
+    }
+    if (tr->animation) {
+        grab(c, slot, x, y);
+        return;
+    }
+    ts->role = TOUCH_ROLE_GLOBAL;
+    orbit_restart(c);
+}
+
+static void touch_motion(touch_ctx_t *c, uint32_t slot, float x, float y)
+{
+    touch_resource_t *tr = c->tr;
+    touch_slot_t *ts = &tr->slots[slot];
+    float x0 = ts->x, y0 = ts->y;
+    ts->x = x;
+    ts->y = y;
+    switch (ts->role) {
+    case TOUCH_ROLE_HANDLE:
+        drag_handle(c, slot, x, y);
+        break;
+    case TOUCH_ROLE_WIDGET:
+        drag_update(c, ts, &tr->widget.ab, x, y);
+        break;
+    case TOUCH_ROLE_CONTROL:
+        if (ts->control == UI_CONTROL_PARTS && c->ui->enabled[UI_CONTROL_PARTS])
+            ui_activate(c->w, c->sc, UI_CONTROL_PARTS, REPLAY_VALUE_NUMBER,
+                        ui_parts_slider_value(&c->ui->layout, x * (float)c->ui->width), NULL);
+        break;
+    case TOUCH_ROLE_GLOBAL: {
+        uint32_t g[2];
+        uint32_t n = global_fingers(tr, g);
+        if (n == 1) {
+            arcball_t ab = orbit_ball(c);
+            drag_update(c, ts, &ab, x, y);
+        } else if (c->rr->have_view && (slot == g[0] || slot == g[1])) {
+            const touch_slot_t *o = &tr->slots[slot == g[0] ? g[1] : g[0]];
+            two_finger(c, x0, y0, x, y, o->x, o->y);
+        }
+        break;
+    }
+    default:
+        break;
+    }
+}
+
+static void touch_up(touch_ctx_t *c, uint32_t slot, bool cancel)
+{
+    touch_slot_t *ts = &c->tr->slots[slot];
+    touch_role_t role = ts->role;
+    if (role == TOUCH_ROLE_HANDLE)
+        let_go(c, slot, true);
+    if (role == TOUCH_ROLE_CONTROL && !cancel && ts->control != UI_CONTROL_PARTS &&
+        ui_layout_hit(&c->ui->layout, ts->x * (float)c->ui->width, ts->y * (float)c->ui->height) == ts->control &&
+        c->ui->enabled[ts->control])
+        ui_activate(c->w, c->sc, (ui_control_t)ts->control, REPLAY_VALUE_NONE, 0.0, NULL);
+    ts->role = TOUCH_ROLE_NONE;
+    ts->drag_open = false;
+    ts->velocity = v3(0, 0, 0);
+    if (role == TOUCH_ROLE_GLOBAL)
+        orbit_restart(c);
+}
+
+/* DESIGN §5: the two downs of a double tap are one "double click": undo what
+ * both touches did (the second's grab, the first's released handle or its
+ * tiny rotation), then toggle the widget when the tap was on the model or
+ * on the open widget. */
+static void double_tap(touch_ctx_t *c, const gesture_event_t *ge)
+{
+    touch_resource_t *tr = c->tr;
+    touch_slot_t *ts = &tr->slots[ge->slot];
+    if (ts->role == TOUCH_ROLE_CONTROL)
+        return; /* two quick taps on a button are two taps */
+    if (ts->grabbed) {
+        deform_release(c->w, c->sc, c->e, ts->handle);
+        ts->grabbed = false;
+    }
+    touch_slot_t *first = &tr->slots[ge->first_slot];
+    touch_loose_t *l = first->released ? loose_of(tr, first->released) : NULL;
+    if (l)
+        loose_drop(c, l);
+    first->released = 0;
+    if (tr->tap_valid[ge->first_slot]) {
+        *c->tf = tr->tap_transform[ge->first_slot];
+        c->transform_changed = true;
+        tr->tap_valid[ge->first_slot] = false;
+    }
+    bool on_widget = tr->widget.open && arcball_classify(&tr->widget.ab, ge->x, ge->y) != ARCBALL_ZONE_OUTSIDE;
+    uint32_t v;
+    if (tr->widget.open && (on_widget || pick_vertex(c, ge->x, ge->y, &v)))
+        touch_set_widget(c->w, c->sc, false, 0, 0);
+    else if (!tr->widget.open && pick_vertex(c, ge->x, ge->y, &v))
+        touch_set_widget(c->w, c->sc, true, ge->x, ge->y);
+    ts->role = TOUCH_ROLE_NONE;
+    ts->drag_open = false;
+    orbit_restart(c);
+}
+
+/* Touch (phase PICK): consumes the frame's events, then advances what goes
+ * on without events (the ring's translation by velocity, easing). Handles
+ * are grabbed at touch-down (no waiting for the double-tap window); drags
+ * follow the raw motion so that what is under the finger moves with it in
+ * the same frame. */
 static void touch_system(ecs_world_t *w, void *user, double dt)
 {
     const scene_components_t *sc = user;
     touch_resource_t *tr = ecs_singleton_get(w, sc->touch);
     const render_resource_t *rr = ecs_singleton_get(w, sc->render);
+    const ui_resource_t *ui = ecs_singleton_get(w, sc->ui);
     if (!tr)
         return;
     tr->frame++;
-    model_view_t mv;
-    if (!rr || !find_model(w, sc, &mv)) {
+    touch_ctx_t c = {.w = w, .sc = sc, .tr = tr, .rr = rr, .ui = ui};
+    if (!rr || !ui || !find_model(w, sc, &c.e, &c.mc, &c.tf)) {
         tr->count = 0;
         return;
     }
+    uint32_t vw = rr->width, vh = rr->height;
+    if (rr->renderer)
+        render_size(rr->renderer, &vw, &vh);
+    c.aspect = vh ? (float)vw / (float)vh : 1.0f;
     if (!tr->bvh) {
-        if (bvh_build(mv.mc->current, mv.mc->rest.vertex_count, mv.mc->rest.faces, mv.mc->rest.face_count,
+        if (bvh_build(c.mc->current, c.mc->rest.vertex_count, c.mc->rest.faces, c.mc->rest.face_count,
                       (bvh_t **)&tr->bvh, NULL) != 0)
             tr->bvh = NULL;
-        tr->bvh_version = mv.mc->positions_version;
+        tr->bvh_version = c.mc->positions_version;
     }
     /* The mesh deformed since the last fit: the boxes follow (1.5 ms at 50k
      * vertices, so only when something moved and only when a touch needs it). */
-    if (tr->bvh && tr->count && tr->bvh_version != mv.mc->positions_version) {
-        bvh_refit(tr->bvh, mv.mc->current);
-        tr->bvh_version = mv.mc->positions_version;
+    if (tr->bvh && tr->count && tr->bvh_version != c.mc->positions_version) {
+        bvh_refit(tr->bvh, c.mc->current);
+        tr->bvh_version = c.mc->positions_version;
+    }
+    /* The widget follows the model unless a finger is using it (its
+     * geometry stays still under the finger). */
+    float mx, my;
+    if (tr->widget.open) {
+        if (tr->widget.follows && !widget_in_use(tr) && model_on_screen(&c, &mx, &my))
+            widget_place(&c, mx, my);
+        else
+            tr->widget.ab.desc.aspect = c.aspect;
     }
     for (uint32_t i = 0; i < tr->count; i++) {
         const input_event_t *ev = &tr->queue[i];
         gesture_event_t ge[GESTURE_MAX_EVENTS_PER_FEED];
         size_t n = 0;
+        tr->gesture.desc.aspect = c.aspect;
         gesture_feed(&tr->gesture, ev, ge, GESTURE_MAX_EVENTS_PER_FEED, &n);
         for (size_t k = 0; k < n; k++) {
+            if (ge[k].slot >= INPUT_MAX_SLOTS)
+                continue;
             switch (ge[k].type) {
             case GESTURE_TOUCH_DOWN:
-                if (tr->animation && tr->bvh)
-                    grab(w, sc, tr, rr, &mv, ge[k].slot, ge[k].x, ge[k].y);
+                tr->down_transform[ge[k].slot] = *c.tf;
+                touch_down(&c, ge[k].slot, ge[k].x, ge[k].y);
+                break;
+            case GESTURE_TAP:
+                tr->tap_transform[ge[k].slot] = tr->down_transform[ge[k].slot];
+                tr->tap_valid[ge[k].slot] = true;
                 break;
             case GESTURE_DOUBLE_TAP:
-                /* The widget (thesis §3.4.2) is not built yet; the grab of the
-                 * second touch is undone as DESIGN §5 requires. */
-                release(w, sc, tr, &mv, ge[k].slot);
+                double_tap(&c, &ge[k]);
                 break;
             case GESTURE_RELEASE:
             case GESTURE_CANCEL:
-                release(w, sc, tr, &mv, ge[k].slot);
+                touch_up(&c, ge[k].slot, ge[k].type == GESTURE_CANCEL);
                 break;
             default:
                 break;
             }
         }
-        if (ev->type == INPUT_MOTION)
-            drag(w, sc, tr, rr, &mv, ev->slot, ev->x, ev->y);
+        if (ev->type == INPUT_MOTION && ev->slot < INPUT_MAX_SLOTS && tr->gesture.slots[ev->slot].active &&
+            isfinite(ev->x) && isfinite(ev->y))
+            touch_motion(&c, ev->slot, ev->x, ev->y);
     }
     tr->count = 0;
+    /* The ring and the z strip translate by velocity, every frame the finger
+     * stays (thesis fig. 3.16), scaled to the model so that any model moves
+     * at the same apparent speed. */
+    if (rr->have_view)
+        for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++) {
+            const touch_slot_t *ts = &tr->slots[s];
+            if (ts->role != TOUCH_ROLE_WIDGET || v3_len(ts->velocity) == 0.0f)
+                continue;
+            vec3_t v = view_to_world_dir(&rr->view.view, ts->velocity);
+            c.tf->translation = v3_add(c.tf->translation, v3_scale(v, (float)dt * 0.5f * model_size(&c)));
+            c.transform_changed = true;
+        }
+    ease(&c, dt);
+    if (c.transform_changed)
+        transform_compose(c.tf, c.mc->bmin, c.mc->bmax);
+}
+
+/* ---- actions shared with the controls and scripts -------------------------- */
+
+static bool ctx_of(ecs_world_t *w, const scene_components_t *sc, touch_ctx_t *c)
+{
+    *c = (touch_ctx_t){.w = w, .sc = sc, .tr = ecs_singleton_get(w, sc->touch),
+                       .rr = ecs_singleton_get(w, sc->render), .ui = ecs_singleton_get(w, sc->ui)};
+    if (!c->tr || !find_model(w, sc, &c->e, &c->mc, &c->tf))
+        return false;
+    uint32_t vw = c->rr ? c->rr->width : 1, vh = c->rr ? c->rr->height : 1;
+    if (c->rr && c->rr->renderer)
+        render_size(c->rr->renderer, &vw, &vh);
+    c->aspect = vh ? (float)vw / (float)vh : 1.0f;
+    return true;
+}
+
+void touch_release_all(ecs_world_t *w, const scene_components_t *sc, bool ease_back)
+{
+    touch_ctx_t c;
+    if (!ctx_of(w, sc, &c))
+        return;
+    for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++) {
+        touch_slot_t *ts = &c.tr->slots[s];
+        if (ts->role == TOUCH_ROLE_HANDLE) {
+            let_go(&c, s, ease_back);
+            ts->role = TOUCH_ROLE_NONE;
+        }
+    }
+    for (uint32_t i = 0; !ease_back && i < DEFORM_MAX_HANDLES; i++)
+        if (c.tr->loose[i].active)
+            loose_drop(&c, &c.tr->loose[i]);
+}
+
+void touch_set_pin(ecs_world_t *w, const scene_components_t *sc, bool on)
+{
+    touch_resource_t *tr = ecs_singleton_get(w, sc->touch);
+    if (!tr)
+        return;
+    tr->pin = on;
+    if (!on)
+        for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++)
+            if (tr->loose[i].active && tr->loose[i].pinned) {
+                tr->loose[i].pinned = false;
+                tr->loose[i].elapsed = 0.0;
+            }
+}
+
+void touch_set_widget(ecs_world_t *w, const scene_components_t *sc, bool open, float x, float y)
+{
+    touch_ctx_t c;
+    if (!ctx_of(w, sc, &c))
+        return;
+    widget_t *wd = &c.tr->widget;
+    if (open && (!wd->open || !widget_in_use(c.tr))) {
+        float mx, my;
+        if (wd->follows && model_on_screen(&c, &mx, &my))
+            widget_place(&c, mx, my);
+        else
+            widget_place(&c, x, y);
+    }
+    if (!open)
+        for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++)
+            if (c.tr->slots[s].role == TOUCH_ROLE_WIDGET)
+                c.tr->slots[s] = (touch_slot_t){.role = TOUCH_ROLE_NONE, .control = -1};
+    wd->open = open;
+}
+
+void touch_reset(ecs_world_t *w, const scene_components_t *sc)
+{
+    touch_ctx_t c;
+    if (!ctx_of(w, sc, &c))
+        return;
+    touch_release_all(w, sc, false);
+    touch_set_widget(w, sc, false, 0, 0);
+    for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++)
+        if (c.tr->slots[s].role != TOUCH_ROLE_CONTROL)
+            c.tr->slots[s].role = TOUCH_ROLE_NONE;
+    *c.tf = transform_identity();
+    transform_compose(c.tf, c.mc->bmin, c.mc->bmax);
+    c.tr->touched = true; /* the turntable does not come back */
+}
+
+uint32_t touch_handle_count(const touch_resource_t *tr)
+{
+    uint32_t n = 0;
+    for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++)
+        n += tr->slots[s].grabbed;
+    for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++)
+        n += tr->loose[i].active;
+    return n;
 }
 
 /* Latency (phase RENDER, before drawing): a drag is shown in this frame when
@@ -157,10 +640,12 @@ static void latency_system(ecs_world_t *w, void *user, double dt)
 {
     const scene_components_t *sc = user;
     touch_resource_t *tr = ecs_singleton_get(w, sc->touch);
-    model_view_t mv;
-    if (!tr || !find_model(w, sc, &mv))
+    ecs_entity_t e;
+    mesh_component_t *mc;
+    transform_t *tf;
+    if (!tr || !find_model(w, sc, &e, &mc, &tf))
         return;
-    const deform_t *df = ecs_get(w, mv.e, sc->deform);
+    const deform_t *df = ecs_get(w, e, sc->deform);
     bool shown = df && deform_bound_roi_count(df) > 0 && !df->dirty;
     for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++) {
         touch_slot_t *ts = &tr->slots[s];
@@ -188,6 +673,10 @@ int scene_register_touch(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d)
     touch_resource_t *tr = ecs_singleton_add(w, sc->touch);
     if (!tr || gesture_init(&tr->gesture, NULL, d))
         return mt_diag_set(d, MT_ERR_NOMEM, "cannot create the touch resource");
+    tr->next_handle = HANDLE_ID_FIRST;
+    tr->widget.follows = true;
+    for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++)
+        tr->slots[s].control = -1;
     if ((err = ecs_system_register(w, &(ecs_system_desc_t){.name = "touch", .phase = ECS_PHASE_PICK,
                                                            .fn = touch_system, .user = sc}, NULL)) ||
         (err = ecs_system_register(w, &(ecs_system_desc_t){.name = "latency", .phase = ECS_PHASE_RENDER,

@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Regenerates the pictures of the README's walkthrough (docs/walkthrough/*.png)
+# from the replay scripts next to them, with the app itself (headless).
+#   scripts/walkthrough.sh [BUILD_DIR]
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+build="${1:-$root/build}"
+bin="$build/morphtable"
+[ -x "$bin" ] || { echo "walkthrough: no $bin (build first: ./scripts/run.sh or meson/ninja)" >&2; exit 1; }
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
+dir="$root/docs/walkthrough"
+for script in "$dir"/*.replay; do
+  echo "walkthrough: $(basename "$script")" >&2
+  "$bin" --headless --replay "$script" --capture "$dir" >/dev/null
+done
+echo "walkthrough: pictures in $dir" >&2

@@ -1,0 +1,684 @@
+/* `morphtable bench frame`: headless whole-app frame times and input latency while fingers drag a generated figure. */
+#include "app.h"
+#include "cli.h"
+
+#include "core/clock.h"
+#include "core/json.h"
+#include "mesh/bvh.h"
+#include "mesh/generate.h"
+#include "mesh/io.h"
+#include "mesh/pick.h"
+#include "mesh/segment.h"
+#include "render/render.h"
+#include "solver/roi.h"
+#include "ui/ui.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h> /* isatty */
+
+/*
+ * What is measured. The whole app runs in-process on a generated figure
+ * (mesh_generate_figure: head, two arms, two legs; closed, so volume
+ * preservation applies), driven by a replay script built in memory, headless
+ * at the replay's 60 Hz fixed step. Touch points are limb ends projected with
+ * the app's own camera (render_view_default) and checked with a ray cast, so
+ * every finger lands on its limb and the four limbs are four parts that do
+ * not touch: four ROIs, each prebound.
+ *
+ * A frame is the time from the end of one frame hook to the start of the
+ * next: ecs_progress (every system: touch, pick, roi bind, solve, volume,
+ * render upload, recording and submitting the lavapipe frame, which waits on
+ * the fence of the frame two back) plus the replay's event delivery and its
+ * wait for the job thread, which is idle in the measured frames. Only the
+ * steady drag is measured: every measured frame has a MOVE on every active
+ * finger; the warm-up (partition, background prebinding), the grab frame and
+ * the re-prebinding right after a grab are left out (GRAB_SETTLE). The grab
+ * frame is reported on its own (grab_ms).
+ *
+ * Latency: for every drag frame, the number of frames until the shown
+ * positions change (0 = the frame that consumed the MOVE shows it).
+ */
+
+int bench_frame(int argc, char **argv); /* called from cmd_bench.c */
+
+#define FRAME_SIZES_MAX 8u
+#define FRAME_RUNS_MAX 64u
+#define FRAME_DEFAULT_MEASURED 120u
+#define WARMUP_STEPS 60u    /* partition + prebinding of every part (one job per step) */
+#define GRAB_SETTLE 20u     /* drag frames after a grab that are not measured (re-prebinding) */
+#define RELEASE_GAP 20u     /* frames after a release before the next case */
+#define IDLE_SETTLE 10u     /* frames before measuring a case without fingers */
+#define DRAG_RADIUS 0.04f   /* circle each finger draws, in fractions of the view height */
+#define DRAG_PERIOD 60.0    /* steps per circle */
+#define PICK_RADIUS 0.1f    /* model units around a limb end (limbs are 0.1 wide) */
+#define TARGET_VERTICES 20000u
+#define TARGET_HANDLES 4u
+#define TARGET_MEDIAN_MS 16.7
+
+#define CASES 6u /* volume off/on × 0, 1, 4 fingers */
+static const uint32_t case_handles[3] = {0, 1, 4};
+/* Which limb each finger takes: the one-finger case uses the first. */
+static const int finger_limb[4] = {MESH_FIGURE_ARM_POS_X, MESH_FIGURE_ARM_NEG_X, MESH_FIGURE_LEG_POS_X,
+                                   MESH_FIGURE_LEG_NEG_X};
+
+typedef struct touch_point {
+    float x, y;      /* [0,1]², from the top-left */
+    uint32_t vertex; /* the vertex the ray hits (what the app grabs) */
+} touch_point_t;
+
+/* The steps of one case in the script. */
+typedef struct case_window {
+    uint32_t handles;
+    bool volume;
+    uint64_t down;                  /* grab step (handles > 0) */
+    uint64_t move_first, move_last; /* steps with a MOVE on every finger */
+    uint64_t meas_first, meas_last; /* measured steps */
+} case_window_t;
+
+/* What the frame hook records during one app run. */
+typedef struct run_ctx {
+    const case_window_t *win;
+    uint64_t steps;
+    double *interval_ms; /* per step */
+    double *cpu_ms;      /* per step: CPU time of every thread of the process (lavapipe's too) */
+    float *prev;         /* positions of the previous frame */
+    size_t bytes;
+    double t_exit, cpu_exit;
+    uint64_t pending[CASES]; /* earliest drag step not shown yet, UINT64_MAX = none */
+    uint32_t latency[CASES];
+    bool unshown[CASES];     /* a drag never showed before the case ended */
+} run_ctx_t;
+
+/* Results of one case over all runs. */
+typedef struct case_result {
+    double *frames; /* runs × measured, pooled */
+    uint32_t frame_count;
+    double run_median[FRAME_RUNS_MAX];
+    double run_cpu_median[FRAME_RUNS_MAX];
+    double grab_ms[FRAME_RUNS_MAX];
+    uint32_t latency;
+    bool unshown;
+} case_result_t;
+
+typedef struct size_result {
+    uint32_t requested, vertices;
+    uint32_t roi_vertices[3], roi_count[3]; /* per case_handles entry */
+    case_result_t cases[CASES];
+} size_result_t;
+
+static double cpu_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
+}
+
+static int frame_hook(void *user, uint64_t frame, const float *positions, uint32_t nv, const float model[16])
+{
+    (void)nv;
+    (void)model;
+    double t_in = mt_now(), cpu_in = cpu_now();
+    run_ctx_t *c = user;
+    if (frame < c->steps) {
+        c->interval_ms[frame] = frame ? 1e3 * (t_in - c->t_exit) : 0.0;
+        c->cpu_ms[frame] = frame ? 1e3 * (cpu_in - c->cpu_exit) : 0.0;
+        bool changed = frame && memcmp(c->prev, positions, c->bytes) != 0;
+        memcpy(c->prev, positions, c->bytes);
+        for (uint32_t k = 0; k < CASES; k++) {
+            const case_window_t *w = &c->win[k];
+            if (!w->handles || frame < w->move_first || frame > w->move_last + 1)
+                continue;
+            if (frame <= w->move_last && c->pending[k] == UINT64_MAX)
+                c->pending[k] = frame;
+            if (changed && c->pending[k] != UINT64_MAX) {
+                uint32_t lat = (uint32_t)(frame - c->pending[k]);
+                if (lat > c->latency[k])
+                    c->latency[k] = lat;
+                c->pending[k] = UINT64_MAX;
+            }
+            if (frame == w->move_last + 1 && c->pending[k] != UINT64_MAX)
+                c->unshown[k] = true;
+        }
+    }
+    c->cpu_exit = cpu_now();
+    c->t_exit = mt_now();
+    return 0;
+}
+
+/* Projects model point p (identity model matrix) to touch coordinates. */
+static bool project(const render_view_t *v, const float p[3], float *sx, float *sy)
+{
+    mat4_t pv = m4_mul(v->proj, v->view);
+    float c[4];
+    for (int k = 0; k < 4; k++)
+        c[k] = pv.m[k] * p[0] + pv.m[4 + k] * p[1] + pv.m[8 + k] * p[2] + pv.m[12 + k];
+    if (!(c[3] > 0.0f))
+        return false;
+    *sx = 0.5f * (c[0] / c[3] + 1.0f);
+    *sy = 0.5f * (c[1] / c[3] + 1.0f);
+    return *sx > 0.02f && *sx < 0.98f && *sy > 0.02f && *sy < 0.98f;
+}
+
+typedef struct candidate {
+    float d2;
+    uint32_t v;
+} candidate_t;
+
+static int cmp_candidate(const void *a, const void *b)
+{
+    const candidate_t *x = a, *y = b;
+    return x->d2 < y->d2 ? -1 : x->d2 > y->d2 ? 1 : (x->v > y->v) - (x->v < y->v);
+}
+
+/* The touch point for a limb: the vertex nearest its end that the camera
+ * sees (the ray through its projection hits the model at that vertex). */
+static int pick_touch(const mesh_t *m, const bvh_t *bvh, const render_view_t *view, uint32_t tip,
+                      touch_point_t *out)
+{
+    const float *tp = m->positions + 3 * tip;
+    candidate_t *cand = malloc(sizeof *cand * m->vertex_count);
+    if (!cand)
+        return MT_ERR_NOMEM;
+    uint32_t n = 0;
+    for (uint32_t i = 0; i < m->vertex_count; i++) {
+        const float *p = m->positions + 3 * i;
+        float dx = p[0] - tp[0], dy = p[1] - tp[1], dz = p[2] - tp[2];
+        float d2 = dx * dx + dy * dy + dz * dz;
+        if (d2 <= PICK_RADIUS * PICK_RADIUS)
+            cand[n++] = (candidate_t){d2, i};
+    }
+    qsort(cand, n, sizeof *cand, cmp_candidate);
+    float eps = 1e-3f * (float)mesh_bbox_diagonal(m->positions, m->vertex_count);
+    int err = MT_ERR_EMPTY;
+    for (uint32_t k = 0; k < n && err; k++) {
+        const float *p = m->positions + 3 * cand[k].v;
+        float sx, sy;
+        pick_ray_t ray;
+        bvh_hit_t hit;
+        if (!project(view, p, &sx, &sy) || pick_ray_from_touch(&view->view, &view->proj, sx, sy, &ray))
+            continue;
+        float o[3] = {ray.origin.x, ray.origin.y, ray.origin.z}, d[3] = {ray.dir.x, ray.dir.y, ray.dir.z};
+        if (!bvh_raycast(bvh, m->positions, o, d, INFINITY, &hit))
+            continue;
+        float h[3] = {o[0] + hit.t * d[0], o[1] + hit.t * d[1], o[2] + hit.t * d[2]};
+        float e = sqrtf((h[0] - p[0]) * (h[0] - p[0]) + (h[1] - p[1]) * (h[1] - p[1]) + (h[2] - p[2]) * (h[2] - p[2]));
+        if (e > eps)
+            continue; /* hidden behind another part of the model */
+        *out = (touch_point_t){sx, sy, hit.vertex};
+        err = 0;
+    }
+    free(cand);
+    return err;
+}
+
+/* Touch points of the four fingers, and the ROIs the app will build for 1
+ * and 4 of them (same partition, k and handle radius as the app). */
+static int prepare_size(const mesh_t *m, const uint32_t tips[MESH_FIGURE_LIMBS], uint32_t width, uint32_t height,
+                        touch_point_t touch[4], size_result_t *sr, mt_diag_t *d)
+{
+    int err;
+    float bmin[3], bmax[3];
+    mesh_bbox(m->positions, m->vertex_count, bmin, bmax);
+    /* The app's camera (systems/scene.c, render system): the default view,
+     * framed above the control bar. */
+    render_view_t view;
+    render_view_default(&view, bmin, bmax, width, height);
+    ui_layout_t layout;
+    ui_layout_compute(&layout, width, height);
+    if (layout.bar.h > 0.0f)
+        render_view_inset(&view, height, 0.0f, (float)height - layout.bar.y);
+    bvh_t *bvh = NULL;
+    if ((err = bvh_build(m->positions, m->vertex_count, m->faces, m->face_count, &bvh, d)))
+        return err;
+    for (int f = 0; f < 4 && !err; f++)
+        if ((err = pick_touch(m, bvh, &view, tips[finger_limb[f]], &touch[f])))
+            mt_diag_set(d, err, "no visible point near the end of limb %d of the %u-vertex figure", finger_limb[f],
+                        m->vertex_count);
+    bvh_destroy(&bvh);
+    if (err)
+        return err;
+
+    mesh_topology_t t = {0};
+    segmentation_t seg = {0};
+    if ((err = mesh_topology_build(m, &t)))
+        return mt_diag_set(d, err, "topology: %s", mt_strerror(err));
+    if ((err = segment_mesh(m, &t, NULL, &seg, d))) {
+        mesh_topology_free(&t);
+        return err;
+    }
+    const partition_result_t *parts = segment_result(&seg, PARTITION_K_DEFAULT);
+    for (uint32_t hi = 1; hi < 3 && !err; hi++) {
+        roi_handle_t h[4];
+        for (uint32_t f = 0; f < case_handles[hi]; f++)
+            h[f] = (roi_handle_t){.vertex = t.weld[touch[f].vertex]};
+        roi_set_t rs = {0};
+        roi_desc_t rd = {.topology = &t, .positions = m->positions, .parts = parts, .handles = h,
+                         .handle_count = case_handles[hi]};
+        if ((err = roi_set_build(&rd, &rs, d)))
+            break;
+        sr->roi_count[hi] = rs.count;
+        for (uint32_t r = 0; r < rs.count; r++)
+            sr->roi_vertices[hi] += rs.rois[r].vertex_count;
+        roi_set_free(&rs);
+    }
+    segmentation_free(&seg);
+    mesh_topology_free(&t);
+    return err;
+}
+
+/* Appends one command at `step` (60 Hz; just before the step's time, so it
+ * is delivered at that step and not at the one before). */
+static replay_cmd_t *push(replay_script_t *s, uint64_t step, replay_kind_t kind)
+{
+    replay_cmd_t *c = &s->cmds[s->count++];
+    *c = (replay_cmd_t){.time_ms = step ? (double)step * 1000.0 / 60.0 - 0.25 : 0.0, .kind = kind};
+    return c;
+}
+
+static float clamp01(float v) { return v < 0.0f ? 0.0f : v > 1.0f ? 1.0f : v; }
+
+/* The script of one run: animation on, warm-up, then for volume off and on:
+ * no finger, one finger, four fingers, each dragging in circles. */
+static int build_script(const touch_point_t touch[4], uint32_t width, uint32_t height, uint32_t measured,
+                        replay_script_t *s, case_window_t win[CASES])
+{
+    size_t cap = 16 + 2 * 5 * (size_t)(GRAB_SETTLE + measured + 4);
+    memset(s, 0, sizeof *s);
+    s->cmds = calloc(cap, sizeof *s->cmds);
+    if (!s->cmds)
+        return MT_ERR_NOMEM;
+    replay_cmd_t *c = push(s, 0, REPLAY_UI);
+    c->name = "animation", c->value_kind = REPLAY_VALUE_ON;
+    uint64_t step = WARMUP_STEPS;
+    float rx = DRAG_RADIUS * (float)height / (float)width, ry = DRAG_RADIUS;
+    for (uint32_t k = 0; k < CASES; k++) {
+        case_window_t *w = &win[k];
+        *w = (case_window_t){.handles = case_handles[k % 3], .volume = k >= 3};
+        if (k == 3) {
+            c = push(s, step, REPLAY_UI);
+            c->name = "volume", c->value_kind = REPLAY_VALUE_ON;
+            step += IDLE_SETTLE;
+        }
+        if (!w->handles) {
+            w->meas_first = step + IDLE_SETTLE;
+            w->meas_last = w->meas_first + measured - 1;
+            step = w->meas_last + 1;
+            continue;
+        }
+        w->down = step;
+        for (uint32_t f = 0; f < w->handles; f++) {
+            c = push(s, step, REPLAY_DOWN);
+            c->slot = f, c->x = touch[f].x, c->y = touch[f].y;
+        }
+        w->move_first = step + 1;
+        w->meas_first = w->move_first + GRAB_SETTLE;
+        w->meas_last = w->meas_first + measured - 1;
+        w->move_last = w->meas_last;
+        for (uint64_t st = w->move_first; st <= w->move_last; st++) {
+            double a = 2.0 * 3.14159265358979 * (double)(st - w->down) / DRAG_PERIOD;
+            for (uint32_t f = 0; f < w->handles; f++) {
+                c = push(s, st, REPLAY_MOVE);
+                /* Starts at the touch point and circles, so every frame moves. */
+                c->slot = f;
+                c->x = clamp01(touch[f].x + rx * (float)(cos(a) - 1.0));
+                c->y = clamp01(touch[f].y + ry * (float)sin(a));
+            }
+        }
+        for (uint32_t f = 0; f < w->handles; f++) {
+            c = push(s, w->move_last + 1, REPLAY_UP);
+            c->slot = f;
+        }
+        step = w->move_last + 1 + RELEASE_GAP;
+    }
+    push(s, step, REPLAY_WAIT);
+    return 0;
+}
+
+/* --save DIR: the figure and the script of this size, so that
+ * `morphtable DIR/figure-N.obj --headless --size WxH --replay DIR/frame-N.replay`
+ * replays (and a profiler can watch) exactly what was measured. */
+static int save_inputs(const char *dir, const size_result_t *sr, const mesh_t *m, const replay_script_t *script)
+{
+    char path[4200];
+    mt_diag_t d = {{0}};
+    snprintf(path, sizeof path, "%s/figure-%u.obj", dir, sr->requested);
+    int err = mesh_save_obj(path, m, &d);
+    if (!err) {
+        snprintf(path, sizeof path, "%s/frame-%u.replay", dir, sr->requested);
+        err = replay_write(path, script->cmds, script->count, &d);
+    }
+    return err ? cli_fail(MT_EXIT_INPUT, "bench frame: --save: %s", d.msg) : MT_EXIT_OK;
+}
+
+static int run_size(size_result_t *sr, uint32_t width, uint32_t height, uint32_t runs, uint32_t measured,
+                    const char *save_dir, bool tty)
+{
+    mt_diag_t d = {{0}};
+    mesh_t m = {0};
+    uint32_t tips[MESH_FIGURE_LIMBS];
+    int err = mesh_generate_figure(sr->requested, &m, tips);
+    if (err)
+        return cli_fail(MT_EXIT_INPUT, "bench frame: cannot generate a %u-vertex figure: %s", sr->requested,
+                        mt_strerror(err));
+    sr->vertices = m.vertex_count;
+    touch_point_t touch[4];
+    if (tty)
+        fprintf(stderr, "\rbench frame: %u vertices: partition and touch points\033[K", m.vertex_count);
+    if ((err = prepare_size(&m, tips, width, height, touch, sr, &d))) {
+        mesh_free(&m);
+        return cli_fail(MT_EXIT_INPUT, "bench frame: %s", d.msg);
+    }
+    if (sr->roi_count[2] != 4)
+        fprintf(stderr, "morphtable: bench frame: %u vertices: the four fingers make %u ROIs, not 4\n",
+                m.vertex_count, sr->roi_count[2]);
+    replay_script_t script;
+    case_window_t win[CASES];
+    run_ctx_t ctx = {.win = win, .bytes = sizeof(float) * 3 * m.vertex_count};
+    if ((err = build_script(touch, width, height, measured, &script, win)))
+        goto fail_nomem;
+    if (save_dir && save_inputs(save_dir, sr, &m, &script)) {
+        replay_script_free(&script);
+        mesh_free(&m);
+        return MT_EXIT_INPUT;
+    }
+    ctx.steps = win[CASES - 1].meas_last + RELEASE_GAP + 8;
+    ctx.interval_ms = malloc(sizeof(double) * ctx.steps);
+    ctx.cpu_ms = malloc(sizeof(double) * ctx.steps);
+    ctx.prev = malloc(ctx.bytes);
+    for (uint32_t k = 0; k < CASES; k++)
+        sr->cases[k].frames = malloc(sizeof(double) * runs * measured);
+    bool ok = ctx.interval_ms && ctx.cpu_ms && ctx.prev;
+    for (uint32_t k = 0; k < CASES; k++)
+        ok = ok && sr->cases[k].frames;
+    if (!ok)
+        goto fail_nomem;
+    int status = MT_EXIT_OK;
+    for (uint32_t r = 0; r < runs && status == MT_EXIT_OK; r++) {
+        if (tty)
+            fprintf(stderr, "\rbench frame: %u vertices: run %u/%u\033[K", m.vertex_count, r + 1, runs);
+        mesh_t copy = {0};
+        if (mesh_copy(&copy, &m))
+            goto fail_nomem;
+        for (uint32_t k = 0; k < CASES; k++)
+            ctx.pending[k] = UINT64_MAX, ctx.latency[k] = 0, ctx.unshown[k] = false;
+        for (uint64_t i = 0; i < ctx.steps; i++)
+            ctx.interval_ms[i] = NAN;
+        app_replay_stats_t stats = {0};
+        app_options_t o = {.headless = true, .capture_dir = ".", .width = width, .height = height,
+                           .script = &script, .model_mesh = &copy, .on_frame = frame_hook, .hook_user = &ctx,
+                           .stats = &stats, .quiet = true};
+        status = app_run(&o);
+        mesh_free(&copy);
+        if (status != MT_EXIT_OK)
+            break;
+        uint32_t lat_all = 0;
+        for (uint32_t k = 0; k < CASES; k++) {
+            case_result_t *cr = &sr->cases[k];
+            const case_window_t *w = &win[k];
+            double *dst = cr->frames + cr->frame_count;
+            for (uint64_t st = w->meas_first; st <= w->meas_last; st++)
+                dst[st - w->meas_first] = ctx.interval_ms[st];
+            double *tmp = malloc(sizeof(double) * measured);
+            if (!tmp)
+                goto fail_nomem;
+            memcpy(tmp, dst, sizeof(double) * measured);
+            cr->run_median[r] = cli_median(tmp, measured);
+            for (uint64_t st = w->meas_first; st <= w->meas_last; st++)
+                tmp[st - w->meas_first] = ctx.cpu_ms[st];
+            cr->run_cpu_median[r] = cli_median(tmp, measured);
+            free(tmp);
+            cr->frame_count += measured;
+            cr->grab_ms[r] = w->handles ? ctx.interval_ms[w->down] : NAN;
+            if (ctx.latency[k] > cr->latency)
+                cr->latency = ctx.latency[k];
+            cr->unshown = cr->unshown || ctx.unshown[k];
+            if (ctx.latency[k] > lat_all)
+                lat_all = ctx.latency[k];
+        }
+        bool grabbed = false;
+        for (uint32_t k = 0; k < CASES; k++)
+            grabbed = grabbed || (win[k].handles && !ctx.unshown[k]);
+        if (!isfinite(ctx.interval_ms[win[CASES - 1].meas_last]))
+            status = cli_fail(MT_EXIT_INPUT, "bench frame: the replay stopped after %llu frames",
+                              (unsigned long long)stats.frames);
+        else if (!grabbed)
+            status = cli_fail(MT_EXIT_INPUT, "bench frame: %u vertices: no drag moved the model: the fingers "
+                              "missed it (does the bench's camera still match the app's?)", m.vertex_count);
+        else if (stats.latency_max_frames > lat_all)
+            fprintf(stderr, "morphtable: bench frame: the app counted a latency of %u frames, the frames showed %u\n",
+                    stats.latency_max_frames, lat_all);
+    }
+    replay_script_free(&script);
+    free(ctx.interval_ms);
+    free(ctx.cpu_ms);
+    free(ctx.prev);
+    mesh_free(&m);
+    return status;
+fail_nomem:
+    replay_script_free(&script);
+    free(ctx.interval_ms);
+    free(ctx.cpu_ms);
+    free(ctx.prev);
+    mesh_free(&m);
+    return cli_fail(MT_EXIT_INPUT, "bench frame: out of memory");
+}
+
+/* p99 of the pooled frames (sorts them), as app_replay's report defines it. */
+static double pooled_p99(case_result_t *cr)
+{
+    if (!cr->frame_count)
+        return 0.0;
+    cli_median(cr->frames, cr->frame_count); /* sorts */
+    return cr->frames[(uint32_t)floor(0.99 * (cr->frame_count - 1))];
+}
+
+static bool parse_sizes(const char *s, uint32_t *sizes, uint32_t *n)
+{
+    char buf[256];
+    if (!s || strlen(s) >= sizeof buf)
+        return false;
+    snprintf(buf, sizeof buf, "%s", s);
+    *n = 0;
+    for (char *save = NULL, *tok = strtok_r(buf, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
+        if (*n == FRAME_SIZES_MAX ||
+            !cli_parse_u32(tok, MESH_FIGURE_MIN_VERTICES, MESH_FIGURE_MAX_VERTICES, &sizes[*n]))
+            return false;
+        (*n)++;
+    }
+    return *n > 0;
+}
+
+/* The device the app will pick (same selection: MORPHTABLE_DEVICE or the best one). */
+static void device_name(char *out, size_t len)
+{
+    render_t *r = NULL;
+    snprintf(out, len, "unknown");
+    if (render_create(&(render_desc_t){.width = 16, .height = 16, .headless = true}, &r, NULL) == 0)
+        snprintf(out, len, "%s", render_device_name(r));
+    render_destroy(&r);
+}
+
+int bench_frame(int argc, char **argv)
+{
+    bool json = false;
+    uint32_t runs = 3, width = 1280, height = 800, measured = FRAME_DEFAULT_MEASURED;
+    uint32_t sizes[FRAME_SIZES_MAX] = {5000, 20000, 50000}, n_sizes = 3;
+    const char *save_dir = NULL;
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "frame"))
+            continue;
+        if (!strcmp(argv[i], "--json"))
+            json = true;
+        else if (!strcmp(argv[i], "--runs") && i + 1 < argc) {
+            if (!cli_parse_u32(argv[++i], 1, FRAME_RUNS_MAX, &runs))
+                return cli_fail(MT_EXIT_USAGE, "bench frame: --runs '%s': expected 1..%u", argv[i], FRAME_RUNS_MAX);
+        } else if (!strcmp(argv[i], "--size") && i + 1 < argc) {
+            if (!cli_parse_size(argv[++i], &width, &height))
+                return cli_fail(MT_EXIT_USAGE, "bench frame: --size '%s': expected WxH, e.g. 1280x800", argv[i]);
+        } else if (!strcmp(argv[i], "--sizes") && i + 1 < argc) {
+            if (!parse_sizes(argv[++i], sizes, &n_sizes))
+                return cli_fail(MT_EXIT_USAGE, "bench frame: --sizes '%s': expected up to %u vertex counts %u..%u, "
+                                "comma-separated", argv[i], FRAME_SIZES_MAX, MESH_FIGURE_MIN_VERTICES,
+                                MESH_FIGURE_MAX_VERTICES);
+        } else if (!strcmp(argv[i], "--frames") && i + 1 < argc) {
+            if (!cli_parse_u32(argv[++i], 1, 100000, &measured))
+                return cli_fail(MT_EXIT_USAGE, "bench frame: --frames '%s': expected 1..100000", argv[i]);
+        } else if (!strcmp(argv[i], "--save") && i + 1 < argc) {
+            save_dir = argv[++i];
+        } else
+            return cli_fail(MT_EXIT_USAGE, "bench frame: unknown option '%s' (--json, --runs N, --size WxH, "
+                            "--sizes N,N,.., --frames N, --save DIR)", argv[i]);
+    }
+    bool tty = isatty(STDERR_FILENO);
+    char device[256];
+    device_name(device, sizeof device);
+    size_result_t *res = calloc(n_sizes, sizeof *res);
+    if (!res)
+        return cli_fail(MT_EXIT_INPUT, "bench frame: out of memory");
+    int status = MT_EXIT_OK;
+    for (uint32_t s = 0; s < n_sizes && status == MT_EXIT_OK; s++) {
+        res[s].requested = sizes[s];
+        status = run_size(&res[s], width, height, runs, measured, save_dir, tty);
+    }
+    if (tty)
+        fprintf(stderr, "\r\033[K");
+    if (status != MT_EXIT_OK)
+        goto out;
+
+    /* The target: the size asked as 20000 vertices, four fingers, volume off and on. */
+    int target_size = -1;
+    for (uint32_t s = 0; s < n_sizes; s++)
+        if (res[s].requested == TARGET_VERTICES)
+            target_size = (int)s;
+    double target_ms[2] = {NAN, NAN};
+    json_writer_t w;
+    json_init(&w, stdout);
+    if (json) {
+        json_begin_object(&w);
+        json_key(&w, "benchmark");
+        json_string(&w, "frame");
+        json_key(&w, "size");
+        json_u32_array(&w, (uint32_t[2]){width, height}, 2);
+        json_key(&w, "device");
+        json_string(&w, device);
+        json_key(&w, "runs");
+        json_int(&w, runs);
+        json_key(&w, "frames_per_case");
+        json_int(&w, measured);
+        json_key(&w, "note");
+        json_string(&w, "frame = one whole-app frame (all systems incl. solve, volume, render) during a steady drag, "
+                        "every frame a move on every finger; median of run medians, p99 over all runs' frames; "
+                        "cpu_ms = median CPU time of all the process's threads per frame (lavapipe's included); latency = frames until a move is shown; grab_ms = the frame of the touch-down");
+        json_key(&w, "cases");
+        json_begin_array(&w);
+    } else {
+        printf("bench frame: %ux%u on %s; %u run%s x %u drag frames per case (median of run medians, p99 of all)\n",
+               width, height, device, runs, runs == 1 ? "" : "s", measured);
+        printf("%8s %7s %6s | %9s %9s %7s | %7s | %4s %9s | %7s\n", "vertices", "handles", "volume", "median ms",
+               "p99 ms", "cpu ms", "latency", "ROIs", "ROI verts", "grab ms");
+    }
+    for (uint32_t s = 0; s < n_sizes; s++) {
+        for (uint32_t k = 0; k < CASES; k++) {
+            case_result_t *cr = &res[s].cases[k];
+            uint32_t hi = k % 3, h = case_handles[hi];
+            bool vol = k >= 3;
+            double med = cli_median(cr->run_median, runs);
+            double grab = h ? cli_median(cr->grab_ms, runs) : NAN;
+            double p99 = pooled_p99(cr);
+            double cpu = cli_median(cr->run_cpu_median, runs);
+            if ((int)s == target_size && h == TARGET_HANDLES)
+                target_ms[vol] = med;
+            if (json) {
+                json_begin_object(&w);
+                json_key(&w, "vertices");
+                json_int(&w, res[s].vertices);
+                json_key(&w, "handles");
+                json_int(&w, h);
+                json_key(&w, "volume");
+                json_bool(&w, vol);
+                json_key(&w, "frame_ms");
+                json_begin_object(&w);
+                json_key(&w, "median");
+                json_double(&w, med);
+                json_key(&w, "p99");
+                json_double(&w, p99);
+                json_end_object(&w);
+                json_key(&w, "cpu_ms");
+                json_double(&w, cpu);
+                json_key(&w, "latency_frames");
+                if (h && !cr->unshown)
+                    json_int(&w, cr->latency);
+                else
+                    json_null(&w);
+                json_key(&w, "rois");
+                json_int(&w, res[s].roi_count[hi]);
+                json_key(&w, "roi_vertices");
+                json_int(&w, res[s].roi_vertices[hi]);
+                json_key(&w, "grab_ms");
+                if (h)
+                    json_double(&w, grab);
+                else
+                    json_null(&w);
+                json_end_object(&w);
+            } else {
+                char lat[16] = "-", grabs[16] = "-";
+                if (h)
+                    snprintf(lat, sizeof lat, cr->unshown ? "never" : "%u", cr->latency);
+                if (h)
+                    snprintf(grabs, sizeof grabs, "%.1f", grab);
+                printf("%8u %7u %6s | %9.2f %9.2f %7.2f | %7s | %4u %9u | %7s\n", res[s].vertices, h,
+                       vol ? "on" : "off", med, p99, cpu, lat, res[s].roi_count[hi], res[s].roi_vertices[hi], grabs);
+            }
+        }
+    }
+    bool have_target = target_size >= 0;
+    bool met = have_target && target_ms[0] <= TARGET_MEDIAN_MS && target_ms[1] <= TARGET_MEDIAN_MS;
+    if (json) {
+        json_end_array(&w);
+        json_key(&w, "target");
+        json_begin_object(&w);
+        json_key(&w, "vertices");
+        json_int(&w, TARGET_VERTICES);
+        json_key(&w, "handles");
+        json_int(&w, TARGET_HANDLES);
+        json_key(&w, "median_ms_max");
+        json_double(&w, TARGET_MEDIAN_MS);
+        json_key(&w, "median_ms");
+        if (have_target) {
+            json_begin_object(&w);
+            json_key(&w, "volume_off");
+            json_double(&w, target_ms[0]);
+            json_key(&w, "volume_on");
+            json_double(&w, target_ms[1]);
+            json_end_object(&w);
+        } else {
+            json_null(&w);
+        }
+        json_key(&w, "met");
+        if (have_target)
+            json_bool(&w, met);
+        else
+            json_null(&w);
+        json_end_object(&w);
+        json_end_object(&w);
+        fputc('\n', stdout);
+    } else if (have_target) {
+        printf("target: %u vertices (asked), %u fingers, median <= %.1f ms: %s (volume off %.2f ms, on %.2f ms)\n",
+               TARGET_VERTICES, TARGET_HANDLES, TARGET_MEDIAN_MS, met ? "met" : "MISSED", target_ms[0], target_ms[1]);
+    } else {
+        printf("target: %u vertices, %u fingers: not measured (add %u to --sizes)\n", TARGET_VERTICES,
+               TARGET_HANDLES, TARGET_VERTICES);
+    }
+    if (fflush(stdout) != 0)
+        status = MT_EXIT_INPUT;
+out:
+    for (uint32_t s = 0; s < n_sizes; s++)
+        for (uint32_t k = 0; k < CASES; k++)
+            free(res[s].cases[k].frames);
+    free(res);
+    return status;
+}
