@@ -215,25 +215,6 @@ static int layouts_create(render_t *r, mt_diag_t *d)
 
 static int overlay_pipeline_create(render_t *r, mt_diag_t *d)
 {
-    VkShaderModule vs = VK_NULL_HANDLE, fs = VK_NULL_HANDLE;
-    int err = render__shader_module(r, mt_shader_overlay_vert, mt_shader_overlay_vert_size,
-                                    "overlay.vert", &vs, d);
-    if (!err)
-        err = render__shader_module(r, mt_shader_overlay_frag, mt_shader_overlay_frag_size,
-                                    "overlay.frag", &fs, d);
-    if (err)
-        goto out;
-
-    VkPipelineShaderStageCreateInfo stages[2] = {
-        {.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO,
-         .stage = VK_SHADER_STAGE_VERTEX_BIT,
-         .module = vs,
-         .pName = "main"},
-        {.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO,
-         .stage = VK_SHADER_STAGE_FRAGMENT_BIT,
-         .module = fs,
-         .pName = "main"},
-    };
     /* One interleaved stream, exactly render_overlay_vertex_t. */
     VkVertexInputBindingDescription bind = {0, sizeof(render_overlay_vertex_t),
                                             VK_VERTEX_INPUT_RATE_VERTEX};
@@ -249,89 +230,16 @@ static int overlay_pipeline_create(render_t *r, mt_diag_t *d)
         .vertexAttributeDescriptionCount = 3,
         .pVertexAttributeDescriptions = attr,
     };
-    VkPipelineInputAssemblyStateCreateInfo ia = {
-        .sType = VK_STRUCTURE_TYPE_PIPELINE_INPUT_ASSEMBLY_STATE_CREATE_INFO,
-        .topology = VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST,
-    };
-    VkPipelineViewportStateCreateInfo vp = {
-        .sType = VK_STRUCTURE_TYPE_PIPELINE_VIEWPORT_STATE_CREATE_INFO,
-        .viewportCount = 1,
-        .scissorCount = 1,
-    };
-    /* No culling: callers need not care about winding in y-down pixels. */
-    VkPipelineRasterizationStateCreateInfo rs = {
-        .sType = VK_STRUCTURE_TYPE_PIPELINE_RASTERIZATION_STATE_CREATE_INFO,
-        .polygonMode = VK_POLYGON_MODE_FILL,
-        .cullMode = VK_CULL_MODE_NONE,
-        .frontFace = VK_FRONT_FACE_COUNTER_CLOCKWISE,
-        .lineWidth = 1.0f,
-    };
-    /* Same sample count as the mesh: the subpass has one colour attachment. */
-    VkPipelineMultisampleStateCreateInfo ms = {
-        .sType = VK_STRUCTURE_TYPE_PIPELINE_MULTISAMPLE_STATE_CREATE_INFO,
-        .rasterizationSamples = r->samples,
-    };
-    /* Drawn over everything: depth neither tested nor written. */
-    VkPipelineDepthStencilStateCreateInfo ds = {
-        .sType = VK_STRUCTURE_TYPE_PIPELINE_DEPTH_STENCIL_STATE_CREATE_INFO,
-        .depthTestEnable = VK_FALSE,
-        .depthWriteEnable = VK_FALSE,
-        .depthCompareOp = VK_COMPARE_OP_ALWAYS,
-    };
-    /* Straight alpha, "over". The attachment is sRGB, so the blend reads,
-     * blends and writes in linear light. */
-    VkPipelineColorBlendAttachmentState cba = {
-        .blendEnable = VK_TRUE,
-        .srcColorBlendFactor = VK_BLEND_FACTOR_SRC_ALPHA,
-        .dstColorBlendFactor = VK_BLEND_FACTOR_ONE_MINUS_SRC_ALPHA,
-        .colorBlendOp = VK_BLEND_OP_ADD,
-        .srcAlphaBlendFactor = VK_BLEND_FACTOR_ONE,
-        .dstAlphaBlendFactor = VK_BLEND_FACTOR_ONE_MINUS_SRC_ALPHA,
-        .alphaBlendOp = VK_BLEND_OP_ADD,
-        .colorWriteMask = VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT |
-                          VK_COLOR_COMPONENT_B_BIT | VK_COLOR_COMPONENT_A_BIT,
-    };
-    VkPipelineColorBlendStateCreateInfo cb = {
-        .sType = VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO,
-        .attachmentCount = 1,
-        .pAttachments = &cba,
-    };
-    /* Dynamic like the mesh pipeline, so the viewport and scissor that
-     * record() sets once stay valid across the pipeline switch. */
-    VkDynamicState dyn[2] = {VK_DYNAMIC_STATE_VIEWPORT, VK_DYNAMIC_STATE_SCISSOR};
-    VkPipelineDynamicStateCreateInfo dy = {
-        .sType = VK_STRUCTURE_TYPE_PIPELINE_DYNAMIC_STATE_CREATE_INFO,
-        .dynamicStateCount = 2,
-        .pDynamicStates = dyn,
-    };
-    VkGraphicsPipelineCreateInfo ci = {
-        .sType = VK_STRUCTURE_TYPE_GRAPHICS_PIPELINE_CREATE_INFO,
-        .stageCount = 2,
-        .pStages = stages,
-        .pVertexInputState = &vi,
-        .pInputAssemblyState = &ia,
-        .pViewportState = &vp,
-        .pRasterizationState = &rs,
-        .pMultisampleState = &ms,
-        .pDepthStencilState = &ds,
-        .pColorBlendState = &cb,
-        .pDynamicState = &dy,
+    /* Drawn over everything: depth neither tested nor written; blended. */
+    render_pipeline_desc_t pd = {
+        .label = "overlay",
+        .vert = mt_shader_overlay_vert, .vert_size = mt_shader_overlay_vert_size, .vert_name = "overlay.vert",
+        .frag = mt_shader_overlay_frag, .frag_size = mt_shader_overlay_frag_size, .frag_name = "overlay.frag",
+        .vertex_input = &vi,
+        .blend = true,
         .layout = r->overlay.layout,
-        .renderPass = r->render_pass,
-        .subpass = 0,
     };
-    VkResult res = vkCreateGraphicsPipelines(r->device, VK_NULL_HANDLE, 1, &ci, NULL,
-                                             &r->overlay.pipeline);
-    if (res != VK_SUCCESS) {
-        r->overlay.pipeline = VK_NULL_HANDLE;
-        err = render__vk_fail(d, "vkCreateGraphicsPipelines", res, "overlay");
-    }
-out:
-    if (vs)
-        vkDestroyShaderModule(r->device, vs, NULL);
-    if (fs)
-        vkDestroyShaderModule(r->device, fs, NULL);
-    return err;
+    return render__graphics_pipeline(r, &pd, &r->overlay.pipeline, d);
 }
 
 /* ---- lifetime ---------------------------------------------------------------- */

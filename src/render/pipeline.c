@@ -178,17 +178,15 @@ static int layouts_create(render_t *r, mt_diag_t *d)
     return 0;
 }
 
-static int mesh_pipeline_create(render_t *r, mt_diag_t *d)
+int render__graphics_pipeline(render_t *r, const render_pipeline_desc_t *pd, VkPipeline *out, mt_diag_t *d)
 {
     VkShaderModule vs = VK_NULL_HANDLE, fs = VK_NULL_HANDLE;
-    int err = render__shader_module(r, mt_shader_mesh_vert, mt_shader_mesh_vert_size, "mesh.vert",
-                                    &vs, d);
+    *out = VK_NULL_HANDLE;
+    int err = render__shader_module(r, pd->vert, pd->vert_size, pd->vert_name, &vs, d);
     if (!err)
-        err = render__shader_module(r, mt_shader_mesh_frag, mt_shader_mesh_frag_size, "mesh.frag",
-                                    &fs, d);
+        err = render__shader_module(r, pd->frag, pd->frag_size, pd->frag_name, &fs, d);
     if (err)
         goto out;
-
     VkPipelineShaderStageCreateInfo stages[2] = {
         {.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO,
          .stage = VK_SHADER_STAGE_VERTEX_BIT,
@@ -199,6 +197,94 @@ static int mesh_pipeline_create(render_t *r, mt_diag_t *d)
          .module = fs,
          .pName = "main"},
     };
+    VkPipelineInputAssemblyStateCreateInfo ia = {
+        .sType = VK_STRUCTURE_TYPE_PIPELINE_INPUT_ASSEMBLY_STATE_CREATE_INFO,
+        .topology = VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST,
+    };
+    VkPipelineViewportStateCreateInfo vp = {
+        .sType = VK_STRUCTURE_TYPE_PIPELINE_VIEWPORT_STATE_CREATE_INFO,
+        .viewportCount = 1,
+        .scissorCount = 1,
+    };
+    /* No culling: deformed or open meshes show their inside, which the
+     * fragment shader lights two-sided, and overlay callers need not care
+     * about winding in y-down pixels. m4_perspective flips y, so faces
+     * counter-clockwise in the world stay counter-clockwise on screen. */
+    VkPipelineRasterizationStateCreateInfo rs = {
+        .sType = VK_STRUCTURE_TYPE_PIPELINE_RASTERIZATION_STATE_CREATE_INFO,
+        .polygonMode = VK_POLYGON_MODE_FILL,
+        .cullMode = VK_CULL_MODE_NONE,
+        .frontFace = VK_FRONT_FACE_COUNTER_CLOCKWISE,
+        .lineWidth = 1.0f,
+    };
+    /* One sample count for the subpass's one colour attachment. */
+    VkPipelineMultisampleStateCreateInfo ms = {
+        .sType = VK_STRUCTURE_TYPE_PIPELINE_MULTISAMPLE_STATE_CREATE_INFO,
+        .rasterizationSamples = r->samples,
+    };
+    VkPipelineDepthStencilStateCreateInfo ds = {
+        .sType = VK_STRUCTURE_TYPE_PIPELINE_DEPTH_STENCIL_STATE_CREATE_INFO,
+        .depthTestEnable = pd->depth ? VK_TRUE : VK_FALSE,
+        .depthWriteEnable = pd->depth ? VK_TRUE : VK_FALSE,
+        .depthCompareOp = pd->depth ? VK_COMPARE_OP_LESS : VK_COMPARE_OP_ALWAYS,
+    };
+    /* Straight alpha, "over". The attachment is sRGB, so the blend reads,
+     * blends and writes in linear light. */
+    VkPipelineColorBlendAttachmentState cba = {
+        .blendEnable = pd->blend ? VK_TRUE : VK_FALSE,
+        .srcColorBlendFactor = VK_BLEND_FACTOR_SRC_ALPHA,
+        .dstColorBlendFactor = VK_BLEND_FACTOR_ONE_MINUS_SRC_ALPHA,
+        .colorBlendOp = VK_BLEND_OP_ADD,
+        .srcAlphaBlendFactor = VK_BLEND_FACTOR_ONE,
+        .dstAlphaBlendFactor = VK_BLEND_FACTOR_ONE_MINUS_SRC_ALPHA,
+        .alphaBlendOp = VK_BLEND_OP_ADD,
+        .colorWriteMask = VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT |
+                          VK_COLOR_COMPONENT_B_BIT | VK_COLOR_COMPONENT_A_BIT,
+    };
+    VkPipelineColorBlendStateCreateInfo cb = {
+        .sType = VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO,
+        .attachmentCount = 1,
+        .pAttachments = &cba,
+    };
+    /* Viewport and scissor are dynamic so a resize needs no new pipeline, and
+     * what record() sets once stays valid across pipeline switches. */
+    VkDynamicState dyn[2] = {VK_DYNAMIC_STATE_VIEWPORT, VK_DYNAMIC_STATE_SCISSOR};
+    VkPipelineDynamicStateCreateInfo dy = {
+        .sType = VK_STRUCTURE_TYPE_PIPELINE_DYNAMIC_STATE_CREATE_INFO,
+        .dynamicStateCount = 2,
+        .pDynamicStates = dyn,
+    };
+    VkGraphicsPipelineCreateInfo ci = {
+        .sType = VK_STRUCTURE_TYPE_GRAPHICS_PIPELINE_CREATE_INFO,
+        .stageCount = 2,
+        .pStages = stages,
+        .pVertexInputState = pd->vertex_input,
+        .pInputAssemblyState = &ia,
+        .pViewportState = &vp,
+        .pRasterizationState = &rs,
+        .pMultisampleState = &ms,
+        .pDepthStencilState = &ds,
+        .pColorBlendState = &cb,
+        .pDynamicState = &dy,
+        .layout = pd->layout,
+        .renderPass = r->render_pass,
+        .subpass = 0,
+    };
+    VkResult res = vkCreateGraphicsPipelines(r->device, VK_NULL_HANDLE, 1, &ci, NULL, out);
+    if (res != VK_SUCCESS) {
+        *out = VK_NULL_HANDLE;
+        err = render__vk_fail(d, "vkCreateGraphicsPipelines", res, pd->label);
+    }
+out:
+    if (vs)
+        vkDestroyShaderModule(r->device, vs, NULL);
+    if (fs)
+        vkDestroyShaderModule(r->device, fs, NULL);
+    return err;
+}
+
+static int mesh_pipeline_create(render_t *r, mt_diag_t *d)
+{
     /* Three streams so positions+normals (every frame) and colours (rarely)
      * are written independently: 0 position, 1 normal, 2 colour. */
     VkVertexInputBindingDescription bind[3];
@@ -215,80 +301,15 @@ static int mesh_pipeline_create(render_t *r, mt_diag_t *d)
         .vertexAttributeDescriptionCount = 3,
         .pVertexAttributeDescriptions = attr,
     };
-    VkPipelineInputAssemblyStateCreateInfo ia = {
-        .sType = VK_STRUCTURE_TYPE_PIPELINE_INPUT_ASSEMBLY_STATE_CREATE_INFO,
-        .topology = VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST,
-    };
-    VkPipelineViewportStateCreateInfo vp = {
-        .sType = VK_STRUCTURE_TYPE_PIPELINE_VIEWPORT_STATE_CREATE_INFO,
-        .viewportCount = 1,
-        .scissorCount = 1,
-    };
-    /* No culling: deformed or open meshes show their inside, which the
-     * fragment shader lights two-sided. m4_perspective flips y, so faces
-     * counter-clockwise in the world stay counter-clockwise on screen. */
-    VkPipelineRasterizationStateCreateInfo rs = {
-        .sType = VK_STRUCTURE_TYPE_PIPELINE_RASTERIZATION_STATE_CREATE_INFO,
-        .polygonMode = VK_POLYGON_MODE_FILL,
-        .cullMode = VK_CULL_MODE_NONE,
-        .frontFace = VK_FRONT_FACE_COUNTER_CLOCKWISE,
-        .lineWidth = 1.0f,
-    };
-    VkPipelineMultisampleStateCreateInfo ms = {
-        .sType = VK_STRUCTURE_TYPE_PIPELINE_MULTISAMPLE_STATE_CREATE_INFO,
-        .rasterizationSamples = r->samples,
-    };
-    VkPipelineDepthStencilStateCreateInfo ds = {
-        .sType = VK_STRUCTURE_TYPE_PIPELINE_DEPTH_STENCIL_STATE_CREATE_INFO,
-        .depthTestEnable = VK_TRUE,
-        .depthWriteEnable = VK_TRUE,
-        .depthCompareOp = VK_COMPARE_OP_LESS,
-    };
-    VkPipelineColorBlendAttachmentState cba = {
-        .colorWriteMask = VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT |
-                          VK_COLOR_COMPONENT_B_BIT | VK_COLOR_COMPONENT_A_BIT,
-    };
-    VkPipelineColorBlendStateCreateInfo cb = {
-        .sType = VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO,
-        .attachmentCount = 1,
-        .pAttachments = &cba,
-    };
-    /* Viewport and scissor are dynamic so a resize needs no new pipeline. */
-    VkDynamicState dyn[2] = {VK_DYNAMIC_STATE_VIEWPORT, VK_DYNAMIC_STATE_SCISSOR};
-    VkPipelineDynamicStateCreateInfo dy = {
-        .sType = VK_STRUCTURE_TYPE_PIPELINE_DYNAMIC_STATE_CREATE_INFO,
-        .dynamicStateCount = 2,
-        .pDynamicStates = dyn,
-    };
-    VkGraphicsPipelineCreateInfo ci = {
-        .sType = VK_STRUCTURE_TYPE_GRAPHICS_PIPELINE_CREATE_INFO,
-        .stageCount = 2,
-        .pStages = stages,
-        .pVertexInputState = &vi,
-        .pInputAssemblyState = &ia,
-        .pViewportState = &vp,
-        .pRasterizationState = &rs,
-        .pMultisampleState = &ms,
-        .pDepthStencilState = &ds,
-        .pColorBlendState = &cb,
-        .pDynamicState = &dy,
+    render_pipeline_desc_t pd = {
+        .label = "mesh",
+        .vert = mt_shader_mesh_vert, .vert_size = mt_shader_mesh_vert_size, .vert_name = "mesh.vert",
+        .frag = mt_shader_mesh_frag, .frag_size = mt_shader_mesh_frag_size, .frag_name = "mesh.frag",
+        .vertex_input = &vi,
+        .depth = true,
         .layout = r->pipeline_layout,
-        .renderPass = r->render_pass,
-        .subpass = 0,
     };
-    VkResult res = vkCreateGraphicsPipelines(r->device, VK_NULL_HANDLE, 1, &ci, NULL,
-                                             &r->pipeline);
-    if (res != VK_SUCCESS) {
-        r->pipeline = VK_NULL_HANDLE;
-        err = render__vk_fail(d, "vkCreateGraphicsPipelines", res, "mesh");
-    }
-out:
-    /* Modules are only needed while the pipeline is created. */
-    if (vs)
-        vkDestroyShaderModule(r->device, vs, NULL);
-    if (fs)
-        vkDestroyShaderModule(r->device, fs, NULL);
-    return err;
+    return render__graphics_pipeline(r, &pd, &r->pipeline, d);
 }
 
 int render__pipeline_create(render_t *r, mt_diag_t *d)

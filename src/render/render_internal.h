@@ -210,6 +210,24 @@ void render__target_destroy(render_t *r);
 int render__pipeline_create(render_t *r, mt_diag_t *d);
 void render__pipeline_destroy(render_t *r);
 /* A shader module from embedded SPIR-V (`name` for messages). */
+/* What differs between the renderer's graphics pipelines (mesh, overlay);
+ * everything else is shared: triangle lists, no culling, the render pass's
+ * sample count, dynamic viewport and scissor. */
+typedef struct render_pipeline_desc {
+    const char *label;                         /* for error messages */
+    const unsigned char *vert, *frag;          /* SPIR-V */
+    unsigned long vert_size, frag_size;
+    const char *vert_name, *frag_name;
+    const VkPipelineVertexInputStateCreateInfo *vertex_input;
+    bool depth;                                /* depth test (LESS) and write */
+    bool blend;                                /* straight-alpha "over" */
+    VkPipelineLayout layout;
+} render_pipeline_desc_t;
+
+/* Creates the pipeline (the shader modules live only while it is made).
+ * Returns 0 or MT_ERR_VULKAN with `d` naming the call and the label. */
+int render__graphics_pipeline(render_t *r, const render_pipeline_desc_t *pd, VkPipeline *out, mt_diag_t *d);
+
 int render__shader_module(render_t *r, const unsigned char *code, unsigned long size,
                           const char *name, VkShaderModule *out, mt_diag_t *d);
 
