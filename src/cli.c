@@ -1,6 +1,8 @@
 /* Shared helpers of the command-line tools: one-line failures, number parsing. */
 #include "cli.h"
 
+#include "core/log.h"
+
 #include <errno.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -17,7 +19,8 @@ int cli_fail(int status, const char *fmt, ...)
     for (char *p = msg; *p; p++)
         if (*p == '\n')
             *p = ' ';
-    fprintf(stderr, "morphtable: %s\n", msg);
+    /* Under systemd, "<3>" makes the journal keep it as an error (src/core/log.h). */
+    fprintf(stderr, "%smorphtable: %s\n", mt_log_to_journal() ? "<3>" : "", msg);
     return status;
 }
 

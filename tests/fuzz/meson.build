@@ -1,4 +1,4 @@
-# libFuzzer harnesses, one per loader (fuzz_<name>.c). Built with -Dfuzz=true and CC=clang;
+# libFuzzer harnesses, one per loader or parser (fuzz_<name>.c). Built with -Dfuzz=true and CC=clang;
 # scripts/test.sh also instruments the whole library (-fsanitize=fuzzer-no-link + ASan/UBSan).
 fuzz_targets = [
   'obj',
@@ -8,6 +8,7 @@ fuzz_targets = [
   'gltf',
   'glb',
   'replay',
+  'config',
 ]
 if get_option('fuzz')
   foreach name : fuzz_targets
