@@ -55,6 +55,8 @@ subdir('src/input')
 subdir('src/anim')
 subdir('src/ui')
 subdir('third_party')
+# The kiosk config parser is pure (no ECS, no Vulkan): the core library, so the fuzzer links it.
+mt_sources += files('src/kiosk_config.c')
 subdir('shaders')
 subdir('assets')
 subdir('src/render')

@@ -61,6 +61,12 @@ if configure build-asan -Dwerror=true -Db_sanitize=address,undefined -Db_lundef=
      && ninja -C build-asan; then
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
     meson_suite build-asan --suite unit
+  # The soak test (render suite) too, but short: memory errors and leaks over ~15 s of random
+  # multi-finger sessions on lavapipe (LeakSanitizer at exit: the test pins the Vulkan driver as
+  # test_render does, so no suppression beyond tests/lsan.supp is needed). The normal build runs
+  # it for 60 s with the RSS and frame-time bounds.
+  MORPHTABLE_SOAK_SECONDS=15 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
+    UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 meson_suite build-asan soak
 else
   echo "test.sh: sanitizer build failed"; failed=$((failed + 1))
 fi

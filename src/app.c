@@ -45,6 +45,16 @@ static int load_model(const char *path, mesh_t *m)
     return err;
 }
 
+static void recordings_dir(char *out, size_t size)
+{
+    const char *xdg = getenv("XDG_DATA_HOME"), *home = getenv("HOME");
+    out[0] = 0;
+    if (xdg && xdg[0] == '/')
+        snprintf(out, size, "%s/morphtable/recordings", xdg);
+    else if (home && *home)
+        snprintf(out, size, "%s/.local/share/morphtable/recordings", home);
+}
+
 static bool display_available(void)
 {
 #ifdef MT_HAVE_GLFW
@@ -196,12 +206,9 @@ static void on_key(GLFWwindow *win, int key, int scancode, int action, int mods)
     case GLFW_KEY_N:
         ui_activate(w, sc, UI_CONTROL_PIN, REPLAY_VALUE_NONE, 0, NULL);
         break;
-    case GLFW_KEY_W: {
-        const touch_resource_t *tr = ecs_singleton_get(w, sc->touch);
-        if (tr)
-            touch_set_widget(w, sc, !tr->widget.open, 0.5f, 0.5f);
+    case GLFW_KEY_W:
+        ui_command(w, sc, "widget", REPLAY_VALUE_NONE, 0, NULL);
         break;
-    }
     default:
         if (key >= GLFW_KEY_5 && key <= GLFW_KEY_9)
             ui_activate(w, sc, UI_CONTROL_PARTS, REPLAY_VALUE_NUMBER, (double)(key - GLFW_KEY_0), NULL);
@@ -222,6 +229,27 @@ static void update_title(app_t *a)
     char title[256];
     snprintf(title, sizeof title, "morphtable%s", p && p->pending ? " | preparing parts..." : "");
     glfwSetWindowTitle(a->window, title);
+}
+
+/* A seek of the recording re-simulates from its start: up to this many
+ * frames run back to back, not drawn, before each drawn frame. */
+#define SEEK_FRAMES_PER_DRAW 12u
+
+static int seek_frames(app_t *a)
+{
+    render_t *renderer = a->rr->renderer;
+    uint32_t width = a->rr->width, height = a->rr->height;
+    render_size(renderer, &a->rr->width, &a->rr->height);
+    int err = 0;
+    for (uint32_t i = 0; i + 1 < SEEK_FRAMES_PER_DRAW && !err && record_seeking(a->world, &a->sc); i++) {
+        a->rr->renderer = NULL;
+        err = ecs_progress(a->world, record_seek_dt(a->world, &a->sc));
+        a->rr->renderer = renderer;
+        jobs_wait_idle(a->jobs);
+    }
+    a->rr->width = width;
+    a->rr->height = height;
+    return err;
 }
 
 /* Runs until the window closes, or for `frames` frames when non-zero (tests). */
@@ -254,8 +282,16 @@ static int run_window(app_t *a, const app_options_t *o, uint32_t frames)
         double now = mt_now();
         double dt = now - last;
         last = now;
-        if (ecs_progress(a->world, dt > 0.1 ? 0.1 : dt))
+        /* Seeking, every frame has the fixed step and waits for the job
+         * thread (the re-simulation must not depend on how fast jobs are). */
+        bool seeking = record_seeking(a->world, &a->sc);
+        if (seeking && seek_frames(a))
             return cli_fail(MT_EXIT_INPUT, "%s", ecs_last_error_msg(a->world));
+        seeking = seeking && record_seeking(a->world, &a->sc);
+        if (ecs_progress(a->world, seeking ? record_seek_dt(a->world, &a->sc) : dt > 0.1 ? 0.1 : dt))
+            return cli_fail(MT_EXIT_INPUT, "%s", ecs_last_error_msg(a->world));
+        if (seeking)
+            jobs_wait_idle(a->jobs);
         if (a->rr->error)
             return cli_fail(MT_EXIT_INPUT, "%s", a->rr->error_msg);
         ui_resource_t *ui = ecs_singleton_get(a->world, a->sc.ui);
@@ -343,6 +379,11 @@ int app_run(const app_options_t *o)
     ui_resource_t *ui = ecs_singleton_get(a.world, a.sc.ui);
     if (ui)
         ui->model_count = o->model_count > 1 ? o->model_count : 1;
+    /* Recordings go to $XDG_DATA_HOME/morphtable/recordings (headless
+     * replays: the capture folder, app_replay.c). */
+    record_resource_t *rec = ecs_singleton_get(a.world, a.sc.record);
+    if (rec && !replaying)
+        recordings_dir(rec->dir, sizeof rec->dir);
 
     /* Partition on the job thread right after load; the model turns meanwhile. */
     jobs_resource_t *jr = ecs_singleton_add(a.world, a.sc.jobs);

@@ -44,6 +44,18 @@ typedef struct app_options {
     float touch_calibration[6];  /* --touch-calibration: row-major 2×3 on normalised coordinates */
     bool have_touch_calibration; /* touch_calibration was given (else the device default) */
     uint32_t touch_rotation;     /* --touch-rotation: 0, 90, 180, 270 (clockwise, as xrandr) */
+    /* Kiosk mode (--kiosk [--config FILE], docs/kiosk.md). main.c fills these
+     * from the validated config file (src/kiosk_config.h); where the command
+     * line sets the same thing (MODELs, --touch-*), the command line wins. The
+     * playlist arrives as model_path/model_paths, the touch settings as the
+     * touch_* fields above. The strings live until app_run returns. */
+    bool kiosk;                   /* fullscreen on kiosk_monitor, no cursor, no decorations, nothing closes it */
+    double kiosk_idle_timeout_s;  /* with kiosk: back to the attract loop after this long without a touch (> 0) */
+    uint32_t kiosk_controls;      /* with kiosk: the enabled controls, bit (1u << ui_control_t); 0: none */
+    const char *kiosk_attract;    /* with kiosk: the attract-loop replay script; NULL: the shipped one */
+    const char *kiosk_monitor;    /* with kiosk: monitor index or part of its name, as written; NULL: primary */
+    int32_t kiosk_monitor_index;  /* kiosk_monitor as an index 0..63; -1: by name (or primary when NULL) */
+    const char *solver;           /* deformation solver name (solver_find); NULL: SOLVER_DEFAULT_NAME */
 
     /* Embedding (export, bench): */
     const replay_script_t *script; /* run headless, driven by this parsed script (instead of replay_path) */

@@ -26,28 +26,12 @@ typedef struct replay_ctx {
     char msg[600];
 } replay_ctx_t;
 
-/* `ui NAME [on|off|VALUE]`: what a tap on the control does. Two settings
- * that have no button are scriptable too: `ui widget [on|off]` opens or
- * closes the widget (as a double tap on the model does) and
- * `ui widget-follow on|off` chooses whether it follows the model. */
-static void ui_command(replay_ctx_t *c, const replay_cmd_t *cmd)
+/* `ui NAME [on|off|VALUE]`: what a tap on the control does (ui_command:
+ * also `widget`, `widget-follow` and `layer-remove`). */
+static void ui_script_line(replay_ctx_t *c, const replay_cmd_t *cmd)
 {
-    app_replay_world_t *aw = c->aw;
-    touch_resource_t *tr = ecs_singleton_get(aw->world, aw->sc->touch);
-    bool on = cmd->value_kind != REPLAY_VALUE_OFF;
-    if (tr && !strcmp(cmd->name, "widget")) {
-        touch_set_widget(aw->world, aw->sc, cmd->value_kind == REPLAY_VALUE_NONE ? !tr->widget.open : on, 0.5f, 0.5f);
-        return;
-    }
-    if (tr && !strcmp(cmd->name, "widget-follow")) {
-        tr->widget.follows = cmd->value_kind == REPLAY_VALUE_NONE ? !tr->widget.follows : on;
-        return;
-    }
-    int ctl = ui_control_from_name(cmd->name);
     mt_diag_t d = {{0}};
-    if (ctl < 0)
-        MT_WARN("replay", "line %u: no control named '%s'", cmd->line, cmd->name);
-    else if (ui_activate(aw->world, aw->sc, (ui_control_t)ctl, (int)cmd->value_kind, cmd->value, &d))
+    if (ui_command(c->aw->world, c->aw->sc, cmd->name, (int)cmd->value_kind, cmd->value, &d))
         fprintf(stderr, "morphtable: line %u: ui %s: %s\n", cmd->line, cmd->name, d.msg);
 }
 
@@ -62,7 +46,7 @@ static int on_item(void *user, const input_event_t *ev, const replay_cmd_t *cmd)
     }
     switch (cmd->kind) {
     case REPLAY_UI:
-        ui_command(c, cmd);
+        ui_script_line(c, cmd);
         break;
     case REPLAY_CAPTURE:
         if (c->capture_count < CAPTURES_PER_FRAME)
@@ -203,6 +187,35 @@ static int write_report(const char *path, app_replay_world_t *aw, uint64_t frame
     json_key(&w, "p99");
     json_double(&w, p99);
     json_end_object(&w);
+    const record_resource_t *rec = ecs_singleton_get(aw->world, aw->sc->record);
+    if (rec) {
+        static const char *const modes[] = {"idle", "seeking", "playing", "paused"};
+        json_key(&w, "recording");
+        json_begin_object(&w);
+        json_key(&w, "layers");
+        json_int(&w, rec->rec.layer_count);
+        json_key(&w, "mode");
+        json_string(&w, modes[rec->mode]);
+        json_key(&w, "playing");
+        json_bool(&w, rec->mode == RECORD_PLAYING || rec->mode == RECORD_SEEKING);
+        json_key(&w, "recording");
+        json_bool(&w, rec->taking);
+        json_key(&w, "commands");
+        json_int(&w, (int64_t)recording_command_count(&rec->rec));
+        json_key(&w, "frames");
+        json_int(&w, rec->frames);
+        json_key(&w, "time_s");
+        json_double(&w, (rec->playhead_ms - RECORDING_LEAD_MS) / 1000.0);
+        json_key(&w, "length_s");
+        json_double(&w, (recording_end_ms(&rec->rec) - RECORDING_LEAD_MS) / 1000.0);
+        json_key(&w, "path");
+        json_string(&w, rec->path);
+        json_key(&w, "export");
+        json_string(&w, rec->export_path);
+        json_key(&w, "export_targets");
+        json_int(&w, rec->export_targets);
+        json_end_object(&w);
+    }
     json_key(&w, "input_to_frame_latency_frames");
     json_begin_object(&w);
     json_key(&w, "max");
@@ -211,6 +224,33 @@ static int write_report(const char *path, app_replay_world_t *aw, uint64_t frame
     json_end_object(&w);
     fputc('\n', af.f);
     return atomic_file_commit(&af, d);
+}
+
+/* The frames of a seek, back to back and not drawn (the render and overlay
+ * systems skip a world whose renderer is out of reach meanwhile; the view
+ * size stays readable in rr->width/height), each waiting for the job thread
+ * as a replay step does. */
+#define SEEK_MAX_FRAMES 100000000u
+
+static int seek(app_replay_world_t *aw, jobs_resource_t *jr)
+{
+    if (!record_seeking(aw->world, aw->sc))
+        return 0;
+    render_t *renderer = aw->rr->renderer;
+    uint32_t width = aw->rr->width, height = aw->rr->height;
+    if (renderer)
+        render_size(renderer, &aw->rr->width, &aw->rr->height);
+    int err = 0;
+    for (uint32_t i = 0; i < SEEK_MAX_FRAMES && !err && record_seeking(aw->world, aw->sc); i++) {
+        aw->rr->renderer = NULL;
+        err = ecs_progress(aw->world, record_seek_dt(aw->world, aw->sc));
+        aw->rr->renderer = renderer;
+        if (jr && jr->jobs)
+            jobs_wait_idle(jr->jobs);
+    }
+    aw->rr->width = width;
+    aw->rr->height = height;
+    return err;
 }
 
 int app_replay_run(app_replay_world_t *aw, const replay_script_t *script, const char *capture_dir,
@@ -226,6 +266,12 @@ int app_replay_run(app_replay_world_t *aw, const replay_script_t *script, const 
     if (!frame_ms)
         return cli_fail(MT_EXIT_INPUT, "out of memory");
     replay_ctx_t c = {.aw = aw, .capture_dir = capture_dir};
+    /* Recordings: timed on this fixed step, saved next to the captures. */
+    record_resource_t *rec = ecs_singleton_get(aw->world, aw->sc->record);
+    if (rec) {
+        rec->step = REPLAY_DT;
+        snprintf(rec->dir, sizeof rec->dir, "%s", capture_dir ? capture_dir : ".");
+    }
     uint64_t frames = 0;
     int status = MT_EXIT_OK;
     for (uint64_t step = 0; step < steps && !c.ended; step++) {
@@ -252,6 +298,13 @@ int app_replay_run(app_replay_world_t *aw, const replay_script_t *script, const 
         jobs_resource_t *jr = ecs_singleton_get(aw->world, aw->sc->jobs);
         if (jr && jr->jobs)
             jobs_wait_idle(jr->jobs);
+        /* A seek of the recording (Play after a pause, Record over the
+         * layers, Export) re-simulates from its start in frames of their
+         * own, not drawn, before the script goes on. */
+        if (seek(aw, jr) != 0) {
+            status = cli_fail(MT_EXIT_INPUT, "frame %llu: %s", (unsigned long long)step, ecs_last_error_msg(aw->world));
+            break;
+        }
         if (aw->rr->error) {
             status = cli_fail(MT_EXIT_INPUT, "frame %llu: %s", (unsigned long long)step, aw->rr->error_msg);
             break;

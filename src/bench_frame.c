@@ -11,6 +11,7 @@
 #include "mesh/segment.h"
 #include "render/render.h"
 #include "solver/roi.h"
+#include "systems/components.h" /* TOUCH_EASE_SECONDS */
 #include "ui/ui.h"
 
 #include <math.h>
@@ -25,7 +26,8 @@
  * (mesh_generate_figure: head, two arms, two legs; closed, so volume
  * preservation applies), driven by a replay script built in memory, headless
  * at the replay's 60 Hz fixed step. Touch points are limb ends projected with
- * the app's own camera (render_view_default) and checked with a ray cast, so
+ * the app's own camera (render_view_default, framed above the control bar as
+ * the render system does) and checked with a ray cast, so
  * every finger lands on its limb and the four limbs are four parts that do
  * not touch: four ROIs, each prebound.
  *
@@ -50,7 +52,10 @@ int bench_frame(int argc, char **argv); /* called from cmd_bench.c */
 #define FRAME_DEFAULT_MEASURED 120u
 #define WARMUP_STEPS 60u    /* partition + prebinding of every part (one job per step) */
 #define GRAB_SETTLE 20u     /* drag frames after a grab that are not measured (re-prebinding) */
-#define RELEASE_GAP 20u     /* frames after a release before the next case */
+/* Frames after a release before the next case: the released handles ease
+ * back for TOUCH_EASE_SECONDS and are only then dropped (a re-bind), so the
+ * next case starts with no handle left and binds once. */
+#define RELEASE_GAP ((uint32_t)(TOUCH_EASE_SECONDS * 60.0 + 0.5) + 20u)
 #define IDLE_SETTLE 10u     /* frames before measuring a case without fingers */
 #define DRAG_RADIUS 0.04f   /* circle each finger draws, in fractions of the view height */
 #define DRAG_PERIOD 60.0    /* steps per circle */
@@ -82,6 +87,8 @@ typedef struct case_window {
 /* What the frame hook records during one app run. */
 typedef struct run_ctx {
     const case_window_t *win;
+    const touch_point_t *touch; /* the fingers */
+    const float *rest;          /* rest positions */
     uint64_t steps;
     double *interval_ms; /* per step */
     double *cpu_ms;      /* per step: CPU time of every thread of the process (lavapipe's too) */
@@ -91,6 +98,7 @@ typedef struct run_ctx {
     uint64_t pending[CASES]; /* earliest drag step not shown yet, UINT64_MAX = none */
     uint32_t latency[CASES];
     bool unshown[CASES];     /* a drag never showed before the case ended */
+    bool moved[CASES][4];    /* the finger's vertex left its rest position: it was grabbed */
 } run_ctx_t;
 
 /* Results of one case over all runs. */
@@ -134,6 +142,10 @@ static int frame_hook(void *user, uint64_t frame, const float *positions, uint32
                 continue;
             if (frame <= w->move_last && c->pending[k] == UINT64_MAX)
                 c->pending[k] = frame;
+            for (uint32_t f = 0; f < w->handles; f++)
+                c->moved[k][f] = c->moved[k][f] ||
+                                 memcmp(positions + 3 * c->touch[f].vertex, c->rest + 3 * c->touch[f].vertex,
+                                        3 * sizeof(float)) != 0;
             if (changed && c->pending[k] != UINT64_MAX) {
                 uint32_t lat = (uint32_t)(frame - c->pending[k]);
                 if (lat > c->latency[k])
@@ -176,8 +188,8 @@ static int cmp_candidate(const void *a, const void *b)
 
 /* The touch point for a limb: the vertex nearest its end that the camera
  * sees (the ray through its projection hits the model at that vertex). */
-static int pick_touch(const mesh_t *m, const bvh_t *bvh, const render_view_t *view, uint32_t tip,
-                      touch_point_t *out)
+static int pick_touch(const mesh_t *m, const bvh_t *bvh, const render_view_t *view, uint32_t width,
+                      uint32_t height, uint32_t tip, touch_point_t *out)
 {
     const float *tp = m->positions + 3 * tip;
     candidate_t *cand = malloc(sizeof *cand * m->vertex_count);
@@ -197,18 +209,34 @@ static int pick_touch(const mesh_t *m, const bvh_t *bvh, const render_view_t *vi
     for (uint32_t k = 0; k < n && err; k++) {
         const float *p = m->positions + 3 * cand[k].v;
         float sx, sy;
-        pick_ray_t ray;
-        bvh_hit_t hit;
-        if (!project(view, p, &sx, &sy) || pick_ray_from_touch(&view->view, &view->proj, sx, sy, &ray))
+        if (!project(view, p, &sx, &sy))
             continue;
-        float o[3] = {ray.origin.x, ray.origin.y, ray.origin.z}, d[3] = {ray.dir.x, ray.dir.y, ray.dir.z};
-        if (!bvh_raycast(bvh, m->positions, o, d, INFINITY, &hit))
+        /* The point itself must be visible (the hit is the vertex, not
+         * something in front of it), and so must its surroundings a few
+         * pixels away (not on a silhouette, where a rounded coordinate
+         * would miss). */
+        static const float ring[5][2] = {{0, 0}, {1.5f, 0}, {-1.5f, 0}, {0, 1.5f}, {0, -1.5f}};
+        bool ok = true;
+        uint32_t grabbed = 0;
+        for (int j = 0; j < 5 && ok; j++) {
+            pick_ray_t ray;
+            bvh_hit_t hit;
+            float tx = sx + ring[j][0] / (float)width, ty = sy + ring[j][1] / (float)height;
+            ok = pick_ray_from_touch(&view->view, &view->proj, tx, ty, &ray) == 0;
+            float o[3] = {ray.origin.x, ray.origin.y, ray.origin.z}, d[3] = {ray.dir.x, ray.dir.y, ray.dir.z};
+            ok = ok && bvh_raycast(bvh, m->positions, o, d, INFINITY, &hit);
+            if (!ok)
+                break;
+            float h[3] = {o[0] + hit.t * d[0], o[1] + hit.t * d[1], o[2] + hit.t * d[2]};
+            float e = sqrtf((h[0] - p[0]) * (h[0] - p[0]) + (h[1] - p[1]) * (h[1] - p[1]) +
+                            (h[2] - p[2]) * (h[2] - p[2]));
+            ok = e <= (j ? PICK_RADIUS : eps);
+            if (j == 0)
+                grabbed = hit.vertex;
+        }
+        if (!ok)
             continue;
-        float h[3] = {o[0] + hit.t * d[0], o[1] + hit.t * d[1], o[2] + hit.t * d[2]};
-        float e = sqrtf((h[0] - p[0]) * (h[0] - p[0]) + (h[1] - p[1]) * (h[1] - p[1]) + (h[2] - p[2]) * (h[2] - p[2]));
-        if (e > eps)
-            continue; /* hidden behind another part of the model */
-        *out = (touch_point_t){sx, sy, hit.vertex};
+        *out = (touch_point_t){sx, sy, grabbed};
         err = 0;
     }
     free(cand);
@@ -235,9 +263,9 @@ static int prepare_size(const mesh_t *m, const uint32_t tips[MESH_FIGURE_LIMBS],
     if ((err = bvh_build(m->positions, m->vertex_count, m->faces, m->face_count, &bvh, d)))
         return err;
     for (int f = 0; f < 4 && !err; f++)
-        if ((err = pick_touch(m, bvh, &view, tips[finger_limb[f]], &touch[f])))
-            mt_diag_set(d, err, "no visible point near the end of limb %d of the %u-vertex figure", finger_limb[f],
-                        m->vertex_count);
+        if ((err = pick_touch(m, bvh, &view, width, height, tips[finger_limb[f]], &touch[f])))
+            mt_diag_set(d, err, "no visible point near the end of limb %d of the %u-vertex figure at %ux%u (try a "
+                        "larger --size)", finger_limb[f], m->vertex_count, width, height);
     bvh_destroy(&bvh);
     if (err)
         return err;
@@ -377,7 +405,7 @@ static int run_size(size_result_t *sr, uint32_t width, uint32_t height, uint32_t
                 m.vertex_count, sr->roi_count[2]);
     replay_script_t script;
     case_window_t win[CASES];
-    run_ctx_t ctx = {.win = win, .bytes = sizeof(float) * 3 * m.vertex_count};
+    run_ctx_t ctx = {.win = win, .touch = touch, .rest = m.positions, .bytes = sizeof(float) * 3 * m.vertex_count};
     if ((err = build_script(touch, width, height, measured, &script, win)))
         goto fail_nomem;
     if (save_dir && save_inputs(save_dir, sr, &m, &script)) {
@@ -405,6 +433,7 @@ static int run_size(size_result_t *sr, uint32_t width, uint32_t height, uint32_t
             goto fail_nomem;
         for (uint32_t k = 0; k < CASES; k++)
             ctx.pending[k] = UINT64_MAX, ctx.latency[k] = 0, ctx.unshown[k] = false;
+        memset(ctx.moved, 0, sizeof ctx.moved);
         for (uint64_t i = 0; i < ctx.steps; i++)
             ctx.interval_ms[i] = NAN;
         app_replay_stats_t stats = {0};
@@ -439,15 +468,16 @@ static int run_size(size_result_t *sr, uint32_t width, uint32_t height, uint32_t
             if (ctx.latency[k] > lat_all)
                 lat_all = ctx.latency[k];
         }
-        bool grabbed = false;
+        bool grabbed = true;
         for (uint32_t k = 0; k < CASES; k++)
-            grabbed = grabbed || (win[k].handles && !ctx.unshown[k]);
+            for (uint32_t f = 0; f < win[k].handles; f++)
+                grabbed = grabbed && ctx.moved[k][f];
         if (!isfinite(ctx.interval_ms[win[CASES - 1].meas_last]))
             status = cli_fail(MT_EXIT_INPUT, "bench frame: the replay stopped after %llu frames",
                               (unsigned long long)stats.frames);
         else if (!grabbed)
-            status = cli_fail(MT_EXIT_INPUT, "bench frame: %u vertices: no drag moved the model: the fingers "
-                              "missed it (does the bench's camera still match the app's?)", m.vertex_count);
+            status = cli_fail(MT_EXIT_INPUT, "bench frame: %u vertices: a finger did not move its vertex: it "
+                              "missed the model (does the bench's camera still match the app's?)", m.vertex_count);
         else if (stats.latency_max_frames > lat_all)
             fprintf(stderr, "morphtable: bench frame: the app counted a latency of %u frames, the frames showed %u\n",
                     stats.latency_max_frames, lat_all);
@@ -525,8 +555,8 @@ int bench_frame(int argc, char **argv)
                                 "comma-separated", argv[i], FRAME_SIZES_MAX, MESH_FIGURE_MIN_VERTICES,
                                 MESH_FIGURE_MAX_VERTICES);
         } else if (!strcmp(argv[i], "--frames") && i + 1 < argc) {
-            if (!cli_parse_u32(argv[++i], 1, 100000, &measured))
-                return cli_fail(MT_EXIT_USAGE, "bench frame: --frames '%s': expected 1..100000", argv[i]);
+            if (!cli_parse_u32(argv[++i], 1, 10000, &measured))
+                return cli_fail(MT_EXIT_USAGE, "bench frame: --frames '%s': expected 1..10000", argv[i]);
         } else if (!strcmp(argv[i], "--save") && i + 1 < argc) {
             save_dir = argv[++i];
         } else

@@ -2,6 +2,10 @@
 #include "app.h"
 #include "cli.h"
 #include "cmd_export.h"
+#include "core/log.h"
+#include "kiosk_config.h"
+#include "solver/registry.h"
+#include "ui/ui.h"
 
 #include <errno.h>
 #include <math.h>
@@ -13,6 +17,7 @@ static const char usage[] =
     "usage: morphtable [MODEL...] [--headless] [--capture DIR] [--size WxH] [--frames N]\n"
     "                  [--parts K] [--device NAME] [--validation]\n"
     "                  [--touch-device PATH] [--touch-calibration A,B,C,D,E,F] [--touch-rotation R]\n"
+    "       morphtable --kiosk [--config FILE] [--check] [MODEL...] [options above]\n"
     "       morphtable [MODEL] --headless --replay SCRIPT [--capture DIR] [--report FILE]\n"
     "       morphtable info MODEL [--json]\n"
     "       morphtable partition MODEL [--k K | --all] [--json FILE] [--png FILE]\n"
@@ -42,11 +47,16 @@ static const char usage[] =
     "                   on [0,1] coordinates (libinput's matrix; default: the device's own)\n"
     "  --touch-rotation R  the picture's clockwise rotation on the panel: 0, 90, 180, 270\n"
     "                   (as xrandr --rotate normal/right/inverted/left)\n"
+    "  --kiosk          exhibition mode: fullscreen, no cursor, nothing a visitor can close;\n"
+    "                   playlist, idle timeout, touch, controls and solver from the config\n"
+    "  --config FILE    the kiosk config (docs/kiosk.md); default: the first of\n"
+    "                   $XDG_CONFIG_HOME/morphtable/kiosk.ini, " KIOSK_SYSTEM_CONFIG ",\n"
+    "                   else built-in defaults. A bad file: one line naming FILE:LINE, status 1\n"
+    "  --check          with --kiosk: validate the config, print what it sets, exit\n"
     "\n"
     "In the window everything is on the control bar (touch or mouse; Ctrl+click holds a\n"
     "second finger). Keys: A Animation, V volume, P parts, 5-9 k, R reset, N pin,\n"
-    "W widget, Esc quit.\n"
-    "Not built yet, exiting with status 2: --kiosk.\n";
+    "W widget, Esc quit (not in kiosk mode).\n";
 
 /* Flags taking a value, so "--capture DIR" is not mistaken for MODEL. */
 static const char *need_value(int argc, char **argv, int *i)
@@ -75,9 +85,64 @@ static bool parse_calibration(const char *s, float out[6])
     return true;
 }
 
+/* One line per setting, for `--kiosk --check`. */
+static void print_kiosk(const kiosk_config_t *c)
+{
+    printf("config: %s\n", c->path ? c->path : "(none found: built-in defaults)");
+    printf("playlist: %u model%s\n", c->playlist_count, c->playlist_count == 1 ? "" : "s");
+    for (uint32_t i = 0; i < c->playlist_count; i++)
+        printf("  %s\n", c->playlist[i]);
+    if (!c->playlist_count)
+        printf("  (the embedded default model)\n");
+    printf("idle_timeout: %g s\n", c->idle_timeout_s);
+    printf("touch_device: %s\n", c->touch_device ? c->touch_device : "(every touch device of seat0)");
+    if (c->have_calibration)
+        printf("calibration: %g %g %g %g %g %g\n", c->calibration[0], c->calibration[1], c->calibration[2],
+               c->calibration[3], c->calibration[4], c->calibration[5]);
+    else
+        printf("calibration: (the device's own)\n");
+    printf("rotation: %u\n", c->rotation);
+    printf("controls:");
+    for (int i = 0; i < UI_CONTROL_COUNT; i++)
+        if (c->controls & (1u << i))
+            printf(" %s", ui_control_name((ui_control_t)i));
+    printf("%s\n", c->controls ? "" : " (none)");
+    printf("solver: %s\n", c->solver ? c->solver : SOLVER_DEFAULT_NAME);
+    printf("attract: %s\n", c->attract ? c->attract : "(the shipped attract loop)");
+    printf("monitor: %s\n", c->monitor ? c->monitor : "(the primary)");
+}
+
+/* Fills the kiosk fields of `o` from `c`; what the command line set stays. */
+static void apply_kiosk(app_options_t *o, const kiosk_config_t *c, bool have_rotation)
+{
+    if (!o->model_count && c->playlist_count) {
+        for (uint32_t i = 0; i < c->playlist_count; i++)
+            o->model_paths[i] = c->playlist[i];
+        o->model_count = c->playlist_count;
+        o->model_path = c->playlist[0];
+    }
+    if (!o->touch_device)
+        o->touch_device = c->touch_device;
+    if (!o->have_touch_calibration && c->have_calibration) {
+        memcpy(o->touch_calibration, c->calibration, sizeof o->touch_calibration);
+        o->have_touch_calibration = true;
+    }
+    if (!have_rotation)
+        o->touch_rotation = c->rotation;
+    o->kiosk_idle_timeout_s = c->idle_timeout_s;
+    o->kiosk_controls = c->controls;
+    o->kiosk_attract = c->attract;
+    o->kiosk_monitor = c->monitor;
+    o->kiosk_monitor_index = c->monitor_index;
+    o->solver = c->solver;
+}
+
 static int run_app(int argc, char **argv)
 {
+    _Static_assert(KIOSK_MAX_MODELS == APP_MAX_MODELS, "a playlist fills model_paths");
     app_options_t o = {0};
+    const char *config_path = NULL;
+    bool check = false, have_rotation = false;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         const char *v;
@@ -140,8 +205,15 @@ static int run_app(int argc, char **argv)
                 return MT_EXIT_USAGE;
             if (!cli_parse_u32(v, 0, 270, &o.touch_rotation) || o.touch_rotation % 90)
                 return cli_fail(MT_EXIT_USAGE, "--touch-rotation '%s': expected 0, 90, 180 or 270", v);
-        } else if (!strcmp(a, "--kiosk") || !strcmp(a, "--config")) {
-            return cli_fail(MT_EXIT_USAGE, "option '%s' is not available in this build yet", a);
+            have_rotation = true;
+        } else if (!strcmp(a, "--kiosk")) {
+            o.kiosk = true;
+        } else if (!strcmp(a, "--config")) {
+            if (!(v = need_value(argc, argv, &i)))
+                return MT_EXIT_USAGE;
+            config_path = v;
+        } else if (!strcmp(a, "--check")) {
+            check = true;
         } else if (a[0] == '-' && a[1]) {
             return cli_fail(MT_EXIT_USAGE, "unknown option '%s' (see --help)", a);
         } else if (o.model_count >= APP_MAX_MODELS) {
@@ -154,7 +226,34 @@ static int run_app(int argc, char **argv)
     }
     if (o.report_path && !o.replay_path)
         return cli_fail(MT_EXIT_USAGE, "--report needs --replay SCRIPT");
-    return app_run(&o);
+    if ((config_path || check) && !o.kiosk)
+        return cli_fail(MT_EXIT_USAGE, "%s needs --kiosk", config_path ? "--config" : "--check");
+    if (!o.kiosk)
+        return app_run(&o);
+
+    /* Kiosk: the config is loaded and validated before anything else starts,
+     * so a broken file is one line in the journal, not a half-started kiosk. */
+    kiosk_config_t kc = {0};
+    mt_diag_t d = {{0}};
+    int err = config_path ? kiosk_config_load(config_path, &kc, &d) : kiosk_config_load_default(&kc, &d);
+    if (err) {
+        kiosk_config_free(&kc);
+        return cli_fail(MT_EXIT_INPUT, "%s", d.msg);
+    }
+    apply_kiosk(&o, &kc, have_rotation);
+    if (kc.path)
+        MT_INFO("kiosk", "config %s: %u model(s), idle %g s", kc.path, kc.playlist_count, kc.idle_timeout_s);
+    else
+        MT_INFO("kiosk", "no config file (see --help): built-in defaults");
+    int status;
+    if (check) {
+        print_kiosk(&kc);
+        status = MT_EXIT_OK;
+    } else {
+        status = app_run(&o);
+    }
+    kiosk_config_free(&kc);
+    return status;
 }
 
 int main(int argc, char **argv)

@@ -17,6 +17,7 @@ subdir('plugins')
 # Extra targets a test needs built before it runs (name : targets).
 unit_test_depends = {
   'registry' : test_plugins + [solver_plugin_laplacian],
+  'config' : [morphtable], # --kiosk/--config through the binary
 }
 
 # name : dependencies (each test is tests/test_<name>.c). One line per test.
@@ -45,7 +46,10 @@ unit_tests = {
   'replay' : [],
   'gesture' : [],
   'arcball' : [],
+  'config' : [],
+  'log' : [],
   'ui' : [],
+  'recording' : [],
 }
 render_tests = {
   'render' : [stb_dep],
@@ -88,6 +92,8 @@ endforeach
 # The whole app in-process on lavapipe (replays, captures): the render suite.
 app_tests = {
   'interaction' : [stb_dep],
+  'soak' : [],
+  'record' : [stb_dep],
 }
 foreach name, deps : app_tests
   t = executable('test_' + name, 'test_' + name + '.c',

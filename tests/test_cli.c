@@ -690,6 +690,37 @@ static void test_cli_deform_solver_plugins(void **state)
     run_free(&r);
 }
 
+static int count_substr(const char *s, const char *what)
+{
+    int n = 0;
+    for (const char *p = strstr(s, what); p; p = strstr(p + 1, what))
+        n++;
+    return n;
+}
+
+static void test_cli_bench_frame_json(void **state)
+{
+    (void)state;
+    /* A tiny figure, one run, a few frames: the JSON shape, the six cases,
+     * every finger's drag shown in the frame that consumed it. */
+    run_result_t r = run("bench frame --json --runs 1 --sizes 1000 --frames 3 --size 320x240");
+    if (r.status != 0)
+        fail_msg("bench frame failed (status %d): %s", r.status, r.err);
+    assert_non_null(strstr(r.out, "\"size\":[320,240],\"device\":\""));
+    assert_int_equal(count_substr(r.out, "\"frame_ms\":{\"median\":"), 6);
+    assert_int_equal(count_substr(r.out, "\"latency_frames\":0,"), 4);
+    assert_int_equal(count_substr(r.out, "\"volume\":true"), 3);
+    assert_non_null(strstr(r.out, "\"target\":{\"vertices\":20000,\"handles\":4,\"median_ms_max\":16."));
+    assert_non_null(strstr(r.out, "\"met\":null}"));
+    run_free(&r);
+    /* Bad sizes: a usage error in one line. */
+    r = run("bench frame --sizes 5000,12");
+    assert_int_equal(r.status, 2);
+    assert_int_equal(count_lines(r.err), 1);
+    assert_non_null(strstr(r.err, "--sizes"));
+    run_free(&r);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -713,6 +744,7 @@ int main(void)
         cmocka_unit_test(test_cli_replay_bad_script),
         cmocka_unit_test(test_cli_replay_volume_on_open_mesh_says_why),
         cmocka_unit_test(test_cli_window_under_xvfb),
+        cmocka_unit_test(test_cli_bench_frame_json),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -13,6 +13,7 @@
 const char *const replay_ui_names[] = {
     "animation", "volume", "parts", "reset",         "record",
     "play",      "export", "pin",   "widget-follow", "next-model", "widget",
+    "layer-remove",
     NULL,
 };
 
@@ -319,8 +320,8 @@ static int parse_command(parser_t *ps, uint32_t line, const tok_t *tok, size_t n
         if (!c.name)
             return mt_diag_set(d, MT_ERR_FORMAT,
                                "line %u: unknown ui control '%.*s' (expected animation, volume, "
-                               "parts, reset, record, play, export, pin, widget, widget-follow or "
-                               "next-model)",
+                               "parts, reset, record, play, export, pin, widget, widget-follow, "
+                               "next-model or layer-remove)",
                                line, (int)(a[0].n > 40 ? 40 : a[0].n), a[0].s);
         if (nargs == 2) {
             if (tok_is(a[1], "on")) {
@@ -471,19 +472,23 @@ int replay_parse(const char *text, size_t len, replay_script_t *out, mt_diag_t *
     return err;
 }
 
-int replay_read(const char *path, replay_script_t *out, mt_diag_t *d)
+int replay_read_text(const char *path, char **text, size_t *len, mt_diag_t *d)
 {
-    if (out)
-        memset(out, 0, sizeof *out);
+    if (text)
+        *text = NULL;
+    if (len)
+        *len = 0;
+    if (!text || !len)
+        return mt_diag_set(d, MT_ERR_INVALID, "replay_read_text: text or len is NULL");
     if (!path || !*path)
         return mt_diag_set(d, MT_ERR_INVALID, "replay_read: empty path");
     FILE *f = fopen(path, "rb");
     if (!f) {
         int e = errno;
-        mt_diag_set(d, e == ENOENT || e == ENOTDIR ? MT_ERR_NOENT : MT_ERR_IO,
-                    "cannot open: %s", strerror(e));
+        int err = e == ENOENT || e == ENOTDIR ? MT_ERR_NOENT : MT_ERR_IO;
+        mt_diag_set(d, err, "cannot open: %s", strerror(e));
         mt_diag_prefix(d, path);
-        return e == ENOENT || e == ENOTDIR ? MT_ERR_NOENT : MT_ERR_IO;
+        return err;
     }
     struct stat st;
     int err = 0;
@@ -503,8 +508,27 @@ int replay_read(const char *path, replay_script_t *out, mt_diag_t *d)
             err = mt_diag_set(d, MT_ERR_IO, "read failed after %zu of %zu bytes", n, want);
     }
     fclose(f);
-    if (!err)
-        err = replay_parse(buf, n, out, d);
+    if (err) {
+        free(buf);
+        mt_diag_prefix(d, path);
+        return err;
+    }
+    buf[n] = 0;
+    *text = buf;
+    *len = n;
+    return 0;
+}
+
+int replay_read(const char *path, replay_script_t *out, mt_diag_t *d)
+{
+    if (out)
+        memset(out, 0, sizeof *out);
+    char *buf;
+    size_t n;
+    int err = replay_read_text(path, &buf, &n, d);
+    if (err)
+        return err;
+    err = replay_parse(buf, n, out, d);
     free(buf);
     if (err)
         mt_diag_prefix(d, path);
@@ -544,73 +568,139 @@ static void fmt_double(char *buf, size_t size, double v)
     snprintf(buf, size, "%.17g", v);
 }
 
-int replay_write(const char *path, const replay_cmd_t *cmds, size_t n, mt_diag_t *d)
+/* Checks every command first, so nothing is written for a bad recording. */
+static int check_all(const replay_cmd_t *cmds, size_t n, const char *who, mt_diag_t *d)
 {
-    if (!path || !*path)
-        return mt_diag_set(d, MT_ERR_INVALID, "replay_write: empty path");
     if (!cmds && n)
-        return mt_diag_set(d, MT_ERR_INVALID, "replay_write: cmds is NULL");
+        return mt_diag_set(d, MT_ERR_INVALID, "%s: cmds is NULL", who);
     if (n > REPLAY_MAX_COMMANDS)
-        return mt_diag_set(d, MT_ERR_INVALID, "replay_write: %zu commands, more than %u", n,
-                           REPLAY_MAX_COMMANDS);
-    /* Check everything first, so nothing is written for a bad recording. */
+        return mt_diag_set(d, MT_ERR_INVALID, "%s: %zu commands, more than %u", who, n, REPLAY_MAX_COMMANDS);
     check_state_t st;
     memset(&st, 0, sizeof st);
     for (size_t i = 0; i < n; i++) {
         char where[48];
-        snprintf(where, sizeof where, "replay_write: command %zu", i);
+        snprintf(where, sizeof where, "%s: command %zu", who, i);
         if (check_cmd(&st, &cmds[i], where, (uint32_t)i, d))
             return MT_ERR_INVALID;
     }
-    atomic_file_t af;
-    int err = atomic_file_open(&af, path, d);
-    if (err)
-        return err;
-    fprintf(af.f, "morphtable-replay %d\n", REPLAY_VERSION);
+    return 0;
+}
+
+/* A comment as the parser will read it back: one line, no control
+ * characters, bounded so that the line stays under REPLAY_LINE_MAX. */
+static void put_comment(FILE *f, const char *text)
+{
+    fputs("# ", f);
+    for (size_t i = 0; text[i] && i < REPLAY_NOTE_MAX; i++) {
+        unsigned char ch = (unsigned char)text[i];
+        fputc(ch < 0x20 || ch == 0x7f ? ' ' : ch, f);
+    }
+}
+
+static void emit(FILE *f, const replay_cmd_t *cmds, size_t n, const replay_write_desc_t *desc)
+{
+    fprintf(f, "morphtable-replay %d\n", REPLAY_VERSION);
+    if (desc && desc->preface && *desc->preface) {
+        put_comment(f, desc->preface);
+        fputc('\n', f);
+    }
     for (size_t i = 0; i < n; i++) {
         const replay_cmd_t *c = &cmds[i];
         char t[40], a[40], b[40];
         fmt_double(t, sizeof t, c->time_ms);
-        fprintf(af.f, "%s %s", t, spec_of(c->kind)->name);
+        fprintf(f, "%s %s", t, spec_of(c->kind)->name);
         switch (c->kind) {
         case REPLAY_SIZE:
-            fprintf(af.f, " %u %u", c->width, c->height);
+            fprintf(f, " %u %u", c->width, c->height);
             break;
         case REPLAY_DOWN:
         case REPLAY_MOVE:
             fmt_float(a, sizeof a, c->x);
             fmt_float(b, sizeof b, c->y);
-            fprintf(af.f, " %u %s %s", c->slot, a, b);
+            fprintf(f, " %u %s %s", c->slot, a, b);
             break;
         case REPLAY_UP:
         case REPLAY_CANCEL:
-            fprintf(af.f, " %u", c->slot);
+            fprintf(f, " %u", c->slot);
             break;
         case REPLAY_UI:
-            fprintf(af.f, " %s", c->name);
+            fprintf(f, " %s", c->name);
             if (c->value_kind == REPLAY_VALUE_ON) {
-                fputs(" on", af.f);
+                fputs(" on", f);
             } else if (c->value_kind == REPLAY_VALUE_OFF) {
-                fputs(" off", af.f);
+                fputs(" off", f);
             } else if (c->value_kind == REPLAY_VALUE_NUMBER) {
                 fmt_double(a, sizeof a, c->value);
-                fprintf(af.f, " %s", a);
+                fprintf(f, " %s", a);
             }
             break;
         case REPLAY_CAPTURE:
-            fprintf(af.f, " %s", c->path);
+            fprintf(f, " %s", c->path);
             break;
         case REPLAY_WAIT:
         case REPLAY_END:
             break;
         }
-        fputc('\n', af.f);
+        if (desc && desc->note) {
+            char note[REPLAY_NOTE_MAX + 1] = "";
+            desc->note(desc->user, i, note, sizeof note);
+            if (note[0]) {
+                fputs("  ", f);
+                put_comment(f, note);
+            }
+        }
+        fputc('\n', f);
     }
+}
+
+int replay_format(const replay_cmd_t *cmds, size_t n, const replay_write_desc_t *desc, char **text, size_t *len,
+                  mt_diag_t *d)
+{
+    if (!text || !len)
+        return mt_diag_set(d, MT_ERR_INVALID, "replay_format: text or len is NULL");
+    *text = NULL;
+    *len = 0;
+    int err = check_all(cmds, n, "replay_format", d);
+    if (err)
+        return err;
+    char *buf = NULL;
+    size_t size = 0;
+    FILE *f = open_memstream(&buf, &size);
+    if (!f)
+        return mt_diag_set(d, MT_ERR_NOMEM, "replay_format: out of memory for %zu commands", n);
+    emit(f, cmds, n, desc);
+    bool bad = ferror(f) != 0;
+    if (fclose(f) != 0 || bad || !buf) {
+        free(buf);
+        return mt_diag_set(d, MT_ERR_NOMEM, "replay_format: out of memory for %zu commands", n);
+    }
+    *text = buf;
+    *len = size;
+    return 0;
+}
+
+int replay_write_ex(const char *path, const replay_cmd_t *cmds, size_t n, const replay_write_desc_t *desc,
+                    mt_diag_t *d)
+{
+    if (!path || !*path)
+        return mt_diag_set(d, MT_ERR_INVALID, "replay_write: empty path");
+    int err = check_all(cmds, n, "replay_write", d);
+    if (err)
+        return err;
+    atomic_file_t af;
+    if ((err = atomic_file_open(&af, path, d)))
+        return err;
+    emit(af.f, cmds, n, desc);
     if (ferror(af.f)) {
         atomic_file_abort(&af);
         return mt_diag_set(d, MT_ERR_IO, "%s: write failed", path);
     }
     return atomic_file_commit(&af, d);
+}
+
+int replay_write(const char *path, const replay_cmd_t *cmds, size_t n, mt_diag_t *d)
+{
+    return replay_write_ex(path, cmds, n, NULL, d);
 }
 
 /* ---- Player ------------------------------------------------------------ */

@@ -81,6 +81,10 @@ int replay_parse(const char *text, size_t len, replay_script_t *out, mt_diag_t *
 /* Reads and parses the file at `path`; `d` is prefixed with the path. Also
  * MT_ERR_NOENT / MT_ERR_IO / MT_ERR_LIMIT (file over REPLAY_MAX_FILE_BYTES). */
 int replay_read(const char *path, replay_script_t *out, mt_diag_t *d);
+/* The bytes of the file at `path` with replay_read's checks (a regular file of
+ * at most REPLAY_MAX_FILE_BYTES): *text malloc'd and NUL-terminated, *len bytes
+ * without the NUL. Errors name the path. Thread-safe. */
+int replay_read_text(const char *path, char **text, size_t *len, mt_diag_t *d);
 
 /* Frees what `s` owns and zeroes it. NULL-safe; safe on a zeroed script. */
 void replay_script_free(replay_script_t *s);
@@ -91,6 +95,28 @@ void replay_script_free(replay_script_t *s);
  * command index); `line` is ignored. Floats are written with %.9g and doubles
  * with %.17g, so replay_parse gives back exactly the same values. */
 int replay_write(const char *path, const replay_cmd_t *cmds, size_t n, mt_diag_t *d);
+
+/* Comments a writer may add (the parser skips them; a reader that wants them
+ * finds them on the line that replay_cmd_t.line names). A comment is one
+ * line: control characters become spaces and it is cut at REPLAY_NOTE_MAX
+ * bytes. */
+#define REPLAY_NOTE_MAX 200
+typedef struct replay_write_desc {
+    const char *preface; /* a comment line right after the header; NULL or "": none */
+    /* Fills `buf` (size bytes, "" on entry) with the comment that ends
+     * command i's line; leaving it empty writes none. May be NULL. */
+    void (*note)(void *user, size_t i, char *buf, size_t size);
+    void *user;
+} replay_write_desc_t;
+
+/* replay_write with comments (`desc` may be NULL). */
+int replay_write_ex(const char *path, const replay_cmd_t *cmds, size_t n, const replay_write_desc_t *desc,
+                    mt_diag_t *d);
+/* The same text in memory: *text (malloc'd, NUL-terminated, *len bytes
+ * without the NUL; the caller frees it). Returns 0, MT_ERR_INVALID (a command
+ * breaks the rules, as replay_write) or MT_ERR_NOMEM. Thread-safe. */
+int replay_format(const replay_cmd_t *cmds, size_t n, const replay_write_desc_t *desc, char **text, size_t *len,
+                  mt_diag_t *d);
 
 /* Plays parsed commands on a fixed time step. Step k happens at time k*dt
  * (seconds, computed by multiplication, so there is no drift); it delivers, in

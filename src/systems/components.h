@@ -2,6 +2,7 @@
 #ifndef MT_SYSTEMS_COMPONENTS_H
 #define MT_SYSTEMS_COMPONENTS_H
 
+#include "anim/recording.h"
 #include "core/vmath.h"
 #include "ecs/ecs.h"
 #include "mesh/mesh.h"
@@ -211,6 +212,53 @@ typedef struct touch_resource {
     bool tap_valid[INPUT_MAX_SLOTS];
 } touch_resource_t;
 
+/* A finger on the Record/Play timeline (touch_slot_t.control for role
+ * CONTROL): the record system handles it (systems/record.c). */
+#define TOUCH_CONTROL_TIMELINE UI_CONTROL_COUNT
+
+/* World resource: Record, Play and Export (DESIGN §6, systems/record.c).
+ *
+ * A recording is layers of input (anim/recording.h). Playing it is a
+ * deterministic re-simulation: the app goes back to the recording's start
+ * state (the preamble: Reset and the settings as they were), waits until the
+ * job thread has nothing left to do (the parts are prepared, as they were
+ * when the take began), then the record system puts each layer's touches
+ * into the frame's touch queue and applies its `ui` commands on the frame
+ * they were recorded in. Seeking (resuming after a pause or a scrub,
+ * recording from the playhead, Export) re-simulates from the start in
+ * frames the app runs without drawing (record_seeking). */
+typedef enum record_mode {
+    RECORD_IDLE,    /* live: the model is the user's (a recording may exist) */
+    RECORD_SEEKING, /* back at the start: settling, then re-simulating up to target_ms */
+    RECORD_PLAYING, /* the layers play; with `taking`, a new layer records too */
+    RECORD_PAUSED,  /* the frame at the playhead is shown frozen; nothing plays */
+} record_mode_t;
+
+typedef struct record_state record_state_t; /* systems/record.c */
+
+typedef struct record_resource {
+    recording_t rec;          /* the layers (owned) */
+    record_mode_t mode;
+    bool taking;              /* a new layer is recorded (PLAYING), or will be once SEEKING ends */
+    bool exporting;           /* this pass collects the frames for Export */
+    double clock_ms;          /* the pass clock: recording time of this frame */
+    double playhead_ms;       /* what the timeline shows (recording time) */
+    double target_ms;         /* SEEKING: the time the re-simulation runs to */
+    double take_start_ms;     /* where the take in progress began */
+    /* Set by the app. */
+    double step;              /* s: the fixed step of headless replays (the clock counts
+                                 frames × step, exactly); 0: the window (the clock sums dt) */
+    char dir[4096];           /* recordings folder; "": recordings are not saved */
+    /* Results, for the status line and the report. */
+    char path[4096];          /* the saved file of this recording; "" until saved */
+    char export_path[4096];   /* the last .glb written; "" if none */
+    uint32_t export_targets;  /* its morph targets */
+    uint32_t frames;          /* frames of the last pass kept (scrubbing and Export show them) */
+    bool export_busy;         /* the .glb is being written (job thread) */
+    ui_timeline_layout_t timeline; /* geometry of this frame (empty: not shown) */
+    record_state_t *st;       /* owned */
+} record_resource_t;
+
 /* World resource: the job threads (long work off the frame loop). */
 typedef struct jobs_resource {
     jobs_t *jobs;
@@ -227,6 +275,7 @@ typedef struct scene_components {
     ecs_comp_t jobs;
     ecs_comp_t touch;
     ecs_comp_t ui;
+    ecs_comp_t record;
 } scene_components_t;
 
 /* Registers the components above and the systems of this module: turntable
@@ -286,6 +335,37 @@ int ui_activate(ecs_world_t *w, const scene_components_t *sc, ui_control_t c, in
 void scene_release_ui(ecs_world_t *w, const scene_components_t *sc);
 /* Shows `msg` in the status line for a few seconds. */
 void ui_notice(ecs_world_t *w, const scene_components_t *sc, const char *fmt, ...);
+
+/* The same for a command by its replay name (replay_ui_names): the controls,
+ * plus `widget` (open/close as a double tap on the model), `widget-follow`
+ * and `layer-remove` [N] (the newest layer, or layer N). Replay `ui` lines
+ * and recorded commands go through here. */
+int ui_command(ecs_world_t *w, const scene_components_t *sc, const char *name, int value_kind, double value,
+               mt_diag_t *d);
+
+/* The record module's share of scene_register (record_resource_t and its
+ * systems: input (phase INPUT, after the jobs poll, before the touch
+ * system) and frame (phase ANIMATION)). */
+int scene_register_record(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d);
+void scene_release_record(ecs_world_t *w, const scene_components_t *sc);
+/* Record / Play / Export (ui_activate's share; `value_kind` as there: NONE
+ * toggles, ON/OFF set). Takes effect at the start of the next frame. Returns
+ * 0, or MT_ERR_UNSUPPORTED / MT_ERR_BUSY with the reason in `d` (also shown). */
+int record_transport(ecs_world_t *w, const scene_components_t *sc, ui_control_t c, int value_kind, mt_diag_t *d);
+/* Removes layer `index` (0-based; -1: the newest) and saves the recording.
+ * MT_ERR_BUSY while recording, MT_ERR_RANGE for no such layer. */
+int record_layer_remove(ecs_world_t *w, const scene_components_t *sc, int index, mt_diag_t *d);
+/* A setting changed by a control or a command (replay name, see ui_command):
+ * while a layer records, it goes into the layer; while the recording plays
+ * (not recording), the playback stops first (the change is the user's). */
+void record_control_used(ecs_world_t *w, const scene_components_t *sc);
+void record_note_ui(ecs_world_t *w, const scene_components_t *sc, const char *name, int value_kind, double value);
+/* The timeline is under pixel (x, y) (touch_down gives the finger role CONTROL). */
+bool record_timeline_hit(ecs_world_t *w, const scene_components_t *sc, float x, float y);
+/* The app runs the next frame now, without drawing, with dt = record_seek_dt
+ * (a seek re-simulates; the job threads are waited for after each frame). */
+bool record_seeking(ecs_world_t *w, const scene_components_t *sc);
+double record_seek_dt(ecs_world_t *w, const scene_components_t *sc);
 
 /* Frees what one deform component owns (bindings, prebound parts, volume mesh). */
 void deform_free(deform_t *df);

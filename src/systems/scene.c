@@ -192,6 +192,8 @@ int scene_register(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d)
         err = scene_register_touch(w, sc, d);
     if (!err)
         err = scene_register_ui(w, sc, d);
+    if (!err)
+        err = scene_register_record(w, sc, d);
     if (err)
         return err;
     if ((err = ecs_component_register(w, &ECS_COMPONENT_DESC(transform_t), &sc->transform)) ||
@@ -316,6 +318,7 @@ void scene_release(ecs_world_t *w, const scene_components_t *sc)
         rr->rgb = NULL;
         rr->roi_mask = NULL;
     }
+    scene_release_record(w, sc);
     scene_release_ui(w, sc);
     scene_release_touch(w, sc);
     scene_release_deform(w, sc);

@@ -337,6 +337,11 @@ static void touch_down(touch_ctx_t *c, uint32_t slot, float x, float y)
     *ts = (touch_slot_t){.x = x, .y = y, .released = released, .control = -1};
     tr->touched = true;
     float px = x * (float)c->ui->width, py = y * (float)c->ui->height;
+    if (record_timeline_hit(c->w, c->sc, px, py)) { /* the record system handles it */
+        ts->role = TOUCH_ROLE_CONTROL;
+        ts->control = TOUCH_CONTROL_TIMELINE;
+        return;
+    }
     int ctl = c->ui->hidden ? -1 : ui_layout_hit(&c->ui->layout, px, py);
     if (ctl >= 0) {
         ts->role = TOUCH_ROLE_CONTROL;

@@ -8,4 +8,4 @@ ui_font_c = custom_target('ui_font',
   input : ui_font_ttf,
   output : 'font_baked.c',
   command : [bake_font_exe, '@INPUT@', '@OUTPUT@', '32'])
-mt_sources += files('draw.c', 'font.c', 'controls.c', 'widget_draw.c') + [ui_font_c]
+mt_sources += files('draw.c', 'font.c', 'controls.c', 'timeline.c', 'widget_draw.c') + [ui_font_c]

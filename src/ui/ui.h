@@ -121,6 +121,45 @@ int ui_controls_hit(const ui_layout_t *l, const ui_controls_state_t *s, float x,
 uint32_t ui_parts_slider_value(const ui_layout_t *l, float x);
 void ui_controls_draw(ui_draw_t *d, const ui_layout_t *l, const ui_controls_state_t *s);
 
+/* ---- the timeline ------------------------------------------------------------
+ * The strip of Record / Play (DESIGN §6) just above the control bar, shown
+ * while a recording exists: [Play/Pause] [time] [track: one lane per layer,
+ * the playhead] [Remove layer N]. Every target is as tall as the bar's
+ * buttons (>= 44 px); a finger on the track scrubs. It lies over the 3D view
+ * (the camera does not move when it appears, so recorded touches keep their
+ * meaning). */
+#define UI_TIMELINE_MAX_LANES 16u
+
+typedef enum ui_timeline_part {
+    UI_TIMELINE_PLAY,   /* play / pause */
+    UI_TIMELINE_TRACK,  /* scrub */
+    UI_TIMELINE_REMOVE, /* remove the newest layer */
+    UI_TIMELINE_STRIP,  /* the panel around them (absorbs the touch) */
+} ui_timeline_part_t;
+
+typedef struct ui_timeline_layout {
+    ui_rect_t strip, play, label, track, remove;
+    float scale;
+} ui_timeline_layout_t;
+
+typedef struct ui_timeline_state {
+    double time_s, length_s;   /* the playhead and the recording's length, seconds from its start */
+    bool playing, recording;   /* Play lit / the newest lane is the take in progress */
+    uint32_t lane_count;       /* layers (the take included while recording) */
+    double lane_start_s[UI_TIMELINE_MAX_LANES], lane_end_s[UI_TIMELINE_MAX_LANES];
+    bool can_remove;           /* the Remove button works now */
+    uint32_t remove_layer;     /* the layer number it names (the newest) */
+} ui_timeline_state_t;
+
+/* The strip above `bar` (ui_layout_compute's) in a width×height view; an
+ * empty bar gives an empty layout. */
+void ui_timeline_layout(ui_timeline_layout_t *t, const ui_layout_t *bar, uint32_t width, uint32_t height);
+/* The part under pixel (x, y), or -1 outside the strip. */
+int ui_timeline_hit(const ui_timeline_layout_t *t, float x, float y);
+/* The time (s, 0 .. length_s) under pixel column x of the track (clamped). */
+double ui_timeline_time_at(const ui_timeline_layout_t *t, float x, double length_s);
+void ui_timeline_draw(ui_draw_t *d, const ui_timeline_layout_t *t, const ui_timeline_state_t *s);
+
 /* ---- widget and handles ----------------------------------------------------
  * The Arcball widget of input/arcball.h drawn at its centre in a view of
  * width×height pixels: inner circle, dead ring, translation ring, z strip;
