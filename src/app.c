@@ -17,6 +17,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #ifdef MT_HAVE_GLFW
 #define GLFW_INCLUDE_NONE
@@ -124,6 +125,38 @@ static int run_headless(app_t *a, uint32_t frames)
     return MT_EXIT_OK;
 }
 
+/* The attract loop: the config's, else the shipped one, looked up in the
+ * working folder and next to the executable's folder (a build folder
+ * inside the source tree, or an installed prefix's share/morphtable). */
+static void default_attract(const app_options_t *o, char *out, size_t n)
+{
+    if (o->kiosk_attract) {
+        snprintf(out, n, "%s", o->kiosk_attract);
+        return;
+    }
+    snprintf(out, n, "%s", APP_ATTRACT_DEFAULT);
+    if (access(out, R_OK) == 0)
+        return;
+    char exe[4096];
+    ssize_t len = readlink("/proc/self/exe", exe, sizeof exe - 1);
+    if (len <= 0)
+        return;
+    exe[len] = 0;
+    char *slash = strrchr(exe, '/');
+    if (!slash)
+        return;
+    *slash = 0;
+    for (int i = 0; i < 2; i++) {
+        char p[8300];
+        snprintf(p, sizeof p, i == 0 ? "%s/../%s" : "%s/../share/morphtable/%s", exe,
+                 i == 0 ? APP_ATTRACT_DEFAULT : "attract.replay");
+        if (strlen(p) < n && access(p, R_OK) == 0) {
+            memcpy(out, p, strlen(p) + 1);
+            return;
+        }
+    }
+}
+
 /* Next model (the control): the next model of the list that loads, in
  * place of the current one. The job threads finish first (they read the
  * mesh): at most the partition of the old model in flight. */
@@ -164,6 +197,31 @@ static ecs_entity_t app_next_model(void *user)
 }
 
 #ifdef MT_HAVE_GLFW
+/* The kiosk's monitor: by index, else the first whose name contains
+ * kiosk_monitor, else the primary. */
+static GLFWmonitor *kiosk_monitor(const app_options_t *o)
+{
+    int n = 0;
+    GLFWmonitor **mons = glfwGetMonitors(&n);
+    if (o->kiosk_monitor_index >= 0 && o->kiosk_monitor_index < n)
+        return mons[o->kiosk_monitor_index];
+    for (int i = 0; o->kiosk_monitor && i < n; i++) {
+        const char *name = glfwGetMonitorName(mons[i]);
+        if (name && strstr(name, o->kiosk_monitor))
+            return mons[i];
+    }
+    if (o->kiosk_monitor)
+        MT_WARN("kiosk", "no monitor '%s' (%d connected): using the primary", o->kiosk_monitor, n);
+    return glfwGetPrimaryMonitor();
+}
+
+/* Kiosk: nothing a visitor does closes the window. */
+static void on_close(GLFWwindow *win)
+{
+    MT_INFO("kiosk", "close request ignored");
+    glfwSetWindowShouldClose(win, GLFW_FALSE);
+}
+
 static void on_framebuffer_size(GLFWwindow *win, int w, int h)
 {
     render_resource_t *rr = glfwGetWindowUserPointer(win);
@@ -258,7 +316,10 @@ static int run_window(app_t *a, const app_options_t *o, uint32_t frames)
     glfwSetWindowUserPointer(a->window, a->rr);
     glfwSetFramebufferSizeCallback(a->window, on_framebuffer_size);
     key_app = a;
-    glfwSetKeyCallback(a->window, on_key);
+    if (o->kiosk)
+        glfwSetWindowCloseCallback(a->window, on_close);
+    else
+        glfwSetKeyCallback(a->window, on_key); /* kiosk: no keyboard shortcuts */
     glfw_mouse_attach(&a->mouse, a->window, mouse_sink, a);
     libinput_touch_desc_t td = {.device_path = o->touch_device, .rotation = o->touch_rotation, .sink = mouse_sink,
                                 .user = a};
@@ -271,6 +332,7 @@ static int run_window(app_t *a, const app_options_t *o, uint32_t frames)
     double last_title = 0.0;
     for (uint32_t i = 0; !glfwWindowShouldClose(a->window) && (frames == 0 || i < frames); i++) {
         glfwPollEvents();
+        mt_log_poll();
         if (a->touch && libinput_touch_dispatch(a->touch) < 0) {
             MT_WARN("touch", "reading the touch device failed: touch input is off");
             libinput_touch_close(&a->touch);
@@ -333,6 +395,21 @@ int app_run(const app_options_t *o)
     if (o->model_mesh) {
         m = *o->model_mesh;
         memset(o->model_mesh, 0, sizeof *o->model_mesh);
+    } else if (o->kiosk && o->model_count > 1) {
+        /* A playlist: the first model that loads; broken ones are skipped. */
+        int err = MT_ERR_NOENT;
+        for (uint32_t i = 0; i < o->model_count && err; i++) {
+            mt_diag_t ld = {{0}};
+            err = mesh_load(o->model_paths[i], &m, &ld);
+            if (err)
+                MT_WARN("kiosk", "skipping a model of the playlist: %s", ld.msg);
+            else
+                a.model_index = i;
+        }
+        if (err) {
+            replay_script_free(&script);
+            return cli_fail(MT_EXIT_INPUT, "no model of the playlist loads (see above)");
+        }
     } else if (load_model(o->model_path, &m)) {
         replay_script_free(&script);
         return MT_EXIT_INPUT;
@@ -345,7 +422,21 @@ int app_run(const app_options_t *o)
             headless = true;
         } else {
             glfwWindowHint(GLFW_CLIENT_API, GLFW_NO_API);
-            a.window = glfwCreateWindow((int)width, (int)height, "morphtable", NULL, NULL);
+            GLFWmonitor *mon = o->kiosk ? kiosk_monitor(o) : NULL;
+            if (mon) {
+                /* Kiosk: fullscreen at the monitor's own mode, no decorations. */
+                const GLFWvidmode *vm = glfwGetVideoMode(mon);
+                glfwWindowHint(GLFW_DECORATED, GLFW_FALSE);
+                glfwWindowHint(GLFW_AUTO_ICONIFY, GLFW_FALSE);
+                if (vm) {
+                    width = (uint32_t)vm->width;
+                    height = (uint32_t)vm->height;
+                    glfwWindowHint(GLFW_REFRESH_RATE, vm->refreshRate);
+                }
+            }
+            a.window = glfwCreateWindow((int)width, (int)height, "morphtable", mon, NULL);
+            if (a.window && o->kiosk)
+                glfwSetInputMode(a.window, GLFW_CURSOR, GLFW_CURSOR_HIDDEN);
             if (!a.window) {
                 glfwTerminate();
                 MT_WARN("app", "cannot open a window: rendering headless");
@@ -379,6 +470,18 @@ int app_run(const app_options_t *o)
     ui_resource_t *ui = ecs_singleton_get(a.world, a.sc.ui);
     if (ui)
         ui->model_count = o->model_count > 1 ? o->model_count : 1;
+    if (o->solver && deform_set_solver(a.world, &a.sc, model, o->solver)) {
+        status = cli_fail(MT_EXIT_USAGE, "unknown solver '%s'", o->solver);
+        goto out;
+    }
+    if (o->kiosk) {
+        if (ui)
+            ui->allowed = o->kiosk_controls;
+        char attract[4096];
+        default_attract(o, attract, sizeof attract);
+        if (kiosk_enable(a.world, &a.sc, o->kiosk_idle_timeout_s > 0 ? o->kiosk_idle_timeout_s : 90.0, attract, &d))
+            MT_WARN("kiosk", "%s", d.msg);
+    }
     /* Recordings go to $XDG_DATA_HOME/morphtable/recordings (headless
      * replays: the capture folder, app_replay.c). */
     record_resource_t *rec = ecs_singleton_get(a.world, a.sc.record);

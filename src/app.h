@@ -68,6 +68,10 @@ typedef struct app_options {
 
 #define APP_DEFAULT_CAPTURE_DIR "morphtable-capture"
 #define APP_DEFAULT_FRAMES 12
+/* The kiosk's shipped attract loop (installed next to the other assets). */
+#ifndef APP_ATTRACT_DEFAULT
+#define APP_ATTRACT_DEFAULT "assets/attract.replay"
+#endif
 
 /* Runs the app and returns the process exit status (0, 1 on bad input or a
  * failed device, never crashes on either). */

@@ -150,6 +150,16 @@ static int write_report(const char *path, app_replay_world_t *aw, uint64_t frame
         json_end_object(&w);
     }
     json_end_array(&w);
+    const kiosk_resource_t *kr = ecs_singleton_get(aw->world, aw->sc->kiosk);
+    if (kr && kr->on) {
+        json_key(&w, "kiosk");
+        json_begin_object(&w);
+        json_key(&w, "attract");
+        json_bool(&w, kr->attract);
+        json_key(&w, "loops");
+        json_int(&w, kr->loops);
+        json_end_object(&w);
+    }
     json_key(&w, "rois");
     json_int(&w, df ? deform_bound_roi_count(df) : 0);
     json_key(&w, "volume");

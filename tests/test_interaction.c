@@ -11,6 +11,7 @@
 #include "mesh/pick.h"
 #include "mesh/segment.h"
 #include "render/render.h"
+#include "ui/ui.h"
 #include "stb_image.h"
 
 #include <math.h>
@@ -485,6 +486,65 @@ static void test_walkthrough_scripts_do_what_the_readme_says(void **state)
     free(r.json);
 }
 
+/* Kiosk (issue 8) in a headless replay: after the idle timeout the attract
+ * loop plays (the shipped recording bends the default model), the first
+ * touch stops it and brings back a fresh model; a playlist's broken file is
+ * skipped; a touch cancelled mid-drag (a device removed) lets go. */
+static report_t kiosk_replay(const char *script, const char *const *models, uint32_t n)
+{
+    const char *dir = mt_test_tmpdir();
+    char sp[4300], rp[4300];
+    snprintf(sp, sizeof sp, "%s/k.replay", dir);
+    snprintf(rp, sizeof rp, "%s/r.json", dir);
+    FILE *f = fopen(sp, "w");
+    assert_non_null(f);
+    fputs(script, f);
+    fclose(f);
+    app_options_t o = {.headless = true, .replay_path = sp, .report_path = rp, .quiet = true, .capture_dir = dir,
+                       .width = 1280, .height = 800, .kiosk = true, .kiosk_idle_timeout_s = 1.0,
+                       .kiosk_controls = (1u << UI_CONTROL_COUNT) - 1u, .kiosk_monitor_index = -1,
+                       .kiosk_attract = "assets/attract.replay"};
+    for (uint32_t i = 0; i < n; i++)
+        o.model_paths[o.model_count++] = models[i];
+    o.model_path = n ? models[0] : NULL;
+    assert_int_equal(app_run(&o), 0);
+    report_t r = {0};
+    size_t len;
+    r.json = mt_test_read_file(rp, &len);
+    assert_non_null(r.json);
+    floats(find_key(r.json, "model_matrix"), r.model, 16);
+    return r;
+}
+
+static void test_kiosk_idle_attract_touch_reset(void **state)
+{
+    (void)state;
+    /* Idle for 1 s, then 1.4 s into the attract loop (its lead-in, then the
+     * leg being bent). */
+    report_t r = kiosk_replay("morphtable-replay 1\n2400 wait\n", NULL, 0);
+    const char *k = find_key(r.json, "kiosk");
+    assert_non_null(strstr(k, "\"attract\":true"));
+    assert_true(num(&r, "max_displacement") > 0.01);
+    free(r.json);
+    /* The same, and a visitor taps the empty table at 2.4 s: the loop stops
+     * and the model is fresh (at rest, rest placement) within a frame. */
+    r = kiosk_replay("morphtable-replay 1\n2400 down 0 0.05 0.05\n2416 wait\n", NULL, 0);
+    k = find_key(r.json, "kiosk");
+    assert_non_null(strstr(k, "\"attract\":false"));
+    assert_true(num(&r, "max_displacement") < 1e-6);
+    assert_true(is_identity(r.model));
+    free(r.json);
+    /* A playlist whose first file is broken: the next one is shown. A finger
+     * dragging the model is cancelled (its device vanished): it lets go. */
+    const char *models[] = {"tests/data/export_invalid.replay", "assets/spot.obj"};
+    r = kiosk_replay("morphtable-replay 1\n0 ui animation on\n100 down 0 0.5 0.4\n200 move 0 0.55 0.35\n"
+                     "300 cancel 0\n400 wait\n",
+                     models, 2);
+    assert_non_null(strstr(r.json, "\"handles\":[]"));
+    assert_int_equal((int)num(&r, "easing_handles"), 1);
+    free(r.json);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -496,6 +556,7 @@ int main(void)
         cmocka_unit_test(test_pinch_scales_outside_animation),
         cmocka_unit_test(test_golden_deformed_pose_with_widget),
         cmocka_unit_test(test_walkthrough_scripts_do_what_the_readme_says),
+        cmocka_unit_test(test_kiosk_idle_attract_touch_reset),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

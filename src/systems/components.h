@@ -128,6 +128,7 @@ typedef struct ui_resource {
     uint32_t width, height;       /* the view size the layout was made for */
     bool hidden;                  /* no bar (clean captures) */
     bool enabled[UI_CONTROL_COUNT];
+    uint32_t allowed;             /* controls that may be enabled at all, bit (1u << ui_control_t) (kiosk config) */
     ui_draw_t draw;
     bool atlas_uploaded;
     char notice[256];             /* a message for the user, shown in the status line */
@@ -210,6 +211,7 @@ typedef struct touch_resource {
     transform_t down_transform[INPUT_MAX_SLOTS];
     transform_t tap_transform[INPUT_MAX_SLOTS];
     bool tap_valid[INPUT_MAX_SLOTS];
+    uint64_t live_events;    /* events queued by touch_push (backends and scripts; not playback) */
 } touch_resource_t;
 
 /* A finger on the Record/Play timeline (touch_slot_t.control for role
@@ -276,6 +278,7 @@ typedef struct scene_components {
     ecs_comp_t touch;
     ecs_comp_t ui;
     ecs_comp_t record;
+    ecs_comp_t kiosk;
 } scene_components_t;
 
 /* Registers the components above and the systems of this module: turntable
@@ -366,6 +369,31 @@ bool record_timeline_hit(ecs_world_t *w, const scene_components_t *sc, float x, 
  * (a seek re-simulates; the job threads are waited for after each frame). */
 bool record_seeking(ecs_world_t *w, const scene_components_t *sc);
 double record_seek_dt(ecs_world_t *w, const scene_components_t *sc);
+
+/* Loads the recording at `path` (a saved recording or any replay script) in
+ * place of the current one, without saving it anywhere; Play plays it.
+ * Returns 0 or the reader's error (line number in `d`). */
+int record_load(ecs_world_t *w, const scene_components_t *sc, const char *path, mt_diag_t *d);
+/* Whether a recording is playing (or seeking towards playing) now. */
+bool record_playing(ecs_world_t *w, const scene_components_t *sc);
+
+/* Kiosk (issue 8, systems/kiosk.c): after `idle_timeout` seconds without a
+ * live touch, Reset and play the attract recording in a loop; the first
+ * live touch stops it and resets to a fresh model. */
+typedef struct kiosk_resource {
+    bool on;
+    double idle_timeout;   /* s */
+    double idle;           /* s since the last live touch */
+    bool attract;          /* the attract loop is running */
+    char attract_path[4096];
+    uint32_t loops;        /* times the attract recording started */
+    uint64_t live_events;  /* touch_push count seen at the last frame */
+} kiosk_resource_t;
+
+int scene_register_kiosk(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d);
+/* Switches kiosk mode on (after scene_register). `attract`: a replay script. */
+int kiosk_enable(ecs_world_t *w, const scene_components_t *sc, double idle_timeout, const char *attract,
+                 mt_diag_t *d);
 
 /* Frees what one deform component owns (bindings, prebound parts, volume mesh). */
 void deform_free(deform_t *df);

@@ -1326,3 +1326,31 @@ int scene_register_record(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d)
         return mt_diag_set(d, err, "cannot register the record systems: %s", ecs_last_error_msg(w));
     return 0;
 }
+
+int record_load(ecs_world_t *w, const scene_components_t *sc, const char *path, mt_diag_t *d)
+{
+    record_resource_t *r = res_of(w, sc);
+    if (!r)
+        return mt_diag_set(d, MT_ERR_UNSUPPORTED, "there is no recorder here");
+    recording_t rec;
+    int err = recording_read(path, &rec, d);
+    if (err)
+        return err;
+    go_idle(w, sc, r);
+    recording_free(&r->rec);
+    r->rec = rec;
+    r->taking = false;
+    r->st->first_take = false;
+    recording_layer_free(&r->st->take);
+    store_drop(r->st);
+    rebuild_stream(w, sc, r);
+    r->playhead_ms = RECORDING_LEAD_MS;
+    r->path[0] = 0; /* not saved: it is someone else's file */
+    return 0;
+}
+
+bool record_playing(ecs_world_t *w, const scene_components_t *sc)
+{
+    const record_resource_t *r = res_of(w, sc);
+    return r && (r->mode == RECORD_PLAYING || r->mode == RECORD_SEEKING);
+}

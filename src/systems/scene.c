@@ -193,6 +193,8 @@ int scene_register(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d)
     if (!err)
         err = scene_register_ui(w, sc, d);
     if (!err)
+        err = scene_register_kiosk(w, sc, d); /* before the recorder: it drives Play */
+    if (!err)
         err = scene_register_record(w, sc, d);
     if (err)
         return err;

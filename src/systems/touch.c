@@ -26,6 +26,7 @@ int touch_push(ecs_world_t *w, const scene_components_t *sc, const input_event_t
     if (!tr || tr->count >= TOUCH_QUEUE_MAX)
         return MT_ERR_LIMIT;
     tr->queue[tr->count++] = *ev;
+    tr->live_events++;
     return 0;
 }
 

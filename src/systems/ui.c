@@ -298,6 +298,9 @@ static void ui_system(ecs_world_t *w, void *user, double dt)
     ui->enabled[UI_CONTROL_RECORD] = rec != NULL;
     ui->enabled[UI_CONTROL_PLAY] = have_rec;
     ui->enabled[UI_CONTROL_EXPORT] = have_rec && !rec->export_busy;
+    for (int c = 0; c < UI_CONTROL_COUNT; c++)
+        if (!(ui->allowed & (1u << c)))
+            ui->enabled[c] = false;
     if (!rr || !rr->renderer || rr->error || !width || !height || !ecs_is_alive(w, e))
         return;
     if (!ui->atlas_uploaded) {
@@ -359,6 +362,7 @@ int scene_register_ui(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d)
         return mt_diag_set(d, MT_ERR_NOMEM, "cannot create the ui resource");
     for (int c = 0; c < UI_CONTROL_COUNT; c++)
         ui->enabled[c] = true;
+    ui->allowed = (1u << UI_CONTROL_COUNT) - 1u;
     ui->enabled[UI_CONTROL_RECORD] = ui->enabled[UI_CONTROL_PLAY] = ui->enabled[UI_CONTROL_EXPORT] = false;
     ui->model_count = 1;
     if ((err = ecs_system_register(w, &(ecs_system_desc_t){.name = "ui", .phase = ECS_PHASE_RENDER,
