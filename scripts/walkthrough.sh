@@ -9,8 +9,12 @@ bin="$build/morphtable"
 [ -x "$bin" ] || { echo "walkthrough: no $bin (build first: ./scripts/run.sh or meson/ninja)" >&2; exit 1; }
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
 dir="$root/docs/walkthrough"
+tmp="$(mktemp -d)"
+trap 'rm -rf "$tmp"' EXIT
 for script in "$dir"/*.replay; do
   echo "walkthrough: $(basename "$script")" >&2
-  "$bin" --headless --replay "$script" --capture "$dir" >/dev/null
+  # Recordings and exports a script makes stay in the temporary folder.
+  "$bin" --headless --replay "$script" --capture "$tmp" >/dev/null
 done
+cp "$tmp"/*.png "$dir"/
 echo "walkthrough: pictures in $dir" >&2

@@ -484,6 +484,10 @@ static void test_walkthrough_scripts_do_what_the_readme_says(void **state)
     r = replay_file("docs/walkthrough/6-release.replay");
     assert_true(num(&r, "max_displacement") < 1e-6);
     free(r.json);
+    r = replay_file("docs/walkthrough/7-record.replay");
+    assert_int_equal((int)num(&r, "layers"), 1);
+    assert_true(num(&r, "export_targets") > 0);
+    free(r.json);
 }
 
 /* Kiosk (issue 8) in a headless replay: after the idle timeout the attract
