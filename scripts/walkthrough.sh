@@ -7,6 +7,8 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 build="${1:-$root/build}"
 bin="$build/morphtable"
 [ -x "$bin" ] || { echo "walkthrough: no $bin (build first: ./scripts/run.sh or meson/ninja)" >&2; exit 1; }
+# Pictures for people: 4x MSAA even on lavapipe (the app uses none there by default).
+export MORPHTABLE_SAMPLES="${MORPHTABLE_SAMPLES:-4}"
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
 dir="$root/docs/walkthrough"
 tmp="$(mktemp -d)"

@@ -48,7 +48,15 @@ int render_create(const render_desc_t *desc, render_t **out, mt_diag_t *d)
     r->no_vsync = desc->no_vsync;
     r->width = desc->width ? desc->width : RENDER_DEFAULT_WIDTH;
     r->height = desc->height ? desc->height : RENDER_DEFAULT_HEIGHT;
-    uint32_t s = desc->samples ? desc->samples : RENDER_DEFAULT_SAMPLES;
+    uint32_t s = desc->samples;
+    const char *env_s = getenv("MORPHTABLE_SAMPLES");
+    if (!s && env_s && *env_s)
+        s = (uint32_t)strtoul(env_s, NULL, 10);
+    /* Unasked, a CPU device gets no MSAA (resolved once the device is known):
+     * 4x costs lavapipe about 60 ms of CPU per 1280x800 frame (bench frame). */
+    r->samples_auto = s == 0;
+    if (!s)
+        s = RENDER_DEFAULT_SAMPLES;
     r->samples_wanted = 1;
     while (r->samples_wanted * 2 <= s && r->samples_wanted < 64)
         r->samples_wanted *= 2; /* largest power of two <= s */

@@ -31,7 +31,9 @@ typedef struct render_desc {
     /* true: render into an offscreen image and allow render_capture_*; no
      * window, no surface, no GLFW needed. false: `window` must be set. */
     bool headless;
-    /* MSAA sample count wanted: 0 = default (4), 1 = off. Rounded down to
+    /* MSAA sample count wanted: 0 = default (the environment variable
+     * MORPHTABLE_SAMPLES, else 4 on a GPU and 1 on a CPU device such as
+     * lavapipe, where 4x costs more than the whole frame budget), 1 = off. Rounded down to
      * the largest count that the device supports for both the colour and the
      * depth attachment; render_samples() tells what was used. */
     uint32_t samples;

@@ -111,6 +111,7 @@ struct render {
     void *window;
     uint32_t width, height;        /* requested size */
     uint32_t samples_wanted;
+    bool samples_auto;                /* samples not asked for: none on a CPU device */
 
     /* Context (vk_context.c). */
     VkInstance instance;

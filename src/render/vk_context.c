@@ -509,6 +509,8 @@ int render__choose_formats(render_t *r, mt_diag_t *d)
     /* Largest supported count not above the wish, for colour and depth. */
     VkSampleCountFlags ok = r->props.limits.framebufferColorSampleCounts &
                             r->props.limits.framebufferDepthSampleCounts;
+    if (r->samples_auto && r->props.deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU)
+        r->samples_wanted = 1;
     uint32_t s = r->samples_wanted;
     while (s > 1 && !(ok & s))
         s >>= 1;

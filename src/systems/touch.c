@@ -484,8 +484,12 @@ static void touch_system(ecs_world_t *w, void *user, double dt)
         tr->bvh_version = c.mc->positions_version;
     }
     /* The mesh deformed since the last fit: the boxes follow (1.5 ms at 50k
-     * vertices, so only when something moved and only when a touch needs it). */
-    if (tr->bvh && tr->count && tr->bvh_version != c.mc->positions_version) {
+     * vertices, so only when something moved and only when a touch needs
+     * it: picking happens at a DOWN; drags and taps do not cast rays). */
+    bool downs = false;
+    for (uint32_t i = 0; i < tr->count && !downs; i++)
+        downs = tr->queue[i].type == INPUT_DOWN;
+    if (tr->bvh && downs && tr->bvh_version != c.mc->positions_version) {
         bvh_refit(tr->bvh, c.mc->current);
         tr->bvh_version = c.mc->positions_version;
     }
