@@ -310,6 +310,28 @@ static int seek_frames(app_t *a)
     return err;
 }
 
+/* Kiosk: a failed renderer (device lost) is made again, a few times a
+ * minute at most; beyond, the process exits and the service restarts it. */
+static bool recover(app_t *a)
+{
+    static double window_start = 0.0;
+    static uint32_t in_window = 0;
+    double now = mt_now();
+    if (now - window_start > 60.0) {
+        window_start = now;
+        in_window = 0;
+    }
+    if (++in_window > 5)
+        return false;
+    MT_WARN("kiosk", "rendering failed (%s): making the renderer again", a->rr->error_msg);
+    mt_diag_t d = {{0}};
+    if (scene_render_recover(a->world, &a->sc, &d)) {
+        MT_ERROR("kiosk", "cannot make the renderer again: %s", d.msg);
+        return false;
+    }
+    return true;
+}
+
 /* Runs until the window closes, or for `frames` frames when non-zero (tests). */
 static int run_window(app_t *a, const app_options_t *o, uint32_t frames)
 {
@@ -328,11 +350,19 @@ static int run_window(app_t *a, const app_options_t *o, uint32_t frames)
     mt_diag_t d = {{0}};
     if (libinput_touch_open(&td, &a->touch, &d) < 0)
         MT_WARN("touch", "%s", d.msg); /* the mouse still works */
-    double last = mt_now();
+    double last = mt_now(), touch_retry = mt_now();
     double last_title = 0.0;
     for (uint32_t i = 0; !glfwWindowShouldClose(a->window) && (frames == 0 || i < frames); i++) {
         glfwPollEvents();
         mt_log_poll();
+        /* Kiosk: a touch screen plugged in later (or one that failed) is
+         * looked for again every few seconds. */
+        if (!a->touch && o->kiosk && mt_now() - touch_retry > 5.0) {
+            touch_retry = mt_now();
+            mt_diag_t td_d = {{0}};
+            if (libinput_touch_open(&td, &a->touch, &td_d) == 0)
+                MT_INFO("kiosk", "touch input is on");
+        }
         if (a->touch && libinput_touch_dispatch(a->touch) < 0) {
             MT_WARN("touch", "reading the touch device failed: touch input is off");
             libinput_touch_close(&a->touch);
@@ -354,6 +384,8 @@ static int run_window(app_t *a, const app_options_t *o, uint32_t frames)
             return cli_fail(MT_EXIT_INPUT, "%s", ecs_last_error_msg(a->world));
         if (seeking)
             jobs_wait_idle(a->jobs);
+        if (a->rr->error && o->kiosk && recover(a))
+            continue;
         if (a->rr->error)
             return cli_fail(MT_EXIT_INPUT, "%s", a->rr->error_msg);
         ui_resource_t *ui = ecs_singleton_get(a->world, a->sc.ui);
@@ -519,6 +551,7 @@ int app_run(const app_options_t *o)
 #ifdef MT_HAVE_GLFW
     rd.window = a.window;
 #endif
+    a.rr->desc = rd;
     int err = render_create(&rd, &a.rr->renderer, &d);
     if (err) {
         status = cli_fail(MT_EXIT_INPUT, "%s", d.msg);

@@ -160,6 +160,8 @@ static int write_report(const char *path, app_replay_world_t *aw, uint64_t frame
         json_int(&w, kr->loops);
         json_end_object(&w);
     }
+    json_key(&w, "renderer_recoveries");
+    json_int(&w, aw->rr->recoveries);
     json_key(&w, "rois");
     json_int(&w, df ? deform_bound_roi_count(df) : 0);
     json_key(&w, "volume");
@@ -314,6 +316,14 @@ int app_replay_run(app_replay_world_t *aw, const replay_script_t *script, const 
         if (seek(aw, jr) != 0) {
             status = cli_fail(MT_EXIT_INPUT, "frame %llu: %s", (unsigned long long)step, ecs_last_error_msg(aw->world));
             break;
+        }
+        const kiosk_resource_t *kr = ecs_singleton_get(aw->world, aw->sc->kiosk);
+        if (aw->rr->error && kr && kr->on && aw->rr->recoveries < 5) {
+            /* Kiosk: the device was lost; everything is made again. */
+            MT_WARN("kiosk", "frame %llu: %s: making the renderer again", (unsigned long long)step,
+                    aw->rr->error_msg);
+            if (scene_render_recover(aw->world, aw->sc, &d) == 0)
+                continue;
         }
         if (aw->rr->error) {
             status = cli_fail(MT_EXIT_INPUT, "frame %llu: %s", (unsigned long long)step, aw->rr->error_msg);

@@ -345,10 +345,25 @@ static int record(render_t *r, render_slot_t *s, VkFramebuffer fb, const render_
     return 0;
 }
 
+/* Fault injection for the kiosk's recovery tests: MORPHTABLE_FAULT_DEVICE_LOST=N
+ * makes frame N (counted from this renderer's creation) fail as a lost device
+ * would; the variable is then removed, so a renderer made again runs on. */
+static bool fault_device_lost(const render_t *r)
+{
+    const char *e = getenv("MORPHTABLE_FAULT_DEVICE_LOST");
+    if (!e || !*e || r->frame_count != strtoull(e, NULL, 10))
+        return false;
+    unsetenv("MORPHTABLE_FAULT_DEVICE_LOST");
+    MT_ERROR("render", "simulated device loss (MORPHTABLE_FAULT_DEVICE_LOST)");
+    return true;
+}
+
 int render_frame(render_t *r, const render_view_t *view)
 {
     if (!r || !view)
         return MT_ERR_INVALID;
+    if (fault_device_lost(r))
+        return MT_ERR_VULKAN;
     if (r->headless && !r->target.framebuffer)
         return MT_ERR_USAGE; /* a failed render_resize left no target */
     render_slot_t *s = &r->slots[r->slot_index];

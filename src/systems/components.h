@@ -115,6 +115,8 @@ typedef struct render_resource {
     char error_msg[512];
     render_view_t view;        /* the camera of the last frame drawn (picking uses it) */
     bool have_view;
+    render_desc_t desc;        /* how `renderer` was made (scene_render_recover makes it again) */
+    uint32_t recoveries;       /* renderers made again after a failure */
     /* Colours shown: part colours (or white) with the bound ROIs highlighted. */
     float *rgb;                /* vertex_count×3 (owned) */
     uint8_t *roi_mask;         /* vertex_count (owned) */
@@ -394,6 +396,11 @@ int scene_register_kiosk(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d);
 /* Switches kiosk mode on (after scene_register). `attract`: a replay script. */
 int kiosk_enable(ecs_world_t *w, const scene_components_t *sc, double idle_timeout, const char *attract,
                  mt_diag_t *d);
+
+/* The renderer failed (e.g. the Vulkan device was lost): destroys it and
+ * makes everything again from rr->desc — device, pipelines, the mesh, its
+ * colours, the font atlas. Returns 0 (rr->error cleared) or the error. */
+int scene_render_recover(ecs_world_t *w, const scene_components_t *sc, mt_diag_t *d);
 
 /* Frees what one deform component owns (bindings, prebound parts, volume mesh). */
 void deform_free(deform_t *df);

@@ -183,6 +183,35 @@ static void render_system(ecs_world_t *w, void *user, double dt)
     }
 }
 
+static void mark_not_uploaded(ecs_iter_t *it, void *user)
+{
+    (void)user;
+    mesh_component_t *mc = it->fields[0];
+    mc->uploaded = false;
+}
+
+int scene_render_recover(ecs_world_t *w, const scene_components_t *sc, mt_diag_t *d)
+{
+    render_resource_t *rr = ecs_singleton_get(w, sc->render);
+    if (!rr)
+        return mt_diag_set(d, MT_ERR_INVALID, "no renderer to recover");
+    render_destroy(&rr->renderer);
+    int err = render_create(&rr->desc, &rr->renderer, d);
+    if (err)
+        return err;
+    render_resize(rr->renderer, rr->width, rr->height);
+    ecs_query_each(w, &(ecs_query_desc_t){.with = {sc->mesh}}, mark_not_uploaded, NULL);
+    rr->shown_k = rr->shown_roi = 0;
+    rr->error = 0;
+    rr->error_msg[0] = 0;
+    rr->recoveries++;
+    ui_resource_t *ui = ecs_singleton_get(w, sc->ui);
+    if (ui)
+        ui->atlas_uploaded = false;
+    MT_WARN("render", "the renderer was made again after a failure (%u so far)", rr->recoveries);
+    return 0;
+}
+
 int scene_register(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d)
 {
     int err = scene_register_parts(w, sc, d);
