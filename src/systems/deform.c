@@ -41,6 +41,11 @@ struct deform_binding {
  * is prebound again after release. */
 #define PREBIND_MAX_ENTRIES 32u
 #define PREBIND_MAX_VERTICES 400000u
+/* A grab on a prebound part adds its handles in the same frame when
+ * Σ handle vertices × ROI vertices stays under this (about 8 ms on this
+ * 2-core machine: a 3k-vertex part with 47 handle vertices, 141k, took
+ * 57–170 ms); beyond, on the job thread so the frame never stalls. */
+#define PREBOUND_SYNC_BUDGET 12000u
 
 typedef struct prebound {
     uint32_t part;
@@ -63,6 +68,8 @@ struct prebind_cache {
 
 static deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, const uint32_t *slots,
                                             const mt_solver_vtable_t *vt);
+static int prebound_set_handles(deform_binding_t *b, mt_diag_t *d);
+static uint64_t prebound_cost(const deform_binding_t *b);
 
 static void prebound_free(const mt_solver_vtable_t *vt, prebound_t *e)
 {
@@ -142,6 +149,7 @@ typedef struct bind_job {
     roi_handle_t handles[DEFORM_MAX_HANDLES];
     uint32_t slots[DEFORM_MAX_HANDLES];
     deform_binding_t *result;
+    deform_binding_t *fast; /* taken from the prebound parts: only set_handles is left */
     mt_diag_t diag;
 } bind_job_t;
 
@@ -199,6 +207,16 @@ static int binding_attach_volume(deform_binding_t *b, const volume_mesh_t *vm, c
 static int bind_job_run(void *user)
 {
     bind_job_t *job = user;
+    if (job->fast) {
+        int e = prebound_set_handles(job->fast, &job->diag);
+        if (!e && job->volume_mesh)
+            e = binding_attach_volume(job->fast, job->volume_mesh, job->parts, &job->diag);
+        if (e)
+            return e;
+        job->result = job->fast;
+        job->fast = NULL;
+        return 0;
+    }
     deform_binding_t *b = calloc(1, sizeof *b);
     if (!b)
         return mt_diag_set(&job->diag, MT_ERR_NOMEM, "out of memory");
@@ -260,6 +278,7 @@ static void bind_job_done(void *user, int status)
          * bind system starts the next job. */
     }
     binding_free(job->result);
+    binding_free(job->fast);
     free(job);
 }
 
@@ -320,6 +339,25 @@ static void bind_system(ecs_world_t *w, void *user, double dt)
         roi_desc_t rd = {.topology = &mc->topology, .positions = mc->rest.positions, .parts = job->parts,
                          .handles = job->handles, .handle_count = job->handle_count};
         deform_binding_t *fast = job->vt ? bind_from_prebound(df, &rd, job->slots, job->vt) : NULL;
+        if (fast && prebound_cost(fast) > PREBOUND_SYNC_BUDGET) {
+            /* Too much for one frame (a big part, a dense mesh): the handles
+             * are added on the job thread; the frame goes on meanwhile. */
+            job->fast = fast;
+            df->last_bind_prebound = true;
+            if (jobs_submit(jr->jobs, bind_job_run, bind_job_done, job, NULL) != 0) {
+                binding_free(fast);
+                free(job);
+                continue;
+            }
+            df->bind_pending = true;
+            continue;
+        }
+        mt_diag_t fd = {{0}};
+        if (fast && prebound_set_handles(fast, &fd)) {
+            MT_WARN("deform", "%s", fd.msg);
+            binding_free(fast);
+            fast = NULL;
+        }
         if (fast && job->volume_mesh && binding_attach_volume(fast, job->volume_mesh, job->parts, NULL)) {
             binding_free(fast);
             fast = NULL;
@@ -532,16 +570,30 @@ static deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, 
         if (c->attempted && e.part < c->part_count)
             c->attempted[e.part] = 0; /* prebound again after release */
     }
+    return b;
+}
+
+/* The handle constraints added to prebound states (a Schur complement per
+ * ROI: cost grows with handle vertices × ROI size). Safe on the job thread:
+ * it touches only `b`. */
+static int prebound_set_handles(deform_binding_t *b, mt_diag_t *d)
+{
     for (uint32_t r = 0; r < b->rois.count; r++) {
         const roi_t *roi = &b->rois.rois[r];
         char msg[256] = "";
-        if (vt->set_handles(b->states[r], roi->handle_of, roi->view.handle_count, msg, sizeof msg) != 0) {
-            MT_WARN("deform", "adding handles to a prebound part failed: %s", msg);
-            binding_free(b);
-            return NULL;
-        }
+        if (b->vt->set_handles(b->states[r], roi->handle_of, roi->view.handle_count, msg, sizeof msg) != 0)
+            return mt_diag_set(d, MT_ERR_INVALID, "adding handles to a prebound part failed: %s", msg);
     }
-    return b;
+    return 0;
+}
+
+/* Rough cost of prebound_set_handles in the units of PREBOUND_SYNC_BUDGET. */
+static uint64_t prebound_cost(const deform_binding_t *b)
+{
+    uint64_t c = 0;
+    for (uint32_t r = 0; r < b->rois.count; r++)
+        c += (uint64_t)b->rois.rois[r].view.handle_count * b->rois.rois[r].n;
+    return c;
 }
 
 static const deform_handle_t *handle_of_slot(const deform_t *df, uint32_t slot)
