@@ -91,7 +91,8 @@ void render__buffer_destroy(render_t *r, render_buffer_t *b)
     *b = (render_buffer_t){0};
 }
 
-int render__buffer_upload(render_t *r, render_buffer_t *dst, const void *data, VkDeviceSize size,
+int render__staged_upload(render_t *r, const void *data, VkDeviceSize size, const char *label,
+                          void (*record)(VkCommandBuffer cmd, VkBuffer staging, void *user), void *user,
                           mt_diag_t *d)
 {
     render_buffer_t staging;
@@ -112,14 +113,14 @@ int render__buffer_upload(render_t *r, render_buffer_t *dst, const void *data, V
     VkResult res = vkAllocateCommandBuffers(r->device, &ai, &cmd);
     if (res != VK_SUCCESS) {
         cmd = VK_NULL_HANDLE;
-        err = render__vk_fail(d, "vkAllocateCommandBuffers", res, "upload");
+        err = render__vk_fail(d, "vkAllocateCommandBuffers", res, "%s", label);
         goto out;
     }
     VkFenceCreateInfo fci = {.sType = VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
     res = vkCreateFence(r->device, &fci, NULL, &fence);
     if (res != VK_SUCCESS) {
         fence = VK_NULL_HANDLE;
-        err = render__vk_fail(d, "vkCreateFence", res, "upload");
+        err = render__vk_fail(d, "vkCreateFence", res, "%s", label);
         goto out;
     }
     VkCommandBufferBeginInfo bi = {
@@ -128,26 +129,13 @@ int render__buffer_upload(render_t *r, render_buffer_t *dst, const void *data, V
     };
     res = vkBeginCommandBuffer(cmd, &bi);
     if (res != VK_SUCCESS) {
-        err = render__vk_fail(d, "vkBeginCommandBuffer", res, "upload");
+        err = render__vk_fail(d, "vkBeginCommandBuffer", res, "%s", label);
         goto out;
     }
-    VkBufferCopy region = {.size = size};
-    vkCmdCopyBuffer(cmd, staging.buf, dst->buf, 1, &region);
-    /* Make the copy visible to vertex input of later submissions. */
-    VkBufferMemoryBarrier bar = {
-        .sType = VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER,
-        .srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT,
-        .dstAccessMask = VK_ACCESS_INDEX_READ_BIT | VK_ACCESS_VERTEX_ATTRIBUTE_READ_BIT,
-        .srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED,
-        .dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED,
-        .buffer = dst->buf,
-        .size = VK_WHOLE_SIZE,
-    };
-    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT,
-                         0, 0, NULL, 1, &bar, 0, NULL);
+    record(cmd, staging.buf, user);
     res = vkEndCommandBuffer(cmd);
     if (res != VK_SUCCESS) {
-        err = render__vk_fail(d, "vkEndCommandBuffer", res, "upload");
+        err = render__vk_fail(d, "vkEndCommandBuffer", res, "%s", label);
         goto out;
     }
     VkSubmitInfo si = {
@@ -157,12 +145,12 @@ int render__buffer_upload(render_t *r, render_buffer_t *dst, const void *data, V
     };
     res = vkQueueSubmit(r->queue, 1, &si, fence);
     if (res != VK_SUCCESS) {
-        err = render__vk_fail(d, "vkQueueSubmit", res, "upload");
+        err = render__vk_fail(d, "vkQueueSubmit", res, "%s", label);
         goto out;
     }
     res = vkWaitForFences(r->device, 1, &fence, VK_TRUE, RENDER_FENCE_TIMEOUT_NS);
     if (res != VK_SUCCESS) {
-        err = render__vk_fail(d, "vkWaitForFences", res, "upload");
+        err = render__vk_fail(d, "vkWaitForFences", res, "%s", label);
         /* The copy may still run: wait before freeing what it reads. */
         vkDeviceWaitIdle(r->device);
     }
@@ -173,6 +161,37 @@ out:
         vkFreeCommandBuffers(r->device, r->cmd_pool, 1, &cmd);
     render__buffer_destroy(r, &staging);
     return err;
+}
+
+typedef struct buffer_copy {
+    VkBuffer dst;
+    VkDeviceSize size;
+} buffer_copy_t;
+
+static void record_buffer_copy(VkCommandBuffer cmd, VkBuffer staging, void *user)
+{
+    const buffer_copy_t *c = user;
+    VkBufferCopy region = {.size = c->size};
+    vkCmdCopyBuffer(cmd, staging, c->dst, 1, &region);
+    /* Make the copy visible to vertex input of later submissions. */
+    VkBufferMemoryBarrier bar = {
+        .sType = VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER,
+        .srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT,
+        .dstAccessMask = VK_ACCESS_INDEX_READ_BIT | VK_ACCESS_VERTEX_ATTRIBUTE_READ_BIT,
+        .srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED,
+        .dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED,
+        .buffer = c->dst,
+        .size = VK_WHOLE_SIZE,
+    };
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT,
+                         0, 0, NULL, 1, &bar, 0, NULL);
+}
+
+int render__buffer_upload(render_t *r, render_buffer_t *dst, const void *data, VkDeviceSize size,
+                          mt_diag_t *d)
+{
+    buffer_copy_t c = {dst->buf, size};
+    return render__staged_upload(r, data, size, "upload", record_buffer_copy, &c, d);
 }
 
 /* ---- per-frame slots ---------------------------------------------------------- */

@@ -16,47 +16,14 @@ typedef struct overlay_push {
 /* Copies `w`×`h` bytes (rows top to bottom, tightly packed) into the R8 image
  * `img` through a staging buffer, leaves it SHADER_READ_ONLY_OPTIMAL and
  * waits (load time only). */
-static int image_upload(render_t *r, render_image_t *img, const uint8_t *data, uint32_t w,
-                        uint32_t h, mt_diag_t *d)
-{
-    VkDeviceSize size = (VkDeviceSize)w * h;
-    render_buffer_t staging;
-    int err = render__buffer_create(r, size, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true, &staging,
-                                    "atlas staging buffer", d);
-    if (err)
-        return err;
-    memcpy(staging.map, data, (size_t)size);
+typedef struct image_copy {
+    VkImage image;
+    uint32_t w, h;
+} image_copy_t;
 
-    VkCommandBuffer cmd = VK_NULL_HANDLE;
-    VkFence fence = VK_NULL_HANDLE;
-    VkCommandBufferAllocateInfo ai = {
-        .sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO,
-        .commandPool = r->cmd_pool,
-        .level = VK_COMMAND_BUFFER_LEVEL_PRIMARY,
-        .commandBufferCount = 1,
-    };
-    VkResult res = vkAllocateCommandBuffers(r->device, &ai, &cmd);
-    if (res != VK_SUCCESS) {
-        cmd = VK_NULL_HANDLE;
-        err = render__vk_fail(d, "vkAllocateCommandBuffers", res, "atlas upload");
-        goto out;
-    }
-    VkFenceCreateInfo fci = {.sType = VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
-    res = vkCreateFence(r->device, &fci, NULL, &fence);
-    if (res != VK_SUCCESS) {
-        fence = VK_NULL_HANDLE;
-        err = render__vk_fail(d, "vkCreateFence", res, "atlas upload");
-        goto out;
-    }
-    VkCommandBufferBeginInfo bi = {
-        .sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO,
-        .flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT,
-    };
-    res = vkBeginCommandBuffer(cmd, &bi);
-    if (res != VK_SUCCESS) {
-        err = render__vk_fail(d, "vkBeginCommandBuffer", res, "atlas upload");
-        goto out;
-    }
+static void record_image_copy(VkCommandBuffer cmd, VkBuffer staging, void *user)
+{
+    const image_copy_t *c = user;
     VkImageMemoryBarrier bar = {
         .sType = VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER,
         .srcAccessMask = 0,
@@ -65,7 +32,7 @@ static int image_upload(render_t *r, render_image_t *img, const uint8_t *data, u
         .newLayout = VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
         .srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED,
         .dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED,
-        .image = img->image,
+        .image = c->image,
         .subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1},
     };
     vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0,
@@ -74,10 +41,9 @@ static int image_upload(render_t *r, render_image_t *img, const uint8_t *data, u
         .bufferOffset = 0,
         .bufferRowLength = 0, /* tightly packed: w bytes per row */
         .imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1},
-        .imageExtent = {w, h, 1},
+        .imageExtent = {c->w, c->h, 1},
     };
-    vkCmdCopyBufferToImage(cmd, staging.buf, img->image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1,
-                           &region);
+    vkCmdCopyBufferToImage(cmd, staging, c->image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
     /* Later submissions on this queue (the frames) sample it in the fragment
      * shader: the barrier's second scope covers them. */
     bar.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
@@ -86,34 +52,16 @@ static int image_upload(render_t *r, render_image_t *img, const uint8_t *data, u
     bar.newLayout = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL;
     vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT,
                          VK_PIPELINE_STAGE_FRAGMENT_SHADER_BIT, 0, 0, NULL, 0, NULL, 1, &bar);
-    res = vkEndCommandBuffer(cmd);
-    if (res != VK_SUCCESS) {
-        err = render__vk_fail(d, "vkEndCommandBuffer", res, "atlas upload");
-        goto out;
-    }
-    VkSubmitInfo si = {
-        .sType = VK_STRUCTURE_TYPE_SUBMIT_INFO,
-        .commandBufferCount = 1,
-        .pCommandBuffers = &cmd,
-    };
-    res = vkQueueSubmit(r->queue, 1, &si, fence);
-    if (res != VK_SUCCESS) {
-        err = render__vk_fail(d, "vkQueueSubmit", res, "atlas upload");
-        goto out;
-    }
-    res = vkWaitForFences(r->device, 1, &fence, VK_TRUE, RENDER_FENCE_TIMEOUT_NS);
-    if (res != VK_SUCCESS) {
-        err = render__vk_fail(d, "vkWaitForFences", res, "atlas upload");
-        /* The copy may still run: wait before freeing what it reads. */
-        vkDeviceWaitIdle(r->device);
-    }
-out:
-    if (fence)
-        vkDestroyFence(r->device, fence, NULL);
-    if (cmd)
-        vkFreeCommandBuffers(r->device, r->cmd_pool, 1, &cmd);
-    render__buffer_destroy(r, &staging);
-    return err;
+}
+
+/* Copies `w`×`h` bytes (rows top to bottom, tightly packed) into the R8 image
+ * `img` through a staging buffer, leaves it SHADER_READ_ONLY_OPTIMAL and
+ * waits (load time only). */
+static int image_upload(render_t *r, render_image_t *img, const uint8_t *data, uint32_t w,
+                        uint32_t h, mt_diag_t *d)
+{
+    image_copy_t c = {img->image, w, h};
+    return render__staged_upload(r, data, (VkDeviceSize)w * h, "atlas upload", record_image_copy, &c, d);
 }
 
 /* An R8_UNORM image the shader samples, filled from `data`. R8_UNORM with

@@ -187,6 +187,12 @@ int render__buffer_create(render_t *r, VkDeviceSize size, VkBufferUsageFlags usa
 void render__buffer_destroy(render_t *r, render_buffer_t *b);
 /* Copies `size` bytes into a device-local buffer through a staging buffer and
  * waits (load-time only). */
+/* Copies `size` bytes of `data` into a staging buffer, records `record`
+ * (the copy out of `staging` and its barriers) into a one-time command
+ * buffer, submits it and waits (load time only). `label` names it in errors. */
+int render__staged_upload(render_t *r, const void *data, VkDeviceSize size, const char *label,
+                          void (*record)(VkCommandBuffer cmd, VkBuffer staging, void *user), void *user,
+                          mt_diag_t *d);
 int render__buffer_upload(render_t *r, render_buffer_t *dst, const void *data, VkDeviceSize size,
                           mt_diag_t *d);
 /* Per-slot buffers and descriptor sets that do not depend on the mesh. */
