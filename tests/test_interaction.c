@@ -547,13 +547,18 @@ static void test_kiosk_idle_attract_touch_reset(void **state)
     assert_non_null(strstr(r.json, "\"handles\":[]"));
     assert_int_equal((int)num(&r, "easing_handles"), 1);
     free(r.json);
-    /* The Vulkan device is lost at frame 20, mid-drag: the renderer is made
-     * again and the replay goes on to the end, the drag still applied. */
+    /* The Vulkan device is lost at frame 20, mid-drag, and the view is
+     * resized at 500 ms: the renderer is made again and the replay goes on
+     * to the end at the new size, the drag still applied. */
     setenv("MORPHTABLE_FAULT_DEVICE_LOST", "20", 1);
     r = kiosk_replay("morphtable-replay 1\n0 ui animation on\n100 down 0 0.5 0.4\n200 move 0 0.55 0.35\n"
-                     "600 move 0 0.56 0.34\n700 wait\n",
+                     "500 size 800 600\n600 move 0 0.56 0.34\n700 capture after.png\n",
                      NULL, 0);
     assert_null(getenv("MORPHTABLE_FAULT_DEVICE_LOST")); /* it did fire */
+    float proj[16];
+    floats(find_key(r.json, "proj"), proj, 16);
+    assert_true(fabsf(proj[5] / proj[0] + 800.0f / 600.0f) < 0.02f ||
+                fabsf(proj[5] / proj[0] - 800.0f / 600.0f) < 0.02f); /* the new aspect */
     assert_int_equal((int)num(&r, "renderer_recoveries"), 1);
     assert_true(num(&r, "max_displacement") > 0.01);
     assert_non_null(strstr(r.json, "\"slot\":0"));
