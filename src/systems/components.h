@@ -87,6 +87,7 @@ typedef struct deform {
     bool dirty;                   /* targets moved since the last solve */
     prebind_cache_t *prebind;     /* single parts factored in the background (owned) */
     bool last_bind_prebound;      /* the last bind took the prebound fast path */
+    uint32_t applied_generation;  /* bound generation whose ROIs `current` holds (0: rest) */
 
     /* Volume preservation (issue 5, DESIGN §4): after every solve, one λ per
      * ROI restores the whole closed mesh's volume. The solvers never see the
@@ -295,6 +296,11 @@ int scene_register_parts(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d);
  * says why and *m is freed). */
 ecs_entity_t scene_spawn_model(ecs_world_t *w, const scene_components_t *sc, mesh_t *m,
                                float turntable_speed, mt_diag_t *d);
+
+/* The model of the scene (one model at a time) and its mesh and placement;
+ * false when there is none. */
+bool scene_find_model(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t *e, mesh_component_t **mc,
+                      transform_t **tf);
 
 /* Starts partitioning the model `e` on the job thread (see parts_t). Returns
  * 0, MT_ERR_BUSY (already pending or the pool is full) or MT_ERR_INVALID. */

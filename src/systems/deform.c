@@ -624,6 +624,7 @@ static void solve_system(ecs_world_t *w, void *user, double dt)
             /* No handles: the rest shape. A re-bind in flight: keep the last result. */
             if (!b && active_handles(df) == 0) {
                 memcpy(mc->current, mc->rest.positions, bytes);
+                df->applied_generation = 0;
                 mc->positions_dirty = true;
                 mc->positions_version++;
                 df->volume_shown = df->volume_rest;
@@ -655,7 +656,12 @@ static void solve_system(ecs_world_t *w, void *user, double dt)
                 df->volume_status = total.status;
             }
         }
-        memcpy(mc->current, mc->rest.positions, bytes);
+        /* Vertices outside the ROIs stay at rest: reset them only when the
+         * ROIs changed (a released part's vertices go back), not every frame. */
+        if (df->applied_generation != b->generation) {
+            memcpy(mc->current, mc->rest.positions, bytes);
+            df->applied_generation = b->generation;
+        }
         roi_set_apply(&b->rois, &mc->topology, shown, mc->current);
         mc->positions_dirty = true;
         mc->positions_version++;

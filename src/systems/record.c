@@ -129,20 +129,6 @@ static record_resource_t *res_of(ecs_world_t *w, const scene_components_t *sc)
     return r && r->st ? r : NULL;
 }
 
-static bool find_model(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t *e, mesh_component_t **mc,
-                       transform_t **tf)
-{
-    ecs_iter_t it;
-    ecs_query_iter(w, &(ecs_query_desc_t){.with = {sc->mesh, sc->transform}}, &it);
-    bool found = ecs_iter_next(&it);
-    if (found) {
-        *e = it.entity;
-        *mc = it.fields[0];
-        *tf = it.fields[1];
-    }
-    ecs_iter_fini(&it);
-    return found;
-}
 
 static const char *ui_name(const char *name)
 {
@@ -241,7 +227,7 @@ static void freeze_current(ecs_world_t *w, const scene_components_t *sc, record_
     ecs_entity_t e;
     mesh_component_t *mc;
     transform_t *tf;
-    if (!find_model(w, sc, &e, &mc, &tf) || !frozen_buffer(st, mc->rest.vertex_count))
+    if (!scene_find_model(w, sc, &e, &mc, &tf) || !frozen_buffer(st, mc->rest.vertex_count))
         return;
     memcpy(st->frozen_pos, mc->current, sizeof(float) * 3 * mc->rest.vertex_count);
     memcpy(st->frozen_model, tf->model.m, sizeof st->frozen_model);
@@ -272,7 +258,7 @@ static void unfreeze(ecs_world_t *w, const scene_components_t *sc, record_state_
     ecs_entity_t e;
     mesh_component_t *mc;
     transform_t *tf;
-    if (find_model(w, sc, &e, &mc, &tf)) {
+    if (scene_find_model(w, sc, &e, &mc, &tf)) {
         transform_compose(tf, mc->bmin, mc->bmax);
         mc->positions_dirty = true;
     }
@@ -473,7 +459,7 @@ static void export_submit(ecs_world_t *w, const scene_components_t *sc, record_r
     transform_t *tf;
     mt_diag_t d = {{0}};
     r->exporting = false;
-    if (!store_complete(r) || !find_model(w, sc, &e, &mc, &tf)) {
+    if (!store_complete(r) || !scene_find_model(w, sc, &e, &mc, &tf)) {
         ui_notice(w, sc, "export failed: the frames of the recording are not complete");
         return;
     }
@@ -538,7 +524,7 @@ static void capture_preamble(ecs_world_t *w, const scene_components_t *sc, recor
     ecs_entity_t e;
     mesh_component_t *mc;
     transform_t *tf;
-    if (!tr || !find_model(w, sc, &e, &mc, &tf))
+    if (!tr || !scene_find_model(w, sc, &e, &mc, &tf))
         return;
     uint32_t vw = rr ? rr->width : 0, vh = rr ? rr->height : 0;
     if (rr && rr->renderer)
@@ -989,7 +975,7 @@ static void check_model(ecs_world_t *w, const scene_components_t *sc, record_res
     ecs_entity_t e;
     mesh_component_t *mc;
     transform_t *tf;
-    ecs_entity_t now = find_model(w, sc, &e, &mc, &tf) ? e : ECS_ENTITY_NULL;
+    ecs_entity_t now = scene_find_model(w, sc, &e, &mc, &tf) ? e : ECS_ENTITY_NULL;
     if (now.id == st->model.id)
         return;
     bool had = st->model.id != 0 && (r->rec.layer_count > 0 || r->taking);
@@ -1107,7 +1093,7 @@ static void record_frame_system(ecs_world_t *w, void *user, double dt)
     ecs_entity_t e;
     mesh_component_t *mc;
     transform_t *tf;
-    if (!find_model(w, sc, &e, &mc, &tf))
+    if (!scene_find_model(w, sc, &e, &mc, &tf))
         return;
     double step_ms = 1000.0 * (r->step > 0.0 ? r->step : SEEK_DT);
     if (r->mode == RECORD_SEEKING && st->settling) {

@@ -11,6 +11,21 @@
 #include <string.h>
 #include <sys/stat.h>
 
+bool scene_find_model(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t *e, mesh_component_t **mc,
+                      transform_t **tf)
+{
+    ecs_iter_t it;
+    ecs_query_iter(w, &(ecs_query_desc_t){.with = {sc->mesh, sc->transform}}, &it);
+    bool found = ecs_iter_next(&it);
+    if (found) {
+        *e = it.entity;
+        *mc = it.fields[0];
+        *tf = it.fields[1];
+    }
+    ecs_iter_fini(&it);
+    return found;
+}
+
 transform_t transform_identity(void)
 {
     return (transform_t){.model = m4_identity(), .rotation = {0.0f, 0.0f, 0.0f, 1.0f}, .scale = 1.0f};

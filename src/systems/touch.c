@@ -44,22 +44,17 @@ typedef struct touch_ctx {
     bool transform_changed;
 } touch_ctx_t;
 
-static bool find_model(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t *e, mesh_component_t **mc,
-                       transform_t **tf)
-{
-    ecs_iter_t it;
-    ecs_query_iter(w, &(ecs_query_desc_t){.with = {sc->mesh, sc->transform}}, &it);
-    bool found = ecs_iter_next(&it);
-    if (found) {
-        *e = it.entity;
-        *mc = it.fields[0];
-        *tf = it.fields[1];
-    }
-    ecs_iter_fini(&it);
-    return found;
-}
 
 /* ---- geometry helpers ---------------------------------------------------- */
+
+/* Width / height of the view now (the renderer's target; 1 without one). */
+static float view_aspect(const render_resource_t *rr)
+{
+    uint32_t vw = rr ? rr->width : 1, vh = rr ? rr->height : 1;
+    if (rr && rr->renderer)
+        render_size(rr->renderer, &vw, &vh);
+    return vh ? (float)vw / (float)vh : 1.0f;
+}
 
 /* A view-space direction in world space: Rᵀ a with R the view rotation. */
 static vec3_t view_to_world_dir(const mat4_t *view, vec3_t a)
@@ -469,14 +464,11 @@ static void touch_system(ecs_world_t *w, void *user, double dt)
         return;
     tr->frame++;
     touch_ctx_t c = {.w = w, .sc = sc, .tr = tr, .rr = rr, .ui = ui};
-    if (!rr || !ui || !find_model(w, sc, &c.e, &c.mc, &c.tf)) {
+    if (!rr || !ui || !scene_find_model(w, sc, &c.e, &c.mc, &c.tf)) {
         tr->count = 0;
         return;
     }
-    uint32_t vw = rr->width, vh = rr->height;
-    if (rr->renderer)
-        render_size(rr->renderer, &vw, &vh);
-    c.aspect = vh ? (float)vw / (float)vh : 1.0f;
+    c.aspect = view_aspect(rr);
     if (!tr->bvh) {
         if (bvh_build(c.mc->current, c.mc->rest.vertex_count, c.mc->rest.faces, c.mc->rest.face_count,
                       (bvh_t **)&tr->bvh, NULL) != 0)
@@ -559,12 +551,9 @@ static bool ctx_of(ecs_world_t *w, const scene_components_t *sc, touch_ctx_t *c)
 {
     *c = (touch_ctx_t){.w = w, .sc = sc, .tr = ecs_singleton_get(w, sc->touch),
                        .rr = ecs_singleton_get(w, sc->render), .ui = ecs_singleton_get(w, sc->ui)};
-    if (!c->tr || !find_model(w, sc, &c->e, &c->mc, &c->tf))
+    if (!c->tr || !scene_find_model(w, sc, &c->e, &c->mc, &c->tf))
         return false;
-    uint32_t vw = c->rr ? c->rr->width : 1, vh = c->rr ? c->rr->height : 1;
-    if (c->rr && c->rr->renderer)
-        render_size(c->rr->renderer, &vw, &vh);
-    c->aspect = vh ? (float)vw / (float)vh : 1.0f;
+    c->aspect = view_aspect(c->rr);
     return true;
 }
 
@@ -653,7 +642,7 @@ static void latency_system(ecs_world_t *w, void *user, double dt)
     ecs_entity_t e;
     mesh_component_t *mc;
     transform_t *tf;
-    if (!tr || !find_model(w, sc, &e, &mc, &tf))
+    if (!tr || !scene_find_model(w, sc, &e, &mc, &tf))
         return;
     const deform_t *df = ecs_get(w, e, sc->deform);
     bool shown = df && deform_bound_roi_count(df) > 0 && !df->dirty;

@@ -29,11 +29,10 @@ void ui_notice(ecs_world_t *w, const scene_components_t *sc, const char *fmt, ..
 
 static ecs_entity_t model_of(ecs_world_t *w, const scene_components_t *sc)
 {
-    ecs_iter_t it;
-    ecs_query_iter(w, &(ecs_query_desc_t){.with = {sc->mesh}}, &it);
-    ecs_entity_t e = ecs_iter_next(&it) ? it.entity : ECS_ENTITY_NULL;
-    ecs_iter_fini(&it);
-    return e;
+    ecs_entity_t e;
+    mesh_component_t *mc;
+    transform_t *tf;
+    return scene_find_model(w, sc, &e, &mc, &tf) ? e : ECS_ENTITY_NULL;
 }
 
 static bool toggle(int kind, bool now) { return kind == REPLAY_VALUE_NONE ? !now : kind == REPLAY_VALUE_ON; }
