@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 
 const char *mt_test_shared(const char *rel)
 {
@@ -57,4 +58,47 @@ char *mt_test_read_file(const char *path, size_t *len)
     fclose(f);
     *len = (size_t)n;
     return buf;
+}
+
+const char *mt_test_bin(void)
+{
+    const char *b = getenv("MORPHTABLE_BIN");
+    assert_non_null(b);
+    return b;
+}
+
+mt_test_run_t mt_test_run(const char *args)
+{
+    mt_test_run_t r = {0};
+    snprintf(r.dir, sizeof r.dir, "%s", mt_test_tmpdir());
+    char cmd[16384];
+    snprintf(cmd, sizeof cmd, "cd '%s' && '%s' %s >out.txt 2>err.txt", r.dir, mt_test_bin(), args);
+    int s = system(cmd);
+    r.status = WIFEXITED(s) ? WEXITSTATUS(s) : -1;
+    char p[4200];
+    snprintf(p, sizeof p, "%s/out.txt", r.dir);
+    r.out = mt_test_read_file(p, &r.out_len);
+    snprintf(p, sizeof p, "%s/err.txt", r.dir);
+    r.err = mt_test_read_file(p, &r.err_len);
+    assert_non_null(r.out);
+    assert_non_null(r.err);
+    return r;
+}
+
+void mt_test_run_free(mt_test_run_t *r)
+{
+    free(r->out);
+    free(r->err);
+    char cmd[4200];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", r->dir);
+    if (system(cmd) != 0)
+        fprintf(stderr, "could not remove %s\n", r->dir);
+}
+
+int mt_test_count_lines(const char *s)
+{
+    int n = 0;
+    for (; *s; s++)
+        n += *s == '\n';
+    return n;
 }

@@ -30,4 +30,20 @@ const char *mt_test_tmpdir(void);
 /* Reads a whole file; returns malloc'd bytes (NUL-terminated) and sets *len; NULL on failure. */
 char *mt_test_read_file(const char *path, size_t *len);
 
+/* `morphtable ARGS` (MORPHTABLE_BIN) run through the shell in a fresh temp
+ * dir (its working folder), stdout and stderr captured into out.txt and
+ * err.txt there and read back. status: the exit status, -1 for a signal. */
+typedef struct mt_test_run {
+    int status;
+    char *out, *err;
+    size_t out_len, err_len;
+    char dir[4096];
+} mt_test_run_t;
+
+const char *mt_test_bin(void);
+mt_test_run_t mt_test_run(const char *args);
+/* Frees the captures and removes the dir. */
+void mt_test_run_free(mt_test_run_t *r);
+int mt_test_count_lines(const char *s);
+
 #endif

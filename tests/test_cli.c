@@ -10,86 +10,34 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-static const char *bin(void)
-{
-    const char *b = getenv("MORPHTABLE_BIN");
-    assert_non_null(b);
-    return b;
-}
-
-/* Runs `morphtable ARGS` through the shell, stdout and stderr into files of a
- * fresh temp dir; returns the exit status (or -1 for a signal). */
-typedef struct run_result {
-    int status;
-    char *out, *err;
-    size_t out_len, err_len;
-    char dir[4096];
-} run_result_t;
-
-static run_result_t run(const char *args)
-{
-    run_result_t r = {0};
-    snprintf(r.dir, sizeof r.dir, "%s", mt_test_tmpdir());
-    char cmd[8192];
-    snprintf(cmd, sizeof cmd, "cd '%s' && '%s' %s >out.txt 2>err.txt", r.dir, bin(), args);
-    int s = system(cmd);
-    r.status = WIFEXITED(s) ? WEXITSTATUS(s) : -1;
-    char p[4200];
-    snprintf(p, sizeof p, "%s/out.txt", r.dir);
-    r.out = mt_test_read_file(p, &r.out_len);
-    snprintf(p, sizeof p, "%s/err.txt", r.dir);
-    r.err = mt_test_read_file(p, &r.err_len);
-    assert_non_null(r.out);
-    assert_non_null(r.err);
-    return r;
-}
-
-static void run_free(run_result_t *r)
-{
-    free(r->out);
-    free(r->err);
-    char cmd[4200];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", r->dir);
-    if (system(cmd) != 0)
-        fprintf(stderr, "could not remove %s\n", r->dir);
-}
-
-static int count_lines(const char *s)
-{
-    int n = 0;
-    for (; *s; s++)
-        n += *s == '\n';
-    return n;
-}
-
 static void test_cli_unknown_flag_is_usage_error(void **state)
 {
     (void)state;
-    run_result_t r = run("--no-such-flag");
+    mt_test_run_t r = mt_test_run("--no-such-flag");
     assert_int_equal(r.status, 2);
-    assert_int_equal(count_lines(r.err), 1);
+    assert_int_equal(mt_test_count_lines(r.err), 1);
     assert_non_null(strstr(r.err, "--no-such-flag"));
-    run_free(&r);
+    mt_test_run_free(&r);
 }
 
 static void test_cli_bad_size_is_usage_error(void **state)
 {
     (void)state;
-    run_result_t r = run("--headless --size 12by4");
+    mt_test_run_t r = mt_test_run("--headless --size 12by4");
     assert_int_equal(r.status, 2);
     assert_non_null(strstr(r.err, "--size"));
-    run_free(&r);
+    mt_test_run_free(&r);
 }
 
 static void test_cli_info_missing_file_fails_in_one_line(void **state)
 {
     (void)state;
-    run_result_t r = run("info does-not-exist.obj");
+    mt_test_run_t r = mt_test_run("info does-not-exist.obj");
     assert_int_equal(r.status, 1);
-    assert_int_equal(count_lines(r.err), 1);
+    assert_int_equal(mt_test_count_lines(r.err), 1);
     assert_non_null(strstr(r.err, "does-not-exist.obj"));
     assert_int_equal(r.out_len, 0);
-    run_free(&r);
+    mt_test_run_free(&r);
 }
 
 static void test_cli_info_json_of_repo_model(void **state)
@@ -99,7 +47,7 @@ static void test_cli_info_json_of_repo_model(void **state)
     assert_non_null(root);
     char args[4200];
     snprintf(args, sizeof args, "info '%s/assets/spot.obj' --json", root);
-    run_result_t r = run(args);
+    mt_test_run_t r = mt_test_run(args);
     assert_int_equal(r.status, 0);
     /* Spot (low resolution): 829 vertices, 1654 triangles, closed, one component
      * (assets/README.md and ../shared/assets/MANIFEST.md). */
@@ -116,7 +64,7 @@ static void test_cli_info_json_of_repo_model(void **state)
     const char *v = strstr(r.out, "\"volume\":");
     assert_non_null(v);
     assert_true(strtod(v + 9, NULL) > 0.0);
-    run_free(&r);
+    mt_test_run_free(&r);
 }
 
 static void test_cli_info_open_mesh_is_not_closed(void **state)
@@ -126,20 +74,20 @@ static void test_cli_info_open_mesh_is_not_closed(void **state)
     char args[4200];
     snprintf(args, sizeof args, "info '%s/../shared/assets/organic/hand_lowres.obj' --json",
              getenv("MORPHTABLE_SOURCE_ROOT"));
-    run_result_t r = run(args);
+    mt_test_run_t r = mt_test_run(args);
     assert_int_equal(r.status, 0);
     /* MANIFEST.md: 810 vertices, 1602 faces, 16 boundary edges. */
     assert_non_null(strstr(r.out, "\"vertices\":810,"));
     assert_non_null(strstr(r.out, "\"faces\":1602,"));
     assert_non_null(strstr(r.out, "\"boundary_edges\":16,"));
     assert_non_null(strstr(r.out, "\"closed\":false"));
-    run_free(&r);
+    mt_test_run_free(&r);
 }
 
 static void test_cli_headless_turntable_writes_pngs(void **state)
 {
     (void)state;
-    run_result_t r = run("--headless --size 160x100 --frames 3 --capture shots");
+    mt_test_run_t r = mt_test_run("--headless --size 160x100 --frames 3 --capture shots");
     assert_int_equal(r.status, 0);
     for (int i = 0; i < 3; i++) {
         char p[4300];
@@ -157,31 +105,31 @@ static void test_cli_headless_turntable_writes_pngs(void **state)
     assert_int_not_equal(stat(p, &st), 0);
     /* It says where the frames are. */
     assert_non_null(strstr(r.out, "shots/frame_0000.png"));
-    run_free(&r);
+    mt_test_run_free(&r);
 }
 
 static void test_cli_headless_bad_model_fails_without_output(void **state)
 {
     (void)state;
-    run_result_t r = run("--headless --capture shots missing-model.obj");
+    mt_test_run_t r = mt_test_run("--headless --capture shots missing-model.obj");
     assert_int_equal(r.status, 1);
-    assert_int_equal(count_lines(r.err), 1);
+    assert_int_equal(mt_test_count_lines(r.err), 1);
     assert_non_null(strstr(r.err, "missing-model.obj"));
     char p[4300];
     snprintf(p, sizeof p, "%s/shots", r.dir);
     struct stat st;
     assert_int_not_equal(stat(p, &st), 0); /* nothing created for a model that failed */
-    run_free(&r);
+    mt_test_run_free(&r);
 }
 
 static void test_cli_unknown_device_fails_cleanly(void **state)
 {
     (void)state;
-    run_result_t r = run("--headless --frames 1 --device no-such-gpu-xyz");
+    mt_test_run_t r = mt_test_run("--headless --frames 1 --device no-such-gpu-xyz");
     assert_int_equal(r.status, 1);
-    assert_int_equal(count_lines(r.err), 1);
+    assert_int_equal(mt_test_count_lines(r.err), 1);
     assert_non_null(strstr(r.err, "no-such-gpu-xyz"));
-    run_free(&r);
+    mt_test_run_free(&r);
 }
 
 static void test_cli_partition_json_and_png(void **state)
@@ -191,7 +139,7 @@ static void test_cli_partition_json_and_png(void **state)
     snprintf(args, sizeof args,
              "partition '%s/assets/spot.obj' --all --json p.json --png p.png --size 160x120 --no-cache",
              getenv("MORPHTABLE_SOURCE_ROOT"));
-    run_result_t r = run(args);
+    mt_test_run_t r = mt_test_run(args);
     assert_int_equal(r.status, 0);
     char p[4300];
     snprintf(p, sizeof p, "%s/p.json", r.dir);
@@ -219,32 +167,32 @@ static void test_cli_partition_json_and_png(void **state)
     assert_non_null(png);
     assert_memory_equal(png, "\x89PNG", 4);
     free(png);
-    run_free(&r);
+    mt_test_run_free(&r);
 }
 
 static void test_cli_partition_bad_input(void **state)
 {
     (void)state;
-    run_result_t r = run("partition missing.obj --all");
+    mt_test_run_t r = mt_test_run("partition missing.obj --all");
     assert_int_equal(r.status, 1);
-    assert_int_equal(count_lines(r.err), 1);
+    assert_int_equal(mt_test_count_lines(r.err), 1);
     assert_non_null(strstr(r.err, "missing.obj"));
-    run_free(&r);
+    mt_test_run_free(&r);
     char args[4200];
     snprintf(args, sizeof args, "partition '%s/assets/spot.obj' --k 4", getenv("MORPHTABLE_SOURCE_ROOT"));
-    r = run(args);
+    r = mt_test_run(args);
     assert_int_equal(r.status, 2);
-    run_free(&r);
+    mt_test_run_free(&r);
     /* An output folder that does not exist: exit 1, nothing written. */
     snprintf(args, sizeof args, "partition '%s/assets/spot.obj' --json no/such/dir/p.json",
              getenv("MORPHTABLE_SOURCE_ROOT"));
-    r = run(args);
+    r = mt_test_run(args);
     assert_int_equal(r.status, 1);
     assert_non_null(strstr(r.err, "no/such/dir/p.json"));
-    run_free(&r);
-    r = run("bench no-such-benchmark");
+    mt_test_run_free(&r);
+    r = mt_test_run("bench no-such-benchmark");
     assert_int_equal(r.status, 2);
-    run_free(&r);
+    mt_test_run_free(&r);
 }
 
 static void test_cli_headless_part_view(void **state)
@@ -255,8 +203,8 @@ static void test_cli_headless_part_view(void **state)
     char args[8300];
     snprintf(args, sizeof args,
              "--headless --size 120x90 --frames 1 --capture plain && '%s' --headless --size 120x90 "
-             "--frames 1 --capture parts --parts 7", bin());
-    run_result_t r = run(args);
+             "--frames 1 --capture parts --parts 7", mt_test_bin());
+    mt_test_run_t r = mt_test_run(args);
     assert_int_equal(r.status, 0);
     char p[4300];
     size_t plain_len = 0, parts_len = 0;
@@ -269,10 +217,10 @@ static void test_cli_headless_part_view(void **state)
     assert_true(plain_len != parts_len || memcmp(plain, parts, plain_len) != 0);
     free(plain);
     free(parts);
-    run_free(&r);
-    r = run("--headless --parts 12");
+    mt_test_run_free(&r);
+    r = mt_test_run("--headless --parts 12");
     assert_int_equal(r.status, 2);
-    run_free(&r);
+    mt_test_run_free(&r);
 }
 
 static double json_number(const char *json, const char *key);
@@ -293,7 +241,7 @@ static void test_cli_replay_grab_drag_report(void **state)
     fputs(script, f);
     fclose(f);
     char cmd[16400];
-    snprintf(cmd, sizeof cmd, "cd '%s' && '%s' %s >out.txt 2>err.txt", dir, bin(), args);
+    snprintf(cmd, sizeof cmd, "cd '%s' && '%s' %s >out.txt 2>err.txt", dir, mt_test_bin(), args);
     assert_int_equal(system(cmd), 0);
     size_t len = 0;
     snprintf(p, sizeof p, "%s/r.json", dir);
@@ -321,7 +269,7 @@ static void test_cli_replay_grab_drag_report(void **state)
     /* Deterministic: the same script gives the same report. */
     snprintf(cmd, sizeof cmd, "cd '%s' && cp r.json r1.json && '%s' %s >out.txt 2>err.txt && "
              "sed 's/\"frame_ms\":{[^}]*}//' r.json > a && sed 's/\"frame_ms\":{[^}]*}//' r1.json > b && cmp a b",
-             dir, bin(), args);
+             dir, mt_test_bin(), args);
     assert_int_equal(system(cmd), 0);
 }
 
@@ -333,7 +281,7 @@ static void test_cli_replay_bad_script(void **state)
     snprintf(cmd, sizeof cmd,
              "cd '%s' && printf 'morphtable-replay 1\\n0 size 640 480\\n10 frobnicate\\n' > bad.replay && "
              "'%s' --headless --replay bad.replay --report r.json 2>err.txt; echo $? > rc.txt",
-             dir, bin());
+             dir, mt_test_bin());
     assert_int_equal(system(cmd), 0);
     char p[4300];
     size_t len;
@@ -346,14 +294,14 @@ static void test_cli_replay_bad_script(void **state)
     char *err = mt_test_read_file(p, &len);
     assert_non_null(err);
     assert_non_null(strstr(err, "line 3"));
-    assert_int_equal(count_lines(err), 1);
+    assert_int_equal(mt_test_count_lines(err), 1);
     free(err);
     struct stat st;
     snprintf(p, sizeof p, "%s/r.json", dir);
     assert_int_not_equal(stat(p, &st), 0); /* nothing half-written */
-    run_result_t r = run("--report r.json");
+    mt_test_run_t r = mt_test_run("--report r.json");
     assert_int_equal(r.status, 2);
-    run_free(&r);
+    mt_test_run_free(&r);
 }
 
 static void test_cli_replay_volume_on_open_mesh_says_why(void **state)
@@ -366,7 +314,7 @@ static void test_cli_replay_volume_on_open_mesh_says_why(void **state)
              "cd '%s' && printf 'morphtable-replay 1\\n0 size 160 120\\n0 ui volume on\\n50 wait\\n' > v.replay && "
              "'%s' '%s/../shared/assets/organic/hand_lowres.obj' --headless --replay v.replay --report r.json "
              ">out.txt 2>err.txt",
-             dir, bin(), getenv("MORPHTABLE_SOURCE_ROOT"));
+             dir, mt_test_bin(), getenv("MORPHTABLE_SOURCE_ROOT"));
     /* The replay goes on (a control that cannot act is not a crash), and the
      * user is told why, naming the script line. */
     assert_int_equal(system(cmd), 0);
@@ -398,7 +346,7 @@ static void test_cli_window_under_xvfb(void **state)
     const char *dir = mt_test_tmpdir();
     snprintf(cmd, sizeof cmd,
              "cd '%s' && xvfb-run -a -s '-screen 0 800x600x24' '%s' --frames 20 --size 320x200 "
-             ">out.txt 2>err.txt", dir, bin());
+             ">out.txt 2>err.txt", dir, mt_test_bin());
     int s = system(cmd);
     char p[4200];
     size_t len = 0;
@@ -473,7 +421,7 @@ static void test_cli_deform_keeps_order_and_outside(void **state)
     snprintf(args, sizeof args,
              "deform '%s/assets/spot.obj' --handle 100:0,0.05,0 --out d.obj --json d.json "
              "--no-cache", root);
-    run_result_t r = run(args);
+    mt_test_run_t r = mt_test_run(args);
     if (r.status != 0)
         fail_msg("deform failed (status %d): %s", r.status, r.err);
     char p[4300];
@@ -523,7 +471,7 @@ static void test_cli_deform_keeps_order_and_outside(void **state)
     free(json);
     free(in);
     free(out);
-    run_free(&r);
+    mt_test_run_free(&r);
 }
 
 static void test_cli_deform_bad_input(void **state)
@@ -535,9 +483,9 @@ static void test_cli_deform_bad_input(void **state)
     snprintf(args, sizeof args,
              "deform '%s/assets/spot.obj' --handle 829:0,0,0 --out x.obj --json x.json --no-cache",
              root);
-    run_result_t r = run(args);
+    mt_test_run_t r = mt_test_run(args);
     assert_int_equal(r.status, 1);
-    assert_int_equal(count_lines(r.err), 1);
+    assert_int_equal(mt_test_count_lines(r.err), 1);
     assert_non_null(strstr(r.err, "829"));
     char p[4300];
     struct stat st;
@@ -545,7 +493,7 @@ static void test_cli_deform_bad_input(void **state)
     assert_int_not_equal(stat(p, &st), 0);
     snprintf(p, sizeof p, "%s/x.json", r.dir);
     assert_int_not_equal(stat(p, &st), 0);
-    run_free(&r);
+    mt_test_run_free(&r);
     /* Malformed --handle values, usage mistakes: exit 2, no output file. */
     static const char *const bad[] = {
         "--handle 12:0,0",
@@ -567,21 +515,21 @@ static void test_cli_deform_bad_input(void **state)
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         snprintf(args, sizeof args, "deform '%s/assets/spot.obj' %s --no-cache --out y.obj",
                  root, bad[i]);
-        r = run(args);
+        r = mt_test_run(args);
         if (r.status != 2)
             fail_msg("'%s': exit %d, expected 2 (%s)", bad[i], r.status, r.err);
-        assert_int_equal(count_lines(r.err), 1);
+        assert_int_equal(mt_test_count_lines(r.err), 1);
         snprintf(p, sizeof p, "%s/y.obj", r.dir);
         assert_int_not_equal(stat(p, &st), 0);
         if (strstr(bad[i], "no-such-solver"))
             assert_non_null(strstr(r.err, "laplacian"));
-        run_free(&r);
+        mt_test_run_free(&r);
     }
     /* A model that does not exist: exit 1 naming it. */
-    r = run("deform missing-model.obj --handle 0:0,0,0");
+    r = mt_test_run("deform missing-model.obj --handle 0:0,0,0");
     assert_int_equal(r.status, 1);
     assert_non_null(strstr(r.err, "missing-model.obj"));
-    run_free(&r);
+    mt_test_run_free(&r);
 }
 
 /* The number after `key` in `json`, or NAN. */
@@ -603,8 +551,8 @@ static void test_cli_deform_volume(void **state)
                  "deform '%s/assets/spot.obj' --handle 36:0,0.25,0.1 --solver %s --no-cache --volume "
                  "--json v.json && '%s' deform '%s/assets/spot.obj' --handle 36:0,0.25,0.1 --solver %s "
                  "--no-cache --json plain.json",
-                 root, solvers[i], bin(), root, solvers[i]);
-        run_result_t r = run(args);
+                 root, solvers[i], mt_test_bin(), root, solvers[i]);
+        mt_test_run_t r = mt_test_run(args);
         if (r.status != 0)
             fail_msg("%s: %s", solvers[i], r.err);
         char p[4300];
@@ -625,7 +573,7 @@ static void test_cli_deform_volume(void **state)
         assert_non_null(json);
         assert_null(strstr(json, "\"volume\""));
         free(json);
-        run_free(&r);
+        mt_test_run_free(&r);
     }
 }
 
@@ -637,9 +585,9 @@ static void test_cli_deform_volume_refuses_open_mesh(void **state)
     snprintf(args, sizeof args,
              "deform '%s/../shared/assets/organic/hand_lowres.obj' --handle 10:0,0.1,0 --volume --out o.obj "
              "--json o.json", getenv("MORPHTABLE_SOURCE_ROOT"));
-    run_result_t r = run(args);
+    mt_test_run_t r = mt_test_run(args);
     assert_int_equal(r.status, 1);
-    assert_int_equal(count_lines(r.err), 1);
+    assert_int_equal(mt_test_count_lines(r.err), 1);
     assert_non_null(strstr(r.err, "open"));
     char p[4300];
     struct stat st;
@@ -647,7 +595,7 @@ static void test_cli_deform_volume_refuses_open_mesh(void **state)
     assert_int_not_equal(stat(p, &st), 0);
     snprintf(p, sizeof p, "%s/o.json", r.dir);
     assert_int_not_equal(stat(p, &st), 0);
-    run_free(&r);
+    mt_test_run_free(&r);
 }
 
 static void test_cli_deform_solver_plugins(void **state)
@@ -665,7 +613,7 @@ static void test_cli_deform_solver_plugins(void **state)
     snprintf(args, sizeof args,
              "deform '%s/assets/spot.obj' --handle 100:0,0.05,0 --solver-plugin '%s' --json d.json "
              "--no-cache", root, good);
-    run_result_t r = run(args);
+    mt_test_run_t r = mt_test_run(args);
     if (r.status != 0)
         fail_msg("deform with a plugin failed (status %d): %s", r.status, r.err);
     char p[4300];
@@ -675,19 +623,19 @@ static void test_cli_deform_solver_plugins(void **state)
     assert_non_null(json);
     assert_non_null(strstr(json, "{\"solver\":\"test-translate\","));
     free(json);
-    run_free(&r);
+    mt_test_run_free(&r);
     /* A plugin of another ABI: refused in one line, exit 1, nothing written. */
     snprintf(args, sizeof args,
              "deform '%s/assets/spot.obj' --handle 100:0,0.05,0 --solver-plugin '%s' --out d.obj "
              "--no-cache", root, bad_abi);
-    r = run(args);
+    r = mt_test_run(args);
     assert_int_equal(r.status, 1);
-    assert_int_equal(count_lines(r.err), 1);
+    assert_int_equal(mt_test_count_lines(r.err), 1);
     assert_non_null(strstr(r.err, "ABI"));
     snprintf(p, sizeof p, "%s/d.obj", r.dir);
     struct stat st;
     assert_int_not_equal(stat(p, &st), 0);
-    run_free(&r);
+    mt_test_run_free(&r);
 }
 
 static int count_substr(const char *s, const char *what)
@@ -703,7 +651,7 @@ static void test_cli_bench_frame_json(void **state)
     (void)state;
     /* A tiny figure, one run, a few frames: the JSON shape, the six cases,
      * every finger's drag shown in the frame that consumed it. */
-    run_result_t r = run("bench frame --json --runs 1 --sizes 1000 --frames 3 --size 320x240");
+    mt_test_run_t r = mt_test_run("bench frame --json --runs 1 --sizes 1000 --frames 3 --size 320x240");
     if (r.status != 0)
         fail_msg("bench frame failed (status %d): %s", r.status, r.err);
     assert_non_null(strstr(r.out, "\"size\":[320,240],\"device\":\""));
@@ -712,13 +660,13 @@ static void test_cli_bench_frame_json(void **state)
     assert_int_equal(count_substr(r.out, "\"volume\":true"), 3);
     assert_non_null(strstr(r.out, "\"target\":{\"vertices\":20000,\"handles\":4,\"median_ms_max\":16."));
     assert_non_null(strstr(r.out, "\"met\":null}"));
-    run_free(&r);
+    mt_test_run_free(&r);
     /* Bad sizes: a usage error in one line. */
-    r = run("bench frame --sizes 5000,12");
+    r = mt_test_run("bench frame --sizes 5000,12");
     assert_int_equal(r.status, 2);
-    assert_int_equal(count_lines(r.err), 1);
+    assert_int_equal(mt_test_count_lines(r.err), 1);
     assert_non_null(strstr(r.err, "--sizes"));
-    run_free(&r);
+    mt_test_run_free(&r);
 }
 
 int main(void)

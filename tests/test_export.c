@@ -723,65 +723,22 @@ static void test_export_glb_passes_khronos_validator(void **state)
 /* ---------------------------------------------------------------------------
  * `morphtable export` through the binary */
 
-static const char *bin(void)
-{
-    const char *b = getenv("MORPHTABLE_BIN");
-    assert_non_null(b);
-    return b;
-}
-
 static const char *src_root(void)
 {
     const char *r = getenv("MORPHTABLE_SOURCE_ROOT");
     return r ? r : ".";
 }
 
-typedef struct run_result {
-    int status;
-    char *out, *err;
-    char dir[4096];
-} run_result_t;
-
 /* Runs `morphtable export ARGS` in a fresh temp dir (cwd), stdout/stderr captured. */
-static run_result_t run_export(const char *args)
+static mt_test_run_t run_export(const char *args)
 {
-    run_result_t r = {0};
-    snprintf(r.dir, sizeof r.dir, "%s", mt_test_tmpdir());
-    char cmd[9000];
-    snprintf(cmd, sizeof cmd, "cd '%s' && '%s' export %s >out.txt 2>err.txt", r.dir, bin(), args);
-    int s = system(cmd);
-    r.status = WIFEXITED(s) ? WEXITSTATUS(s) : -1;
-    char p[4200];
-    size_t len;
-    snprintf(p, sizeof p, "%s/out.txt", r.dir);
-    r.out = mt_test_read_file(p, &len);
-    snprintf(p, sizeof p, "%s/err.txt", r.dir);
-    r.err = mt_test_read_file(p, &len);
-    assert_non_null(r.out);
-    assert_non_null(r.err);
-    return r;
-}
-
-static void run_free(run_result_t *r)
-{
-    free(r->out);
-    free(r->err);
-    char cmd[4200];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", r->dir);
-    if (system(cmd) != 0)
-        fprintf(stderr, "could not remove %s\n", r->dir);
-}
-
-static int count_lines(const char *s)
-{
-    int n = 0;
-    for (; *s; s++)
-        n += *s == '\n';
-    return n;
+    char a[9000];
+    snprintf(a, sizeof a, "export %s", args);
+    return mt_test_run(a);
 }
 
 /* No .glb, and no temporary file, in the run's folder. */
-static void assert_no_glb(const run_result_t *r)
+static void assert_no_glb(const mt_test_run_t *r)
 {
     char cmd[4300];
     snprintf(cmd, sizeof cmd, "test -z \"$(ls -A '%s' | grep -v -e '^out.txt$' -e '^err.txt$')\"", r->dir);
@@ -802,16 +759,16 @@ static void test_export_cli_usage_errors(void **state)
         "rec.replay --model",
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
-        run_result_t r = run_export(cases[i]);
-        if (r.status != 2 || count_lines(r.err) != 1)
+        mt_test_run_t r = run_export(cases[i]);
+        if (r.status != 2 || mt_test_count_lines(r.err) != 1)
             fail_msg("'export %s': status %d, stderr '%s'", cases[i], r.status, r.err);
         assert_no_glb(&r);
-        run_free(&r);
+        mt_test_run_free(&r);
     }
-    run_result_t r = run_export("--help");
+    mt_test_run_t r = run_export("--help");
     assert_int_equal(r.status, 0);
     assert_non_null(strstr(r.out, "--tolerance"));
-    run_free(&r);
+    mt_test_run_free(&r);
 }
 
 static void test_export_cli_bad_recording_names_the_line(void **state)
@@ -829,18 +786,18 @@ static void test_export_cli_bad_recording_names_the_line(void **state)
         char args[4400];
         snprintf(args, sizeof args, "'%s/tests/data/%s' --model '%s/assets/spot.obj' --out out.glb", src_root(),
                  cases[i].file, src_root());
-        run_result_t r = run_export(args);
-        if (r.status != 1 || count_lines(r.err) != 1 || !strstr(r.err, cases[i].line) || !strstr(r.err, cases[i].file))
+        mt_test_run_t r = run_export(args);
+        if (r.status != 1 || mt_test_count_lines(r.err) != 1 || !strstr(r.err, cases[i].line) || !strstr(r.err, cases[i].file))
             fail_msg("%s: status %d, stderr '%s' (want '%s')", cases[i].file, r.status, r.err, cases[i].line);
         assert_no_glb(&r);
-        run_free(&r);
+        mt_test_run_free(&r);
     }
-    run_result_t r = run_export("no-such.replay --model m.obj --out out.glb");
+    mt_test_run_t r = run_export("no-such.replay --model m.obj --out out.glb");
     assert_int_equal(r.status, 1);
-    assert_int_equal(count_lines(r.err), 1);
+    assert_int_equal(mt_test_count_lines(r.err), 1);
     assert_non_null(strstr(r.err, "no-such.replay"));
     assert_no_glb(&r);
-    run_free(&r);
+    mt_test_run_free(&r);
 }
 
 static void test_export_cli_missing_model(void **state)
@@ -848,21 +805,21 @@ static void test_export_cli_missing_model(void **state)
     (void)state;
     char args[4400];
     snprintf(args, sizeof args, "'%s/tests/data/export_drag.replay' --model no-such-model.obj --out out.glb", src_root());
-    run_result_t r = run_export(args);
+    mt_test_run_t r = run_export(args);
     assert_int_equal(r.status, 1);
-    assert_int_equal(count_lines(r.err), 1);
+    assert_int_equal(mt_test_count_lines(r.err), 1);
     assert_non_null(strstr(r.err, "no-such-model.obj"));
     assert_no_glb(&r);
-    run_free(&r);
+    mt_test_run_free(&r);
     /* An output folder that does not exist: refused before the replay. */
     snprintf(args, sizeof args, "'%s/tests/data/export_drag.replay' --model '%s/assets/spot.obj' --out nodir/out.glb",
              src_root(), src_root());
     r = run_export(args);
     assert_int_equal(r.status, 1);
-    assert_int_equal(count_lines(r.err), 1);
+    assert_int_equal(mt_test_count_lines(r.err), 1);
     assert_non_null(strstr(r.err, "nodir"));
     assert_no_glb(&r);
-    run_free(&r);
+    mt_test_run_free(&r);
 }
 
 static double json_number(const char *json, const char *key)
@@ -883,11 +840,11 @@ static void test_export_cli_spot_end_to_end(void **state)
     char args[4400];
     snprintf(args, sizeof args, "'%s/tests/data/export_drag.replay' --model '%s/assets/spot.obj' --out spot.glb --json",
              src_root(), src_root());
-    run_result_t r = run_export(args);
+    mt_test_run_t r = run_export(args);
     if (r.status != 0)
         fail_msg("export: status %d, stderr '%s'", r.status, r.err);
     print_message("export: %s", r.out);
-    assert_int_equal(count_lines(r.out), 1);
+    assert_int_equal(mt_test_count_lines(r.out), 1);
     const char *keys[] = {"frames", "keys", "targets", "moving_vertices", "vertices", "bytes", "dense_bytes",
                           "max_error", "tolerance", "seconds"};
     for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++)
@@ -920,7 +877,7 @@ static void test_export_cli_spot_end_to_end(void **state)
      * vertex and where it is at the end. */
     char cmd[9000];
     snprintf(cmd, sizeof cmd, "cd '%s' && '%s' '%s/assets/spot.obj' --headless --replay '%s/tests/data/export_drag.replay' "
-             "--report r.json >/dev/null 2>&1", r.dir, bin(), src_root(), src_root());
+             "--report r.json >/dev/null 2>&1", r.dir, mt_test_bin(), src_root(), src_root());
     assert_int_equal(system(cmd), 0);
     char rp[4300];
     size_t len;
@@ -957,7 +914,7 @@ static void test_export_cli_spot_end_to_end(void **state)
 
     if (have_validator())
         assert_int_equal(validate(glb), 0);
-    run_free(&r);
+    mt_test_run_free(&r);
 }
 
 /* Blender's glTF importer (Debian's blender; skipped when absent). */
