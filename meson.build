@@ -42,7 +42,7 @@ glfw_args = glfw_dep.found() ? ['-DMT_HAVE_GLFW=1'] : []
 # Each folder appends its sources to one of these lists.
 mt_sources = []         # core, ecs, mesh, third_party glue: no Vulkan, no window
 mt_render_sources = []  # src/render: the only code that touches Vulkan / GLFW windows
-mt_app_sources = []     # src/systems, src/app.c: the glue that runs the world
+mt_app_sources = []     # src/systems, src/app.c + src/app, src/cli, src/bench: the world and what runs it
 mt_generated = []       # embedded SPIR-V shaders (render library)
 mt_asset_generated = [] # embedded default model (app library)
 
@@ -55,15 +55,14 @@ subdir('src/input')
 subdir('src/anim')
 subdir('src/ui')
 subdir('third_party')
-# The kiosk config parser is pure (no ECS, no Vulkan): the core library, so the fuzzer links it.
-mt_sources += files('src/kiosk_config.c')
 subdir('shaders')
 subdir('assets')
 subdir('src/render')
 subdir('src/systems')
-mt_app_sources += files('src/app.c', 'src/app_replay.c', 'src/cli.c', 'src/cmd_info.c', 'src/cmd_partition.c',
-  'src/cmd_bench.c', 'src/bench_deform.c', 'src/cmd_deform.c', 'src/bench_volume.c', 'src/bench_frame.c')
-mt_app_sources += files('src/cmd_export.c', 'src/bench_export.c')
+subdir('src/app')
+mt_app_sources += files('src/app.c')
+subdir('src/cli')
+subdir('src/bench')
 
 mt_lib = static_library('mt', mt_sources,
   include_directories : inc,

@@ -1,8 +1,8 @@
 /* The application: loads the model, builds the world and its systems, runs the frame loop. */
-#include "app.h"
-#include "app_replay.h"
+#include "app/app.h"
+#include "app/app_internal.h"
 
-#include "cli.h"
+#include "cli/cli.h"
 #include "core/atomic_file.h"
 #include "core/clock.h"
 #include "core/log.h"
@@ -515,7 +515,7 @@ int app_run(const app_options_t *o)
             MT_WARN("kiosk", "%s", d.msg);
     }
     /* Recordings go to $XDG_DATA_HOME/morphtable/recordings (headless
-     * replays: the capture folder, app_replay.c). */
+     * replays: the capture folder, src/app/replay.c). */
     record_resource_t *rec = ecs_singleton_get(a.world, a.sc.record);
     if (rec && !replaying)
         recordings_dir(rec->dir, sizeof rec->dir);

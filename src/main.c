@@ -1,9 +1,9 @@
 /* morphtable command-line entry: dispatches to the batch tools or runs the app (DESIGN §8). */
-#include "app.h"
-#include "cli.h"
-#include "cmd_export.h"
+#include "app/app.h"
+#include "cli/cli.h"
+#include "bench/bench.h"
 #include "core/log.h"
-#include "kiosk_config.h"
+#include "app/kiosk_config.h"
 #include "solver/registry.h"
 #include "ui/ui.h"
 
@@ -265,7 +265,7 @@ int main(int argc, char **argv)
         if (!strcmp(sub, "partition"))
             return cmd_partition(argc - 1, argv + 1);
         if (!strcmp(sub, "bench"))
-            return cmd_bench(argc - 1, argv + 1);
+            return bench_main(argc - 1, argv + 1);
         if (!strcmp(sub, "deform"))
             return cmd_deform(argc - 1, argv + 1);
         if (!strcmp(sub, "export"))

@@ -46,7 +46,7 @@ unit_tests = {
   'replay' : [],
   'gesture' : [],
   'arcball' : [],
-  'config' : [],
+  'config' : [mt_app_dep],
   'log' : [],
   'ui' : [],
   'recording' : [],
@@ -102,7 +102,7 @@ foreach name, deps : app_tests
     timeout : 600, is_parallel : false)
 endforeach
 
-# Animation export (src/anim, src/cmd_export.c): the store, the reduction and the .glb in-process, read back
+# Animation export (src/anim, src/cli/cmd_export.c): the store, the reduction and the .glb in-process, read back
 # with tinygltf (export_gltf_reader.cc) and the Khronos validator when installed (scripts/install-test-tools.sh);
 # `--cli`: `morphtable export` through the binary, which replays through the renderer (render suite).
 test_export = executable('test_export', 'test_export.c', 'export_gltf_reader.cc',

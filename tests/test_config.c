@@ -1,7 +1,7 @@
 /* Kiosk config (src/kiosk_config.h): valid files, each invalid key and value, main's --kiosk. */
 #include "helpers.h"
 
-#include "kiosk_config.h"
+#include "app/kiosk_config.h"
 #include "solver/registry.h"
 #include "ui/ui.h"
 

@@ -4,7 +4,7 @@
  * the view every replay uses) and the thesis' formulas, not from the app. */
 #include "helpers.h"
 
-#include "app.h"
+#include "app/app.h"
 #include "input/arcball.h"
 #include "mesh/bvh.h"
 #include "mesh/io.h"

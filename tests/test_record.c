@@ -4,7 +4,7 @@
 #include "helpers.h"
 
 #include "anim/recording.h"
-#include "app.h"
+#include "app/app.h"
 #include "stb_image.h"
 #include "ui/ui.h"
 

@@ -1,7 +1,7 @@
 /* Soak test (kiosk): random multi-finger sessions headless; it survives, RSS flat, frames short. */
 #include "helpers.h"
 
-#include "app.h"
+#include "app/app.h"
 #include "core/clock.h"
 #include "input/events.h"
 #include "input/replay.h"

@@ -1,5 +1,5 @@
 /* libFuzzer harness for kiosk_config_parse: a valid config or one clean "NAME:LINE: ..." line. */
-#include "kiosk_config.h"
+#include "app/kiosk_config.h"
 
 #include <math.h>
 #include <stddef.h>

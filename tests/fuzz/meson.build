@@ -16,6 +16,6 @@ if get_option('fuzz')
       include_directories : inc,
       c_args : ['-fsanitize=fuzzer,address,undefined'],
       link_args : ['-fsanitize=fuzzer,address,undefined'],
-      dependencies : [mt_dep])
+      dependencies : name == 'config' ? [mt_app_dep] : [mt_dep])
   endforeach
 endif

@@ -1,5 +1,5 @@
 /* `morphtable partition MODEL [--k K | --all] [--json FILE] [--png FILE]`: salient parts of a mesh for k = 5..9. */
-#include "cli.h"
+#include "cli/cli.h"
 
 #include "core/atomic_file.h"
 #include "core/json.h"

@@ -1,6 +1,7 @@
 /* `morphtable bench frame`: headless whole-app frame times and input latency while fingers drag a generated figure. */
-#include "app.h"
-#include "cli.h"
+#include "bench/bench.h"
+#include "app/app.h"
+#include "cli/cli.h"
 
 #include "core/clock.h"
 #include "core/json.h"
@@ -45,7 +46,6 @@
  * positions change (0 = the frame that consumed the MOVE shows it).
  */
 
-int bench_frame(int argc, char **argv); /* called from cmd_bench.c */
 
 #define FRAME_SIZES_MAX 8u
 #define FRAME_RUNS_MAX 64u

@@ -1,5 +1,5 @@
 /* `morphtable deform MODEL --handle V:DX,DY,DZ ...`: batch Laplacian editing of the parts under the handles (issue 4 item 5, DESIGN §8). */
-#include "cli.h"
+#include "cli/cli.h"
 
 #include "core/atomic_file.h"
 #include "core/clock.h"

@@ -1,5 +1,6 @@
 /* `morphtable bench volume [--json] [--runs N]`: per-frame seconds of the volume correction for ROIs of 1k, 10k, 50k vertices. */
-#include "cli.h"
+#include "bench/bench.h"
+#include "cli/cli.h"
 
 #include "core/clock.h"
 #include "core/json.h"

@@ -1,6 +1,6 @@
 /* The interactive / headless application: builds the world, registers the systems, runs the frame loop. */
-#ifndef MT_APP_H
-#define MT_APP_H
+#ifndef MT_APP_APP_H
+#define MT_APP_APP_H
 
 #include <stdbool.h>
 #include <stdint.h>

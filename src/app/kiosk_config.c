@@ -1,5 +1,5 @@
 /* The kiosk config file: a strict INI parser for [kiosk], and the file-system checks. */
-#include "kiosk_config.h"
+#include "app/kiosk_config.h"
 
 #include "input/replay.h"
 #include "solver/registry.h"

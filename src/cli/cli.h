@@ -1,6 +1,6 @@
-/* Command-line tools (batch subcommands) and the small argument helpers they share. */
-#ifndef MT_CLI_H
-#define MT_CLI_H
+/* Command-line tools (batch subcommands), the exit statuses and the small argument helpers they share. */
+#ifndef MT_CLI_CLI_H
+#define MT_CLI_CLI_H
 
 #include <stdbool.h>
 #include <stdint.h>
@@ -15,18 +15,14 @@ enum {
 /* Each tool takes argv with argv[0] = the subcommand name and returns an exit status. */
 int cmd_info(int argc, char **argv);
 int cmd_partition(int argc, char **argv);
-int cmd_bench(int argc, char **argv);
 int cmd_deform(int argc, char **argv);
-/* `bench volume` (src/bench_volume.c), called from cmd_bench. */
-int bench_volume(bool json, uint32_t runs);
+int cmd_export(int argc, char **argv);
 
 /* Prints "morphtable: <message>" to stderr (one line) and returns `status`. */
 int cli_fail(int status, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
 /* Median of n values (sorts v in place); 0 for n = 0. For benchmarks. */
 double cli_median(double *v, uint32_t n);
-/* The benchmarks of `morphtable bench` (src/cmd_bench.c dispatches). */
-int bench_deform(bool json, uint32_t runs, const char *only_solver);
 
 /* Parses "WxH" with 1 <= W,H <= 16384. */
 bool cli_parse_size(const char *s, uint32_t *w, uint32_t *h);

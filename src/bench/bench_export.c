@@ -1,8 +1,8 @@
 /* `morphtable bench export [--json] [--runs N]`: a 10 s recording of two animated parts on a 20k-vertex mesh through the frame store, the reduction and the .glb writer. */
-#include "cmd_export.h"
+#include "bench/bench.h"
 
 #include "anim/anim.h"
-#include "cli.h"
+#include "cli/cli.h"
 #include "core/clock.h"
 #include "core/json.h"
 #include "mesh/generate.h"

@@ -1,8 +1,8 @@
-/* Headless replay of a script through the whole app (fixed time step, deterministic). */
-#ifndef MT_APP_REPLAY_H
-#define MT_APP_REPLAY_H
+/* The app's private interface between src/app.c and src/app/replay.c: the headless replay runner (fixed time step, deterministic). */
+#ifndef MT_APP_APP_INTERNAL_H
+#define MT_APP_APP_INTERNAL_H
 
-#include "app.h"
+#include "app/app.h"
 #include "input/replay.h"
 #include "systems/components.h"
 

@@ -1,5 +1,5 @@
 /* `morphtable info MODEL [--json]`: counts, topology, volume and bounding box of a mesh file. */
-#include "cli.h"
+#include "cli/cli.h"
 
 #include "core/clock.h"
 #include "core/json.h"

@@ -1,7 +1,7 @@
 /* `morphtable --headless --replay SCRIPT [--capture DIR] [--report FILE]`: the whole app driven by a replay script on a fixed time step. */
-#include "app_replay.h"
+#include "app/app_internal.h"
 
-#include "cli.h"
+#include "cli/cli.h"
 #include "core/atomic_file.h"
 #include "core/clock.h"
 #include "core/json.h"

@@ -1,5 +1,6 @@
 /* `morphtable bench deform`: bind and per-frame times of every solver on geodesic-ball ROIs, and distortion on fixed drags. */
-#include "cli.h"
+#include "bench/bench.h"
+#include "cli/cli.h"
 
 #include "core/clock.h"
 #include "core/json.h"

@@ -1,9 +1,9 @@
 /* `morphtable export RECORDING --model MODEL --out FILE.glb`: replays a recording headless through the app and writes it as glTF morph targets + animation (DESIGN §6, §8). */
-#include "cmd_export.h"
+#include "cli/cli.h"
 
 #include "anim/anim.h"
-#include "app.h"
-#include "cli.h"
+#include "app/app.h"
+#include "cli/cli.h"
 #include "core/clock.h"
 #include "core/json.h"
 #include "input/replay.h"

@@ -1,6 +1,6 @@
 /* The kiosk config file (--kiosk --config FILE, docs/kiosk.md): INI text -> kiosk_config_t. */
-#ifndef MT_KIOSK_CONFIG_H
-#define MT_KIOSK_CONFIG_H
+#ifndef MT_APP_KIOSK_CONFIG_H
+#define MT_APP_KIOSK_CONFIG_H
 
 #include "core/error.h"
 

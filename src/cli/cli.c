@@ -1,5 +1,5 @@
 /* Shared helpers of the command-line tools: one-line failures, number parsing. */
-#include "cli.h"
+#include "cli/cli.h"
 
 #include "core/log.h"
 
