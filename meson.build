@@ -64,12 +64,26 @@ mt_app_sources += files('src/app.c')
 subdir('src/cli')
 subdir('src/bench')
 
+# Solver plugins: installed into mt_solver_dir, where the registry looks for them
+# (src/solver/registry.h); the ABI header and its pkg-config file let a plugin be
+# built out of the tree (docs/solver-mods.md).
+mt_solver_dir = get_option('libdir') / 'morphtable' / 'solvers'
+mt_solver_args = ['-DMT_SOLVER_SYSTEM_DIR="' + (get_option('prefix') / mt_solver_dir) + '"']
+install_headers('src/solver/solver_abi.h', subdir : 'morphtable')
+pkg = import('pkgconfig')
+pkg.generate(
+  name : 'morphtable-solver',
+  description : 'The morphtable solver plugin ABI (solver_abi.h): build deformation solver mods',
+  subdirs : 'morphtable',
+  variables : ['solverdir=${libdir}/morphtable/solvers'])
+
 mt_lib = static_library('mt', mt_sources,
   include_directories : inc,
+  c_args : mt_solver_args,
   dependencies : [m_dep, threads_dep, dl_dep, tinygltf_dep, stb_dep, cholmod_dep])
 mt_dep = declare_dependency(link_with : mt_lib, include_directories : inc,
   dependencies : [m_dep, threads_dep, dl_dep, cholmod_dep])
-# The example solver plugin links the solvers out of mt_lib.
+# The example solver plugin: solver_abi.h and libc only (nothing of mt_lib).
 subdir('src/solver/plugin')
 
 mt_render_lib = static_library('mt_render', mt_render_sources, mt_generated,

@@ -11,12 +11,16 @@ test_env.set('MORPHTABLE_BUILD_ROOT', meson.project_build_root())
 # Sanitizer builds: leaks inside the Vulkan validation layer are not ours (see the file).
 test_env.set('LSAN_OPTIONS', 'suppressions=' + meson.project_source_root() / 'tests' / 'lsan.supp')
 test_env.set('MORPHTABLE_BIN', morphtable.full_path())
-# Solver plugins (tests/test_registry.c): the example mod and the broken test ones.
-test_env.set('MORPHTABLE_SOLVER_PLUGIN_LAPLACIAN', solver_plugin_laplacian.full_path())
+# Solver plugins (tests/test_registry.c, tests/test_solver_mods.c): the example mod and the broken test ones.
+test_env.set('MORPHTABLE_SOLVER_PLUGIN_BIHARMONIC', solver_plugin_biharmonic.full_path())
+test_env.set('MORPHTABLE_SOLVER_SYSTEM_DIR', get_option('prefix') / mt_solver_dir)
+# tests/test_solver_mods.c installs the ABI header with meson and finds it with pkg-config.
+test_env.set('MORPHTABLE_MESON', find_program('meson').full_path())
+test_env.set('MORPHTABLE_PKGCONFIG_DIR', get_option('prefix') / get_option('libdir') / 'pkgconfig')
 subdir('plugins')
 # Extra targets a test needs built before it runs (name : targets).
 unit_test_depends = {
-  'registry' : test_plugins + [solver_plugin_laplacian],
+  'registry' : test_plugins + [solver_plugin_biharmonic],
   'config' : [morphtable], # --kiosk/--config through the binary
 }
 

@@ -1,4 +1,4 @@
-/* Solver registry and plugin ABI: built-ins by name, the example plugin against the built-in, every refusal. */
+/* Solver registry and plugin ABI: built-ins by name, the biharmonic example plugin, every refusal, installed plugins, probing, the checked calls. */
 #include "helpers.h"
 
 #include "core/error.h"
@@ -6,9 +6,12 @@
 #include "solver/registry.h"
 #include "solver/solver_abi.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 /* Plugin paths come from tests/meson.build (the modules are built for the
  * test); a run outside meson without them skips the plugin cases. */
@@ -180,51 +183,219 @@ static void test_registry_vtable_check_names_the_problem(void **state)
     assert_int_equal(solver_vtable_check(NULL, "solver x", &d), MT_ERR_FORMAT);
 }
 
-/* ---- the example plugin -------------------------------------------------- */
+/* ---- the example plugin: biharmonic --------------------------------------- */
 
-static void test_registry_example_plugin_matches_builtin(void **state)
+static const mt_solver_vtable_t *load_biharmonic(void)
 {
-    REQUIRE_PLUGIN(path, "MORPHTABLE_SOLVER_PLUGIN_LAPLACIAN");
+    const char *path = plugin_path("MORPHTABLE_SOLVER_PLUGIN_BIHARMONIC");
+    if (!path)
+        return NULL;
     const mt_solver_vtable_t *vt = NULL;
     mt_diag_t d = {{0}};
-    int rc = solver_load_plugin(path, &vt, &d);
-    if (rc)
+    if (solver_load_plugin(path, &vt, &d))
         fail_msg("%s", d.msg);
-    assert_non_null(vt);
-    assert_string_equal(vt->name, "laplacian-plugin");
-    assert_ptr_equal(solver_find("laplacian-plugin"), vt);
+    return vt;
+}
+
+/* The bending energy the plugin minimises, computed here from its
+ * definition (uniform weights): Σ over inner vertices of |d_i − mean of the
+ * 1-ring|², d = out − rest. */
+static double umbrella_energy(const roi_fixture_t *f, const float *out, const double *perturb, double eps)
+{
+    double e = 0.0;
+    for (uint32_t i = 0; i < NV; i++) {
+        if (f->role[i] == MT_SOLVER_BOUNDARY)
+            continue;
+        uint32_t a = f->t.vv_offset[i], b = f->t.vv_offset[i + 1];
+        for (int c = 0; c < 3; c++) {
+            double di = out[3 * i + c] - f->m.positions[3 * i + c] + (perturb ? eps * perturb[3 * i + c] : 0.0);
+            double mean = 0.0;
+            for (uint32_t k = a; k < b; k++) {
+                uint32_t j = f->t.vv[k];
+                mean += out[3 * j + c] - f->m.positions[3 * j + c] + (perturb ? eps * perturb[3 * j + c] : 0.0);
+            }
+            mean /= (double)(b - a);
+            e += (di - mean) * (di - mean);
+        }
+    }
+    return e;
+}
+
+static void test_registry_biharmonic_plugin_loads(void **state)
+{
+    const mt_solver_vtable_t *vt = load_biharmonic();
+    if (!vt)
+        skip();
+    assert_string_equal(vt->name, "biharmonic");
+    assert_ptr_equal(solver_find("biharmonic"), vt);
     assert_true(solver_is_plugin(vt));
+    assert_string_equal(solver_plugin_path(vt), getenv("MORPHTABLE_SOLVER_PLUGIN_BIHARMONIC"));
+    assert_null(solver_plugin_path(solver_find("laplacian")));
     assert_int_equal(solver_count(), BUILTINS + 1);
     assert_ptr_equal(solver_at(BUILTINS), vt);
     char list[256];
     solver_list(list, sizeof list);
-    assert_non_null(strstr(list, ", laplacian-plugin"));
-    assert_string_equal(strstr(list, ", laplacian-plugin"), ", laplacian-plugin");
+    assert_string_equal(list, "laplacian, laplacian-rot, arap, biharmonic");
+    /* Its own code: nothing of the built-ins (it links only libc and libm). */
+    for (uint32_t i = 0; i < BUILTINS; i++)
+        assert_ptr_not_equal(vt->bind, solver_at(i)->bind);
+}
 
-    const mt_solver_vtable_t *builtin = solver_find("laplacian");
-    /* The plugin's code is its own copy, not the host's functions. */
-    assert_ptr_not_equal(vt->bind, builtin->bind);
-    for (uint32_t handles = 1; handles <= 2; handles++) {
-        roi_fixture_t f;
-        roi_fixture_build(&f, handles);
-        const float t[6] = {0.05f, -0.02f, 0.3f, -0.1f, 0.0f, 0.1f};
-        float a[3 * NV], b[3 * NV];
-        bind_and_solve(builtin, &f, t, a);
-        bind_and_solve(vt, &f, t, b);
-        /* Same source, same flags, same CHOLMOD: bit-identical. */
-        assert_memory_equal(a, b, sizeof a);
-        /* And a sane answer: handles on target, boundary at rest, a bump. */
-        for (uint32_t v = 0; v < NV; v++)
-            for (int c = 0; c < 3; c++) {
-                float want = f.m.positions[3 * v + c];
-                if (f.role[v] == MT_SOLVER_HANDLE)
-                    want += t[3 * f.handle_of[v] + c];
-                if (f.role[v] != MT_SOLVER_FREE)
-                    assert_float_equal(b[3 * v + c], want, 1e-5f);
-                assert_true(b[3 * v + c] == b[3 * v + c]); /* no NaN */
-            }
-        roi_fixture_free(&f);
+/* Handles on target, the ring at rest, and the free vertices pulled along t
+ * by a weight that falls from the handle to the ring. */
+static void test_registry_biharmonic_bends_with_smooth_falloff(void **state)
+{
+    const mt_solver_vtable_t *vt = load_biharmonic();
+    if (!vt)
+        skip();
+    roi_fixture_t f;
+    roi_fixture_build(&f, 1);
+    const float t[3] = {0.1f, -0.05f, 0.3f};
+    float out[3 * NV];
+    bind_and_solve(vt, &f, t, out);
+    double tt = (double)t[0] * t[0] + (double)t[1] * t[1] + (double)t[2] * t[2];
+    /* Mean weight g = d·t/|t|² by Chebyshev distance from the centre: 1 on
+     * the handle (distance 0, 1), then falling, 0 on the ring (distance 4). */
+    double g_sum[N / 2 + 1] = {0};
+    uint32_t g_count[N / 2 + 1] = {0};
+    for (uint32_t v = 0; v < NV; v++) {
+        int i = (int)(v % (N + 1)) - N / 2, j = (int)(v / (N + 1)) - N / 2;
+        int ring = abs(i) > abs(j) ? abs(i) : abs(j);
+        double d[3], dt = 0.0;
+        for (int c = 0; c < 3; c++) {
+            d[c] = (double)out[3 * v + c] - f.m.positions[3 * v + c];
+            dt += d[c] * t[c];
+            assert_true(isfinite(out[3 * v + c]));
+        }
+        double g = dt / tt;
+        /* d is parallel to t: one scalar field for x, y and z. */
+        for (int c = 0; c < 3; c++)
+            assert_true(fabs(d[c] - g * t[c]) < 1e-6);
+        if (f.role[v] == MT_SOLVER_HANDLE)
+            assert_true(fabs(g - 1.0) < 1e-6);
+        if (f.role[v] == MT_SOLVER_BOUNDARY)
+            assert_true(g == 0.0);
+        if (f.role[v] == MT_SOLVER_FREE)
+            assert_true(g > 0.0 && g < 1.0);
+        g_sum[ring] += g, g_count[ring]++;
     }
+    double g2 = g_sum[2] / g_count[2], g3 = g_sum[3] / g_count[3];
+    print_message("biharmonic falloff: 1, %.3f, %.3f, 0\n", g2, g3);
+    assert_true(1.0 > g2 && g2 > g3 && g3 > 0.0);
+    roi_fixture_free(&f);
+}
+
+/* It is the minimiser of the bending energy (computed here independently):
+ * any perturbation of the free vertices raises it, and the built-in
+ * laplacian's answer under the same constraints bends more. */
+static void test_registry_biharmonic_minimises_bending(void **state)
+{
+    const mt_solver_vtable_t *vt = load_biharmonic();
+    if (!vt)
+        skip();
+    roi_fixture_t f;
+    roi_fixture_build(&f, 2);
+    const float t[6] = {0.05f, -0.02f, 0.3f, -0.1f, 0.0f, 0.1f};
+    float out[3 * NV], lap[3 * NV];
+    bind_and_solve(vt, &f, t, out);
+    bind_and_solve(solver_find("laplacian"), &f, t, lap);
+    double e0 = umbrella_energy(&f, out, NULL, 0.0);
+    assert_true(e0 > 0.0);
+    assert_true(e0 < umbrella_energy(&f, lap, NULL, 0.0));
+    double perturb[3 * NV];
+    srand(12);
+    for (int trial = 0; trial < 20; trial++) {
+        for (uint32_t v = 0; v < NV; v++)
+            for (int c = 0; c < 3; c++)
+                perturb[3 * v + c] = f.role[v] == MT_SOLVER_FREE ? rand() / (double)RAND_MAX - 0.5 : 0.0;
+        for (int sign = -1; sign <= 1; sign += 2) {
+            double e = umbrella_energy(&f, out, perturb, sign * 0.01);
+            if (!(e > e0))
+                fail_msg("trial %d: a perturbation lowers the energy %.9g to %.9g", trial, e0, e);
+        }
+    }
+    roi_fixture_free(&f);
+}
+
+/* A closed torus with two handle bands and no fixed ring: when both handles
+ * move by the same t, the constant field d = t has zero energy, so the whole
+ * mesh translates rigidly -- with either weighting. */
+static void test_registry_biharmonic_reproduces_translation(void **state)
+{
+    const mt_solver_vtable_t *vt = load_biharmonic();
+    if (!vt)
+        skip();
+    enum { U = 12, V = 8, TV = U * V };
+    mesh_t m;
+    mesh_topology_t top;
+    assert_int_equal(mesh_alloc(&m, TV, 2 * TV), 0);
+    for (uint32_t a = 0; a < U; a++)
+        for (uint32_t b = 0; b < V; b++) {
+            double th = 2 * M_PI * a / U, ph = 2 * M_PI * b / V;
+            float *p = m.positions + 3 * (a * V + b);
+            p[0] = (float)((1.0 + 0.4 * cos(ph)) * cos(th));
+            p[1] = (float)((1.0 + 0.4 * cos(ph)) * sin(th));
+            p[2] = (float)(0.4 * sin(ph));
+            uint32_t i0 = a * V + b, i1 = ((a + 1) % U) * V + b, i2 = ((a + 1) % U) * V + (b + 1) % V,
+                     i3 = a * V + (b + 1) % V;
+            uint32_t *q = m.faces + 6 * (a * V + b);
+            q[0] = i0, q[1] = i1, q[2] = i2, q[3] = i0, q[4] = i2, q[5] = i3;
+        }
+    assert_int_equal(mesh_topology_build(&m, &top), 0);
+    uint8_t role[TV];
+    uint32_t handle_of[TV];
+    for (uint32_t v = 0; v < TV; v++) {
+        uint32_t a = v / V;
+        role[v] = a == 0 || a == U / 2 ? MT_SOLVER_HANDLE : MT_SOLVER_FREE;
+        handle_of[v] = a == 0 ? 0 : a == U / 2 ? 1 : UINT32_MAX;
+    }
+    mt_solver_roi_t roi = {.n = TV, .rest = m.positions, .nbr_offset = top.vv_offset, .nbr = top.vv,
+                           .face_count = top.face_count, .faces = top.faces, .role = role,
+                           .handle_of = handle_of, .handle_count = 2};
+    const float t[6] = {0.2f, -0.1f, 0.05f, 0.2f, -0.1f, 0.05f};
+    for (uint32_t weights = MT_SOLVER_WEIGHTS_UNIFORM; weights <= MT_SOLVER_WEIGHTS_COTAN; weights++) {
+        mt_solver_options_t opt = {.weights = weights};
+        void *st = NULL;
+        char err[256] = "";
+        if (vt->bind(&roi, &opt, &st, err, sizeof err))
+            fail_msg("bind (weights %u): %s", weights, err);
+        float out[3 * TV];
+        assert_int_equal(vt->solve(st, t, out, err, sizeof err), 0);
+        for (uint32_t v = 0; v < TV; v++)
+            for (int c = 0; c < 3; c++)
+                if (fabsf(out[3 * v + c] - (m.positions[3 * v + c] + t[c])) > 1e-5f)
+                    fail_msg("weights %u, vertex %u: %g, expected %g", weights, v, out[3 * v + c],
+                             m.positions[3 * v + c] + t[c]);
+        mt_solver_stats_t stats;
+        vt->stats(st, &stats);
+        assert_true(stats.seconds_response > 0.0);
+        assert_int_equal(stats.iterations_run, 0); /* solve is a sum, not an iteration */
+        vt->release(st);
+    }
+    mesh_topology_free(&top);
+    mesh_free(&m);
+}
+
+static void test_registry_biharmonic_refuses_a_broken_roi(void **state)
+{
+    const mt_solver_vtable_t *vt = load_biharmonic();
+    if (!vt)
+        skip();
+    roi_fixture_t f;
+    roi_fixture_build(&f, 1);
+    mt_diag_t d = {{0}};
+    void *st = (void *)&d;
+    /* A handle vertex of a handle the ROI does not have. */
+    f.roi.handle_count = 0;
+    assert_int_equal(solver_bind_checked(vt, &f.roi, NULL, &st, &d), MT_ERR_INVALID);
+    assert_null(st);
+    assert_non_null(strstr(d.msg, "solver 'biharmonic' cannot bind an ROI of 81 vertices (0 handles): "
+                                  "biharmonic: vertex"));
+    f.roi.handle_count = 1;
+    f.m.positions[7] = NAN;
+    assert_int_equal(solver_bind_checked(vt, &f.roi, NULL, &st, &d), MT_ERR_INVALID);
+    assert_non_null(strstr(d.msg, "rest position of vertex 2 is not finite"));
+    roi_fixture_free(&f);
 }
 
 static void test_registry_toy_plugin_solves(void **state)
@@ -367,14 +538,14 @@ static void test_registry_unload_all_forgets_plugins(void **state)
 static void test_registry_plugins_from_args(void **state)
 {
     REQUIRE_PLUGIN(good, "MORPHTABLE_TEST_PLUGIN_GOOD");
-    REQUIRE_PLUGIN(example, "MORPHTABLE_SOLVER_PLUGIN_LAPLACIAN");
+    REQUIRE_PLUGIN(example, "MORPHTABLE_SOLVER_PLUGIN_BIHARMONIC");
     char eq[4096];
     snprintf(eq, sizeof eq, "--solver-plugin=%s", example);
     char *argv[] = {"deform", "model.obj", "--solver", "test-translate", "--solver-plugin", (char *)good, eq, "--k", "7"};
     mt_diag_t d = {{0}};
     assert_int_equal(solver_load_plugins_from_args(9, argv, 1, &d), 2);
     assert_non_null(solver_find("test-translate"));
-    assert_non_null(solver_find("laplacian-plugin"));
+    assert_non_null(solver_find("biharmonic"));
     solver_unload_all();
 
     char *none[] = {"deform", "model.obj", "--k", "7"};
@@ -393,6 +564,228 @@ static void test_registry_plugins_from_args(void **state)
     assert_null(solver_find("test-translate"));
 }
 
+/* ---- the checked calls ------------------------------------------------------ */
+
+/* Each misbehaving test plugin is caught by the checked calls with its own
+ * message; the good one and a built-in pass. */
+static void test_registry_checked_calls_catch_bad_plugins(void **state)
+{
+    static const struct {
+        const char *env;
+        int bind_err, solve_err;
+        const char *words;
+    } cases[] = {
+        {"MORPHTABLE_TEST_PLUGIN_GOOD", 0, 0, NULL},
+        {"MORPHTABLE_TEST_PLUGIN_BIND_ERROR", MT_ERR_INVALID, 0,
+         "solver 'test-translate' cannot bind an ROI of 81 vertices (1 handles): test plugin: this bind always fails"},
+        {"MORPHTABLE_TEST_PLUGIN_SOLVE_ERROR", 0, MT_ERR_INVALID,
+         "solver 'test-translate' failed to solve an ROI of 81 vertices: test plugin: this solve always fails"},
+        {"MORPHTABLE_TEST_PLUGIN_SOLVE_NAN", 0, MT_ERR_INVALID,
+         "solver 'test-translate' returned a non-finite position for vertex 40 of 81 (nan)"},
+        {"MORPHTABLE_TEST_PLUGIN_SOLVE_SHORT", 0, MT_ERR_RANGE,
+         "solver 'test-translate' left vertex 40 of 81 unwritten (its result is shorter than 81×3 floats)"},
+        {"MORPHTABLE_TEST_PLUGIN_SOLVE_LONG", 0, MT_ERR_RANGE,
+         "solver 'test-translate' wrote past the end of its result: more than 81×3 floats"},
+    };
+    roi_fixture_t f;
+    roi_fixture_build(&f, 1);
+    const float t[3] = {0.0f, 0.1f, 0.0f};
+    float *out = malloc(sizeof(float) * solver_result_floats(NV));
+    assert_non_null(out);
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        REQUIRE_PLUGIN(path, cases[i].env);
+        const mt_solver_vtable_t *vt = NULL;
+        mt_diag_t d = {{0}};
+        assert_int_equal(solver_load_plugin(path, &vt, &d), 0);
+        void *st = (void *)&d; /* must be reset */
+        int rc = solver_bind_checked(vt, &f.roi, NULL, &st, &d);
+        if (rc != cases[i].bind_err)
+            fail_msg("%s: bind gave %s (%s)", cases[i].env, mt_err_name(rc), d.msg);
+        if (rc) {
+            assert_null(st);
+        } else {
+            rc = solver_solve_checked(vt, st, NV, t, out, &d);
+            vt->release(st);
+            if (rc != cases[i].solve_err)
+                fail_msg("%s: solve gave %s (%s)", cases[i].env, mt_err_name(rc), d.msg);
+        }
+        if (cases[i].words && !strstr(d.msg, cases[i].words))
+            fail_msg("%s: message '%s' lacks '%s'", cases[i].env, d.msg, cases[i].words);
+        if (!cases[i].words) /* the good one: a plain answer */
+            assert_float_equal(out[3 * 40 + 1], f.m.positions[3 * 40 + 1] + 0.1f, 1e-6f);
+        solver_unload_all();
+    }
+    /* A built-in through the same calls. */
+    void *st = NULL;
+    mt_diag_t d = {{0}};
+    const mt_solver_vtable_t *lap = solver_find("laplacian");
+    assert_int_equal(solver_bind_checked(lap, &f.roi, NULL, &st, &d), 0);
+    assert_int_equal(solver_solve_checked(lap, st, NV, t, out, &d), 0);
+    lap->release(st);
+    free(out);
+    roi_fixture_free(&f);
+}
+
+/* ---- installed plugins -------------------------------------------------------- */
+
+/* Points XDG_DATA_HOME at a fresh folder and returns its solvers folder (made). */
+static const char *fresh_data_home(char *solvers, size_t len)
+{
+    const char *home = mt_test_tmpdir();
+    setenv("XDG_DATA_HOME", home, 1);
+    snprintf(solvers, len, "%s/morphtable", home);
+    assert_int_equal(mkdir(solvers, 0755), 0);
+    snprintf(solvers, len, "%s/morphtable/solvers", home);
+    assert_int_equal(mkdir(solvers, 0755), 0);
+    return solvers;
+}
+
+static void install_as(const char *plugin, const char *dir, const char *file)
+{
+    char p[8192];
+    snprintf(p, sizeof p, "%s/%s", dir, file);
+    assert_int_equal(symlink(plugin, p), 0);
+}
+
+static void test_registry_search_path_follows_xdg(void **state)
+{
+    /* Where meson installs plugins (tests/meson.build). */
+    REQUIRE_PLUGIN(system_dir, "MORPHTABLE_SOLVER_SYSTEM_DIR");
+    solver_dir_t dirs[SOLVER_SEARCH_DIRS];
+    setenv("XDG_DATA_HOME", "/srv/data", 1);
+    assert_int_equal(solver_search_path(dirs), 2);
+    assert_string_equal(dirs[0].path, "/srv/data/morphtable/solvers");
+    assert_int_equal(dirs[0].source, SOLVER_SOURCE_USER);
+    assert_string_equal(dirs[1].path, system_dir);
+    assert_int_equal(dirs[1].source, SOLVER_SOURCE_SYSTEM);
+    /* A relative XDG_DATA_HOME is ignored (the XDG spec): HOME's default. */
+    const char *home = getenv("HOME");
+    char *saved = home ? strdup(home) : NULL;
+    setenv("XDG_DATA_HOME", "relative/data", 1);
+    setenv("HOME", "/home/table", 1);
+    assert_int_equal(solver_search_path(dirs), 2);
+    assert_string_equal(dirs[0].path, "/home/table/.local/share/morphtable/solvers");
+    /* Neither: only the system folder. */
+    unsetenv("XDG_DATA_HOME");
+    unsetenv("HOME");
+    assert_int_equal(solver_search_path(dirs), 1);
+    assert_string_equal(dirs[0].path, system_dir);
+    if (saved)
+        setenv("HOME", saved, 1);
+    free(saved);
+}
+
+static void test_registry_resolve_finds_installed_plugin_by_name(void **state)
+{
+    REQUIRE_PLUGIN(good, "MORPHTABLE_TEST_PLUGIN_GOOD");
+    char dir[4096];
+    fresh_data_home(dir, sizeof dir);
+    install_as(good, dir, "test-translate.so");
+    /* Not loaded by being there. */
+    assert_null(solver_find("test-translate"));
+    assert_int_equal(solver_count(), BUILTINS);
+    mt_diag_t d = {{0}};
+    const mt_solver_vtable_t *vt = NULL;
+    /* An unknown name lists the built-ins and what is installed. */
+    assert_int_equal(solver_resolve("tests-translate", &vt, &d), MT_ERR_NOENT);
+    assert_null(vt);
+    assert_non_null(strstr(d.msg, "unknown solver 'tests-translate' (available: laplacian, laplacian-rot, arap; "
+                                  "installed: test-translate; a plugin is installed as tests-translate.so in "));
+    assert_non_null(strstr(d.msg, dir));
+    assert_int_equal(solver_resolve("../test-translate", &vt, &d), MT_ERR_USAGE);
+    /* Named: loaded now, from the folder. */
+    assert_int_equal(solver_resolve("test-translate", &vt, &d), 0);
+    assert_non_null(vt);
+    assert_ptr_equal(solver_find("test-translate"), vt);
+    char want[8192];
+    snprintf(want, sizeof want, "%s/test-translate.so", dir);
+    assert_string_equal(solver_plugin_path(vt), want);
+    /* Again: the loaded one, not a second load. */
+    const mt_solver_vtable_t *again = NULL;
+    assert_int_equal(solver_resolve("test-translate", &again, &d), 0);
+    assert_ptr_equal(again, vt);
+    assert_int_equal(solver_count(), BUILTINS + 1);
+    /* NULL is the default. */
+    assert_int_equal(solver_resolve(NULL, &again, &d), 0);
+    assert_ptr_equal(again, solver_find(SOLVER_DEFAULT_NAME));
+    unsetenv("XDG_DATA_HOME");
+}
+
+static void test_registry_resolve_refuses_misnamed_or_broken_file(void **state)
+{
+    REQUIRE_PLUGIN(good, "MORPHTABLE_TEST_PLUGIN_GOOD");
+    REQUIRE_PLUGIN(no_entry, "MORPHTABLE_TEST_PLUGIN_NO_ENTRY");
+    char dir[4096];
+    fresh_data_home(dir, sizeof dir);
+    install_as(good, dir, "other.so");
+    install_as(no_entry, dir, "stray.so");
+    mt_diag_t d = {{0}};
+    const mt_solver_vtable_t *vt = NULL;
+    assert_int_equal(solver_resolve("other", &vt, &d), MT_ERR_FORMAT);
+    assert_non_null(strstr(d.msg, "other.so: its solver is called 'test-translate', not 'other'"));
+    assert_int_equal(solver_resolve("stray", &vt, &d), MT_ERR_FORMAT);
+    assert_non_null(strstr(d.msg, "stray.so: does not export morphtable_solver_entry()"));
+    assert_null(vt);
+    assert_int_equal(solver_count(), BUILTINS);
+    unsetenv("XDG_DATA_HOME");
+}
+
+static void test_registry_dir_scan_lists_so_files_sorted(void **state)
+{
+    REQUIRE_PLUGIN(good, "MORPHTABLE_TEST_PLUGIN_GOOD");
+    char dir[4096], p[8192];
+    fresh_data_home(dir, sizeof dir);
+    install_as(good, dir, "b.so");
+    install_as(good, dir, "a.so");
+    install_as(good, dir, ".hidden.so");
+    install_as("/nonexistent/x.so", dir, "dangling.so");
+    install_as(good, dir, "notes.txt");
+    snprintf(p, sizeof p, "%s/folder.so", dir);
+    assert_int_equal(mkdir(p, 0755), 0);
+    char **paths = NULL;
+    uint32_t count = 0;
+    assert_int_equal(solver_dir_scan(dir, &paths, &count, NULL), 0);
+    assert_int_equal(count, 2);
+    snprintf(p, sizeof p, "%s/a.so", dir);
+    assert_string_equal(paths[0], p);
+    snprintf(p, sizeof p, "%s/b.so", dir);
+    assert_string_equal(paths[1], p);
+    solver_paths_free(paths, count);
+    /* A folder that is not there: nothing installed. */
+    assert_int_equal(solver_dir_scan("/nonexistent/morphtable/solvers", &paths, &count, NULL), 0);
+    assert_int_equal(count, 0);
+    assert_null(paths);
+    unsetenv("XDG_DATA_HOME");
+}
+
+/* The probe loads in a child: it reports what the parent would get, and a
+ * plugin that kills its process kills only the child. */
+static void test_registry_probe_survives_a_crashing_plugin(void **state)
+{
+    REQUIRE_PLUGIN(good, "MORPHTABLE_TEST_PLUGIN_GOOD");
+    REQUIRE_PLUGIN(crash, "MORPHTABLE_TEST_PLUGIN_CRASH_ON_LOAD");
+    REQUIRE_PLUGIN(bad_abi, "MORPHTABLE_TEST_PLUGIN_BAD_ABI");
+    REQUIRE_PLUGIN(no_entry, "MORPHTABLE_TEST_PLUGIN_NO_ENTRY");
+    solver_probe_t p;
+    assert_int_equal(solver_probe(good, NULL, &p), 0);
+    assert_string_equal(p.name, "test-translate");
+    assert_int_equal(p.abi_version, MT_SOLVER_ABI_VERSION);
+    assert_non_null(strstr(p.description, "handle vertices follow their handle"));
+    assert_int_equal(solver_probe(good, "something-else", &p), MT_ERR_FORMAT);
+    assert_non_null(strstr(p.message, "its solver is called 'test-translate', not 'something-else'"));
+    assert_int_equal(solver_probe(crash, NULL, &p), MT_ERR_IO);
+    assert_non_null(strstr(p.message, "test-plugin-crash_on_load.so: crashed while loading (signal 6"));
+    assert_int_equal(solver_probe(bad_abi, NULL, &p), MT_ERR_UNSUPPORTED);
+    assert_int_equal(p.abi_version, 2);
+    assert_non_null(strstr(p.message, "was built for solver ABI 2"));
+    assert_int_equal(solver_probe(no_entry, NULL, &p), MT_ERR_FORMAT);
+    assert_int_equal(p.abi_version, 0);
+    assert_int_equal(solver_probe("/nonexistent/x.so", NULL, &p), MT_ERR_NOENT);
+    /* Nothing was loaded here. */
+    assert_int_equal(solver_count(), BUILTINS);
+    assert_null(solver_find("test-translate"));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -400,7 +793,11 @@ int main(void)
         cmocka_unit_test_teardown(test_registry_unknown_name, unload),
         cmocka_unit_test_teardown(test_registry_list_names_every_solver, unload),
         cmocka_unit_test_teardown(test_registry_vtable_check_names_the_problem, unload),
-        cmocka_unit_test_teardown(test_registry_example_plugin_matches_builtin, unload),
+        cmocka_unit_test_teardown(test_registry_biharmonic_plugin_loads, unload),
+        cmocka_unit_test_teardown(test_registry_biharmonic_bends_with_smooth_falloff, unload),
+        cmocka_unit_test_teardown(test_registry_biharmonic_minimises_bending, unload),
+        cmocka_unit_test_teardown(test_registry_biharmonic_reproduces_translation, unload),
+        cmocka_unit_test_teardown(test_registry_biharmonic_refuses_a_broken_roi, unload),
         cmocka_unit_test_teardown(test_registry_toy_plugin_solves, unload),
         cmocka_unit_test_teardown(test_registry_wrong_abi_refused, unload),
         cmocka_unit_test_teardown(test_registry_missing_file_refused, unload),
@@ -413,6 +810,12 @@ int main(void)
         cmocka_unit_test_teardown(test_registry_duplicate_plugin_refused, unload),
         cmocka_unit_test_teardown(test_registry_unload_all_forgets_plugins, unload),
         cmocka_unit_test_teardown(test_registry_plugins_from_args, unload),
+        cmocka_unit_test_teardown(test_registry_checked_calls_catch_bad_plugins, unload),
+        cmocka_unit_test_teardown(test_registry_search_path_follows_xdg, unload),
+        cmocka_unit_test_teardown(test_registry_resolve_finds_installed_plugin_by_name, unload),
+        cmocka_unit_test_teardown(test_registry_resolve_refuses_misnamed_or_broken_file, unload),
+        cmocka_unit_test_teardown(test_registry_dir_scan_lists_so_files_sorted, unload),
+        cmocka_unit_test_teardown(test_registry_probe_survives_a_crashing_plugin, unload),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

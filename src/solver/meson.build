@@ -5,6 +5,7 @@ mt_sources += files(
   'laplacian.c',
   'laplacian_assemble.c',
   'registry.c',
+  'plugins.c',
   'roi.c',
   'polar.c',
   'cotan.c',

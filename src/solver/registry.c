@@ -1,5 +1,6 @@
-/* The solver registry: a constant table of built-ins plus a fixed table of dlopen'ed plugins. */
+/* The solver registry: a constant table of built-ins, a fixed table of dlopen'ed plugins, and the checked bind/solve calls. */
 #include "solver/registry.h"
+#include "solver/registry_private.h"
 
 #include "solver/arap.h"
 #include "solver/laplacian.h"
@@ -7,6 +8,7 @@
 
 #include <dlfcn.h>
 #include <errno.h>
+#include <math.h>
 #include <stdio.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -18,12 +20,10 @@ typedef const mt_solver_vtable_t *(*builtin_fn)(void);
 static const builtin_fn builtins[] = {solver_laplacian, solver_laplacian_rot, solver_arap};
 #define BUILTIN_COUNT ((uint32_t)(sizeof builtins / sizeof builtins[0]))
 
-#define NAME_MAX_LEN 64u
-
 typedef struct plugin {
     void *handle;                  /* dlopen handle, closed by solver_unload_all */
     const mt_solver_vtable_t *vt;  /* lives inside the plugin's image */
-    char path[256];                /* for "already loaded from" messages (truncated) */
+    char path[SOLVER_PATH_MAX];    /* as given to solver_load_plugin */
 } plugin_t;
 
 /* Written only by the main thread at start-up and exit (see registry.h). */
@@ -44,12 +44,23 @@ const mt_solver_vtable_t *solver_at(uint32_t i)
     return NULL;
 }
 
-int solver_is_plugin(const mt_solver_vtable_t *vt)
+static const plugin_t *plugin_of(const mt_solver_vtable_t *vt)
 {
     for (uint32_t i = 0; vt && i < plugin_count; i++)
         if (plugins[i].vt == vt)
-            return 1;
-    return 0;
+            return &plugins[i];
+    return NULL;
+}
+
+bool solver_is_plugin(const mt_solver_vtable_t *vt)
+{
+    return plugin_of(vt) != NULL;
+}
+
+const char *solver_plugin_path(const mt_solver_vtable_t *vt)
+{
+    const plugin_t *p = plugin_of(vt);
+    return p ? p->path : NULL;
 }
 
 const mt_solver_vtable_t *solver_find(const char *name)
@@ -81,16 +92,17 @@ size_t solver_list(char *buf, size_t len)
     return total;
 }
 
-/* Names are command-line words and appear in comma lists: keep them plain. */
-static int name_ok(const char *name)
+/* Names are command-line words, file names (NAME.so) and appear in comma
+ * lists: keep them plain, and never a path. */
+bool solver_name_valid(const char *name)
 {
     size_t n = 0;
-    for (; name[n]; n++) {
+    for (; name && name[n]; n++) {
         char c = name[n];
-        if (n >= NAME_MAX_LEN ||
+        if (n >= SOLVER_NAME_MAX ||
             !((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '-' ||
               c == '_' || c == '.'))
-            return 0;
+            return false;
     }
     return n > 0;
 }
@@ -107,12 +119,12 @@ int solver_vtable_check(const mt_solver_vtable_t *vt, const char *what, mt_diag_
     if (vt->abi_version != MT_SOLVER_ABI_VERSION)
         return mt_diag_set(d, MT_ERR_UNSUPPORTED,
                            "%s was built for solver ABI %u, this morphtable speaks %u "
-                           "(rebuild it against this version's src/solver/solver_abi.h)",
+                           "(rebuild it against this version's solver_abi.h)",
                            what, (unsigned)vt->abi_version, (unsigned)MT_SOLVER_ABI_VERSION);
-    if (!vt->name || !name_ok(vt->name))
+    if (!solver_name_valid(vt->name))
         return mt_diag_set(d, MT_ERR_FORMAT,
                            "%s: the solver name must be 1..%u characters of [A-Za-z0-9._-]%s%.64s%s", what,
-                           NAME_MAX_LEN, vt->name ? " (got '" : " (got none", vt->name ? vt->name : "",
+                           SOLVER_NAME_MAX, vt->name ? " (got '" : " (got none", vt->name ? vt->name : "",
                            vt->name ? "')" : ")");
     const char *missing = !vt->bind ? "bind" : !vt->solve ? "solve" : !vt->release ? "release" : NULL;
     if (missing)
@@ -128,10 +140,13 @@ static void plugin_open_path(const char *path, char *buf, size_t len)
     snprintf(buf, len, "%s%s", strchr(path, '/') ? "" : "./", path);
 }
 
-int solver_load_plugin(const char *path, const mt_solver_vtable_t **out, mt_diag_t *d)
+int solver__load_plugin(const char *path, const char *expect_name, const mt_solver_vtable_t **out,
+                        uint32_t *abi_seen, mt_diag_t *d)
 {
     if (out)
         *out = NULL;
+    if (abi_seen)
+        *abi_seen = 0;
     if (!path || !*path)
         return mt_diag_set(d, MT_ERR_INVALID, "solver plugin: no path given");
     char what[320];
@@ -149,7 +164,7 @@ int solver_load_plugin(const char *path, const mt_solver_vtable_t **out, mt_diag
     if (!S_ISREG(st.st_mode))
         return mt_diag_set(d, MT_ERR_FORMAT, "%s: not a regular file (expected a shared object, .so)", what);
 
-    char open_path[4096];
+    char open_path[SOLVER_PATH_MAX];
     if (strlen(path) + 3 > sizeof open_path)
         return mt_diag_set(d, MT_ERR_RANGE, "%s: path longer than %zu bytes", what, sizeof open_path - 3);
     plugin_open_path(path, open_path, sizeof open_path);
@@ -182,8 +197,17 @@ int solver_load_plugin(const char *path, const mt_solver_vtable_t **out, mt_diag
                           (unsigned)MT_SOLVER_ABI_VERSION);
         goto fail_close;
     }
+    if (abi_seen)
+        *abi_seen = vt->abi_version; /* the first member in every ABI version */
     if ((err = solver_vtable_check(vt, what, d)))
         goto fail_close;
+    if (expect_name && strcmp(vt->name, expect_name) != 0) {
+        err = mt_diag_set(d, MT_ERR_FORMAT,
+                          "%s: its solver is called '%s', not '%.64s' (an installed plugin's file is named after "
+                          "its solver: %s.so)",
+                          what, vt->name, expect_name, vt->name);
+        goto fail_close;
+    }
 
     for (uint32_t i = 0; i < BUILTIN_COUNT; i++)
         if (!strcmp(builtins[i]()->name, vt->name)) {
@@ -194,8 +218,8 @@ int solver_load_plugin(const char *path, const mt_solver_vtable_t **out, mt_diag
         }
     for (uint32_t i = 0; i < plugin_count; i++)
         if (plugins[i].vt == vt || !strcmp(plugins[i].vt->name, vt->name)) {
-            err = mt_diag_set(d, MT_ERR_INVALID, "%s: solver name '%s' is taken by the plugin loaded from %s", what,
-                              vt->name, plugins[i].path);
+            err = mt_diag_set(d, MT_ERR_INVALID, "%s: solver name '%s' is taken by the plugin loaded from %.300s",
+                              what, vt->name, plugins[i].path);
             goto fail_close;
         }
 
@@ -212,6 +236,11 @@ fail_close:
      * reference: this dlclose drops only the reference taken here. */
     dlclose(h);
     return err;
+}
+
+int solver_load_plugin(const char *path, const mt_solver_vtable_t **out, mt_diag_t *d)
+{
+    return solver__load_plugin(path, NULL, out, NULL, d);
 }
 
 int solver_load_plugins_from_args(int argc, char **argv, int first, mt_diag_t *d)
@@ -248,4 +277,86 @@ void solver_unload_all(void)
         *p = (plugin_t){0};
         dlclose(h);
     }
+}
+
+/* ---- checked calls --------------------------------------------------------- */
+
+/* Quiet NaNs with payloads no arithmetic produces (x86 makes 0xffc00000), so
+ * "never written" and "computed as NaN" are told apart, bit for bit. */
+#define RESULT_UNWRITTEN 0x7fc0feedu
+#define RESULT_GUARD 0x7fc0beefu
+
+static void fill_bits(float *v, size_t count, uint32_t bits)
+{
+    for (size_t i = 0; i < count; i++)
+        memcpy(&v[i], &bits, sizeof bits);
+}
+
+static bool has_bits(const float *v, uint32_t bits)
+{
+    uint32_t u;
+    memcpy(&u, v, sizeof u);
+    return u == bits;
+}
+
+/* A built-in's own MT_ERR_* code passes through; anything a plugin returns is
+ * just "it failed" (its codes are its own). */
+static int solver_error_code(const mt_solver_vtable_t *vt, int rc)
+{
+    return !solver_is_plugin(vt) && rc < 0 && strcmp(mt_err_name(rc), "UNKNOWN") != 0 ? rc : MT_ERR_INVALID;
+}
+
+int solver_bind_checked(const mt_solver_vtable_t *vt, const mt_solver_roi_t *roi, const mt_solver_options_t *opt,
+                        void **state, mt_diag_t *d)
+{
+    if (!vt || !roi || !state)
+        return mt_diag_set(d, MT_ERR_INVALID, "solver bind: NULL argument");
+    char why[256] = "";
+    void *s = NULL;
+    int rc = vt->bind(roi, opt, &s, why, sizeof why);
+    if (rc != 0) {
+        /* The ABI says a failed bind leaves nothing behind; never release
+         * what it may have left in s (it could be freed already). */
+        *state = NULL;
+        return mt_diag_set(d, solver_error_code(vt, rc), "solver '%s' cannot bind an ROI of %u vertices (%u handles): %s",
+                           vt->name, roi->n, roi->handle_count, why[0] ? why : "no reason given");
+    }
+    *state = s;
+    return 0;
+}
+
+int solver_solve_checked(const mt_solver_vtable_t *vt, void *state, uint32_t n, const float *t, float *out,
+                         mt_diag_t *d)
+{
+    if (!vt || !out)
+        return mt_diag_set(d, MT_ERR_INVALID, "solver solve: NULL argument");
+    const size_t m = 3 * (size_t)n;
+    const bool untrusted = solver_is_plugin(vt);
+    if (untrusted) {
+        fill_bits(out, m, RESULT_UNWRITTEN);
+        fill_bits(out + m, SOLVER_RESULT_GUARD, RESULT_GUARD);
+    }
+    char why[256] = "";
+    int rc = vt->solve(state, t, out, why, sizeof why);
+    if (rc != 0)
+        return mt_diag_set(d, solver_error_code(vt, rc), "solver '%s' failed to solve an ROI of %u vertices: %s",
+                           vt->name, n, why[0] ? why : "no reason given");
+    if (untrusted)
+        for (size_t i = 0; i < SOLVER_RESULT_GUARD; i++)
+            if (!has_bits(out + m + i, RESULT_GUARD))
+                return mt_diag_set(d, MT_ERR_RANGE,
+                                   "solver '%s' wrote past the end of its result: more than %u×3 floats for an ROI "
+                                   "of %u vertices",
+                                   vt->name, n, n);
+    for (size_t i = 0; i < m; i++) {
+        if (isfinite(out[i]))
+            continue;
+        if (untrusted && has_bits(out + i, RESULT_UNWRITTEN))
+            return mt_diag_set(d, MT_ERR_RANGE,
+                               "solver '%s' left vertex %zu of %u unwritten (its result is shorter than %u×3 floats)",
+                               vt->name, i / 3, n, n);
+        return mt_diag_set(d, MT_ERR_INVALID, "solver '%s' returned a non-finite position for vertex %zu of %u (%g)",
+                           vt->name, i / 3, n, (double)out[i]);
+    }
+    return 0;
 }
