@@ -15,7 +15,7 @@
 
 static const char usage[] =
     "usage: morphtable [MODEL...] [--headless] [--capture DIR] [--size WxH] [--frames N]\n"
-    "                  [--parts K] [--device NAME] [--validation]\n"
+    "                  [--parts K] [--device NAME] [--validation] [--solver NAME] [--solver-plugin PATH]\n"
     "                  [--touch-device PATH] [--touch-calibration A,B,C,D,E,F] [--touch-rotation R]\n"
     "       morphtable --kiosk [--config FILE] [--check] [MODEL...] [options above]\n"
     "       morphtable [MODEL] --headless --replay SCRIPT [--capture DIR] [--report FILE]\n"
@@ -24,6 +24,7 @@ static const char usage[] =
     "       morphtable deform MODEL --handle V:DX,DY,DZ [--handle ...] [--k K] [--solver NAME]\n"
     "                         [--solver-plugin PATH] [--out FILE] [--json FILE]\n"
     "       morphtable export RECORDING --model MODEL --out FILE.glb [--tolerance T] [--json]\n"
+    "       morphtable solvers [--json] [--solver-plugin PATH]\n"
     "       morphtable bench partition|deform|volume|frame|export [--json] [--runs N]\n"
     "\n"
     "  MODEL            OBJ, OFF, PLY, STL, glTF (.gltf/.glb); default: the embedded Spot model;\n"
@@ -37,6 +38,10 @@ static const char usage[] =
     "  --device NAME    force a Vulkan device: part of its name, its index, 'gpu' or 'cpu'\n"
     "                   (also MORPHTABLE_DEVICE)\n"
     "  --validation     enable the Khronos validation layer (also MORPHTABLE_VALIDATION=1)\n"
+    "  --solver NAME    the deformation solver: laplacian (default), laplacian-rot, arap, a\n"
+    "                   --solver-plugin's or an installed plugin's (`morphtable solvers` lists them)\n"
+    "  --solver-plugin PATH  load a solver mod (docs/solver-mods.md); without --solver, its\n"
+    "                   solver is used. Repeatable\n"
     "  --replay SCRIPT  drive the app by a replay script (docs/replay-format.md), headless,\n"
     "                   60 Hz fixed step; `capture FILE` lines write DIR/FILE\n"
     "  --report FILE    with --replay: the state at the end as JSON\n"
@@ -49,6 +54,7 @@ static const char usage[] =
     "                   (as xrandr --rotate normal/right/inverted/left)\n"
     "  --kiosk          exhibition mode: fullscreen, no cursor, nothing a visitor can close;\n"
     "                   playlist, idle timeout, touch, controls and solver from the config\n"
+    "                   (--solver/--solver-plugin replace the config's solver keys)\n"
     "  --config FILE    the kiosk config (docs/kiosk.md); default: the first of\n"
     "                   $XDG_CONFIG_HOME/morphtable/kiosk.ini, " KIOSK_SYSTEM_CONFIG ",\n"
     "                   else built-in defaults. A bad file: one line naming FILE:LINE, status 1\n"
@@ -86,7 +92,7 @@ static bool parse_calibration(const char *s, float out[6])
 }
 
 /* One line per setting, for `--kiosk --check`. */
-static void print_kiosk(const kiosk_config_t *c)
+static void print_kiosk(const kiosk_config_t *c, const mt_solver_vtable_t *solver, bool solver_from_command_line)
 {
     printf("config: %s\n", c->path ? c->path : "(none found: built-in defaults)");
     printf("playlist: %u model%s\n", c->playlist_count, c->playlist_count == 1 ? "" : "s");
@@ -107,7 +113,14 @@ static void print_kiosk(const kiosk_config_t *c)
         if (c->controls & (1u << i))
             printf(" %s", ui_control_name((ui_control_t)i));
     printf("%s\n", c->controls ? "" : " (none)");
-    printf("solver: %s\n", c->solver ? c->solver : SOLVER_DEFAULT_NAME);
+    const char *from = solver_plugin_path(solver);
+    if (from)
+        printf("solver: %s (plugin %s, solver ABI %u)\n", solver->name, from, solver->abi_version);
+    else
+        printf("solver: %s (built-in)\n", solver->name);
+    printf("solver_plugin: %s%s\n", c->solver_plugin ? c->solver_plugin : "(none)",
+           solver_from_command_line && (c->solver || c->solver_plugin) ? " (the command line's solver replaces the file's)"
+                                                                       : "");
     printf("attract: %s\n", c->attract ? c->attract : "(the shipped attract loop)");
     printf("monitor: %s\n", c->monitor ? c->monitor : "(the primary)");
 }
@@ -134,7 +147,6 @@ static void apply_kiosk(app_options_t *o, const kiosk_config_t *c, bool have_rot
     o->kiosk_attract = c->attract;
     o->kiosk_monitor = c->monitor;
     o->kiosk_monitor_index = c->monitor_index;
-    o->solver = c->solver;
 }
 
 static int run_app(int argc, char **argv)
@@ -142,7 +154,7 @@ static int run_app(int argc, char **argv)
     _Static_assert(KIOSK_MAX_MODELS == APP_MAX_MODELS, "a playlist fills model_paths");
     app_options_t o = {0};
     const char *config_path = NULL;
-    bool check = false, have_rotation = false;
+    bool check = false, have_rotation = false, solver_on_command_line = false;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         const char *v;
@@ -214,6 +226,17 @@ static int run_app(int argc, char **argv)
             config_path = v;
         } else if (!strcmp(a, "--check")) {
             check = true;
+        } else if (!strcmp(a, "--solver")) {
+            if (!(v = need_value(argc, argv, &i)))
+                return MT_EXIT_USAGE;
+            o.solver = v;
+            solver_on_command_line = true;
+        } else if (!strcmp(a, "--solver-plugin")) {
+            if (!need_value(argc, argv, &i))
+                return MT_EXIT_USAGE;
+            solver_on_command_line = true; /* loaded by cli_select_solver, in order */
+        } else if (!strncmp(a, "--solver-plugin=", 16)) {
+            solver_on_command_line = true;
         } else if (a[0] == '-' && a[1]) {
             return cli_fail(MT_EXIT_USAGE, "unknown option '%s' (see --help)", a);
         } else if (o.model_count >= APP_MAX_MODELS) {
@@ -228,31 +251,51 @@ static int run_app(int argc, char **argv)
         return cli_fail(MT_EXIT_USAGE, "--report needs --replay SCRIPT");
     if ((config_path || check) && !o.kiosk)
         return cli_fail(MT_EXIT_USAGE, "%s needs --kiosk", config_path ? "--config" : "--check");
-    if (!o.kiosk)
-        return app_run(&o);
+    /* The solver is settled before anything starts: an unknown name or a
+     * plugin that does not load is one line and an exit status, not a
+     * half-started app. Plugins stay loaded until the app is done. */
+    const mt_solver_vtable_t *solver = NULL;
+    if (!o.kiosk || solver_on_command_line) {
+        int status = cli_select_solver(argc, argv, o.solver, NULL, &solver);
+        if (status != MT_EXIT_OK) {
+            solver_unload_all();
+            return status;
+        }
+        o.solver = solver->name;
+    }
+    if (!o.kiosk) {
+        int status = app_run(&o);
+        solver_unload_all();
+        return status;
+    }
 
     /* Kiosk: the config is loaded and validated before anything else starts,
      * so a broken file is one line in the journal, not a half-started kiosk. */
     kiosk_config_t kc = {0};
     mt_diag_t d = {{0}};
     int err = config_path ? kiosk_config_load(config_path, &kc, &d) : kiosk_config_load_default(&kc, &d);
+    if (!err && !solver && !(err = kiosk_config_select_solver(&kc, &solver, &d)))
+        o.solver = solver->name;
     if (err) {
         kiosk_config_free(&kc);
+        solver_unload_all();
         return cli_fail(MT_EXIT_INPUT, "%s", d.msg);
     }
     apply_kiosk(&o, &kc, have_rotation);
     if (kc.path)
-        MT_INFO("kiosk", "config %s: %u model(s), idle %g s", kc.path, kc.playlist_count, kc.idle_timeout_s);
+        MT_INFO("kiosk", "config %s: %u model(s), idle %g s, solver %s", kc.path, kc.playlist_count,
+                kc.idle_timeout_s, solver->name);
     else
         MT_INFO("kiosk", "no config file (see --help): built-in defaults");
     int status;
     if (check) {
-        print_kiosk(&kc);
+        print_kiosk(&kc, solver, solver_on_command_line);
         status = MT_EXIT_OK;
     } else {
         status = app_run(&o);
     }
     kiosk_config_free(&kc);
+    solver_unload_all();
     return status;
 }
 
@@ -270,6 +313,8 @@ int main(int argc, char **argv)
             return cmd_deform(argc - 1, argv + 1);
         if (!strcmp(sub, "export"))
             return cmd_export(argc - 1, argv + 1);
+        if (!strcmp(sub, "solvers"))
+            return cmd_solvers(argc - 1, argv + 1);
     }
     return run_app(argc, argv);
 }

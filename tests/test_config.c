@@ -38,6 +38,7 @@ static void test_config_valid_full_file(void **state)
                        "rotation = 270\n"
                        "controls = animation, reset,next-model\n"
                        "solver = arap\n"
+                       "solver_plugin = mods/biharmonic.so\n"
                        "attract = loop.replay\n"
                        "monitor = 1\n";
     kiosk_config_t c = {0};
@@ -57,11 +58,13 @@ static void test_config_valid_full_file(void **state)
     assert_int_equal(c.controls, (1u << UI_CONTROL_ANIMATION) | (1u << UI_CONTROL_RESET) |
                                      (1u << UI_CONTROL_NEXT));
     assert_string_equal(c.solver, "arap");
+    assert_string_equal(c.solver_plugin, "/etc/morphtable/mods/biharmonic.so");
     assert_string_equal(c.attract, "/etc/morphtable/loop.replay");
     assert_string_equal(c.monitor, "1");
     assert_int_equal(c.monitor_index, 1);
     assert_int_equal(c.line[KIOSK_KEY_PLAYLIST], 3);
-    assert_int_equal(c.line[KIOSK_KEY_MONITOR], 11);
+    assert_int_equal(c.line[KIOSK_KEY_SOLVER_PLUGIN], 10);
+    assert_int_equal(c.line[KIOSK_KEY_MONITOR], 12);
     kiosk_config_free(&c);
     assert_null(c.playlist[0]);
 
@@ -76,7 +79,10 @@ static void test_config_valid_full_file(void **state)
     assert_int_equal(c.monitor_index, -1);
     assert_int_equal(parse("[kiosk]\ncontrols = all\n", &c, &d), 0);
     assert_int_equal(c.controls, kiosk_controls_all());
-    /* Every built-in solver is accepted. */
+    /* Every built-in solver is accepted, and so is any solver name: a plugin
+     * may provide it (kiosk_config_select_solver decides). */
+    assert_int_equal(parse("[kiosk]\nsolver = my-mod_2.1\n", &c, &d), 0);
+    assert_string_equal(c.solver, "my-mod_2.1");
     for (uint32_t i = 0; i < solver_count(); i++) {
         char t[128];
         snprintf(t, sizeof t, "[kiosk]\nsolver = %s\n", solver_at(i)->name);
@@ -219,10 +225,12 @@ static const bad_case_t bad_cases[] = {
     {"controls = reset, reset", MT_ERR_INVALID, "controls: 'reset' is listed twice"},
     {"controls = reset,,pin", MT_ERR_FORMAT, "controls: entry 2 is empty"},
     {"controls = all, reset", MT_ERR_INVALID, "unknown control 'all'"},
-    /* solver */
-    {"solver = cholesky", MT_ERR_INVALID,
-     "solver 'cholesky': unknown (built in: laplacian, laplacian-rot, arap"},
-    {"solver = ARAP", MT_ERR_INVALID, "solver 'ARAP'"},
+    /* solver (a name; which names exist is known once the plugins load) */
+    {"solver = two words", MT_ERR_INVALID,
+     "solver 'two words': not a solver name (1..64 characters of A-Z a-z 0-9 . _ -; built in: laplacian, "
+     "laplacian-rot, arap"},
+    {"solver = ../lib/x", MT_ERR_INVALID, "solver '../lib/x': not a solver name"},
+    {"solver_plugin =", MT_ERR_FORMAT, "key 'solver_plugin' has no value"},
     /* monitor */
     {"monitor = 64", MT_ERR_RANGE, "monitor 64: expected an index 0..63"},
     {"monitor = 99999999999", MT_ERR_RANGE, "monitor 99999999999"},
@@ -473,6 +481,136 @@ static void test_config_command_line(void **state)
     }
 }
 
+/* ---- solver_plugin: kiosk_config_select_solver --------------------------------- */
+
+static void link_file(const char *target, const char *path)
+{
+    unlink(path);
+    assert_int_equal(symlink(target, path), 0);
+}
+
+/* Loads the file at p and selects its solver; returns the status, *name the solver. */
+static int select_from(const char *p, const char *text, const mt_solver_vtable_t **vt, mt_diag_t *d)
+{
+    write_file(p, text);
+    kiosk_config_t c = {0};
+    memset(d, 0, sizeof *d);
+    *vt = NULL;
+    int err = kiosk_config_load(p, &c, d);
+    if (!err)
+        err = kiosk_config_select_solver(&c, vt, d);
+    kiosk_config_free(&c);
+    return err;
+}
+
+static void test_config_solver_plugin(void **state)
+{
+    const char *good = getenv("MORPHTABLE_TEST_PLUGIN_GOOD"), *bad_abi = getenv("MORPHTABLE_TEST_PLUGIN_BAD_ABI");
+    if (!good || !bad_abi)
+        skip(); /* the test plugins come from tests/plugins (meson test) */
+    char dir[4096], p[4300], mods[4300], plugin[4400], data[4096], installed[4400];
+    snprintf(dir, sizeof dir, "%s", mt_test_tmpdir());
+    snprintf(data, sizeof data, "%s", mt_test_tmpdir());
+    setenv("XDG_DATA_HOME", data, 1); /* nothing installed */
+    snprintf(mods, sizeof mods, "%s/mods", dir);
+    assert_int_equal(mkdir(mods, 0755), 0);
+    snprintf(plugin, sizeof plugin, "%s/translate.so", mods);
+    link_file(good, plugin);
+    snprintf(p, sizeof p, "%s/kiosk.ini", dir);
+    const mt_solver_vtable_t *vt;
+    mt_diag_t d;
+
+    /* The plugin alone: its solver, loaded from the path relative to the file. */
+    assert_int_equal(select_from(p, "[kiosk]\nsolver_plugin = mods/translate.so\n", &vt, &d), 0);
+    assert_string_equal(vt->name, "test-translate");
+    assert_string_equal(solver_plugin_path(vt), plugin);
+    solver_unload_all();
+    /* `solver` may name the plugin's solver, or another one. */
+    assert_int_equal(select_from(p, "[kiosk]\nsolver = test-translate\nsolver_plugin = mods/translate.so\n", &vt, &d), 0);
+    assert_string_equal(vt->name, "test-translate");
+    solver_unload_all();
+    assert_int_equal(select_from(p, "[kiosk]\nsolver = arap\nsolver_plugin = mods/translate.so\n", &vt, &d), 0);
+    assert_ptr_equal(vt, solver_find("arap"));
+    solver_unload_all();
+    /* An unknown name is an error naming the line, the key and what there is. */
+    assert_int_equal(select_from(p, "[kiosk]\nsolver = cholesky\nsolver_plugin = mods/translate.so\n", &vt, &d),
+                     MT_ERR_INVALID);
+    char want[9000];
+    snprintf(want, sizeof want,
+             "%s:2: solver: unknown solver 'cholesky' (available: laplacian, laplacian-rot, arap, test-translate; ", p);
+    if (strncmp(d.msg, want, strlen(want)))
+        fail_msg("got '%s'", d.msg);
+    assert_null(vt);
+    solver_unload_all();
+    /* A plugin that is not there, or does not load, stops the kiosk. */
+    assert_int_equal(select_from(p, "[kiosk]\nsolver_plugin = mods/gone.so\n", &vt, &d), MT_ERR_NOENT);
+    snprintf(want, sizeof want, "%s:2: solver_plugin '%s/gone.so': cannot open: No such file or directory", p, mods);
+    assert_string_equal(d.msg, want);
+    link_file(bad_abi, plugin);
+    assert_int_equal(select_from(p, "[kiosk]\n\nsolver_plugin = mods/translate.so\n", &vt, &d), MT_ERR_UNSUPPORTED);
+    snprintf(want, sizeof want, "%s:3: solver_plugin: solver plugin %s was built for solver ABI 2, this morphtable speaks 1",
+             p, plugin);
+    assert_non_null(strstr(d.msg, want));
+    assert_int_equal(solver_count(), 3);
+    /* An installed plugin by name, without solver_plugin. */
+    snprintf(installed, sizeof installed, "%s/morphtable", data);
+    assert_int_equal(mkdir(installed, 0755), 0);
+    snprintf(installed, sizeof installed, "%s/morphtable/solvers", data);
+    assert_int_equal(mkdir(installed, 0755), 0);
+    snprintf(installed, sizeof installed, "%s/morphtable/solvers/test-translate.so", data);
+    link_file(good, installed);
+    assert_int_equal(select_from(p, "[kiosk]\nsolver = test-translate\n", &vt, &d), 0);
+    assert_string_equal(solver_plugin_path(vt), installed);
+    solver_unload_all();
+    /* No file at all: the default. */
+    kiosk_config_t c = {0};
+    kiosk_config_reset(&c);
+    assert_int_equal(kiosk_config_select_solver(&c, &vt, &d), 0);
+    assert_ptr_equal(vt, solver_find(SOLVER_DEFAULT_NAME));
+    kiosk_config_free(&c);
+    unsetenv("XDG_DATA_HOME");
+}
+
+/* --kiosk --check loads the plugin and says which solver the kiosk will run. */
+static void test_config_check_loads_solver_plugin(void **state)
+{
+    const char *good = getenv("MORPHTABLE_TEST_PLUGIN_GOOD"), *bad_abi = getenv("MORPHTABLE_TEST_PLUGIN_BAD_ABI");
+    if (!good || !bad_abi)
+        skip();
+    char dir[4096], p[4300], plugin[4300], op[4300];
+    snprintf(dir, sizeof dir, "%s", mt_test_tmpdir());
+    snprintf(plugin, sizeof plugin, "%s/translate.so", dir);
+    link_file(good, plugin);
+    snprintf(p, sizeof p, "%s/k.ini", dir);
+    write_file(p, "[kiosk]\nsolver_plugin = translate.so\n");
+    snprintf(op, sizeof op, "%s/out.txt", dir);
+    char *err, *out;
+    size_t len;
+    assert_int_equal(run_bin(dir, "--kiosk --config k.ini --check", &err), 0);
+    free(err);
+    out = mt_test_read_file(op, &len);
+    assert_non_null(out);
+    /* The file is named relative to the working folder, so is the plugin. */
+    const char *want = "solver: test-translate (plugin translate.so, solver ABI 1)\nsolver_plugin: translate.so\n";
+    if (!strstr(out, want))
+        fail_msg("--check printed:\n%s", out);
+    free(out);
+    /* The command line's solver replaces the file's, and says so. */
+    assert_int_equal(run_bin(dir, "--kiosk --config k.ini --check --solver arap", &err), 0);
+    free(err);
+    out = mt_test_read_file(op, &len);
+    assert_non_null(strstr(out, "solver: arap (built-in)\n"));
+    assert_non_null(strstr(out, "(the command line's solver replaces the file's)\n"));
+    free(out);
+    /* A plugin for another ABI: status 1, one line naming the file and the line. */
+    link_file(bad_abi, plugin);
+    assert_int_equal(run_bin(dir, "--kiosk --config k.ini --check", &err), 1);
+    assert_int_equal(mt_test_count_lines(err), 1);
+    assert_non_null(strstr(err, "morphtable: k.ini:2: solver_plugin: solver plugin "));
+    assert_non_null(strstr(err, "was built for solver ABI 2, this morphtable speaks 1"));
+    free(err);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -486,6 +624,8 @@ int main(void)
         cmocka_unit_test(test_config_files),
         cmocka_unit_test(test_config_default_locations),
         cmocka_unit_test(test_config_command_line),
+        cmocka_unit_test(test_config_solver_plugin),
+        cmocka_unit_test(test_config_check_loads_solver_plugin),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

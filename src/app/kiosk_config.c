@@ -25,6 +25,7 @@ static const char *const key_names[KIOSK_KEY_COUNT] = {
     [KIOSK_KEY_ROTATION] = "rotation",
     [KIOSK_KEY_CONTROLS] = "controls",
     [KIOSK_KEY_SOLVER] = "solver",
+    [KIOSK_KEY_SOLVER_PLUGIN] = "solver_plugin",
     [KIOSK_KEY_ATTRACT] = "attract",
     [KIOSK_KEY_MONITOR] = "monitor",
 };
@@ -47,6 +48,7 @@ void kiosk_config_free(kiosk_config_t *c)
         free(c->playlist[i]);
     free(c->touch_device);
     free(c->solver);
+    free(c->solver_plugin);
     free(c->attract);
     free(c->monitor);
     free(c->path);
@@ -351,12 +353,16 @@ static int set_controls(parser_t *p, char *v)
     return 0;
 }
 
+/* Only the form of the name here: whether a plugin or an installed file
+ * provides it is known when the plugin is loaded (kiosk_config_select_solver). */
 static int set_solver(parser_t *p, const char *v)
 {
-    if (!solver_find(v)) {
+    if (!solver_name_valid(v)) {
         char names[256];
         solver_list(names, sizeof names);
-        return fail(p, MT_ERR_INVALID, "solver '%.60s': unknown (built in: %s)", v, names);
+        return fail(p, MT_ERR_INVALID,
+                    "solver '%.60s': not a solver name (1..%u characters of A-Z a-z 0-9 . _ -; built in: %s)", v,
+                    SOLVER_NAME_MAX, names);
     }
     return store_string(p, KIOSK_KEY_SOLVER, v, &p->c->solver);
 }
@@ -393,6 +399,8 @@ static int set_key(parser_t *p, kiosk_key_t key, char *v)
         return set_controls(p, v);
     case KIOSK_KEY_SOLVER:
         return set_solver(p, v);
+    case KIOSK_KEY_SOLVER_PLUGIN:
+        return store_path(p, KIOSK_KEY_SOLVER_PLUGIN, v, &p->c->solver_plugin);
     case KIOSK_KEY_ATTRACT:
         return store_path(p, KIOSK_KEY_ATTRACT, v, &p->c->attract);
     case KIOSK_KEY_MONITOR:
@@ -630,6 +638,8 @@ int kiosk_config_load(const char *path, kiosk_config_t *out, mt_diag_t *d)
         snprintf(what, sizeof what, "playlist entry %u", i + 1);
         err = check_readable(out, KIOSK_KEY_PLAYLIST, what, out->playlist[i], d);
     }
+    if (!err && out->solver_plugin)
+        err = check_readable(out, KIOSK_KEY_SOLVER_PLUGIN, "solver_plugin", out->solver_plugin, d);
     if (!err && out->attract) {
         err = check_readable(out, KIOSK_KEY_ATTRACT, "attract", out->attract, d);
         replay_script_t s = {0};
@@ -640,6 +650,29 @@ int kiosk_config_load(const char *path, kiosk_config_t *out, mt_diag_t *d)
         replay_script_free(&s);
     }
     return err;
+}
+
+int kiosk_config_select_solver(const kiosk_config_t *c, const mt_solver_vtable_t **out, mt_diag_t *d)
+{
+    *out = NULL;
+    const char *file = c->path ? c->path : "kiosk config";
+    mt_diag_t why = {{0}};
+    const mt_solver_vtable_t *plugin = NULL;
+    if (c->solver_plugin) {
+        int err = solver_load_plugin(c->solver_plugin, &plugin, &why);
+        if (err)
+            return mt_diag_set(d, err, "%.200s:%u: solver_plugin: %s", file, c->line[KIOSK_KEY_SOLVER_PLUGIN],
+                               why.msg);
+    }
+    if (!c->solver && plugin) {
+        *out = plugin;
+        return 0;
+    }
+    int err = solver_resolve(c->solver, out, &why);
+    if (err)
+        return mt_diag_set(d, err == MT_ERR_NOENT || err == MT_ERR_USAGE ? MT_ERR_INVALID : err, "%.200s:%u: solver: %s",
+                           file, c->line[KIOSK_KEY_SOLVER], why.msg);
+    return 0;
 }
 
 int kiosk_config_load_default(kiosk_config_t *out, mt_diag_t *d)

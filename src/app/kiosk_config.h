@@ -3,6 +3,7 @@
 #define MT_APP_KIOSK_CONFIG_H
 
 #include "core/error.h"
+#include "solver/solver_abi.h"
 
 #include <stdbool.h>
 #include <stddef.h>
@@ -28,6 +29,7 @@ typedef enum kiosk_key {
     KIOSK_KEY_ROTATION,
     KIOSK_KEY_CONTROLS,
     KIOSK_KEY_SOLVER,
+    KIOSK_KEY_SOLVER_PLUGIN,
     KIOSK_KEY_ATTRACT,
     KIOSK_KEY_MONITOR,
     KIOSK_KEY_COUNT,
@@ -47,7 +49,8 @@ typedef struct kiosk_config {
     bool have_calibration;          /* false: the device's own calibration */
     uint32_t rotation;              /* 0, 90, 180, 270 (clockwise, as xrandr) */
     uint32_t controls;              /* enabled controls: bit (1u << ui_control_t); default all */
-    char *solver;                   /* a built-in solver's name; NULL: SOLVER_DEFAULT_NAME */
+    char *solver;                   /* a solver name (built in, solver_plugin's or installed); NULL: see below */
+    char *solver_plugin;            /* a solver plugin (.so) to load; NULL: none. solver NULL: its solver */
     char *attract;                  /* attract-loop replay script; NULL: the shipped one */
     char *monitor;                  /* as written (index or name substring); NULL: the primary */
     int32_t monitor_index;          /* `monitor` as a whole number 0..63; -1: a name or unset */
@@ -82,9 +85,11 @@ void kiosk_config_free(kiosk_config_t *c);
  *                   value; an empty playlist/controls entry; a malformed number
  *   MT_ERR_RANGE    idle_timeout not in (0, 86400]; rotation not 0/90/180/270;
  *                   a calibration number not finite; monitor index > 63
- *   MT_ERR_INVALID  an unknown control or solver name, a control listed twice,
- *                   a touch_device that is not an absolute path, a path with a
- *                   control character
+ *   MT_ERR_INVALID  an unknown control, a control listed twice, a solver
+ *                   that is not a solver name (1..64 of [A-Za-z0-9._-]; whether
+ *                   such a solver exists is kiosk_config_select_solver's
+ *                   question), a touch_device that is not an absolute path, a
+ *                   path with a control character
  *   MT_ERR_LIMIT    more than KIOSK_MAX_FILE_BYTES, a line over KIOSK_LINE_MAX,
  *                   more than KIOSK_MAX_MODELS playlist entries, a path over
  *                   KIOSK_PATH_MAX
@@ -95,13 +100,25 @@ int kiosk_config_parse(const char *text, size_t len, const char *name, const cha
 
 /* Reads the file at `path`, parses it with its folder as base_dir, then
  * checks what only the file system can tell: every playlist file and the
- * attract script can be opened for reading, and the attract script parses as
- * a replay script. Also MT_ERR_NOENT ("NAME: cannot open: No such file or
+ * attract script and the solver plugin can be opened for reading, and the
+ * attract script parses as a replay script. Also MT_ERR_NOENT ("NAME: cannot open: No such file or
  * directory"), MT_ERR_IO, MT_ERR_LIMIT (file too big); a playlist or attract
  * file that cannot be read is MT_ERR_NOENT / MT_ERR_IO naming its line and
  * key. `out->path` is set to `path`. Not thread-safe only in that it reads
  * files. */
 int kiosk_config_load(const char *path, kiosk_config_t *out, mt_diag_t *d);
+
+/* The solver the kiosk runs with: loads `solver_plugin` when set (it is
+ * registered until solver_unload_all), then picks `solver` -- a built-in, the
+ * plugin's solver or an installed plugin (solver_resolve) -- or, when `solver`
+ * is not set, the plugin's solver, else the default. Returns 0 with *out set,
+ * or the refusal with one line in `d` naming the file, the line and the key
+ * ("FILE:LINE: solver_plugin: solver plugin PATH: ...", "FILE:LINE: solver:
+ * unknown solver 'x' (available: ...)"): the codes of solver_load_plugin,
+ * MT_ERR_INVALID for an unknown solver name. `--kiosk --check` runs it too, so
+ * a plugin that does not load stops the kiosk before X starts. Main thread,
+ * start-up only (it registers plugins). */
+int kiosk_config_select_solver(const kiosk_config_t *c, const mt_solver_vtable_t **out, mt_diag_t *d);
 
 /* `--kiosk` without `--config`: the first file of
  *   $XDG_CONFIG_HOME/morphtable/kiosk.ini ($HOME/.config when XDG_CONFIG_HOME is unset or empty),

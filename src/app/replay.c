@@ -7,6 +7,7 @@
 #include "core/json.h"
 #include "core/log.h"
 #include "ecs/jobs.h"
+#include "solver/registry.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -182,6 +183,32 @@ static int write_report(const char *path, app_replay_world_t *aw, uint64_t frame
     }
     json_key(&w, "max_displacement");
     json_double(&w, maxd);
+    /* Which solver deformed the model at the end (after any fallback from a
+     * failing plugin, issue 12) and where: vertices moved from rest inside
+     * the bound ROIs and outside them (which must be none). */
+    const mt_solver_vtable_t *solver = df && df->solver ? df->solver : solver_find(SOLVER_DEFAULT_NAME);
+    json_key(&w, "solver");
+    json_string(&w, solver ? solver->name : SOLVER_DEFAULT_NAME);
+    uint8_t *mask = df ? malloc(mc->rest.vertex_count ? mc->rest.vertex_count : 1) : NULL;
+    uint32_t moved = 0, moved_outside = 0, in_roi = 0;
+    bool have_mask = mask && deform_roi_mask(df, mc, mask);
+    for (uint32_t i = 0; i < mc->rest.vertex_count; i++) {
+        bool roi = have_mask && mask[i] == 1;
+        bool m = memcmp(mc->current + 3 * i, mc->rest.positions + 3 * i, 3 * sizeof(float)) != 0;
+        in_roi += roi;
+        moved += m;
+        moved_outside += m && !roi;
+    }
+    free(mask);
+    json_key(&w, "deformation");
+    json_begin_object(&w);
+    json_key(&w, "moved_vertices");
+    json_int(&w, moved);
+    json_key(&w, "roi_vertices");
+    json_int(&w, in_roi);
+    json_key(&w, "moved_outside_rois");
+    json_int(&w, moved_outside);
+    json_end_object(&w);
     json_key(&w, "rest_diagonal");
     json_double(&w, mesh_bbox_diagonal(mc->rest.positions, mc->rest.vertex_count));
     json_key(&w, "frame_ms");

@@ -2,6 +2,7 @@
 #include "cli/cli.h"
 
 #include "core/log.h"
+#include "solver/registry.h"
 
 #include <errno.h>
 #include <stdarg.h>
@@ -22,6 +23,24 @@ int cli_fail(int status, const char *fmt, ...)
     /* Under systemd, "<3>" makes the journal keep it as an error (src/core/log.h). */
     fprintf(stderr, "%smorphtable: %s\n", mt_log_to_journal() ? "<3>" : "", msg);
     return status;
+}
+
+int cli_select_solver(int argc, char **argv, const char *name, const char *who, const mt_solver_vtable_t **out)
+{
+    *out = NULL;
+    mt_diag_t d = {{0}};
+    int loaded = solver_load_plugins_from_args(argc, argv, 1, &d);
+    int err = loaded < 0 ? loaded : 0;
+    if (!err && !name && loaded > 0)
+        *out = solver_at(solver_count() - 1);
+    else if (!err)
+        err = solver_resolve(name, out, &d);
+    if (!err)
+        return MT_EXIT_OK;
+    /* A wrong word on the command line is usage; a file that does not load is
+     * bad input -- except solver_resolve's NOENT, which is an unknown name. */
+    bool usage = err == MT_ERR_USAGE || (loaded >= 0 && err == MT_ERR_NOENT);
+    return cli_fail(usage ? MT_EXIT_USAGE : MT_EXIT_INPUT, "%s%s%s", who ? who : "", who ? ": " : "", d.msg);
 }
 
 bool cli_parse_u32(const char *s, uint32_t lo, uint32_t hi, uint32_t *out)

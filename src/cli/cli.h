@@ -2,6 +2,8 @@
 #ifndef MT_CLI_CLI_H
 #define MT_CLI_CLI_H
 
+#include "solver/solver_abi.h"
+
 #include <stdbool.h>
 #include <stdint.h>
 
@@ -17,9 +19,21 @@ int cmd_info(int argc, char **argv);
 int cmd_partition(int argc, char **argv);
 int cmd_deform(int argc, char **argv);
 int cmd_export(int argc, char **argv);
+int cmd_solvers(int argc, char **argv);
 
 /* Prints "morphtable: <message>" to stderr (one line) and returns `status`. */
 int cli_fail(int status, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+/* The solver a command runs with (the app, deform): loads every
+ * `--solver-plugin PATH` of argv[1..] in order (solver_load_plugins_from_args),
+ * then picks `name` (--solver NAME: built in, loaded, or an installed plugin
+ * loaded now -- solver_resolve), else the last plugin loaded, else the
+ * default. On failure prints one line, prefixed "WHO: " when `who` is set, and
+ * returns its exit status: MT_EXIT_USAGE for a --solver-plugin without PATH or
+ * an unknown name, MT_EXIT_INPUT for a plugin that does not load (missing,
+ * not a plugin, another ABI). The plugins stay loaded until solver_unload_all.
+ * Main thread, start-up only. */
+int cli_select_solver(int argc, char **argv, const char *name, const char *who, const mt_solver_vtable_t **out);
 
 /* Median of n values (sorts v in place); 0 for n = 0. For benchmarks. */
 double cli_median(double *v, uint32_t n);

@@ -256,44 +256,34 @@ static int solve_rois(const mt_solver_vtable_t *vt, const roi_set_t *rs, const f
     mt_solver_options_t opt = {0};
     for (uint32_t r = 0; r < rs->count && !err; r++) {
         const roi_t *roi = &rs->rois[r];
-        char why[512] = "";
         void *state = NULL;
-        solved[r] = malloc(sizeof(float) * 3 * (roi->n ? roi->n : 1));
+        /* Room for the guard zone of solver_solve_checked. */
+        solved[r] = malloc(sizeof(float) * solver_result_floats(roi->n));
         if (!solved[r]) {
             err = mt_diag_set(d, MT_ERR_NOMEM, "out of memory");
             break;
         }
+        /* The checked calls catch an error return, a non-finite position
+         * (never handed to a file: issue 4) and a result of the wrong size. */
         double t0 = mt_now();
-        int rc = vt->bind(&roi->view, &opt, &state, why, sizeof why);
+        err = solver_bind_checked(vt, &roi->view, &opt, &state, d);
         double t1 = mt_now();
         res->seconds_bind += t1 - t0;
-        if (rc) {
-            err = mt_diag_set(d, MT_ERR_INVALID,
-                              "solver '%s' could not bind ROI %u (%u vertices, %u fixed): %s",
-                              vt->name, r, roi->vertex_count, roi->boundary_count,
-                              why[0] ? why : "no reason given");
+        if (!err) {
+            roi_gather_translations(roi, t_request, t_local);
+            t0 = mt_now();
+            err = solver_solve_checked(vt, state, roi->n, t_local, solved[r], d);
+            res->seconds_solve += mt_now() - t0;
             vt->release(state);
+        }
+        if (err) {
+            char which[32];
+            snprintf(which, sizeof which, "ROI %u", r);
+            if (rs->count > 1)
+                mt_diag_prefix(d, which);
             break;
         }
-        roi_gather_translations(roi, t_request, t_local);
-        t0 = mt_now();
-        rc = vt->solve(state, t_local, solved[r], why, sizeof why);
-        res->seconds_solve += mt_now() - t0;
-        vt->release(state);
-        if (rc) {
-            err = mt_diag_set(d, MT_ERR_INVALID, "solver '%s' failed on ROI %u: %s", vt->name, r,
-                              why[0] ? why : "no reason given");
-            break;
-        }
-        /* Never hand NaN to a file (issue 4: ill-posed cases never give NaN). */
-        for (uint32_t i = 0; i < 3 * roi->n; i++)
-            if (!isfinite(solved[r][i])) {
-                err = mt_diag_set(d, MT_ERR_INVALID,
-                                  "solver '%s' returned a non-finite position on ROI %u "
-                                  "(local vertex %u)", vt->name, r, i / 3);
-                break;
-            }
-        double e = err ? 0.0 : roi_handle_error(roi, t_local, solved[r]);
+        double e = roi_handle_error(roi, t_local, solved[r]);
         if (e > res->max_handle_error)
             res->max_handle_error = e;
     }
@@ -418,7 +408,7 @@ int cmd_deform(int argc, char **argv)
 {
     const char *path = NULL, *out_path = NULL, *json_path = NULL, *solver_name = NULL;
     uint32_t k = PARTITION_K_DEFAULT, handle_count = 0;
-    bool no_cache = false, plugins = false, volume = false;
+    bool no_cache = false, volume = false;
     deform_handle_t *handles = calloc(DEFORM_MAX_HANDLES, sizeof(deform_handle_t));
     if (!handles)
         return cli_fail(MT_EXIT_INPUT, "deform: out of memory");
@@ -450,10 +440,9 @@ int cmd_deform(int argc, char **argv)
         } else if (!strcmp(a, "--solver") && has_value) {
             solver_name = argv[++i];
         } else if (!strcmp(a, "--solver-plugin") && has_value) {
-            i++; /* loaded below, by solver_load_plugins_from_args */
-            plugins = true;
+            i++; /* loaded below, by cli_select_solver */
         } else if (!strncmp(a, "--solver-plugin=", 16)) {
-            plugins = true;
+            continue;
         } else if (!strcmp(a, "--volume")) {
             volume = true;
         } else if (!strcmp(a, "--out") && has_value) {
@@ -484,25 +473,12 @@ int cmd_deform(int argc, char **argv)
         return status;
     }
 
-    mt_diag_t d = {{0}};
-    int loaded = plugins ? solver_load_plugins_from_args(argc, argv, 1, &d) : 0;
-    if (loaded < 0) {
-        status = cli_fail(loaded == MT_ERR_USAGE ? MT_EXIT_USAGE : MT_EXIT_INPUT, "deform: %s",
-                          d.msg);
-        goto out;
-    }
     /* Without --solver, a loaded plugin is what the user asked for (the last
      * one); otherwise the default built-in. */
-    const mt_solver_vtable_t *vt =
-        solver_name ? solver_find(solver_name)
-                    : loaded > 0 ? solver_at(solver_count() - 1) : solver_find(SOLVER_DEFAULT_NAME);
-    if (!vt) {
-        char names[512];
-        solver_list(names, sizeof names);
-        status = cli_fail(MT_EXIT_USAGE, "deform: unknown solver '%s' (available: %s)",
-                          solver_name ? solver_name : SOLVER_DEFAULT_NAME, names);
+    const mt_solver_vtable_t *vt = NULL;
+    status = cli_select_solver(argc, argv, solver_name, "deform", &vt);
+    if (status != MT_EXIT_OK)
         goto out;
-    }
     status = deform(path, handles, handle_count, k, vt, no_cache, volume, out_path, json_path);
 out:
     solver_unload_all();

@@ -70,6 +70,8 @@ static deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, 
                                             const mt_solver_vtable_t *vt);
 static int prebound_set_handles(deform_binding_t *b, mt_diag_t *d);
 static uint64_t prebound_cost(const deform_binding_t *b);
+static bool solver_fallback(ecs_world_t *w, const scene_components_t *sc, deform_t *df,
+                            const mt_solver_vtable_t *failed, const char *why);
 
 static void prebound_free(const mt_solver_vtable_t *vt, prebound_t *e)
 {
@@ -150,6 +152,7 @@ typedef struct bind_job {
     uint32_t slots[DEFORM_MAX_HANDLES];
     deform_binding_t *result;
     deform_binding_t *fast; /* taken from the prebound parts: only set_handles is left */
+    bool solver_failed;     /* the failure was the solver's bind (solver_fallback) */
     mt_diag_t diag;
 } bind_job_t;
 
@@ -168,7 +171,7 @@ static int binding_alloc(deform_binding_t *b, const uint32_t *slots)
     memcpy(b->slot_of, slots, sizeof(uint32_t) * b->handle_count);
     for (uint32_t r = 0; r < nr; r++) {
         const roi_t *roi = &b->rois.rois[r];
-        b->solved[r] = malloc(sizeof(float) * 3 * roi->n);
+        b->solved[r] = malloc(sizeof(float) * solver_result_floats(roi->n)); /* + guard: solver_solve_checked */
         b->t_local[r] = calloc(3 * (size_t)(roi->view.handle_count ? roi->view.handle_count : 1), sizeof(float));
         if (!b->solved[r] || !b->t_local[r])
             return MT_ERR_NOMEM;
@@ -236,13 +239,10 @@ static int bind_job_run(void *user)
     }
     mt_solver_options_t opt = {0};
     for (uint32_t r = 0; r < b->rois.count; r++) {
-        const roi_t *roi = &b->rois.rois[r];
-        char msg[256] = "";
-        if (job->vt->bind(&roi->view, &opt, &b->states[r], msg, sizeof msg) != 0) {
-            b->states[r] = NULL;
+        if ((err = solver_bind_checked(job->vt, &b->rois.rois[r].view, &opt, &b->states[r], &job->diag))) {
             binding_free(b);
-            return mt_diag_set(&job->diag, MT_ERR_INVALID, "solver %s cannot bind ROI %u (%u vertices): %s",
-                               job->vt->name, r, roi->n, msg);
+            job->solver_failed = true;
+            return err;
         }
     }
     if (job->volume_mesh && (err = binding_attach_volume(b, job->volume_mesh, job->parts, &job->diag))) {
@@ -268,6 +268,9 @@ static void bind_job_done(void *user, int status)
             df->last_bind_wait = mt_now() - df->change_time;
             MT_INFO("deform", "bound %u ROI(s) for %u handle(s) in %.1f ms", df->bound->rois.count,
                     df->bound->handle_count, 1e3 * df->last_bind_wait);
+        } else if (status != 0 && job->solver_failed && solver_fallback(job->world, job->sc, df, job->vt,
+                                                                         job->diag.msg)) {
+            /* The default solver binds at the next frame. */
         } else if (status != 0) {
             df->error = status;
             snprintf(df->error_msg, sizeof df->error_msg, "%s",
@@ -417,11 +420,10 @@ static int prebind_job_run(void *user)
         r->handle_of[i] = UINT32_MAX;
     }
     r->view.handle_count = 0;
-    char msg[256] = "";
     mt_solver_options_t opt = {0};
-    if (job->vt->bind(&r->view, &opt, &job->result.state, msg, sizeof msg) != 0) {
-        job->result.state = NULL;
-        return mt_diag_set(&job->diag, MT_ERR_INVALID, "prebinding part %u: %s", job->part, msg);
+    if ((err = solver_bind_checked(job->vt, &r->view, &opt, &job->result.state, &job->diag))) {
+        mt_diag_prefix(&job->diag, "prebinding");
+        return err;
     }
     job->result.part = job->part;
     return 0;
@@ -638,11 +640,12 @@ static void solve_system(ecs_world_t *w, void *user, double dt)
         }
         bool ok = true;
         for (uint32_t r = 0; r < b->rois.count && ok; r++) {
-            char msg[256] = "";
+            mt_diag_t sd = {{0}};
             roi_gather_translations(&b->rois.rois[r], b->t_request, b->t_local[r]);
-            if (b->vt->solve(b->states[r], b->t_local[r], b->solved[r], msg, sizeof msg) != 0) {
-                MT_WARN("deform", "solver %s failed on ROI %u: %s", b->vt->name, r, msg);
-                ok = false;
+            if (solver_solve_checked(b->vt, b->states[r], b->rois.rois[r].n, b->t_local[r], b->solved[r], &sd)) {
+                if (!solver_fallback(w, sc, df, b->vt, sd.msg))
+                    MT_WARN("deform", "ROI %u: %s", r, sd.msg);
+                ok = false; /* the last result stays on screen */
             }
         }
         if (!ok)
@@ -681,6 +684,25 @@ static void handles_changed(deform_t *df)
     df->error = 0;
     df->dirty = true;
     df->change_time = mt_now();
+}
+
+/* A plugin that fails -- an error from bind or solve, a non-finite or
+ * wrong-sized result (solver_solve_checked) -- is dropped for the rest of the
+ * session with a notice, and the built-in default takes over at the next
+ * bind (issue 12). Built-in solvers keep their error handling. Returns false
+ * when there is nothing to fall back from (`failed` is no plugin, or no
+ * longer the model's solver). */
+static bool solver_fallback(ecs_world_t *w, const scene_components_t *sc, deform_t *df,
+                            const mt_solver_vtable_t *failed, const char *why)
+{
+    const mt_solver_vtable_t *def = solver_find(SOLVER_DEFAULT_NAME);
+    if (!solver_is_plugin(failed) || df->solver != failed || !def)
+        return false;
+    MT_WARN("deform", "%s: dropping solver '%s' for this session, '%s' takes over", why, failed->name, def->name);
+    ui_notice(w, sc, "Solver %s failed and was switched off: using %s", failed->name, def->name);
+    df->solver = def;
+    handles_changed(df);
+    return true;
 }
 
 int deform_grab(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, uint32_t slot, uint32_t vertex)
