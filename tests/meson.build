@@ -21,7 +21,7 @@ subdir('plugins')
 # Extra targets a test needs built before it runs (name : targets).
 unit_test_depends = {
   'registry' : test_plugins + [solver_plugin_biharmonic],
-  'config' : [morphtable], # --kiosk/--config through the binary
+  'config' : [morphtable] + test_plugins, # --kiosk/--config through the binary, solver_plugin
 }
 
 # name : dependencies (each test is tests/test_<name>.c). One line per test.
@@ -115,6 +115,13 @@ test('export', test_export, suite : 'unit', workdir : meson.project_source_root(
   timeout : 300)
 test('export_cli', test_export, args : ['--cli'], suite : 'render', workdir : meson.project_source_root(),
   env : test_env, depends : morphtable, timeout : 600, is_parallel : false)
+
+# Solver mods end to end: the example built out of the tree from an installed header
+# (meson install --destdir), installed plugins, the fallback, the command-line errors.
+test_solver_mods = executable('test_solver_mods', 'test_solver_mods.c', dependencies : [test_helpers_dep, m_dep])
+test('solver_mods', test_solver_mods, suite : 'render', workdir : meson.project_source_root(),
+  env : test_env, depends : [morphtable, solver_plugin_biharmonic] + test_plugins, timeout : 600,
+  is_parallel : false)
 
 # The command-line contract, end to end through the built binary.
 test_cli = executable('test_cli', 'test_cli.c', dependencies : [test_helpers_dep])
