@@ -98,18 +98,13 @@ static void biharmonic_release(void *state)
 
 /* ---- the operator ------------------------------------------------------------ */
 
-/* Position of j in the sorted CSR row of i, or UINT32_MAX. */
+/* Position of j in the 1-ring of i (a handful of entries), or UINT32_MAX. */
 static uint32_t row_find(const bilaplacian_t *op, uint32_t i, uint32_t j)
 {
-    uint32_t lo = op->off[i], hi = op->off[i + 1];
-    while (lo < hi) {
-        uint32_t mid = lo + (hi - lo) / 2;
-        if (op->nbr[mid] < j)
-            lo = mid + 1;
-        else
-            hi = mid;
-    }
-    return lo < op->off[i + 1] && op->nbr[lo] == j ? lo : UINT32_MAX;
+    for (uint32_t k = op->off[i]; k < op->off[i + 1]; k++)
+        if (op->nbr[k] == j)
+            return k;
+    return UINT32_MAX;
 }
 
 /* Cotangent weights w_ij = (cot α_ij + cot β_ij) / 2 and barycentric areas
