@@ -179,12 +179,17 @@ static ecs_entity_t app_next_model(void *user)
         const parts_t *p = ecs_get(a->world, a->model, a->sc.parts);
         uint32_t k = p ? p->k : 0;
         bool show = p && p->show;
+        /* The solver goes on with the next model (a plugin that failed stays switched off). */
+        const deform_t *df = ecs_get(a->world, a->model, a->sc.deform);
+        const mt_solver_vtable_t *solver = df ? df->solver : NULL;
         scene_despawn_model(a->world, &a->sc, a->model);
         ecs_entity_t e = scene_spawn_model(a->world, &a->sc, &m, 0.0f, &d);
         if (!ecs_is_alive(a->world, e)) {
             MT_WARN("app", "%s", d.msg);
             continue;
         }
+        if (solver && deform_set_solver(a->world, &a->sc, e, solver->name))
+            MT_WARN("app", "the next model keeps the default solver: '%s' is gone", solver->name);
         a->model = e;
         a->model_index = idx;
         if (scene_request_parts(a->world, &a->sc, e, k, show))

@@ -360,6 +360,29 @@ static void test_solver_mods_failing_plugin_falls_back_to_default(void **state)
     free((void *)dir);
 }
 
+/* The Next model control keeps the chosen solver (a kiosk's playlist). */
+static void test_solver_mods_next_model_keeps_the_solver(void **state)
+{
+    const char *root = env_or_skip("MORPHTABLE_SOURCE_ROOT");
+    const char *dir = strdup(mt_test_tmpdir());
+    char script[8192], report[8192];
+    snprintf(script, sizeof script, "%s/next.replay", dir);
+    snprintf(report, sizeof report, "%s/r.json", dir);
+    write_file(script, "morphtable-replay 1\n0 size 320 200\n50 ui next-model\n100 wait\n");
+    assert_int_equal(sh("'%s' '%s/assets/spot.obj' '%s/assets/spot.obj' --headless --replay '%s' --capture '%s/shots' "
+                        "--report '%s' --solver arap >'%s/out.txt' 2>&1",
+                        mt_test_bin(), root, root, script, dir, report, dir),
+                     0);
+    size_t len;
+    char *json = mt_test_read_file(report, &len);
+    assert_non_null(json);
+    if (!strstr(json, "\"solver\":\"arap\""))
+        fail_msg("report: %s", json);
+    free(json);
+    sh("rm -rf '%s'", dir);
+    free((void *)dir);
+}
+
 /* `args` with "MODEL" replaced by the quoted full path of assets/spot.obj
  * (mt_test_run works in a temp folder). */
 static void with_model(char *out, size_t len, const char *args, const char *root)
@@ -411,6 +434,7 @@ int main(void)
         cmocka_unit_test(test_solver_mods_meson_file_builds_plugin),
         cmocka_unit_test(test_solver_mods_installed_plugins_listed_and_found),
         cmocka_unit_test(test_solver_mods_failing_plugin_falls_back_to_default),
+        cmocka_unit_test(test_solver_mods_next_model_keeps_the_solver),
         cmocka_unit_test(test_solver_mods_command_line_errors),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
