@@ -40,6 +40,7 @@ unit_tests = {
   'segment' : [],
   'curvature' : [],
   'geodesic' : [],
+  'dijkstra' : [],
   'registry' : [],
   'roi' : [],
   'sparse' : [],

@@ -3,6 +3,7 @@
 
 #include "core/clock.h"
 #include "core/error.h"
+#include "mesh/dijkstra.h"
 
 #include <math.h>
 #include <pthread.h>
@@ -27,12 +28,10 @@
  *    source s also writes g(s) = Σ_v d(s,v), summed in settle order, which is
  *    fixed by the graph alone: every g entry is written by one thread in one
  *    order, so the result does not depend on the thread count (d is symmetric,
- *    so this is eq. 3.1). The queue is a lazy-deletion 4-ary heap with Floyd's
- *    bottom-up pop; on pig.off (1,843 vertices, one thread) it took 0.18 s for
- *    all sources against 0.25 s for a plain binary heap, 0.20 s for a binary
- *    heap with bottom-up pop, 0.19 s for an indexed (decrease-key) 4-ary heap,
- *    0.26 s for 8-ary and 0.22 s for a radix heap on the double bits. Only ~30%
- *    of the pushes go stale on meshes, so lazy deletion wins.
+ *    so this is eq. 3.1). The Dijkstra is mesh/dijkstra.h's (its lazy-deletion
+ *    4-ary heap was chosen on exactly this workload); the settled distances
+ *    come out sorted whatever the queue does with ties, so the sums are
+ *    bit-identical to those of any other correct Dijkstra.
  *
  * 3. APPROX picks m sources per component by farthest-point sampling (FPS:
  *    first the component's lowest welded vertex, then repeatedly the vertex
@@ -148,10 +147,7 @@ static int graph_build(const mesh_topology_t *t, const float *positions, graph_t
             g->offset[i] = k;
             for (uint32_t a = t->vv_offset[u]; a < t->vv_offset[u + 1]; a++, k++) {
                 uint32_t v = t->vv[a];
-                const float *pv = positions + 3 * (size_t)t->welded_rep[v];
-                double dx = (double)pv[0] - pu[0], dy = (double)pv[1] - pu[1],
-                       dz = (double)pv[2] - pu[2];
-                double l = sqrt(dx * dx + dy * dy + dz * dz);
+                double l = dijkstra_length(positions + 3 * (size_t)t->welded_rep[v], pu);
                 if (!isfinite(l))
                     err = MT_ERR_INVALID;
                 g->adj[k] = new_id[v] - start;
@@ -170,142 +166,49 @@ static int graph_build(const mesh_topology_t *t, const float *positions, graph_t
 
 /* ---- Dijkstra ---------------------------------------------------------- */
 
-typedef struct heap_entry {
-    double key;
-    uint32_t id;
-} heap_entry_t;
-
-/* Lazy-deletion binary min-heap: a vertex whose distance drops is pushed again
- * and the stale entry is skipped when popped. Every push follows a strict
- * improvement through one arc, so a component needs at most arcs + 1 entries. */
-static inline void heap_push(heap_entry_t *h, uint32_t *count, double key, uint32_t id)
-{
-    uint32_t i = (*count)++;
-    while (i > 0) {
-        uint32_t p = (i - 1) / 4;
-        if (h[p].key <= key)
-            break;
-        h[i] = h[p];
-        i = p;
-    }
-    h[i].key = key;
-    h[i].id = id;
-}
-
-static inline heap_entry_t heap_pop(heap_entry_t *h, uint32_t *count)
-{
-    heap_entry_t top = h[0];
-    uint32_t m = --(*count);
-    if (m == 0)
-        return top;
-    heap_entry_t last = h[m];
-    uint32_t i = 0, c = 1;
-    while (c + 3 < m) {
-        uint32_t a = c + (h[c + 1].key < h[c].key);
-        uint32_t b = c + 2 + (h[c + 3].key < h[c + 2].key);
-        c = h[b].key < h[a].key ? b : a;
-        h[i] = h[c];
-        i = c;
-        c = 4 * i + 1;
-    }
-    if (c < m) {
-        uint32_t best = c;
-        for (uint32_t k = c + 1; k < m; k++)
-            if (h[k].key < h[best].key)
-                best = k;
-        h[i] = h[best];
-        i = best;
-    }
-    while (i > 0) {
-        uint32_t p = (i - 1) / 4;
-        if (h[p].key <= last.key)
-            break;
-        h[i] = h[p];
-        i = p;
-    }
-    h[i] = last;
-    return top;
-}
-
-/* A component seen by a kernel: CSR rows of its local ids. */
-typedef struct comp_view {
-    const uint32_t *offset; /* graph offset + start: rows of local ids */
-    const uint32_t *adj;
-    const double *len;
-    uint32_t size;
-} comp_view_t;
-
-static comp_view_t comp_view(const graph_t *g, uint32_t c)
+/* A component as a Dijkstra graph: its CSR rows in local ids. */
+static dijkstra_graph_t comp_graph(const graph_t *g, uint32_t c)
 {
     uint32_t start = g->comp_start[c];
-    comp_view_t cv = {g->offset + start, g->adj, g->len, g->comp_start[c + 1] - start};
-    return cv;
+    dijkstra_graph_t cg = {.n = g->comp_start[c + 1] - start,
+                           .offset = g->offset + start,
+                           .adj = g->adj,
+                           .len = g->len};
+    return cg;
 }
 
-/* Full Dijkstra from local `src`: dist[0..size) gets every distance; returns
- * their sum, added in settle order. `heap` holds arcs + 1 entries. */
-static double dijkstra_full(comp_view_t cv, uint32_t src, double *dist, heap_entry_t *heap)
+/* Full Dijkstra from local `src`: ws->dist[0..n) gets every distance;
+ * returns their sum, added in settle order. */
+static double dijkstra_sum(dijkstra_t *ws, const dijkstra_graph_t *cg, uint32_t src)
 {
-    for (uint32_t i = 0; i < cv.size; i++)
-        dist[i] = INFINITY;
-    uint32_t count = 0;
+    /* The workspace holds the component (reserved), so this cannot fail. */
+    (void)dijkstra_run(ws, cg, &src, 1, NULL);
     double sum = 0.0;
-    dist[src] = 0.0;
-    heap_push(heap, &count, 0.0, src);
-    while (count) {
-        heap_entry_t e = heap_pop(heap, &count);
-        if (e.key > dist[e.id])
-            continue; /* stale */
-        sum += e.key;
-        for (uint32_t a = cv.offset[e.id]; a < cv.offset[e.id + 1]; a++) {
-            double nd = e.key + cv.len[a];
-            uint32_t v = cv.adj[a];
-            if (nd < dist[v]) {
-                dist[v] = nd;
-                heap_push(heap, &count, nd, v);
-            }
-        }
-    }
+    for (uint32_t i = 0; i < ws->settled_count; i++)
+        sum += ws->dist[ws->settled[i]];
     return sum;
 }
 
 /* Farthest-point step: Dijkstra from `src` pruned to the vertices it brings
- * closer than every earlier source (strictly, so ties keep the older source).
- * Updates mindist/label; `tent` is INFINITY on entry and on return. */
-static void dijkstra_fps(comp_view_t cv, uint32_t src, uint32_t src_index, double *mindist,
-                         uint32_t *label, double *tent, uint32_t *touched, heap_entry_t *heap)
+ * closer than every earlier source (strictly, so ties keep the older
+ * source). Updates mindist/label. */
+static void dijkstra_fps(dijkstra_t *ws, const dijkstra_graph_t *cg, uint32_t src,
+                         uint32_t src_index, double *mindist, uint32_t *label)
 {
-    uint32_t count = 0, nt = 0;
-    tent[src] = 0.0;
-    touched[nt++] = src;
-    heap_push(heap, &count, 0.0, src);
-    while (count) {
-        heap_entry_t e = heap_pop(heap, &count);
-        if (e.key > tent[e.id] || e.key >= mindist[e.id])
-            continue;
-        mindist[e.id] = e.key;
-        label[e.id] = src_index;
-        for (uint32_t a = cv.offset[e.id]; a < cv.offset[e.id + 1]; a++) {
-            double nd = e.key + cv.len[a];
-            uint32_t v = cv.adj[a];
-            if (nd < tent[v] && nd < mindist[v]) {
-                if (tent[v] == INFINITY)
-                    touched[nt++] = v;
-                tent[v] = nd;
-                heap_push(heap, &count, nd, v);
-            }
-        }
+    dijkstra_bounds_t b = {.radius = INFINITY, .below = mindist};
+    (void)dijkstra_run(ws, cg, &src, 1, &b);
+    for (uint32_t i = 0; i < ws->settled_count; i++) {
+        uint32_t v = ws->settled[i];
+        mindist[v] = ws->dist[v];
+        label[v] = src_index;
     }
-    for (uint32_t i = 0; i < nt; i++)
-        tent[touched[i]] = INFINITY;
 }
 
 /* ---- parallel for ------------------------------------------------------ */
 
-typedef struct workspace {
-    double *dist;       /* max_size */
-    heap_entry_t *heap; /* max_arcs + 1 */
-} workspace_t;
+/* One per thread, reserved for the largest component (max_size vertices,
+ * max_arcs + 1 entries), so no search allocates. */
+typedef dijkstra_t workspace_t;
 
 typedef struct pfor pfor_t;
 typedef void (*pfor_fn)(pfor_t *p, workspace_t *ws, uint32_t item);
@@ -410,11 +313,11 @@ static void exact_item(pfor_t *p, workspace_t *ws, uint32_t i)
     job_t *j = p->ctx;
     const graph_t *g = j->g;
     uint32_t c = g->comp_of[i];
-    comp_view_t cv = comp_view(g, c);
-    if (!j->exact_comp[c] || cv.size < 2)
+    dijkstra_graph_t cg = comp_graph(g, c);
+    if (!j->exact_comp[c] || cg.n < 2)
         return;
-    j->gsum[i] = dijkstra_full(cv, i - g->comp_start[c], ws->dist, ws->heap);
-    atomic_fetch_add_explicit(&p->done_units, cv.size, memory_order_relaxed);
+    j->gsum[i] = dijkstra_sum(ws, &cg, i - g->comp_start[c]);
+    atomic_fetch_add_explicit(&p->done_units, cg.n, memory_order_relaxed);
 }
 
 static void field_item(pfor_t *p, workspace_t *ws, uint32_t k)
@@ -422,39 +325,38 @@ static void field_item(pfor_t *p, workspace_t *ws, uint32_t k)
     job_t *j = p->ctx;
     const graph_t *g = j->g;
     uint32_t s = j->src[k], c = g->comp_of[s];
-    comp_view_t cv = comp_view(g, c);
-    dijkstra_full(cv, s - g->comp_start[c], j->fields + (size_t)k * g->max_size, ws->heap);
-    atomic_fetch_add_explicit(&p->done_units, cv.size, memory_order_relaxed);
+    dijkstra_graph_t cg = comp_graph(g, c);
+    dijkstra_sum(ws, &cg, s - g->comp_start[c]);
+    /* The component is connected, so every distance is finite. */
+    memcpy(j->fields + (size_t)k * g->max_size, ws->dist, sizeof(double) * cg.n);
+    atomic_fetch_add_explicit(&p->done_units, cg.n, memory_order_relaxed);
 }
 
 /* Farthest-point sampling of up to m sources in component c (graph ids into
  * src, cell sizes into weight). Returns the number chosen (fewer than m only
  * when every vertex is already a source) or MT_ERR_CANCELED. */
 static int fps_component(const graph_t *g, uint32_t c, uint32_t m, uint32_t *src, double *weight,
-                         double *mindist, uint32_t *label, double *tent, uint32_t *touched,
-                         heap_entry_t *heap, pfor_t *p)
+                         double *mindist, uint32_t *label, dijkstra_t *ws, pfor_t *p)
 {
-    comp_view_t cv = comp_view(g, c);
+    dijkstra_graph_t cg = comp_graph(g, c);
     uint32_t start = g->comp_start[c];
-    for (uint32_t i = 0; i < cv.size; i++) {
+    for (uint32_t i = 0; i < cg.n; i++)
         mindist[i] = INFINITY;
-        tent[i] = INFINITY;
-    }
     /* Local 0 is the component's lowest welded vertex (the BFS root). */
     uint32_t next = 0, k = 0;
     for (; k < m; k++) {
         if (p->cancel && *p->cancel)
             return MT_ERR_CANCELED;
         src[k] = start + next;
-        dijkstra_fps(cv, next, k, mindist, label, tent, touched, heap);
+        dijkstra_fps(ws, &cg, next, k, mindist, label);
         double far = 0.0;
-        for (uint32_t i = 0; i < cv.size; i++)
+        for (uint32_t i = 0; i < cg.n; i++)
             if (mindist[i] > far) {
                 far = mindist[i];
                 next = i;
             }
         report(p->progress, p->user, p->last_reported,
-               (p->units_before + FPS_STEP_COST * (double)cv.size * (k + 1)) / p->units_total);
+               (p->units_before + FPS_STEP_COST * (double)cg.n * (k + 1)) / p->units_total);
         if (far == 0.0) {
             k++;
             break;
@@ -462,7 +364,7 @@ static int fps_component(const graph_t *g, uint32_t c, uint32_t m, uint32_t *src
     }
     for (uint32_t s = 0; s < k; s++)
         weight[s] = 0.0;
-    for (uint32_t i = 0; i < cv.size; i++)
+    for (uint32_t i = 0; i < cg.n; i++)
         weight[label[i]] += 1.0;
     return (int)k;
 }
@@ -483,13 +385,13 @@ static int approx_sums(const graph_t *g, job_t *j, workspace_t *ws, uint32_t thr
 {
     size_t n = g->max_size;
     uint32_t batch = batch_size(threads, g->max_size);
-    double *mindist = xmalloc(n, sizeof *mindist), *tent = xmalloc(n, sizeof *tent);
-    uint32_t *label = xmalloc(n, sizeof *label), *touched = xmalloc(n, sizeof *touched);
+    double *mindist = xmalloc(n, sizeof *mindist);
+    uint32_t *label = xmalloc(n, sizeof *label);
     uint32_t *src = xmalloc(m, sizeof *src);
     double *weight = xmalloc(m, sizeof *weight);
     double *fields = xmalloc((size_t)batch * n, sizeof *fields);
     int err = 0;
-    if (!mindist || !tent || !label || !touched || !src || !weight || !fields) {
+    if (!mindist || !label || !src || !weight || !fields) {
         err = MT_ERR_NOMEM;
         goto done;
     }
@@ -497,14 +399,14 @@ static int approx_sums(const graph_t *g, job_t *j, workspace_t *ws, uint32_t thr
     for (uint32_t c = 0; c < g->comp_count && !err; c++) {
         if (j->exact_comp[c])
             continue;
-        comp_view_t cv = comp_view(g, c);
+        uint32_t size = g->comp_start[c + 1] - g->comp_start[c];
         uint32_t start = g->comp_start[c];
-        int got = fps_component(g, c, m, src, weight, mindist, label, tent, touched, ws[0].heap, p);
+        int got = fps_component(g, c, m, src, weight, mindist, label, &ws[0], p);
         if (got < 0) {
             err = got;
             break;
         }
-        p->units_before += FPS_STEP_COST * (double)cv.size * m;
+        p->units_before += FPS_STEP_COST * (double)size * m;
         *sources_used += (uint32_t)got;
         for (uint32_t b0 = 0; b0 < (uint32_t)got && !err; b0 += batch) {
             uint32_t nb = (uint32_t)got - b0 < batch ? (uint32_t)got - b0 : batch;
@@ -512,21 +414,19 @@ static int approx_sums(const graph_t *g, job_t *j, workspace_t *ws, uint32_t thr
             p->fn = field_item;
             p->count = nb;
             err = pfor_run(p, ws, threads);
-            p->units_before += (double)cv.size * nb;
+            p->units_before += (double)size * nb;
             /* Source order, by this thread: the sum is thread-count independent. */
             for (uint32_t k = 0; k < nb && !err; k++) {
                 const double *f = fields + (size_t)k * n;
                 double wk = weight[b0 + k];
-                for (uint32_t i = 0; i < cv.size; i++)
+                for (uint32_t i = 0; i < size; i++)
                     j->gsum[start + i] += wk * f[i];
             }
         }
     }
 done:
     free(mindist);
-    free(tent);
     free(label);
-    free(touched);
     free(src);
     free(weight);
     free(fields);
@@ -586,12 +486,9 @@ int geodesic_sums(const mesh_topology_t *t, const float *positions, const geodes
     err = MT_ERR_NOMEM;
     if (!j.exact_comp || !j.gsum || !ws)
         goto done;
-    for (uint32_t i = 0; i < d.threads; i++) {
-        ws[i].dist = xmalloc(g.max_size, sizeof *ws[i].dist);
-        ws[i].heap = xmalloc((size_t)g.max_arcs + 1, sizeof *ws[i].heap);
-        if (!ws[i].dist || !ws[i].heap)
+    for (uint32_t i = 0; i < d.threads; i++)
+        if (dijkstra_reserve(&ws[i], g.max_size, (size_t)g.max_arcs + 1))
             goto done;
-    }
 
     /* Progress units ≈ relaxation work: the component size per exact source,
      * per sampled field, and FPS_STEP_COST of it per pruned sampling step. */
@@ -640,10 +537,8 @@ int geodesic_sums(const mesh_topology_t *t, const float *positions, const geodes
     }
 done:
     if (ws)
-        for (uint32_t i = 0; i < d.threads; i++) {
-            free(ws[i].dist);
-            free(ws[i].heap);
-        }
+        for (uint32_t i = 0; i < d.threads; i++)
+            dijkstra_free(&ws[i]);
     free(ws);
     free(j.exact_comp);
     free(j.gsum);
@@ -677,20 +572,16 @@ int geodesic_dijkstra(const mesh_topology_t *t, const float *positions, uint32_t
             break;
         }
     if (s != MESH_NONE) {
-        uint32_t c = g.comp_of[s];
-        comp_view_t cv = comp_view(&g, c);
-        double *dist = xmalloc(cv.size, sizeof *dist);
-        heap_entry_t *heap = xmalloc((size_t)g.max_arcs + 1, sizeof *heap);
-        if (!dist || !heap) {
-            err = MT_ERR_NOMEM;
-        } else {
-            uint32_t start = g.comp_start[c];
-            dijkstra_full(cv, s - start, dist, heap);
-            for (uint32_t i = 0; i < cv.size; i++)
-                dist_out[g.to_welded[start + i]] = dist[i];
+        uint32_t c = g.comp_of[s], start = g.comp_start[c];
+        dijkstra_graph_t cg = comp_graph(&g, c);
+        dijkstra_t ws = {0};
+        err = dijkstra_reserve(&ws, cg.n, (size_t)g.max_arcs + 1);
+        if (!err) {
+            dijkstra_sum(&ws, &cg, s - start);
+            for (uint32_t i = 0; i < cg.n; i++)
+                dist_out[g.to_welded[start + i]] = ws.dist[i];
         }
-        free(dist);
-        free(heap);
+        dijkstra_free(&ws);
     }
     graph_free(&g);
     return err;

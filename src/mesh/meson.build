@@ -4,6 +4,7 @@ mt_sources += files(
   'normals.c',
   'generate.c',
   'curvature.c',
+  'dijkstra.c',
   'geodesic.c',
   'partition.c',
   'partition_cache.c',

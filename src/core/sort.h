@@ -1,0 +1,16 @@
+/* Comparators for qsort/bsearch over plain arrays, defined once (sort.c). */
+#ifndef MT_CORE_SORT_H
+#define MT_CORE_SORT_H
+
+#include <stdint.h>
+
+/* Ascending order of the pointed-to values; thread-safe. */
+int sort_cmp_u32(const void *a, const void *b);
+int sort_cmp_u64(const void *a, const void *b);
+/* Doubles: NaN compares equal to everything (callers sort finite values). */
+int sort_cmp_double(const void *a, const void *b);
+
+/* Sorts a[0..n) ascending and drops repeats; returns the new count. */
+uint32_t sort_unique_u32(uint32_t *a, uint32_t n);
+
+#endif
