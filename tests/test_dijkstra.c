@@ -214,6 +214,9 @@ static void test_dijkstra_radius_settles_the_ball_only(void **state)
     }
     assert_int_equal(ws.settled_count, inside);
     assert_result_consistent(&ws, w * w);
+    assert_false(dijkstra_covers_components(&ws, &g));
+    assert_int_equal(dijkstra_run(&ws, &g, &src, 1, NULL), 0);
+    assert_true(dijkstra_covers_components(&ws, &g));
     /* Radius 0: the sources alone. */
     b.radius = 0.0;
     assert_int_equal(dijkstra_run(&ws, &g, &src, 1, &b), 0);

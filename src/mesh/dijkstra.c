@@ -260,3 +260,15 @@ int dijkstra_run(dijkstra_t *ws, const dijkstra_graph_t *g, const uint32_t *sour
         clear(ws);
     return err;
 }
+
+bool dijkstra_covers_components(const dijkstra_t *ws, const dijkstra_graph_t *g)
+{
+    /* dist is finite exactly at the settled vertices. */
+    for (uint32_t i = 0; i < ws->settled_count; i++) {
+        uint32_t u = ws->settled[i];
+        for (uint32_t a = g->offset[u]; a < g->offset[u + 1]; a++)
+            if (ws->dist[g->adj[a]] == INFINITY)
+                return false;
+    }
+    return true;
+}

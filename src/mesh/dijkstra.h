@@ -110,6 +110,12 @@ void dijkstra_free(dijkstra_t *ws);
 int dijkstra_run(dijkstra_t *ws, const dijkstra_graph_t *g, const uint32_t *sources,
                  uint32_t source_count, const dijkstra_bounds_t *bounds);
 
+/* After a run on `g`: true when every neighbour of a settled vertex is
+ * settled, i.e. the search covered the whole of its sources' connected
+ * components (a radius or count bound left nothing outside). O(arcs of the
+ * settled vertices). */
+bool dijkstra_covers_components(const dijkstra_t *ws, const dijkstra_graph_t *g);
+
 /* |a - b| in double for two float points: the edge length every caller
  * uses, so precomputed and on-the-fly lengths agree bit for bit. */
 static inline double dijkstra_length(const float *a, const float *b)

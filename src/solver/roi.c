@@ -1,6 +1,9 @@
 /* Regions of interest from handles and parts (thesis Algorithm 3.1 for several handles, DESIGN §3.1). */
 #include "solver/roi.h"
 
+#include "core/sort.h"
+#include "mesh/dijkstra.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -33,12 +36,6 @@ static void vec_free(vec_t *a)
     *a = (vec_t){0};
 }
 
-static int cmp_u32(const void *a, const void *b)
-{
-    uint32_t x = *(const uint32_t *)a, y = *(const uint32_t *)b;
-    return (x > y) - (x < y);
-}
-
 static void *xcalloc(size_t count, size_t size)
 {
     return calloc(count ? count : 1, size);
@@ -46,22 +43,15 @@ static void *xcalloc(size_t count, size_t size)
 
 /* ---- workspace ----------------------------------------------------------- */
 
-typedef struct heap_entry {
-    double key;
-    uint32_t id;
-} heap_entry_t;
-
 typedef struct work {
     const mesh_topology_t *t;
     const float *pos;
     uint32_t n; /* welded count */
 
-    /* Bounded Dijkstra: dist is INFINITY everywhere except the `touched`
-     * vertices of the last run, which ball_reset puts back. */
-    double *dist;
-    vec_t touched, settled;
-    heap_entry_t *heap;
-    size_t heap_count, heap_cap;
+    /* Bounded Dijkstras over the welded graph: the last ball's distances
+     * and settled vertices (each run clears the previous one's only). */
+    dijkstra_graph_t graph;
+    dijkstra_t dj;
 
     /* Handles: nearest-handle owner of every vertex (MESH_NONE if none) and
      * CSR handle -> its vertices (ascending). */
@@ -82,10 +72,7 @@ typedef struct work {
 
 static void work_free(work_t *w)
 {
-    free(w->dist);
-    vec_free(&w->touched);
-    vec_free(&w->settled);
-    free(w->heap);
+    dijkstra_free(&w->dj);
     free(w->best);
     free(w->owner);
     free(w->hv_offset);
@@ -103,120 +90,20 @@ static const float *wpos(const work_t *w, uint32_t v)
     return w->pos + 3 * (size_t)w->t->welded_rep[v];
 }
 
-static double edge_length(const work_t *w, uint32_t a, uint32_t b)
-{
-    const float *p = wpos(w, a), *q = wpos(w, b);
-    double dx = (double)p[0] - q[0], dy = (double)p[1] - q[1], dz = (double)p[2] - q[2];
-    return sqrt(dx * dx + dy * dy + dz * dz);
-}
-
 /* ---- bounded multi-source Dijkstra ---------------------------------------- */
 
-static bool heap_less(heap_entry_t a, heap_entry_t b)
-{
-    return a.key < b.key || (a.key == b.key && a.id < b.id);
-}
-
-static int heap_push(work_t *w, double key, uint32_t id)
-{
-    if (w->heap_count == w->heap_cap) {
-        size_t cap = w->heap_cap ? 2 * w->heap_cap : 256;
-        heap_entry_t *h = realloc(w->heap, sizeof(heap_entry_t) * cap);
-        if (!h)
-            return MT_ERR_NOMEM;
-        w->heap = h;
-        w->heap_cap = cap;
-    }
-    heap_entry_t e = {key, id};
-    size_t i = w->heap_count++;
-    while (i > 0) {
-        size_t p = (i - 1) / 2;
-        if (!heap_less(e, w->heap[p]))
-            break;
-        w->heap[i] = w->heap[p];
-        i = p;
-    }
-    w->heap[i] = e;
-    return 0;
-}
-
-static heap_entry_t heap_pop(work_t *w)
-{
-    heap_entry_t *h = w->heap;
-    heap_entry_t top = h[0];
-    heap_entry_t last = h[--w->heap_count];
-    size_t m = w->heap_count, i = 0;
-    for (;;) {
-        size_t c = 2 * i + 1;
-        if (c >= m)
-            break;
-        if (c + 1 < m && heap_less(h[c + 1], h[c]))
-            c++;
-        if (!heap_less(h[c], last))
-            break;
-        h[i] = h[c];
-        i = c;
-    }
-    if (m)
-        h[i] = last;
-    return top;
-}
-
-static void ball_reset(work_t *w)
-{
-    for (uint32_t i = 0; i < w->touched.n; i++)
-        w->dist[w->touched.v[i]] = INFINITY;
-    w->touched.n = 0;
-    w->settled.n = 0;
-    w->heap_count = 0;
-}
-
 /* Settles every vertex within `radius` of the sources (distance 0) into
- * w->settled, in settle order; their distances stay in w->dist until
- * ball_reset. Only the ball and its ring are visited: nothing beyond the
+ * w->dj.settled, in settle order, their distances in w->dj.dist until the
+ * next ball. Only the ball and its ring are visited: nothing beyond the
  * radius enters the queue, so the search dies out at the ball's edge instead
  * of sweeping the mesh (a full geodesic_dijkstra per handle would cost
- * O(n log n) each). *beyond says
- * whether some vertex outside the ball was reached, i.e. whether the ball
- * leaves part of the sources' components out. */
+ * O(n log n) each). *beyond says whether some vertex outside the ball was
+ * reached, i.e. whether the ball leaves part of the sources' components out. */
 static int ball(work_t *w, const uint32_t *src, uint32_t src_count, double radius, bool *beyond)
 {
-    const uint32_t *off = w->t->vv_offset, *vv = w->t->vv;
-    int err = 0;
-    *beyond = false;
-    for (uint32_t i = 0; i < src_count && !err; i++) {
-        uint32_t s = src[i];
-        if (w->dist[s] == 0.0)
-            continue;
-        if (w->dist[s] == INFINITY)
-            err = vec_push(&w->touched, s);
-        w->dist[s] = 0.0;
-        if (!err)
-            err = heap_push(w, 0.0, s);
-    }
-    while (!err && w->heap_count) {
-        heap_entry_t e = heap_pop(w);
-        if (e.key > w->dist[e.id])
-            continue; /* stale entry of a vertex reached again, closer */
-        if ((err = vec_push(&w->settled, e.id)))
-            break;
-        for (uint32_t k = off[e.id]; k < off[e.id + 1]; k++) {
-            uint32_t u = vv[k];
-            double nd = e.key + edge_length(w, e.id, u);
-            if (!(nd < w->dist[u]) || nd > radius)
-                continue; /* also skips NaN lengths */
-            if (w->dist[u] == INFINITY && (err = vec_push(&w->touched, u)))
-                break;
-            w->dist[u] = nd;
-            if ((err = heap_push(w, nd, u)))
-                break;
-        }
-    }
-    /* Every vertex given a distance was settled (the heap ran dry), so a
-     * neighbour still at INFINITY lies beyond the radius. */
-    for (uint32_t i = 0; i < w->settled.n && !err && !*beyond; i++)
-        for (uint32_t k = off[w->settled.v[i]]; k < off[w->settled.v[i] + 1] && !*beyond; k++)
-            *beyond = w->dist[vv[k]] == INFINITY;
+    dijkstra_bounds_t b = {.radius = radius};
+    int err = dijkstra_run(&w->dj, &w->graph, src, src_count, &b);
+    *beyond = !err && !dijkstra_covers_components(&w->dj, &w->graph);
     return err;
 }
 
@@ -240,23 +127,22 @@ static int handles_build(work_t *w, const roi_desc_t *desc, double default_radiu
         int err = ball(w, &rh->vertex, 1, r, &beyond);
         if (err)
             return err;
-        if (!beyond && w->settled.n > 1) {
+        if (!beyond && w->dj.settled_count > 1) {
             /* The radius swallows the whole component (a small separate piece,
              * e.g. an eye): nothing would be left to deform. Keep the half of
              * it nearest to the hit vertex, as for the fallback ball. */
             double dmax = 0.0;
-            for (uint32_t i = 0; i < w->settled.n; i++)
-                dmax = fmax(dmax, w->dist[w->settled.v[i]]);
+            for (uint32_t i = 0; i < w->dj.settled_count; i++)
+                dmax = fmax(dmax, w->dj.dist[w->dj.settled[i]]);
             r = 0.5 * dmax;
         }
-        for (uint32_t i = 0; i < w->settled.n; i++) {
-            uint32_t v = w->settled.v[i];
-            if (w->dist[v] <= r && w->dist[v] < w->best[v]) {
-                w->best[v] = w->dist[v];
+        for (uint32_t i = 0; i < w->dj.settled_count; i++) {
+            uint32_t v = w->dj.settled[i];
+            if (w->dj.dist[v] <= r && w->dj.dist[v] < w->best[v]) {
+                w->best[v] = w->dj.dist[v];
                 w->owner[v] = h;
             }
         }
-        ball_reset(w);
     }
     w->hv_offset = xcalloc((size_t)hc + 1, sizeof(uint32_t));
     if (!w->hv_offset)
@@ -420,32 +306,29 @@ static int apply_ball(work_t *w, group_t *g, const vec_t *src, double radius, bo
 {
     bool beyond;
     int err = ball(w, src->v, src->n, radius, &beyond);
-    if (err) {
-        ball_reset(w);
+    if (err)
         return err;
-    }
     double r = radius;
     if (!beyond) {
         double dmax = 0.0;
-        for (uint32_t i = 0; i < w->settled.n; i++)
-            if (w->dist[w->settled.v[i]] > dmax)
-                dmax = w->dist[w->settled.v[i]];
+        for (uint32_t i = 0; i < w->dj.settled_count; i++)
+            if (w->dj.dist[w->dj.settled[i]] > dmax)
+                dmax = w->dj.dist[w->dj.settled[i]];
         r = 0.5 * dmax;
     }
     if (restrict_to_s) {
         uint32_t old_epoch = w->epoch_s++;
         g->s.n = 0;
-        for (uint32_t i = 0; i < w->settled.n && !err; i++) {
-            uint32_t v = w->settled.v[i];
-            if (w->in_s[v] == old_epoch && w->dist[v] <= r)
+        for (uint32_t i = 0; i < w->dj.settled_count && !err; i++) {
+            uint32_t v = w->dj.settled[i];
+            if (w->in_s[v] == old_epoch && w->dj.dist[v] <= r)
                 err = s_add(w, g, v);
         }
     } else {
-        for (uint32_t i = 0; i < w->settled.n && !err; i++)
-            if (w->dist[w->settled.v[i]] <= r)
-                err = s_add(w, g, w->settled.v[i]);
+        for (uint32_t i = 0; i < w->dj.settled_count && !err; i++)
+            if (w->dj.dist[w->dj.settled[i]] <= r)
+                err = s_add(w, g, w->dj.settled[i]);
     }
-    ball_reset(w);
     g->bounded = true;
     g->bound_radius = r;
     return err;
@@ -594,7 +477,7 @@ static uint32_t *copy_sorted(const vec_t *a)
     uint32_t *p = xcalloc(a->n, sizeof(uint32_t));
     if (p && a->n) {
         memcpy(p, a->v, sizeof(uint32_t) * a->n);
-        qsort(p, a->n, sizeof(uint32_t), cmp_u32);
+        qsort(p, a->n, sizeof(uint32_t), sort_cmp_u32);
     }
     return p;
 }
@@ -638,7 +521,7 @@ static int roi_make(work_t *w, group_t *g, const uint32_t *home, uint32_t index,
         set->handle_roi[g->members.v[h]] = index;
         set->handle_local[g->members.v[h]] = h;
     }
-    qsort(r->parts, r->part_count, sizeof(uint32_t), cmp_u32);
+    qsort(r->parts, r->part_count, sizeof(uint32_t), sort_cmp_u32);
     uint32_t unique = 0;
     for (uint32_t i = 0; i < r->part_count; i++)
         if (!unique || r->parts[unique - 1] != r->parts[i])
@@ -657,7 +540,7 @@ static int roi_make(work_t *w, group_t *g, const uint32_t *home, uint32_t index,
             r->role[i] = MT_SOLVER_BOUNDARY;
         } else if (h != MESH_NONE) {
             /* Members are ascending, so the local handle id is a search. */
-            const uint32_t *m = bsearch(&h, g->members.v, g->members.n, sizeof(uint32_t), cmp_u32);
+            const uint32_t *m = bsearch(&h, g->members.v, g->members.n, sizeof(uint32_t), sort_cmp_u32);
             if (!m)
                 return MT_ERR_INVALID; /* internal: overlapping groups are merged before */
             r->role[i] = MT_SOLVER_HANDLE;
@@ -798,7 +681,6 @@ int roi_set_build(const roi_desc_t *desc, roi_set_t *out, mt_diag_t *d)
     uint32_t *gowner = xcalloc(n, sizeof(uint32_t));
     uint32_t *lmap = xcalloc(n, sizeof(uint32_t));
     vec_t src = {0};
-    w.dist = xcalloc(n, sizeof(double));
     w.best = xcalloc(n, sizeof(double));
     w.owner = xcalloc(n, sizeof(uint32_t));
     w.in_s = xcalloc(n, sizeof(uint32_t));
@@ -808,7 +690,7 @@ int roi_set_build(const roi_desc_t *desc, roi_set_t *out, mt_diag_t *d)
     out->handle_roi = xcalloc(hc, sizeof(uint32_t));
     out->handle_local = xcalloc(hc, sizeof(uint32_t));
     out->handle_size = xcalloc(hc, sizeof(uint32_t));
-    if (!uf || !home || !group_of_root || !gowner || !lmap || !w.dist || !w.best || !w.owner || !w.in_s ||
+    if (!uf || !home || !group_of_root || !gowner || !lmap || !w.best || !w.owner || !w.in_s ||
         !w.in_b || !out->roi_of || !out->local_of || !out->handle_roi || !out->handle_local ||
         !out->handle_size) {
         err = MT_ERR_NOMEM;
@@ -818,8 +700,16 @@ int roi_set_build(const roi_desc_t *desc, roi_set_t *out, mt_diag_t *d)
     out->handle_count = hc;
     out->handle_radius = (float)handle_r;
     out->fallback_radius = (float)fallback;
+    w.graph = (dijkstra_graph_t){.n = n,
+                                 .offset = t->vv_offset,
+                                 .adj = t->vv,
+                                 .positions = desc->positions,
+                                 .rep = t->welded_rep};
+    if (dijkstra_reserve(&w.dj, n, 0)) {
+        err = MT_ERR_NOMEM;
+        goto fail;
+    }
     for (uint32_t v = 0; v < n; v++) {
-        w.dist[v] = INFINITY;
         gowner[v] = lmap[v] = out->roi_of[v] = out->local_of[v] = MESH_NONE;
     }
 
@@ -955,7 +845,7 @@ uint32_t roi_local_of(const roi_t *r, uint32_t w)
 {
     if (!r || !r->welded)
         return MESH_NONE;
-    const uint32_t *p = bsearch(&w, r->welded, r->n, sizeof(uint32_t), cmp_u32);
+    const uint32_t *p = bsearch(&w, r->welded, r->n, sizeof(uint32_t), sort_cmp_u32);
     return p ? (uint32_t)(p - r->welded) : MESH_NONE;
 }
 
