@@ -1,6 +1,9 @@
 /* Volume preservation after a solve (von Funck et al. 2008, thesis §3.3.2, DESIGN §4): fields, cubic, λ. */
 #include "solver/volume.h"
 
+#include "core/sort.h"
+#include "mesh/dijkstra.h"
+
 #include <float.h>
 #include <math.h>
 #include <stdlib.h>
@@ -251,11 +254,6 @@ int volume_mesh_create(const volume_mesh_desc_t *desc, volume_mesh_t **out, mt_d
 
 #define VOLUME_LANES 8u /* one AVX register of floats */
 
-typedef struct heap_entry {
-    double key;
-    uint32_t id;
-} heap_entry_t;
-
 struct volume_state {
     const volume_mesh_t *mesh;
     uint32_t n;
@@ -294,9 +292,9 @@ struct volume_state {
     uint32_t *nbr_offset; /* copy of the ROI's CSR (n+1 / nnz) */
     uint32_t *nbr;
     double *edge_len;     /* nnz */
-    double *dist;         /* n */
-    heap_entry_t *heap;
-    uint32_t heap_cap;
+    uint32_t *sources;    /* n: the handle vertices of the last weights */
+    dijkstra_graph_t graph; /* the ROI's edges with edge_len */
+    dijkstra_t dj;        /* reserved at bind: weights never allocate */
     uint32_t handle_vertices;
     double max_distance;
     bool field_zero;      /* every w_i u_i is zero */
@@ -338,48 +336,14 @@ void volume_state_destroy(volume_state_t **ps)
     free(s->nbr_offset);
     free(s->nbr);
     free(s->edge_len);
-    free(s->dist);
-    free(s->heap);
+    free(s->sources);
+    dijkstra_free(&s->dj);
     free(s->faces);
     free(s->fidx);
     free(s->corner);
     free(s->work);
     free(s);
     *ps = NULL;
-}
-
-static inline void heap_push(heap_entry_t *h, uint32_t *count, double key, uint32_t id)
-{
-    uint32_t i = (*count)++;
-    while (i > 0) {
-        uint32_t parent = (i - 1) / 2;
-        if (h[parent].key <= key)
-            break;
-        h[i] = h[parent];
-        i = parent;
-    }
-    h[i].key = key;
-    h[i].id = id;
-}
-
-static inline heap_entry_t heap_pop(heap_entry_t *h, uint32_t *count)
-{
-    heap_entry_t top = h[0], last = h[--*count];
-    uint32_t i = 0, n = *count;
-    for (;;) {
-        uint32_t c = 2 * i + 1;
-        if (c >= n)
-            break;
-        if (c + 1 < n && h[c + 1].key < h[c].key)
-            c++;
-        if (last.key <= h[c].key)
-            break;
-        h[i] = h[c];
-        i = c;
-    }
-    if (n > 0)
-        h[i] = last;
-    return top;
 }
 
 /* Eq. 3.31 from a multi-source Dijkstra over the ROI's edges: w = 1 on the
@@ -389,39 +353,23 @@ static inline heap_entry_t heap_pop(heap_entry_t *h, uint32_t *count)
 static void compute_weights(volume_state_t *s, const uint8_t *role, const uint32_t *handle_of)
 {
     uint32_t n = s->n, count = 0;
-    s->handle_vertices = 0;
-    for (uint32_t i = 0; i < n; i++) {
-        bool h = handle_of ? handle_of[i] != UINT32_MAX : role[i] == MT_SOLVER_HANDLE;
-        s->dist[i] = INFINITY;
-        if (h) {
-            s->dist[i] = 0.0;
-            heap_push(s->heap, &count, 0.0, i);
-            s->handle_vertices++;
-        }
-    }
-    while (count > 0) {
-        heap_entry_t e = heap_pop(s->heap, &count);
-        if (e.key > s->dist[e.id])
-            continue; /* a stale duplicate (lazy decrease-key) */
-        for (uint32_t j = s->nbr_offset[e.id]; j < s->nbr_offset[e.id + 1]; j++) {
-            uint32_t v = s->nbr[j];
-            double nd = e.key + s->edge_len[j];
-            if (nd < s->dist[v] && count < s->heap_cap) {
-                s->dist[v] = nd;
-                heap_push(s->heap, &count, nd, v);
-            }
-        }
-    }
+    for (uint32_t i = 0; i < n; i++)
+        if (handle_of ? handle_of[i] != UINT32_MAX : role[i] == MT_SOLVER_HANDLE)
+            s->sources[count++] = i;
+    s->handle_vertices = count;
+    /* Reserved at bind for n vertices and nnz + n entries: cannot fail. */
+    (void)dijkstra_run(&s->dj, &s->graph, s->sources, count, NULL);
+    const double *dist = s->dj.dist;
     double maxd = 0.0;
     for (uint32_t i = 0; i < n; i++)
-        if (isfinite(s->dist[i]) && s->dist[i] > maxd)
-            maxd = s->dist[i];
+        if (isfinite(dist[i]) && dist[i] > maxd)
+            maxd = dist[i];
     s->max_distance = maxd;
     bool zero = true;
     for (uint32_t i = 0; i < n; i++) {
         float w = 0.0f;
-        if (s->moving[i] && isfinite(s->dist[i]))
-            w = maxd > 0.0 ? (float)fmax(0.0, 1.0 - s->dist[i] / maxd) : 1.0f;
+        if (s->moving[i] && isfinite(dist[i]))
+            w = maxd > 0.0 ? (float)fmax(0.0, 1.0 - dist[i] / maxd) : 1.0f;
         s->w[i] = w;
     }
     for (uint32_t a = 0; a < s->moving_count && zero; a++) {
@@ -437,12 +385,6 @@ static void compute_weights(volume_state_t *s, const uint8_t *role, const uint32
             uint32_t a = b * VOLUME_LANES + l;
             s->blk_w[b * VOLUME_LANES + l] = a < s->moving_count ? s->w[s->active[a]] : 0.0f;
         }
-}
-
-static int cmp_u32(const void *a, const void *b)
-{
-    uint32_t x = *(const uint32_t *)a, y = *(const uint32_t *)b;
-    return x < y ? -1 : x > y;
 }
 
 /* 6 × the signed volume of the state's faces `list[0..count-1]` with ROI
@@ -484,10 +426,7 @@ static int compute_boxes(volume_state_t *s, const mt_solver_roi_t *roi, const ui
     if (part) {
         for (uint32_t a = 0; a < m; a++)
             ids[a] = part[s->active[a]];
-        qsort(ids, m, sizeof *ids, cmp_u32);
-        for (uint32_t a = 0; a < m; a++)
-            if (nb == 0 || ids[nb - 1] != ids[a])
-                ids[nb++] = ids[a];
+        nb = sort_unique_u32(ids, m);
     } else {
         ids[0] = 0;
         nb = m ? 1 : 0;
@@ -503,7 +442,7 @@ static int compute_boxes(volume_state_t *s, const mt_solver_roi_t *roi, const ui
     for (uint32_t a = 0; a < m; a++) {
         uint32_t i = s->active[a], b = 0;
         if (part) {
-            const uint32_t *hit = bsearch(&part[i], ids, nb, sizeof *ids, cmp_u32);
+            const uint32_t *hit = bsearch(&part[i], ids, nb, sizeof *ids, sort_cmp_u32);
             b = (uint32_t)(hit - ids);
         }
         for (int k = 0; k < 3; k++) {
@@ -515,7 +454,7 @@ static int compute_boxes(volume_state_t *s, const mt_solver_roi_t *roi, const ui
     for (uint32_t a = 0; a < m; a++) {
         uint32_t i = s->active[a], b = 0;
         if (part) {
-            const uint32_t *hit = bsearch(&part[i], ids, nb, sizeof *ids, cmp_u32);
+            const uint32_t *hit = bsearch(&part[i], ids, nb, sizeof *ids, sort_cmp_u32);
             b = (uint32_t)(hit - ids);
         }
         const float *v = roi->rest + 3 * i, *lo = box + 6 * b, *hi = lo + 3;
@@ -760,15 +699,14 @@ int volume_bind(const volume_mesh_t *mesh, const volume_bind_desc_t *desc, volum
     s->nbr_offset = malloc(sizeof(uint32_t) * ((size_t)n + 1));
     s->nbr = malloc(sizeof(uint32_t) * (nnz ? nnz : 1));
     s->edge_len = malloc(sizeof(double) * (nnz ? nnz : 1));
-    s->dist = malloc(sizeof(double) * n);
-    s->heap_cap = nnz + n;
-    s->heap = malloc(sizeof(heap_entry_t) * s->heap_cap);
+    s->sources = malloc(sizeof(uint32_t) * n);
+    int reserve_err = dijkstra_reserve(&s->dj, n, (size_t)nnz + n);
     s->work = malloc(sizeof(float) * n3);
     flist = malloc(sizeof(uint32_t) * (vf_total ? vf_total : 1));
     bind_pos = malloc(sizeof(float) * n3);
     if (!s->welded || !s->moving || !s->active || !s->ring_off || !s->ring_idx || !s->ring_p ||
-        !s->unit || !s->w || !s->d || !s->nbr_offset || !s->nbr || !s->edge_len || !s->dist ||
-        !s->heap || !s->work || !flist || !bind_pos) {
+        !s->unit || !s->w || !s->d || !s->nbr_offset || !s->nbr || !s->edge_len || !s->sources ||
+        reserve_err || !s->work || !flist || !bind_pos) {
         err = mt_diag_set(d, MT_ERR_NOMEM, "volume bind: out of memory (%u ROI vertices)", n);
         goto fail;
     }
@@ -777,11 +715,10 @@ int volume_bind(const volume_mesh_t *mesh, const volume_bind_desc_t *desc, volum
     if (nnz)
         memcpy(s->nbr, roi->nbr, sizeof(uint32_t) * nnz);
     for (uint32_t i = 0; i < n; i++)
-        for (uint32_t j = roi->nbr_offset[i]; j < roi->nbr_offset[i + 1]; j++) {
-            const float *a = roi->rest + 3 * i, *b = roi->rest + 3 * roi->nbr[j];
-            double x = (double)a[0] - b[0], y = (double)a[1] - b[1], z = (double)a[2] - b[2];
-            s->edge_len[j] = sqrt(x * x + y * y + z * z);
-        }
+        for (uint32_t j = roi->nbr_offset[i]; j < roi->nbr_offset[i + 1]; j++)
+            s->edge_len[j] = dijkstra_length(roi->rest + 3 * i, roi->rest + 3 * roi->nbr[j]);
+    s->graph = (dijkstra_graph_t){
+        .n = n, .offset = s->nbr_offset, .adj = s->nbr, .len = s->edge_len};
 
     /* Moving vertices, their rings and the faces around them. */
     uint32_t a = 0, nfl = 0;
@@ -797,11 +734,7 @@ int volume_bind(const volume_mesh_t *mesh, const volume_bind_desc_t *desc, volum
         for (uint32_t j = mesh->vf_offset[w]; j < mesh->vf_offset[w + 1]; j++)
             flist[nfl++] = mesh->vf[j];
     }
-    qsort(flist, nfl, sizeof *flist, cmp_u32);
-    uint32_t nu = 0;
-    for (uint32_t j = 0; j < nfl; j++)
-        if (nu == 0 || flist[nu - 1] != flist[j])
-            flist[nu++] = flist[j];
+    uint32_t nu = sort_unique_u32(flist, nfl);
     s->face_count = nu;
     s->faces = malloc(sizeof(uint32_t) * 3 * (nu ? nu : 1));
     if (!s->faces) {
