@@ -12,5 +12,9 @@ mt_sources += files(
   'arap.c',
   'laplacian_rot.c',
   'volume.c',
+  'volume_bind.c',
+  'volume_kernels.c',
+  'volume_mesh.c',
+  'volume_set.c',
   'volume_cubic.c',
 )
