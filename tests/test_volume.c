@@ -228,7 +228,7 @@ typedef struct test_roi {
     mt_solver_roi_t view;
 } test_roi_t;
 
-static void roi_free(test_roi_t *r)
+static void test_roi_free(test_roi_t *r)
 {
     free(r->welded);
     free(r->off);
@@ -515,7 +515,7 @@ static void test_volume_unmoved_is_bit_identical(void **state)
     free(copy);
     free(out);
     volume_state_destroy(&s);
-    roi_free(&r);
+    test_roi_free(&r);
     fixture_free(&f);
 }
 
@@ -563,7 +563,7 @@ static void test_volume_zero_field_leaves_positions(void **state)
     free(vp);
     free(out);
     volume_state_destroy(&s);
-    roi_free(&r);
+    test_roi_free(&r);
     fixture_free(&f);
 }
 
@@ -604,7 +604,7 @@ static void test_volume_sphere_restored(void **state)
     free(blown);
     free(shrink);
     free(inflate);
-    roi_free(&r);
+    test_roi_free(&r);
     fixture_free(&f);
 }
 
@@ -675,7 +675,7 @@ static void test_volume_capsule_parts(void **state)
     free(vp);
     free(mv);
     free(hd);
-    roi_free(&r);
+    test_roi_free(&r);
     fixture_free(&f);
 }
 
@@ -710,7 +710,7 @@ static void test_volume_far_from_origin(void **state)
     free(out);
     free(vp);
     volume_state_destroy(&s);
-    roi_free(&r);
+    test_roi_free(&r);
     fixture_free(&f);
 }
 
@@ -833,7 +833,7 @@ static void test_volume_field_is_similarity_fit(void **state)
     free(vp);
     free(out);
     volume_state_destroy(&s);
-    roi_free(&r);
+    test_roi_free(&r);
     fixture_free(&f);
 }
 
@@ -881,7 +881,7 @@ static void test_volume_portable_and_simd_agree(void **state)
     free(vp);
     volume_state_destroy(&fast);
     volume_state_destroy(&slow);
-    roi_free(&r);
+    test_roi_free(&r);
     fixture_free(&f);
 }
 
@@ -914,7 +914,7 @@ static void test_volume_multi_component(void **state)
     float *vp = deform(&r, welded_pos(&f, nv), (const float[3]){0.2f, 0.1f, 0.0f}, -0.5f);
     check_correction(&f, &r, NULL, vp, 0.002, "three spheres, ROI on one");
     free(vp);
-    roi_free(&r);
+    test_roi_free(&r);
     fixture_free(&f);
 }
 
@@ -961,7 +961,7 @@ static void test_volume_organic_meshes(void **state)
             snprintf(what, sizeof what, "%s, drag at max %c", organic_closed[k], "xy"[axis]);
             check_correction(&f, &r, NULL, vp, 1e-4, what);
             free(vp);
-            roi_free(&r);
+            test_roi_free(&r);
         }
         fixture_free(&f);
     }
@@ -1029,8 +1029,8 @@ static void test_volume_two_rois(void **state)
     free(vb);
     volume_state_destroy(&sa);
     volume_state_destroy(&sb);
-    roi_free(&a);
-    roi_free(&b);
+    test_roi_free(&a);
+    test_roi_free(&b);
     fixture_free(&f);
 }
 
@@ -1112,7 +1112,7 @@ static void test_volume_two_rois_sharing_faces(void **state)
     assert_null(bad);
     assert_non_null(strstr(d.msg, "moved by ROI 0 and ROI 1"));
     volume_state_destroy(&dup[1]);
-    roi_free(&c);
+    test_roi_free(&c);
     free(none);
     volume_set_destroy(&set);
     volume_state_destroy(&states[0]);
@@ -1125,8 +1125,8 @@ static void test_volume_two_rois_sharing_faces(void **state)
     free(mb);
     free(ha);
     free(hb);
-    roi_free(&a);
-    roi_free(&b);
+    test_roi_free(&a);
+    test_roi_free(&b);
     fixture_free(&f);
 }
 
@@ -1332,7 +1332,7 @@ static void test_volume_rejects_bad_input(void **state)
     free(out);
     volume_state_destroy(&s);
     volume_state_destroy(&s);
-    roi_free(&r);
+    test_roi_free(&r);
     fixture_free(&f);
 }
 

@@ -1,5 +1,6 @@
 /* Regions of interest from handles and parts (thesis Algorithm 3.1 for several handles, DESIGN §3.1). */
 #include "solver/roi.h"
+#include "solver/roi_internal.h"
 
 #include "core/sort.h"
 #include "mesh/dijkstra.h"
@@ -83,11 +84,6 @@ static void work_free(work_t *w)
     free(w->pv_offset);
     free(w->pv);
     free(w->adj);
-}
-
-static const float *wpos(const work_t *w, uint32_t v)
-{
-    return w->pos + 3 * (size_t)w->t->welded_rep[v];
 }
 
 /* ---- bounded multi-source Dijkstra ---------------------------------------- */
@@ -455,8 +451,10 @@ static void uf_union(uint32_t *uf, uint32_t a, uint32_t b)
 
 /* ---- output ----------------------------------------------------------------- */
 
-static void roi_free(roi_t *r)
+void roi_free(roi_t *r)
 {
+    if (!r)
+        return;
     free(r->welded);
     free(r->rest);
     free(r->nbr_offset);
@@ -472,96 +470,76 @@ static void roi_free(roi_t *r)
     *r = (roi_t){0};
 }
 
-static uint32_t *copy_sorted(const vec_t *a)
+static uint32_t *copy_sorted(const uint32_t *a, uint32_t n)
 {
-    uint32_t *p = xcalloc(a->n, sizeof(uint32_t));
-    if (p && a->n) {
-        memcpy(p, a->v, sizeof(uint32_t) * a->n);
-        qsort(p, a->n, sizeof(uint32_t), sort_cmp_u32);
+    uint32_t *p = xcalloc(n, sizeof(uint32_t));
+    if (p && n) {
+        memcpy(p, a, sizeof(uint32_t) * n);
+        qsort(p, n, sizeof(uint32_t), sort_cmp_u32);
     }
     return p;
 }
 
-/* Turns a finished group into an roi_t. `lmap` (welded_count, all MESH_NONE)
- * is used as the welded -> local map and left all MESH_NONE again. */
-static int roi_make(work_t *w, group_t *g, const uint32_t *home, uint32_t index, roi_set_t *set,
-                    uint32_t *lmap, roi_t *r)
+/* Whether local face (a, b, c) is kept, at its lowest corner i: all corners
+ * local and distinct (degenerate faces are left out). */
+static bool face_at(uint32_t i, uint32_t a, uint32_t b, uint32_t c)
 {
-    const mesh_topology_t *t = w->t;
-    uint32_t n = g->s.n + g->b.n;
+    return a != MESH_NONE && b != MESH_NONE && c != MESH_NONE && a != b && b != c && a != c &&
+           i == (a < b ? (a < c ? a : c) : (b < c ? b : c));
+}
+
+int roi__assemble(const mesh_topology_t *t, const float *positions, const roi_sets_t *sets,
+                  uint32_t *lmap, roi_t *r)
+{
+    uint32_t n = sets->s_count + sets->b_count;
     r->n = n;
-    r->vertex_count = g->s.n;
-    r->boundary_count = g->b.n;
-    r->handle_count = g->members.n;
+    r->vertex_count = sets->s_count;
+    r->boundary_count = sets->b_count;
+    r->handle_count = sets->member_count;
     r->welded = xcalloc(n, sizeof(uint32_t));
     r->rest = xcalloc(3 * (size_t)n, sizeof(float));
     r->nbr_offset = xcalloc((size_t)n + 1, sizeof(uint32_t));
     r->role = xcalloc(n, sizeof(uint8_t));
     r->handle_of = xcalloc(n, sizeof(uint32_t));
-    r->handle_request = xcalloc(g->members.n, sizeof(uint32_t));
-    r->vertices = copy_sorted(&g->s);
-    r->boundary = copy_sorted(&g->b);
-    r->parts = xcalloc(g->members.n, sizeof(uint32_t));
+    r->handle_request = xcalloc(sets->member_count, sizeof(uint32_t));
+    r->vertices = copy_sorted(sets->s, sets->s_count);
+    r->boundary = copy_sorted(sets->b, sets->b_count);
     if (!r->welded || !r->rest || !r->nbr_offset || !r->role || !r->handle_of ||
-        !r->handle_request || !r->vertices || !r->boundary || !r->parts)
+        !r->handle_request || !r->vertices || !r->boundary)
         return MT_ERR_NOMEM;
+    if (sets->member_count)
+        memcpy(r->handle_request, sets->members, sizeof(uint32_t) * sets->member_count);
 
     /* Local order = ascending welded id over ROI ∪ boundary (a merge of the
      * two sorted lists), so neighbour rows come out sorted from vv. */
     for (uint32_t i = 0, a = 0, b = 0; i < n; i++) {
-        bool take_s = b == g->b.n || (a < g->s.n && r->vertices[a] < r->boundary[b]);
+        bool take_s = b == sets->b_count || (a < sets->s_count && r->vertices[a] < r->boundary[b]);
         r->welded[i] = take_s ? r->vertices[a++] : r->boundary[b++];
+        r->role[i] = take_s ? MT_SOLVER_FREE : MT_SOLVER_BOUNDARY;
         lmap[r->welded[i]] = i;
     }
-    for (uint32_t h = 0; h < g->members.n; h++) {
-        r->handle_request[h] = g->members.v[h];
-        uint32_t q = home[g->members.v[h]];
-        if (q != MESH_NONE)
-            r->parts[r->part_count++] = q;
-        set->handle_roi[g->members.v[h]] = index;
-        set->handle_local[g->members.v[h]] = h;
-    }
-    qsort(r->parts, r->part_count, sizeof(uint32_t), sort_cmp_u32);
-    uint32_t unique = 0;
-    for (uint32_t i = 0; i < r->part_count; i++)
-        if (!unique || r->parts[unique - 1] != r->parts[i])
-            r->parts[unique++] = r->parts[i];
-    r->part_count = unique;
 
     size_t arcs = 0, faces = 0, handle_vertices = 0;
     for (uint32_t i = 0; i < n; i++) {
         uint32_t v = r->welded[i];
-        const float *p = wpos(w, v);
-        memcpy(r->rest + 3 * (size_t)i, p, sizeof(float) * 3);
-        bool boundary = !in_s(w, v);
-        uint32_t h = boundary ? MESH_NONE : w->owner[v];
+        memcpy(r->rest + 3 * (size_t)i, positions + 3 * (size_t)t->welded_rep[v], sizeof(float) * 3);
+        uint32_t h = r->role[i] == MT_SOLVER_BOUNDARY || !sets->owner ? MESH_NONE : sets->owner[v];
         r->handle_of[i] = UINT32_MAX;
-        if (boundary) {
-            r->role[i] = MT_SOLVER_BOUNDARY;
-        } else if (h != MESH_NONE) {
+        if (h != MESH_NONE) {
             /* Members are ascending, so the local handle id is a search. */
-            const uint32_t *m = bsearch(&h, g->members.v, g->members.n, sizeof(uint32_t), sort_cmp_u32);
+            const uint32_t *m = bsearch(&h, sets->members, sets->member_count, sizeof(uint32_t),
+                                        sort_cmp_u32);
             if (!m)
                 return MT_ERR_INVALID; /* internal: overlapping groups are merged before */
             r->role[i] = MT_SOLVER_HANDLE;
-            r->handle_of[i] = (uint32_t)(m - g->members.v);
+            r->handle_of[i] = (uint32_t)(m - sets->members);
             handle_vertices++;
-        } else {
-            r->role[i] = MT_SOLVER_FREE;
-        }
-        if (!boundary) {
-            set->roi_of[v] = index;
-            set->local_of[v] = i;
         }
         for (uint32_t k = t->vv_offset[v]; k < t->vv_offset[v + 1]; k++)
             arcs += lmap[t->vv[k]] != MESH_NONE;
         for (uint32_t k = t->vf_offset[v]; k < t->vf_offset[v + 1]; k++) {
             const uint32_t *f = t->faces + 3 * (size_t)t->vf[k];
-            uint32_t a = lmap[f[0]], b = lmap[f[1]], c = lmap[f[2]];
-            /* Counted once, at its lowest corner; degenerate faces are left out. */
-            if (a != MESH_NONE && b != MESH_NONE && c != MESH_NONE && a != b && b != c &&
-                a != c && i == (a < b ? (a < c ? a : c) : (b < c ? b : c)))
-                faces++;
+            faces += face_at(i, lmap[f[0]], lmap[f[1]], lmap[f[2]]); /* once, at its lowest corner */
         }
     }
     r->free_count = r->vertex_count - (uint32_t)handle_vertices;
@@ -583,8 +561,7 @@ static int roi_make(work_t *w, group_t *g, const uint32_t *home, uint32_t index,
         for (uint32_t k = t->vf_offset[v]; k < t->vf_offset[v + 1]; k++) {
             const uint32_t *f = t->faces + 3 * (size_t)t->vf[k];
             uint32_t a = lmap[f[0]], b = lmap[f[1]], c = lmap[f[2]];
-            if (a != MESH_NONE && b != MESH_NONE && c != MESH_NONE && a != b && b != c &&
-                a != c && i == (a < b ? (a < c ? a : c) : (b < c ? b : c))) {
+            if (face_at(i, a, b, c)) {
                 r->faces[3 * nf] = a;
                 r->faces[3 * nf + 1] = b;
                 r->faces[3 * nf + 2] = c;
@@ -595,11 +572,14 @@ static int roi_make(work_t *w, group_t *g, const uint32_t *home, uint32_t index,
     r->face_count = nf;
     for (uint32_t i = 0; i < n; i++)
         lmap[r->welded[i]] = MESH_NONE;
-    r->bounded_by_radius = g->bounded;
-    r->bound_radius = (float)g->bound_radius;
-    r->grown_rings = g->grown;
+    roi__refresh_view(r);
+    return 0;
+}
+
+void roi__refresh_view(roi_t *r)
+{
     r->view = (mt_solver_roi_t){
-        .n = n,
+        .n = r->n,
         .rest = r->rest,
         .nbr_offset = r->nbr_offset,
         .nbr = r->nbr,
@@ -609,6 +589,42 @@ static int roi_make(work_t *w, group_t *g, const uint32_t *home, uint32_t index,
         .handle_of = r->handle_of,
         .handle_count = r->handle_count,
     };
+}
+
+/* Turns a finished group into an roi_t. `lmap` (welded_count, all MESH_NONE)
+ * is used as the welded -> local map and left all MESH_NONE again. */
+static int roi_make(work_t *w, group_t *g, const uint32_t *home, uint32_t index, roi_set_t *set,
+                    uint32_t *lmap, roi_t *r)
+{
+    roi_sets_t sets = {.s = g->s.v,
+                       .s_count = g->s.n,
+                       .b = g->b.v,
+                       .b_count = g->b.n,
+                       .owner = w->owner,
+                       .members = g->members.v,
+                       .member_count = g->members.n};
+    int err = roi__assemble(w->t, w->pos, &sets, lmap, r);
+    if (err)
+        return err;
+    r->parts = xcalloc(g->members.n, sizeof(uint32_t));
+    if (!r->parts)
+        return MT_ERR_NOMEM;
+    for (uint32_t h = 0; h < g->members.n; h++) {
+        uint32_t q = home[g->members.v[h]];
+        if (q != MESH_NONE)
+            r->parts[r->part_count++] = q;
+        set->handle_roi[g->members.v[h]] = index;
+        set->handle_local[g->members.v[h]] = h;
+    }
+    r->part_count = sort_unique_u32(r->parts, r->part_count);
+    for (uint32_t i = 0; i < r->n; i++)
+        if (r->role[i] != MT_SOLVER_BOUNDARY) {
+            set->roi_of[r->welded[i]] = index;
+            set->local_of[r->welded[i]] = i;
+        }
+    r->bounded_by_radius = g->bounded;
+    r->bound_radius = (float)g->bound_radius;
+    r->grown_rings = g->grown;
     return 0;
 }
 

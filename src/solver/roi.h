@@ -149,6 +149,10 @@ int roi_set_build(const roi_desc_t *desc, roi_set_t *out, mt_diag_t *d);
 /* Frees every array and zeroes *s; safe on NULL, zeroed or already freed sets. */
 void roi_set_free(roi_set_t *s);
 
+/* Frees one ROI's arrays (one that roi_ball_build made; those of a set go
+ * with roi_set_free) and zeroes *r; safe on NULL and zeroed ROIs. */
+void roi_free(roi_t *r);
+
 /* Local id of welded vertex `w` in `r` (ROI or boundary), MESH_NONE if absent.
  * O(log n). */
 uint32_t roi_local_of(const roi_t *r, uint32_t w);
