@@ -7,6 +7,7 @@ mt_sources += files(
   'registry.c',
   'plugins.c',
   'roi.c',
+  'roi_ball.c',
   'polar.c',
   'cotan.c',
   'arap.c',

@@ -153,6 +153,62 @@ void roi_set_free(roi_set_t *s);
  * with roi_set_free) and zeroes *r; safe on NULL and zeroed ROIs. */
 void roi_free(roi_t *r);
 
+/* ---- geodesic balls (roi_ball.c) -------------------------------------------
+ *
+ * An ROI of a chosen size rather than one made of parts: the vertices
+ * nearest to a centre along mesh edges (the same Dijkstra as everything
+ * else, mesh/dijkstra.h), the 1-ring outside them fixed -- the ROIs of the
+ * benchmarks and of DESIGN §10's peer comparison. Handles are placed
+ * afterwards (roi_ball_set_handles), so one ball serves several handle sets.
+ */
+
+/* Zero-initialise; every zero means "no bound" / "not wanted". */
+typedef struct roi_ball_desc {
+    const mesh_topology_t *topology; /* required */
+    const float *positions;          /* required: the mesh's vertex_count×3 */
+    uint32_t centre;                 /* welded id; a vertex some face uses */
+    uint32_t max_vertices;           /* the ball's size (FREE + HANDLE): the nearest, ties to
+                                      * the lower welded id; 0 = no bound */
+    double radius;                   /* geodesic radius (model units); 0 = no bound */
+    /* Optional, welded_count doubles: receives the distance from the centre
+     * of every ball vertex, INFINITY elsewhere (boundary included). */
+    double *distance;
+} roi_ball_desc_t;
+
+/* Builds the ball of `desc` into *out (overwritten, not freed first): the
+ * vertices within both bounds, all FREE, no handles; then the ring. A ball
+ * that would cover the centre's whole component (nothing left to hold it)
+ * keeps the vertices within half its largest distance instead, as
+ * roi_set_build's fallback does. bounded_by_radius is set and bound_radius
+ * is the distance of the farthest ball vertex. Local ids ascending welded,
+ * like every roi_t.
+ * Returns 0 or, with `d` (may be NULL) naming the problem:
+ *   MT_ERR_INVALID  NULL arguments or adjacency, a radius that is negative
+ *                   or not finite, a centre that no face uses
+ *   MT_ERR_RANGE    centre >= welded_count
+ *   MT_ERR_EMPTY    the centre's component is the centre alone
+ *   MT_ERR_NOMEM
+ * On failure *out is zeroed. O(ball log ball) plus its ring. Thread-safe. */
+int roi_ball_build(const roi_ball_desc_t *desc, roi_t *out, mt_diag_t *d);
+
+/* One handle on a ball. */
+typedef struct roi_ball_handle {
+    uint32_t vertex; /* welded id of a FREE vertex of the ROI */
+    /* Its vertex count: the `size` ROI vertices nearest to `vertex` (ties
+     * to the lower welded id) along paths through ROI vertices that no
+     * earlier handle took; fewer when they run out. 0 = 1. */
+    uint32_t size;
+} roi_ball_handle_t;
+
+/* Replaces the handles of `r` (any roi_t: every FREE or HANDLE vertex
+ * becomes FREE first, the boundary stays) by `count` handles, in order:
+ * role, handle_of (local handle h = handles[h]), handle_request (0..count-1),
+ * handle_vertices and the counts, and the view. count = 0 clears them.
+ * Returns 0 or, with `d` (may be NULL): MT_ERR_INVALID (NULL, a vertex
+ * outside the ROI or on its boundary, a vertex an earlier handle took) or
+ * MT_ERR_NOMEM; on failure `r` has no handles. */
+int roi_ball_set_handles(roi_t *r, const roi_ball_handle_t *handles, uint32_t count, mt_diag_t *d);
+
 /* Local id of welded vertex `w` in `r` (ROI or boundary), MESH_NONE if absent.
  * O(log n). */
 uint32_t roi_local_of(const roi_t *r, uint32_t w);
