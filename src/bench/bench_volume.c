@@ -4,10 +4,11 @@
 
 #include "core/clock.h"
 #include "core/json.h"
+#include "core/sort.h"
 #include "mesh/generate.h"
-#include "mesh/geodesic.h"
 #include "mesh/io.h"
 #include "mesh/mesh.h"
+#include "solver/roi.h"
 #include "solver/volume.h"
 
 #include <math.h>
@@ -39,118 +40,27 @@ static const bench_roi_spec_t volume_rois[] = {
 #define FRAMES_PER_RUN 200u
 #define POSES 8u
 
-typedef struct roi_arrays {
-    uint32_t n;
-    uint32_t *welded, *off, *nbr;
-    float *rest;
-    uint8_t *role;
-    mt_solver_roi_t view;
-} roi_arrays_t;
-
-static void roi_arrays_free(roi_arrays_t *r)
-{
-    free(r->welded);
-    free(r->off);
-    free(r->nbr);
-    free(r->rest);
-    free(r->role);
-    memset(r, 0, sizeof *r);
-}
-
-typedef struct order_entry {
-    double d;
-    uint32_t w;
-} order_entry_t;
-
-static int cmp_order(const void *a, const void *b)
-{
-    const order_entry_t *x = a, *y = b;
-    return x->d < y->d ? -1 : x->d > y->d ? 1 : (x->w > y->w) - (x->w < y->w);
-}
-
-/* The `size` vertices nearest to `seed` (geodesic), their 1-ring outside as
- * the fixed boundary, the nearest size/100 as the handle; local ids in
- * ascending welded id, like the ROI builder. `dist_out` keeps the distances. */
+/* The `size` vertices nearest to `seed` (geodesic; roi.h's geodesic ball),
+ * their 1-ring outside as the fixed boundary, the nearest size/100 as the
+ * handle. `dist` (welded_count) receives the ball's distances. */
 static int build_ball(const mesh_t *m, const mesh_topology_t *t, uint32_t seed, uint32_t size,
-                      roi_arrays_t *r, double *dist)
+                      roi_t *r, double *dist, mt_diag_t *d)
 {
-    uint32_t nw = t->welded_count;
-    int err = geodesic_dijkstra(t, m->positions, seed, dist);
+    roi_ball_desc_t desc = {.topology = t, .positions = m->positions, .centre = seed,
+                            .max_vertices = size, .distance = dist};
+    int err = roi_ball_build(&desc, r, d);
     if (err)
         return err;
-    order_entry_t *ord = malloc(sizeof *ord * nw);
-    uint8_t *kind = calloc(nw, 1); /* 1 boundary, 2 free, 3 handle */
-    uint32_t *local = malloc(sizeof(uint32_t) * nw);
-    if (!ord || !kind || !local) {
-        free(ord);
-        free(kind);
-        free(local);
-        return MT_ERR_NOMEM;
-    }
-    uint32_t reach = 0;
-    for (uint32_t w = 0; w < nw; w++)
-        if (isfinite(dist[w]))
-            ord[reach++] = (order_entry_t){dist[w], w};
-    qsort(ord, reach, sizeof *ord, cmp_order);
-    if (size > reach - reach / 50)
-        size = reach - reach / 50; /* leave room for a boundary ring */
-    uint32_t handles = size / 100 ? size / 100 : 1;
-    for (uint32_t i = 0; i < size; i++)
-        kind[ord[i].w] = i < handles ? 3 : 2;
-    for (uint32_t i = 0; i < size; i++) {
-        uint32_t w = ord[i].w;
-        for (uint32_t j = t->vv_offset[w]; j < t->vv_offset[w + 1]; j++)
-            if (!kind[t->vv[j]])
-                kind[t->vv[j]] = 1;
-    }
-    memset(r, 0, sizeof *r);
-    for (uint32_t w = 0; w < nw; w++)
-        local[w] = kind[w] ? r->n++ : UINT32_MAX;
-    uint32_t n = r->n, nnz = 0;
-    for (uint32_t w = 0; w < nw; w++)
-        if (kind[w])
-            for (uint32_t j = t->vv_offset[w]; j < t->vv_offset[w + 1]; j++)
-                nnz += kind[t->vv[j]] != 0;
-    r->welded = malloc(sizeof(uint32_t) * n);
-    r->off = malloc(sizeof(uint32_t) * (n + 1));
-    r->nbr = malloc(sizeof(uint32_t) * (nnz ? nnz : 1));
-    r->rest = malloc(sizeof(float) * 3 * n);
-    r->role = malloc(n);
-    if (!r->welded || !r->off || !r->nbr || !r->rest || !r->role) {
-        free(ord);
-        free(kind);
-        free(local);
-        roi_arrays_free(r);
-        return MT_ERR_NOMEM;
-    }
-    uint32_t e = 0;
-    r->off[0] = 0;
-    for (uint32_t w = 0; w < nw; w++) {
-        if (!kind[w])
-            continue;
-        uint32_t i = local[w];
-        r->welded[i] = w;
-        memcpy(r->rest + 3 * i, m->positions + 3 * (size_t)t->welded_rep[w], sizeof(float) * 3);
-        r->role[i] = kind[w] == 1   ? MT_SOLVER_BOUNDARY
-                     : kind[w] == 3 ? MT_SOLVER_HANDLE
-                                    : MT_SOLVER_FREE;
-        for (uint32_t j = t->vv_offset[w]; j < t->vv_offset[w + 1]; j++)
-            if (kind[t->vv[j]])
-                r->nbr[e++] = local[t->vv[j]];
-        r->off[i + 1] = e;
-    }
-    r->view = (mt_solver_roi_t){.n = n, .rest = r->rest, .nbr_offset = r->off, .nbr = r->nbr,
-                                .role = r->role, .handle_count = 1};
-    free(ord);
-    free(kind);
-    free(local);
-    return 0;
+    roi_ball_handle_t h = {.vertex = seed, .size = r->vertex_count / 100};
+    if ((err = roi_ball_set_handles(r, &h, 1, d)))
+        roi_free(r);
+    return err;
 }
 
 /* POSES synthetic solver outputs: each moving vertex dragged by φ t_p and
  * scaled by 1 + φ k_p about the ROI's centroid, φ a smooth falloff of the
  * geodesic distance from the seed; the boundary stays at rest. */
-static float *make_poses(const roi_arrays_t *r, const double *dist, double diag)
+static float *make_poses(const roi_t *r, const double *dist, double diag)
 {
     float *poses = malloc(sizeof(float) * 3 * (size_t)r->n * POSES);
     if (!poses)
@@ -187,12 +97,6 @@ static float *make_poses(const roi_arrays_t *r, const double *dist, double diag)
     return poses;
 }
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
 typedef struct roi_result {
     uint32_t mesh_vertices, roi, moving, faces;
     double bind, frame_median, frame_min, frame_p90;
@@ -208,7 +112,7 @@ static int run_roi(const bench_roi_spec_t *spec, uint32_t runs, roi_result_t *re
                          : mesh_generate_capsule(spec->rings, spec->segments, &m);
     if (err)
         return err;
-    roi_arrays_t r = {0};
+    roi_t r = {0};
     volume_mesh_t *vm = NULL;
     double *dist = NULL, *times = NULL;
     float *poses = NULL, *out = NULL;
@@ -230,7 +134,7 @@ static int run_roi(const bench_roi_spec_t *spec, uint32_t runs, roi_result_t *re
         err = MT_ERR_NOMEM;
         goto done;
     }
-    if ((err = build_ball(&m, &t, seed, spec->roi, &r, dist)))
+    if ((err = build_ball(&m, &t, seed, spec->roi, &r, dist, d)))
         goto done;
     double diag = mesh_bbox_diagonal(m.positions, m.vertex_count);
     poses = make_poses(&r, dist, diag);
@@ -265,8 +169,8 @@ static int run_roi(const bench_roi_spec_t *spec, uint32_t runs, roi_result_t *re
         res->faces = info.faces;
         volume_state_destroy(&s);
     }
-    qsort(times, nt, sizeof *times, cmp_double);
-    qsort(binds, runs, sizeof *binds, cmp_double);
+    qsort(times, nt, sizeof *times, sort_cmp_double);
+    qsort(binds, runs, sizeof *binds, sort_cmp_double);
     res->mesh_vertices = t.welded_count;
     res->roi = r.n;
     res->bind = binds[runs / 2];
@@ -303,7 +207,7 @@ done:
     free(poses);
     free(times);
     free(dist);
-    roi_arrays_free(&r);
+    roi_free(&r);
     volume_mesh_destroy(&vm);
     mesh_topology_free(&t);
     mesh_free(&m);
