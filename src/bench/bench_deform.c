@@ -4,10 +4,10 @@
 
 #include "core/clock.h"
 #include "core/json.h"
-#include "mesh/geodesic.h"
 #include "mesh/io.h"
 #include "mesh/mesh.h"
 #include "solver/registry.h"
+#include "solver/roi.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -67,35 +67,19 @@ static const deform_target_t deform_targets[] = {
     {"arap", 10000, 0, 0, 10.8e-3},
 };
 
-/* One ROI in the solver's local indexing: local ids 0..interior-1 are the
- * ball in order of distance from the centre, then the boundary ring. */
+/* One ROI: roi.h's geodesic ball of about roi_target vertices around a
+ * fixed vertex (its 1-ring outside fixed), and what the drags need. */
 typedef struct bench_roi {
-    uint32_t n, interior;
-    double radius;              /* geodesic distance of the farthest ball vertex */
-    double drag_unit;           /* L: Euclidean radius of the ball, at most DRAG_UNIT_MAX × diagonal */
-    uint32_t *global;           /* n: local -> welded id */
-    uint32_t *local_of;         /* welded_count: welded id -> local, UINT32_MAX outside */
-    float *rest;                /* n×3 */
-    uint32_t *nbr_offset, *nbr; /* local CSR, sorted */
-    uint32_t face_count;
-    uint32_t *faces;
-    uint8_t *role;
-    uint32_t *handle_of;
-    uint32_t handle_count, handle_vertices;
-    double *dist;               /* welded_count scratch for handle balls */
-    mt_solver_roi_t roi;
+    roi_t roi;
+    uint32_t centre;  /* welded id */
+    double radius;    /* geodesic distance of the farthest ball vertex */
+    double drag_unit; /* L: Euclidean radius of the ball, at most DRAG_UNIT_MAX × diagonal */
+    double *dist;     /* welded_count: distance from the centre (ball vertices), INFINITY elsewhere */
 } bench_roi_t;
 
 static void bench_roi_free(bench_roi_t *r)
 {
-    free(r->global);
-    free(r->local_of);
-    free(r->rest);
-    free(r->nbr_offset);
-    free(r->nbr);
-    free(r->faces);
-    free(r->role);
-    free(r->handle_of);
+    roi_free(&r->roi);
     free(r->dist);
     *r = (bench_roi_t){0};
 }
@@ -113,185 +97,83 @@ static int cmp_dist_vertex(const void *a, const void *b)
     return x->v < y->v ? -1 : x->v > y->v;
 }
 
-static int cmp_u32(const void *a, const void *b)
-{
-    uint32_t x = *(const uint32_t *)a, y = *(const uint32_t *)b;
-    return x < y ? -1 : x > y;
-}
-
 static double dist3(const float *a, const float *b)
 {
     double x = (double)a[0] - b[0], y = (double)a[1] - b[1], z = (double)a[2] - b[2];
     return sqrt(x * x + y * y + z * z);
 }
 
-/* Welded vertices sorted by Dijkstra distance from `source` (finite ones
- * only); returns their count, or 0 on failure. `out` holds welded_count. */
-static uint32_t sorted_by_distance(const mesh_topology_t *t, const float *pos, uint32_t source, double *dist,
-                                   dist_vertex_t *out)
-{
-    if (geodesic_dijkstra(t, pos, source, dist))
-        return 0;
-    uint32_t k = 0;
-    for (uint32_t v = 0; v < t->welded_count; v++)
-        if (isfinite(dist[v]))
-            out[k++] = (dist_vertex_t){dist[v], v};
-    qsort(out, k, sizeof *out, cmp_dist_vertex);
-    return k;
-}
-
 /* The ball of `target` vertices around welded vertex `centre` and its ring. */
 static int bench_roi_build(const mesh_topology_t *t, const float *pos, uint32_t centre, uint32_t target,
                            double diagonal, bench_roi_t *r)
 {
-    uint32_t nw = t->welded_count;
-    *r = (bench_roi_t){0};
-    dist_vertex_t *order = malloc(sizeof *order * nw);
-    r->dist = malloc(sizeof(double) * nw);
-    r->local_of = malloc(sizeof(uint32_t) * nw);
-    r->global = malloc(sizeof(uint32_t) * nw);
-    if (!order || !r->dist || !r->local_of || !r->global)
-        goto fail;
-    uint32_t reach = sorted_by_distance(t, pos, centre, r->dist, order);
-    if (reach < 2)
-        goto fail;
-    /* Keep at least one ring outside the ball. */
-    r->interior = target < reach ? target : reach - 1;
-    r->radius = order[r->interior - 1].d;
-    for (uint32_t v = 0; v < nw; v++)
-        r->local_of[v] = UINT32_MAX;
-    for (uint32_t i = 0; i < r->interior; i++) {
-        r->local_of[order[i].v] = i;
-        r->global[i] = order[i].v;
+    *r = (bench_roi_t){.centre = centre};
+    r->dist = malloc(sizeof(double) * t->welded_count);
+    if (!r->dist)
+        return MT_ERR_NOMEM;
+    roi_ball_desc_t desc = {.topology = t, .positions = pos, .centre = centre, .max_vertices = target,
+                            .distance = r->dist};
+    mt_diag_t d = {{0}};
+    int err = roi_ball_build(&desc, &r->roi, &d);
+    if (err) {
+        bench_roi_free(r);
+        return err;
     }
-    r->n = r->interior;
-    for (uint32_t i = 0; i < r->interior; i++) {
-        uint32_t g = r->global[i];
-        for (uint32_t k = t->vv_offset[g]; k < t->vv_offset[g + 1]; k++) {
-            uint32_t u = t->vv[k];
-            if (r->local_of[u] == UINT32_MAX) {
-                r->local_of[u] = r->n;
-                r->global[r->n++] = u;
-            }
+    const roi_t *b = &r->roi;
+    const float *c = b->rest + 3 * (size_t)roi_local_of(b, centre);
+    for (uint32_t i = 0; i < b->n; i++)
+        if (b->role[i] != MT_SOLVER_BOUNDARY) {
+            r->radius = fmax(r->radius, r->dist[b->welded[i]]);
+            r->drag_unit = fmax(r->drag_unit, dist3(c, b->rest + 3 * i));
         }
-    }
-    free(order);
-    order = NULL;
-    uint32_t n = r->n;
-    r->rest = malloc(sizeof(float) * 3 * n);
-    r->nbr_offset = malloc(sizeof(uint32_t) * (n + 1));
-    r->role = malloc(n);
-    r->handle_of = malloc(sizeof(uint32_t) * n);
-    size_t nnz = 0;
-    for (uint32_t i = 0; i < n; i++)
-        nnz += t->vv_offset[r->global[i] + 1] - t->vv_offset[r->global[i]];
-    r->nbr = malloc(sizeof(uint32_t) * (nnz ? nnz : 1));
-    r->faces = malloc(sizeof(uint32_t) * 3 * (t->face_count ? t->face_count : 1));
-    if (!r->rest || !r->nbr_offset || !r->role || !r->handle_of || !r->nbr || !r->faces)
-        goto fail;
-    uint32_t at = 0;
-    for (uint32_t i = 0; i < n; i++) {
-        uint32_t g = r->global[i];
-        memcpy(r->rest + 3 * i, pos + 3 * (size_t)t->welded_rep[g], sizeof(float) * 3);
-        r->nbr_offset[i] = at;
-        for (uint32_t k = t->vv_offset[g]; k < t->vv_offset[g + 1]; k++)
-            if (r->local_of[t->vv[k]] != UINT32_MAX)
-                r->nbr[at++] = r->local_of[t->vv[k]];
-        qsort(r->nbr + r->nbr_offset[i], at - r->nbr_offset[i], sizeof(uint32_t), cmp_u32);
-    }
-    r->nbr_offset[n] = at;
-    for (uint32_t i = 0; i < r->interior; i++)
-        r->drag_unit = fmax(r->drag_unit, dist3(r->rest, r->rest + 3 * i));
     r->drag_unit = fmin(r->drag_unit, DRAG_UNIT_MAX * diagonal);
-    for (uint32_t f = 0; f < t->face_count; f++) {
-        const uint32_t *c = t->faces + 3 * (size_t)f;
-        uint32_t a = r->local_of[c[0]], b = r->local_of[c[1]], d = r->local_of[c[2]];
-        if (a != UINT32_MAX && b != UINT32_MAX && d != UINT32_MAX && a != b && b != d && a != d) {
-            uint32_t *o = r->faces + 3 * (size_t)r->face_count++;
-            o[0] = a, o[1] = b, o[2] = d;
-        }
-    }
     return 0;
-fail:
-    free(order);
-    bench_roi_free(r);
-    return MT_ERR_NOMEM;
 }
 
 /* Handles of ROI/100 vertices each: one at the centre, or `count` spread by
  * farthest-point sampling over the ball's vertices at 0.5–0.7 of its radius.
  * Each handle is the nearest (geodesically) still-free ball vertices around
- * its centre. Fills role, handle_of and the solver ROI. */
-static int bench_roi_set_handles(bench_roi_t *r, const mesh_topology_t *t, const float *pos, uint32_t count)
+ * its centre (roi_ball_set_handles). */
+static int bench_roi_set_handles(bench_roi_t *r, uint32_t count)
 {
-    uint32_t per = r->interior / 100 ? r->interior / 100 : 1;
-    for (uint32_t i = 0; i < r->n; i++) {
-        r->role[i] = i < r->interior ? MT_SOLVER_FREE : MT_SOLVER_BOUNDARY;
-        r->handle_of[i] = UINT32_MAX;
-    }
-    uint32_t centres[4] = {0};
+    roi_t *b = &r->roi;
+    uint32_t per = b->vertex_count / 100 ? b->vertex_count / 100 : 1;
+    roi_ball_handle_t h[4] = {{.vertex = r->centre, .size = per}};
     if (count > 1) {
-        /* r->dist still holds the distances from the ball's centre. */
-        uint32_t cand_count = 0, *cand = malloc(sizeof(uint32_t) * r->interior);
+        /* Candidates in order of distance from the centre (ties: lower id). */
+        uint32_t cand_count = 0;
+        dist_vertex_t *cand = malloc(sizeof *cand * b->vertex_count);
         if (!cand)
             return MT_ERR_NOMEM;
-        for (uint32_t i = 0; i < r->interior; i++) {
-            double d = r->dist[r->global[i]];
+        for (uint32_t i = 0; i < b->vertex_count; i++) {
+            double d = r->dist[b->vertices[i]];
             if (d >= 0.5 * r->radius && d <= 0.7 * r->radius)
-                cand[cand_count++] = i;
+                cand[cand_count++] = (dist_vertex_t){d, b->vertices[i]};
         }
         if (cand_count < count) {
             free(cand);
             return MT_ERR_RANGE;
         }
-        centres[0] = cand[0];
-        for (uint32_t h = 1; h < count; h++) {
+        qsort(cand, cand_count, sizeof *cand, cmp_dist_vertex);
+        const float *at[4];
+        h[0].vertex = cand[0].v;
+        at[0] = b->rest + 3 * (size_t)roi_local_of(b, cand[0].v);
+        for (uint32_t k = 1; k < count; k++) {
             double best = -1.0;
             for (uint32_t c = 0; c < cand_count; c++) {
+                const float *p = b->rest + 3 * (size_t)roi_local_of(b, cand[c].v);
                 double m = INFINITY;
-                for (uint32_t k = 0; k < h; k++)
-                    m = fmin(m, dist3(r->rest + 3 * cand[c], r->rest + 3 * centres[k]));
+                for (uint32_t q = 0; q < k; q++)
+                    m = fmin(m, dist3(p, at[q]));
                 if (m > best)
-                    best = m, centres[h] = cand[c];
+                    best = m, h[k].vertex = cand[c].v, at[k] = p;
             }
+            h[k].size = per;
         }
         free(cand);
     }
-    dist_vertex_t *order = malloc(sizeof *order * t->welded_count);
-    double *hd = malloc(sizeof(double) * t->welded_count);
-    if (!order || !hd) {
-        free(order);
-        free(hd);
-        return MT_ERR_NOMEM;
-    }
-    r->handle_vertices = 0;
-    for (uint32_t h = 0; h < count; h++) {
-        uint32_t k = sorted_by_distance(t, pos, r->global[centres[h]], hd, order), got = 0;
-        for (uint32_t i = 0; i < k && got < per; i++) {
-            uint32_t l = r->local_of[order[i].v];
-            if (l < r->interior && r->role[l] == MT_SOLVER_FREE) {
-                r->role[l] = MT_SOLVER_HANDLE;
-                r->handle_of[l] = h;
-                got++;
-            }
-        }
-        r->handle_vertices += got;
-    }
-    free(order);
-    free(hd);
-    r->handle_count = count;
-    r->roi = (mt_solver_roi_t){
-        .n = r->n,
-        .rest = r->rest,
-        .nbr_offset = r->nbr_offset,
-        .nbr = r->nbr,
-        .face_count = r->face_count,
-        .faces = r->faces,
-        .role = r->role,
-        .handle_of = r->handle_of,
-        .handle_count = count,
-    };
-    return 0;
+    mt_diag_t d = {{0}};
+    return roi_ball_set_handles(b, h, count, &d);
 }
 
 /* The welded vertex nearest to the centroid of the vertices: on the torso of
@@ -325,12 +207,15 @@ static uint32_t central_vertex(const mesh_topology_t *t, const float *pos)
  * lengths in units of L = drag_unit. */
 static void drag_set(const bench_roi_t *r, float drags[DRAG_COUNT][4][3])
 {
+    const roi_t *b = &r->roi;
+    const float *c = b->rest + 3 * (size_t)roi_local_of(b, r->centre);
     double m[3] = {0, 0, 0}, nv[3];
-    for (uint32_t i = r->interior; i < r->n; i++)
-        for (int k = 0; k < 3; k++)
-            m[k] += r->rest[3 * i + k];
+    for (uint32_t i = 0; i < b->n; i++)
+        if (b->role[i] == MT_SOLVER_BOUNDARY)
+            for (int k = 0; k < 3; k++)
+                m[k] += b->rest[3 * i + k];
     for (int k = 0; k < 3; k++)
-        nv[k] = r->rest[k] - m[k] / (double)(r->n - r->interior);
+        nv[k] = c[k] - m[k] / (double)b->boundary_count;
     double len = sqrt(nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2]);
     if (!(len > 0))
         nv[0] = 0, nv[1] = 0, nv[2] = 1, len = 1;
@@ -384,31 +269,35 @@ typedef struct deform_result {
 static drag_result_t measure_drag(const bench_roi_t *r, const mesh_t *m, const mesh_topology_t *t, bool closed,
                                   double v0, const float *out, const float *tr, float *scratch)
 {
+    const roi_t *b = &r->roi;
     drag_result_t d = {0};
     double sum = 0;
     size_t edges = 0;
-    for (uint32_t i = 0; i < r->interior; i++)
-        for (uint32_t k = r->nbr_offset[i]; k < r->nbr_offset[i + 1]; k++) {
-            uint32_t j = r->nbr[k];
-            if (j < r->interior && j < i)
+    for (uint32_t i = 0; i < b->n; i++) {
+        if (b->role[i] == MT_SOLVER_BOUNDARY)
+            continue;
+        for (uint32_t k = b->nbr_offset[i]; k < b->nbr_offset[i + 1]; k++) {
+            uint32_t j = b->nbr[k];
+            if (b->role[j] != MT_SOLVER_BOUNDARY && j < i)
                 continue; /* counted from j */
-            double l0 = dist3(r->rest + 3 * i, r->rest + 3 * j), l1 = dist3(out + 3 * i, out + 3 * j);
+            double l0 = dist3(b->rest + 3 * i, b->rest + 3 * j), l1 = dist3(out + 3 * i, out + 3 * j);
             if (l0 > 0) {
                 sum += fabs(l1 - l0) / l0;
                 edges++;
             }
         }
+    }
     d.edge_change = edges ? sum / (double)edges : 0;
-    for (uint32_t i = 0; i < r->n; i++)
-        if (r->role[i] == MT_SOLVER_HANDLE)
+    for (uint32_t i = 0; i < b->n; i++)
+        if (b->role[i] == MT_SOLVER_HANDLE)
             for (int c = 0; c < 3; c++)
                 d.handle_error =
-                    fmax(d.handle_error, fabs((double)out[3 * i + c] - r->rest[3 * i + c] - tr[3 * r->handle_of[i] + c]));
+                    fmax(d.handle_error, fabs((double)out[3 * i + c] - b->rest[3 * i + c] - tr[3 * b->handle_of[i] + c]));
     if (closed && v0 != 0) {
         memcpy(scratch, m->positions, sizeof(float) * 3 * m->vertex_count);
         for (uint32_t v = 0; v < m->vertex_count; v++) {
-            uint32_t l = r->local_of[t->weld[v]];
-            if (l != UINT32_MAX)
+            uint32_t l = roi_local_of(b, t->weld[v]);
+            if (l != MESH_NONE && b->role[l] != MT_SOLVER_BOUNDARY)
                 memcpy(scratch + 3 * (size_t)v, out + 3 * (size_t)l, sizeof(float) * 3);
         }
         d.volume_change = mesh_signed_volume(scratch, m->faces, m->face_count) / v0 - 1.0;
@@ -434,7 +323,7 @@ static void bench_one_solver(const mt_solver_vtable_t *vt, const bench_roi_t *r,
     *res = (deform_result_t){0};
     mt_solver_options_t opt = {.threads = threads};
     double bind_s[64], asm_s[64], ana_s[64], fac_s[64], resp_s[64], frame_s[FRAME_MAX];
-    float *out = malloc(sizeof(float) * 3 * r->n), *scratch = malloc(sizeof(float) * 3 * m->vertex_count);
+    float *out = malloc(sizeof(float) * 3 * r->roi.n), *scratch = malloc(sizeof(float) * 3 * m->vertex_count);
     void *state = NULL;
     if (!out || !scratch) {
         snprintf(res->error, sizeof res->error, "out of memory");
@@ -445,7 +334,7 @@ static void bench_one_solver(const mt_solver_vtable_t *vt, const bench_roi_t *r,
         void *s = NULL;
         char err[512] = "";
         double t0 = mt_now();
-        int rc = vt->bind(&r->roi, &opt, &s, err, sizeof err);
+        int rc = vt->bind(&r->roi.view, &opt, &s, err, sizeof err);
         bind_s[run] = mt_now() - t0;
         if (rc) {
             snprintf(res->error, sizeof res->error, "bind: %s", err[0] ? err : "failed");
@@ -474,7 +363,7 @@ static void bench_one_solver(const mt_solver_vtable_t *vt, const bench_roi_t *r,
     char err[512] = "";
     for (int dgi = 0; dgi < DRAG_COUNT; dgi++) {
         for (int step = 1; step <= DRAG_STEPS; step++) {
-            for (uint32_t h = 0; h < r->handle_count; h++)
+            for (uint32_t h = 0; h < r->roi.handle_count; h++)
                 for (int c = 0; c < 3; c++)
                     tr[3 * h + c] = prev[3 * h + c] + (drags[dgi][h][c] - prev[3 * h + c]) * (float)step / DRAG_STEPS;
             if (vt->solve(state, tr, out, err, sizeof err)) {
@@ -491,7 +380,7 @@ static void bench_one_solver(const mt_solver_vtable_t *vt, const bench_roi_t *r,
     double spent = 0, iters = 0;
     uint32_t f = 0;
     for (uint32_t w = 0; w < FRAME_WARMUP + FRAME_MAX; w++) {
-        frame_targets(w, r->handle_count, r->drag_unit, tr);
+        frame_targets(w, r->roi.handle_count, r->drag_unit, tr);
         double t0 = mt_now();
         int rc = vt->solve(state, tr, out, err, sizeof err);
         double dt = mt_now() - t0;
@@ -701,8 +590,9 @@ int bench_deform(bool json, uint32_t runs, const char *only_solver)
         }
         for (size_t hi = 0; hi < sizeof deform_handle_counts / sizeof deform_handle_counts[0]; hi++) {
             uint32_t hc = deform_handle_counts[hi];
-            if (bench_roi_set_handles(&r, &t, m.positions, hc)) {
-                fprintf(stderr, "bench deform: skipping %u handles on ROI %u: no room for them\n", hc, r.interior);
+            if (bench_roi_set_handles(&r, hc)) {
+                fprintf(stderr, "bench deform: skipping %u handles on ROI %u: no room for them\n", hc,
+                        r.roi.vertex_count);
                 continue;
             }
             for (uint32_t si = 0; si < solver_count(); si++) {
@@ -710,7 +600,7 @@ int bench_deform(bool json, uint32_t runs, const char *only_solver)
                 if (only_solver && strcmp(vt->name, only_solver))
                     continue;
                 char label[160];
-                snprintf(label, sizeof label, "%s ROI %u, %u handle%s, %s", name, r.interior, hc, hc > 1 ? "s" : "",
+                snprintf(label, sizeof label, "%s ROI %u, %u handle%s, %s", name, r.roi.vertex_count, hc, hc > 1 ? "s" : "",
                          vt->name);
                 deform_result_t res;
                 bench_one_solver(vt, &r, &m, &t, closed, v0, runs, threads, label, &res);
@@ -729,9 +619,9 @@ int bench_deform(bool json, uint32_t runs, const char *only_solver)
                     json_key(&w, "roi_target");
                     json_int(&w, dc->roi_target);
                     json_key(&w, "roi_vertices");
-                    json_int(&w, r.interior);
+                    json_int(&w, r.roi.vertex_count);
                     json_key(&w, "boundary_vertices");
-                    json_int(&w, r.n - r.interior);
+                    json_int(&w, r.roi.boundary_count);
                     json_key(&w, "radius");
                     json_double(&w, r.radius);
                     json_key(&w, "drag_unit");
@@ -739,7 +629,7 @@ int bench_deform(bool json, uint32_t runs, const char *only_solver)
                     json_key(&w, "handles");
                     json_int(&w, hc);
                     json_key(&w, "handle_vertices");
-                    json_int(&w, r.handle_vertices);
+                    json_int(&w, r.roi.handle_vertex_count);
                     json_key(&w, "solver");
                     json_string(&w, vt->name);
                     json_key(&w, "plugin");
@@ -764,10 +654,10 @@ int bench_deform(bool json, uint32_t runs, const char *only_solver)
                         snprintf(edge, sizeof edge, "%.4f/%.4f/%.4f", res.drag[0].edge_change,
                                  res.drag[1].edge_change, res.drag[2].edge_change);
                         snprintf(vol, sizeof vol, "%+.2e", res.drag[2].volume_change);
-                        printf("%-11s %6u %2u %-16s | %-38s | %-19s | %-20s | %-9s | %s\n", name, r.interior, hc,
+                        printf("%-11s %6u %2u %-16s | %-38s | %-19s | %-20s | %-9s | %s\n", name, r.roi.vertex_count, hc,
                                vt->name, bind, frame, edge, vol, tgt);
                     } else {
-                        printf("%-11s %6u %2u %-16s | failed: %s\n", name, r.interior, hc, vt->name, res.error);
+                        printf("%-11s %6u %2u %-16s | failed: %s\n", name, r.roi.vertex_count, hc, vt->name, res.error);
                     }
                 }
                 all_met = all_met && met;
