@@ -43,6 +43,7 @@ unit_tests = {
   'dijkstra' : [],
   'registry' : [],
   'roi' : [],
+  'solver_common' : [],
   'sparse' : [],
   'laplacian' : [],
   'arap' : [],

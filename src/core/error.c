@@ -32,15 +32,21 @@ static void one_line(char *s)
             *s = ' ';
 }
 
-int mt_diag_set(mt_diag_t *d, int err, const char *fmt, ...)
+int mt_diag_vset(mt_diag_t *d, int err, const char *fmt, va_list ap)
 {
     if (!d)
         return err;
+    vsnprintf(d->msg, sizeof d->msg, fmt, ap);
+    one_line(d->msg);
+    return err;
+}
+
+int mt_diag_set(mt_diag_t *d, int err, const char *fmt, ...)
+{
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(d->msg, sizeof d->msg, fmt, ap);
+    mt_diag_vset(d, err, fmt, ap);
     va_end(ap);
-    one_line(d->msg);
     return err;
 }
 

@@ -2,6 +2,7 @@
 #ifndef MT_CORE_ERROR_H
 #define MT_CORE_ERROR_H
 
+#include <stdarg.h>
 #include <stddef.h>
 
 /* Every fallible function returns 0 on success or one of these negative codes
@@ -49,6 +50,9 @@ typedef struct mt_diag {
  * stays one line. Thread-safe for distinct `d`. */
 int mt_diag_set(mt_diag_t *d, int err, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
+/* The same with a va_list, for functions that take a format of their own. */
+int mt_diag_vset(mt_diag_t *d, int err, const char *fmt, va_list ap)
+    __attribute__((format(printf, 3, 0)));
 
 /* Prefixes the existing message with "prefix: " (e.g. the file name). */
 void mt_diag_prefix(mt_diag_t *d, const char *prefix);

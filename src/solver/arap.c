@@ -3,6 +3,7 @@
 
 #include "core/clock.h"
 #include "solver/polar.h"
+#include "solver/solver_common.h"
 
 #include <math.h>
 #include <pthread.h>
@@ -66,12 +67,6 @@ struct arap_state {
     mt_solver_stats_t stats;
     arap_info_t info;
 };
-
-static void set_err(char *err, size_t err_len, const mt_diag_t *d)
-{
-    if (err && err_len)
-        snprintf(err, err_len, "%s", d->msg);
-}
 
 /* ---- local step ------------------------------------------------------------ */
 
@@ -282,34 +277,22 @@ static int arap_bind(const mt_solver_roi_t *roi, const mt_solver_options_t *opt,
                      char *err, size_t err_len)
 {
     mt_diag_t d = {{0}};
-    if (!state) {
-        mt_diag_set(&d, MT_ERR_INVALID, "arap bind: state is NULL");
-        set_err(err, err_len, &d);
-        return MT_ERR_INVALID;
-    }
-    *state = NULL;
-    mt_solver_options_t o = {0};
-    if (opt)
-        o = *opt;
-    if (o.iterations > ARAP_MAX_ITERATIONS) {
-        mt_diag_set(&d, MT_ERR_RANGE,
-                    "arap bind: options.iterations = %u is over the limit of %u per solve",
-                    o.iterations, ARAP_MAX_ITERATIONS);
-        set_err(err, err_len, &d);
-        return MT_ERR_RANGE;
-    }
+    mt_solver_options_t o;
+    int rc = solver_bind_begin("arap", state, opt, &o, err, err_len);
+    if (rc)
+        return rc;
+    if (o.iterations > ARAP_MAX_ITERATIONS)
+        return solver_fail(err, err_len, MT_ERR_RANGE,
+                           "arap bind: options.iterations = %u is over the limit of %u per solve",
+                           o.iterations, ARAP_MAX_ITERATIONS);
     arap_state_t *st = calloc(1, sizeof *st);
-    if (!st) {
-        mt_diag_set(&d, MT_ERR_NOMEM, "arap bind: out of memory");
-        set_err(err, err_len, &d);
-        return MT_ERR_NOMEM;
-    }
-    int rc = lap_system_bind(&st->sys, roi, MT_SOLVER_WEIGHTS_COTAN, &d);
+    if (!st)
+        return solver_fail(err, err_len, MT_ERR_NOMEM, "arap bind: out of memory");
+    rc = lap_system_bind(&st->sys, roi, MT_SOLVER_WEIGHTS_COTAN, &d);
     if (rc) {
         mt_diag_prefix(&d, "arap bind");
-        set_err(err, err_len, &d);
         free(st);
-        return rc;
+        return solver_error(err, err_len, &d, rc);
     }
     double t0 = mt_now();
     lap_system_t *s = &st->sys;
@@ -324,9 +307,8 @@ static int arap_bind(const mt_solver_roi_t *roi, const mt_solver_options_t *opt,
     st->b = malloc(sizeof(double) * 3 * (s->n_free ? s->n_free : 1));
     if (!st->we || !st->c || !st->dw || !st->tie || !st->x || !st->rot || !st->h || !st->b) {
         arap_release(st);
-        mt_diag_set(&d, MT_ERR_NOMEM, "arap bind: out of memory for a ROI of %u vertices", n);
-        set_err(err, err_len, &d);
-        return MT_ERR_NOMEM;
+        return solver_fail(err, err_len, MT_ERR_NOMEM,
+                           "arap bind: out of memory for a ROI of %u vertices", n);
     }
     for (uint32_t i = 0; i < n; i++) {
         const double *pi = s->rest + 3 * (size_t)i;
@@ -354,10 +336,8 @@ static int arap_bind(const mt_solver_roi_t *roi, const mt_solver_options_t *opt,
         nt--;
     start_threads(st, nt);
 
-    st->stats.seconds_assemble = s->seconds_assemble + (mt_now() - t0);
-    st->stats.seconds_analyze = s->seconds_analyze;
-    st->stats.seconds_factorize = s->seconds_factorize;
-    st->stats.factor_nonzeros = s->factor_nonzeros;
+    lap_system_stats(s, &st->stats);
+    st->stats.seconds_assemble += mt_now() - t0;
     st->info.n = n;
     st->info.n_free = s->n_free;
     st->info.threads = st->nthreads;
@@ -370,30 +350,22 @@ static int arap_solve(void *state, const float *t, float *out, char *err, size_t
 {
     arap_state_t *st = state;
     mt_diag_t d = {{0}};
-    if (!st || !out || (!t && st->sys.handle_count > 0)) {
-        mt_diag_set(&d, MT_ERR_INVALID, "arap solve: %s is NULL",
-                    !st    ? "state"
-                    : !out ? "out"
-                           : "t");
-        set_err(err, err_len, &d);
-        return MT_ERR_INVALID;
-    }
+    int rc = solver_check_solve("arap", st, st ? st->sys.handle_count : 0, t, out, err, err_len);
+    if (rc)
+        return rc;
     lap_system_t *s = &st->sys;
-    if (lap_system_set_constraints(s, t, st->x)) {
-        mt_diag_set(&d, MT_ERR_INVALID, "arap solve: a handle translation is not finite");
-        set_err(err, err_len, &d);
-        return MT_ERR_INVALID;
-    }
+    if (lap_system_set_constraints(s, t, st->x))
+        return solver_fail(err, err_len, MT_ERR_INVALID,
+                           "arap solve: a handle translation is not finite");
     double t_local = 0.0, t_global = 0.0, step = 0.0;
     uint32_t it = 0;
     while (it < st->iterations) {
         double t0 = mt_now();
-        int rc = global_step(st, &step, &d);
+        rc = global_step(st, &step, &d);
         double t1 = mt_now();
         if (rc) {
             mt_diag_prefix(&d, "arap solve");
-            set_err(err, err_len, &d);
-            return rc;
+            return solver_error(err, err_len, &d, rc);
         }
         local_step(st);
         t_global += t1 - t0;
@@ -407,25 +379,16 @@ static int arap_solve(void *state, const float *t, float *out, char *err, size_t
     st->info.seconds_local = t_local;
     st->info.seconds_global = t_global;
     st->stats.iterations_run = it;
-    if (lap_system_write(s, st->x, t, out)) {
-        mt_diag_set(&d, MT_ERR_RANGE,
-                    "arap solve: a solved position is not finite (internal error)");
-        set_err(err, err_len, &d);
-        return MT_ERR_RANGE;
-    }
+    if (lap_system_write(s, st->x, t, out))
+        return solver_fail(err, err_len, MT_ERR_RANGE,
+                           "arap solve: a solved position is not finite (internal error)");
     return 0;
 }
 
 static void arap_stats(const void *state, mt_solver_stats_t *out)
 {
     const arap_state_t *st = state;
-    if (!out)
-        return;
-    if (!st) {
-        memset(out, 0, sizeof *out);
-        return;
-    }
-    *out = st->stats;
+    solver_copy_out(out, st ? &st->stats : NULL, sizeof *out);
 }
 
 void arap_set_iterations(void *state, uint32_t max_iterations, double tolerance)
@@ -466,13 +429,7 @@ double arap_energy(const void *state)
 void arap_get_info(const void *state, arap_info_t *out)
 {
     const arap_state_t *st = state;
-    if (!out)
-        return;
-    if (!st) {
-        memset(out, 0, sizeof *out);
-        return;
-    }
-    *out = st->info;
+    solver_copy_out(out, st ? &st->info : NULL, sizeof *out);
 }
 
 static const mt_solver_vtable_t arap_vtable = {

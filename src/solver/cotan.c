@@ -455,3 +455,11 @@ int lap_system_write(const lap_system_t *s, const double *x, const float *t, flo
     }
     return 0;
 }
+
+void lap_system_stats(const lap_system_t *s, mt_solver_stats_t *out)
+{
+    out->seconds_assemble = s->seconds_assemble;
+    out->seconds_analyze = s->seconds_analyze;
+    out->seconds_factorize = s->seconds_factorize;
+    out->factor_nonzeros = s->factor_nonzeros;
+}

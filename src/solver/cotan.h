@@ -118,4 +118,8 @@ int lap_system_solve(lap_system_t *s, double *b, double *x, double *max_step, mt
  * non-finite free position is an internal error (MT_ERR_RANGE). */
 int lap_system_write(const lap_system_t *s, const double *x, const float *t, float *out);
 
+/* The bind's share of a solver's stats (assemble, analyze, factorize
+ * seconds and the factor's nonzeros) into *out; the other fields are left. */
+void lap_system_stats(const lap_system_t *s, mt_solver_stats_t *out);
+
 #endif

@@ -3,6 +3,7 @@
 
 #include "core/clock.h"
 #include "solver/laplacian_internal.h"
+#include "solver/solver_common.h"
 #include "solver/sparse.h"
 
 #include <math.h>
@@ -152,16 +153,6 @@ static void dense_cholesky_solve(const double *L, uint32_t k, double *x)
             v -= ci[p] * x[p];
         x[i] = v / ci[i];
     }
-}
-
-/* ------------------------------------------------------------ messages */
-
-static int copy_err(char *err, size_t err_len, const mt_diag_t *d, int rc)
-{
-    if (err && err_len) {
-        snprintf(err, err_len, "%s", d->msg[0] ? d->msg : mt_strerror(rc));
-    }
-    return rc;
 }
 
 /* ------------------------------------------------------------ factor */
@@ -562,21 +553,17 @@ static int lap_bind(const mt_solver_roi_t *roi, const mt_solver_options_t *opt_i
                     char *err, size_t err_len)
 {
     mt_diag_t d = {{0}};
-    if (!state)
-        return copy_err(err, err_len, &d,
-                        mt_diag_set(&d, MT_ERR_INVALID, "laplacian bind: NULL state pointer"));
-    *state = NULL;
-    mt_solver_options_t opt = {0};
-    if (opt_in)
-        opt = *opt_in;
-    int rc = laplacian__validate_roi(roi, &opt, &d);
+    mt_solver_options_t opt;
+    int rc = solver_bind_begin("laplacian", state, opt_in, &opt, err, err_len);
     if (rc)
-        return copy_err(err, err_len, &d, rc);
+        return rc;
+    rc = laplacian__validate_roi(roi, &opt, &d);
+    if (rc)
+        return solver_error(err, err_len, &d, rc);
     const uint32_t n = roi->n;
     lap_state_t *st = calloc(1, sizeof *st);
     if (!st)
-        return copy_err(err, err_len, &d,
-                        mt_diag_set(&d, MT_ERR_NOMEM, "laplacian bind: out of memory"));
+        return solver_fail(err, err_len, MT_ERR_NOMEM, "laplacian bind: out of memory");
     st->n = n;
     st->opt = opt;
     if (opt.soft_handles) {
@@ -632,7 +619,7 @@ static int lap_bind(const mt_solver_roi_t *roi, const mt_solver_options_t *opt_i
 fail:
     free(rows);
     state_free(st);
-    return copy_err(err, err_len, &d, rc);
+    return solver_error(err, err_len, &d, rc);
 }
 
 static int lap_set_handles(void *state, const uint32_t *handle_of, uint32_t handle_count, char *err,
@@ -641,17 +628,13 @@ static int lap_set_handles(void *state, const uint32_t *handle_of, uint32_t hand
     mt_diag_t d = {{0}};
     lap_state_t *st = state;
     if (!st)
-        return copy_err(err, err_len, &d,
-                        mt_diag_set(&d, MT_ERR_INVALID, "laplacian set_handles: NULL state"));
+        return solver_fail(err, err_len, MT_ERR_INVALID, "laplacian set_handles: NULL state");
     if (handle_count && !handle_of)
-        return copy_err(err, err_len, &d,
-                        mt_diag_set(&d, MT_ERR_INVALID,
-                                    "laplacian set_handles: %u handles but handle_of is NULL",
-                                    handle_count));
+        return solver_fail(err, err_len, MT_ERR_INVALID,
+                           "laplacian set_handles: %u handles but handle_of is NULL", handle_count);
     uint32_t *seen = calloc(handle_count ? handle_count : 1, sizeof *seen);
     if (!seen)
-        return copy_err(err, err_len, &d,
-                        mt_diag_set(&d, MT_ERR_NOMEM, "laplacian set_handles: out of memory"));
+        return solver_fail(err, err_len, MT_ERR_NOMEM, "laplacian set_handles: out of memory");
     int rc = 0;
     for (uint32_t v = 0; v < st->n && handle_of; v++) {
         uint32_t h = handle_of[v];
@@ -679,7 +662,7 @@ static int lap_set_handles(void *state, const uint32_t *handle_of, uint32_t hand
                              h);
     free(seen);
     if (rc)
-        return copy_err(err, err_len, &d, rc);
+        return solver_error(err, err_len, &d, rc);
 
     for (uint32_t v = 0; v < st->n; v++)
         st->handle_of[v] = handle_of ? handle_of[v] : NONE;
@@ -746,7 +729,7 @@ static int lap_set_handles(void *state, const uint32_t *handle_of, uint32_t hand
         for (uint32_t v = 0; v < st->n; v++)
             st->handle_of[v] = NONE;
         (void)response_alloc(st, NULL);
-        return copy_err(err, err_len, &d, rc);
+        return solver_error(err, err_len, &d, rc);
     }
     return 0;
 }
@@ -772,12 +755,12 @@ static int lap_solve(void *state, const float *t, float *out, char *err, size_t 
 {
     lap_state_t *st = state;
     mt_diag_t d = {{0}};
-    if (!st || !out)
-        return copy_err(err, err_len, &d,
-                        mt_diag_set(&d, MT_ERR_INVALID, "laplacian solve: NULL argument"));
-    int rc = check_t(st, t, &d);
+    int rc = solver_check_solve("laplacian", st, st ? st->handle_count : 0, t, out, err, err_len);
     if (rc)
-        return copy_err(err, err_len, &d, rc);
+        return rc;
+    rc = check_t(st, t, &d);
+    if (rc)
+        return solver_error(err, err_len, &d, rc);
     const uint32_t nc = 3 * st->handle_count;
     for (uint32_t c = 0; c < nc; c++)
         st->tvec[c] = t[c];
@@ -961,15 +944,10 @@ void laplacian_get_info(const void *state, laplacian_info_t *out)
 
 static void lap_stats(const void *state, mt_solver_stats_t *out)
 {
-    if (!out)
-        return;
     const lap_state_t *st = state;
-    if (!st) {
-        memset(out, 0, sizeof *out);
-        return;
-    }
-    *out = st->stats;
-    out->iterations_run = 0;
+    solver_copy_out(out, st ? &st->stats : NULL, sizeof *out);
+    if (out)
+        out->iterations_run = 0; /* direct: no iterations */
 }
 
 static const mt_solver_vtable_t laplacian_vtable = {

@@ -4,6 +4,7 @@
 #include "core/clock.h"
 #include "solver/laplacian.h"
 #include "solver/polar.h"
+#include "solver/solver_common.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -30,12 +31,6 @@ typedef struct lrot_state {
     laplacian_rot_info_t info;
 } lrot_state_t;
 
-static void set_err(char *err, size_t err_len, const mt_diag_t *d)
-{
-    if (err && err_len)
-        snprintf(err, err_len, "%s", d->msg);
-}
-
 static void lrot_release(void *state)
 {
     lrot_state_t *st = state;
@@ -57,41 +52,26 @@ int laplacian_rot_bind_init(const mt_solver_roi_t *roi, const mt_solver_options_
                             uint32_t initial, void **state, char *err, size_t err_len)
 {
     mt_diag_t d = {{0}};
-    if (!state) {
-        mt_diag_set(&d, MT_ERR_INVALID, "laplacian-rot bind: state is NULL");
-        set_err(err, err_len, &d);
-        return MT_ERR_INVALID;
-    }
-    *state = NULL;
-    mt_solver_options_t o = {0};
-    if (opt)
-        o = *opt;
-    if (initial != LAPLACIAN_ROT_INIT_IMPLICIT && initial != LAPLACIAN_ROT_INIT_PLAIN) {
-        mt_diag_set(&d, MT_ERR_INVALID,
-                    "laplacian-rot bind: initial guess %u is neither implicit (0) nor plain (1)",
-                    initial);
-        set_err(err, err_len, &d);
-        return MT_ERR_INVALID;
-    }
-    if (o.passes > LAPLACIAN_ROT_MAX_PASSES) {
-        mt_diag_set(&d, MT_ERR_RANGE,
-                    "laplacian-rot bind: options.passes = %u is over the limit of %u", o.passes,
-                    LAPLACIAN_ROT_MAX_PASSES);
-        set_err(err, err_len, &d);
-        return MT_ERR_RANGE;
-    }
+    mt_solver_options_t o;
+    int rc = solver_bind_begin("laplacian-rot", state, opt, &o, err, err_len);
+    if (rc)
+        return rc;
+    if (initial != LAPLACIAN_ROT_INIT_IMPLICIT && initial != LAPLACIAN_ROT_INIT_PLAIN)
+        return solver_fail(err, err_len, MT_ERR_INVALID,
+                           "laplacian-rot bind: initial guess %u is neither implicit (0) nor plain (1)",
+                           initial);
+    if (o.passes > LAPLACIAN_ROT_MAX_PASSES)
+        return solver_fail(err, err_len, MT_ERR_RANGE,
+                           "laplacian-rot bind: options.passes = %u is over the limit of %u",
+                           o.passes, LAPLACIAN_ROT_MAX_PASSES);
     lrot_state_t *st = calloc(1, sizeof *st);
-    if (!st) {
-        mt_diag_set(&d, MT_ERR_NOMEM, "laplacian-rot bind: out of memory");
-        set_err(err, err_len, &d);
-        return MT_ERR_NOMEM;
-    }
-    int rc = lap_system_bind(&st->sys, roi, o.weights, &d);
+    if (!st)
+        return solver_fail(err, err_len, MT_ERR_NOMEM, "laplacian-rot bind: out of memory");
+    rc = lap_system_bind(&st->sys, roi, o.weights, &d);
     if (rc) {
         mt_diag_prefix(&d, "laplacian-rot bind");
-        set_err(err, err_len, &d);
         free(st);
-        return rc;
+        return solver_error(err, err_len, &d, rc);
     }
     double t0 = mt_now();
     lap_system_t *s = &st->sys;
@@ -104,10 +84,8 @@ int laplacian_rot_bind_init(const mt_solver_roi_t *roi, const mt_solver_options_
     st->td = malloc(sizeof(double) * 3 * (s->handle_count ? s->handle_count : 1));
     if (!st->dw || !st->tie || !st->x || !st->rot || !st->b || !st->td) {
         lrot_release(st);
-        mt_diag_set(&d, MT_ERR_NOMEM, "laplacian-rot bind: out of memory for a ROI of %u vertices",
-                    n);
-        set_err(err, err_len, &d);
-        return MT_ERR_NOMEM;
+        return solver_fail(err, err_len, MT_ERR_NOMEM,
+                           "laplacian-rot bind: out of memory for a ROI of %u vertices", n);
     }
     for (uint32_t i = 0; i < n; i++) {
         const double *pi = s->rest + 3 * (size_t)i;
@@ -141,10 +119,7 @@ int laplacian_rot_bind_init(const mt_solver_roi_t *roi, const mt_solver_options_
         }
     }
     st->passes = o.passes ? o.passes : LAPLACIAN_ROT_DEFAULT_PASSES;
-    st->stats.seconds_assemble = s->seconds_assemble;
-    st->stats.seconds_analyze = s->seconds_analyze;
-    st->stats.seconds_factorize = s->seconds_factorize;
-    st->stats.factor_nonzeros = s->factor_nonzeros;
+    lap_system_stats(s, &st->stats);
     /* The implicit solver's own set-up counts as "response": it is the
      * per-frame shortcut for pass 0. */
     st->stats.seconds_response = mt_now() - t0;
@@ -195,21 +170,15 @@ static int lrot_solve(void *state, const float *t, float *out, char *err, size_t
 {
     lrot_state_t *st = state;
     mt_diag_t d = {{0}};
-    if (!st || !out || (!t && st->sys.handle_count > 0)) {
-        mt_diag_set(&d, MT_ERR_INVALID, "laplacian-rot solve: %s is NULL",
-                    !st    ? "state"
-                    : !out ? "out"
-                           : "t");
-        set_err(err, err_len, &d);
-        return MT_ERR_INVALID;
-    }
+    int rc = solver_check_solve("laplacian-rot", st, st ? st->sys.handle_count : 0, t, out, err,
+                                err_len);
+    if (rc)
+        return rc;
     lap_system_t *s = &st->sys;
     uint32_t nf = s->n_free;
-    if (lap_system_set_constraints(s, t, st->x)) {
-        mt_diag_set(&d, MT_ERR_INVALID, "laplacian-rot solve: a handle translation is not finite");
-        set_err(err, err_len, &d);
-        return MT_ERR_INVALID;
-    }
+    if (lap_system_set_constraints(s, t, st->x))
+        return solver_fail(err, err_len, MT_ERR_INVALID,
+                           "laplacian-rot solve: a handle translation is not finite");
     static const double eye[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
     for (uint32_t r = 0; r < nf; r++) {
         uint32_t i = s->free_vertex[r];
@@ -226,11 +195,10 @@ static int lrot_solve(void *state, const float *t, float *out, char *err, size_t
         double t0 = mt_now();
         for (uint32_t k = 0; k < 3 * s->handle_count; k++)
             st->td[k] = t[k];
-        int rc = laplacian_solve_d(st->lin, st->td, st->x, LAPLACIAN_PATH_RESPONSE, &d);
+        rc = laplacian_solve_d(st->lin, st->td, st->x, LAPLACIAN_PATH_RESPONSE, &d);
         if (rc) {
             mt_diag_prefix(&d, "laplacian-rot solve, pass 0");
-            set_err(err, err_len, &d);
-            return rc;
+            return solver_error(err, err_len, &d, rc);
         }
         lap_system_set_constraints(s, t, st->x);
         t_solve += mt_now() - t0;
@@ -242,37 +210,27 @@ static int lrot_solve(void *state, const float *t, float *out, char *err, size_t
             rotate_deltas(st);
         double t1 = mt_now();
         lap_system_add_constraint_terms(s, st->x, st->b);
-        int rc = lap_system_solve(s, st->b, st->x, NULL, &d);
+        rc = lap_system_solve(s, st->b, st->x, NULL, &d);
         t_rot += t1 - t0;
         t_solve += mt_now() - t1;
         if (rc) {
             mt_diag_prefix(&d, "laplacian-rot solve");
-            set_err(err, err_len, &d);
-            return rc;
+            return solver_error(err, err_len, &d, rc);
         }
     }
     st->info.seconds_rotations = t_rot;
     st->info.seconds_solves = t_solve;
     st->stats.iterations_run = st->passes;
-    if (lap_system_write(s, st->x, t, out)) {
-        mt_diag_set(&d, MT_ERR_RANGE,
-                    "laplacian-rot solve: a solved position is not finite (internal error)");
-        set_err(err, err_len, &d);
-        return MT_ERR_RANGE;
-    }
+    if (lap_system_write(s, st->x, t, out))
+        return solver_fail(err, err_len, MT_ERR_RANGE,
+                           "laplacian-rot solve: a solved position is not finite (internal error)");
     return 0;
 }
 
 static void lrot_stats(const void *state, mt_solver_stats_t *out)
 {
     const lrot_state_t *st = state;
-    if (!out)
-        return;
-    if (!st) {
-        memset(out, 0, sizeof *out);
-        return;
-    }
-    *out = st->stats;
+    solver_copy_out(out, st ? &st->stats : NULL, sizeof *out);
 }
 
 void laplacian_rot_set_passes(void *state, uint32_t passes)
@@ -287,13 +245,7 @@ void laplacian_rot_set_passes(void *state, uint32_t passes)
 void laplacian_rot_get_info(const void *state, laplacian_rot_info_t *out)
 {
     const lrot_state_t *st = state;
-    if (!out)
-        return;
-    if (!st) {
-        memset(out, 0, sizeof *out);
-        return;
-    }
-    *out = st->info;
+    solver_copy_out(out, st ? &st->info : NULL, sizeof *out);
 }
 
 static int lrot_bind(const mt_solver_roi_t *roi, const mt_solver_options_t *opt, void **state,

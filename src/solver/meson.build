@@ -6,6 +6,7 @@ mt_sources += files(
   'laplacian_assemble.c',
   'registry.c',
   'plugins.c',
+  'solver_common.c',
   'roi.c',
   'roi_ball.c',
   'polar.c',
