@@ -2,6 +2,7 @@
 #include "cli/cli.h"
 
 #include "core/log.h"
+#include "core/sort.h"
 #include "solver/registry.h"
 
 #include <errno.h>
@@ -72,16 +73,10 @@ bool cli_parse_size(const char *s, uint32_t *w, uint32_t *h)
     return cli_parse_u32(wbuf, 1, 16384, w) && cli_parse_u32(x + 1, 1, 16384, h);
 }
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
 double cli_median(double *v, uint32_t n)
 {
     if (n == 0)
         return 0.0;
-    qsort(v, n, sizeof *v, cmp_double);
+    qsort(v, n, sizeof *v, sort_cmp_double);
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }

@@ -4,6 +4,7 @@
 #include "core/atomic_file.h"
 #include "core/clock.h"
 #include "core/json.h"
+#include "core/sort.h"
 #include "mesh/io.h"
 #include "mesh/segment.h"
 #include "solver/registry.h"
@@ -102,12 +103,6 @@ static void input_map_free(input_map_t *im)
     free(im->scratch);
 }
 
-static int cmp_u32(const void *a, const void *b)
-{
-    uint32_t x = *(const uint32_t *)a, y = *(const uint32_t *)b;
-    return (x > y) - (x < y);
-}
-
 /* A welded-id list as the file's vertex ids: every input vertex that welds to
  * one of them (duplicates included, so a script can index the file), sorted. */
 static void json_input_ids(json_writer_t *jw, const input_map_t *im, const uint32_t *welded,
@@ -117,7 +112,7 @@ static void json_input_ids(json_writer_t *jw, const input_map_t *im, const uint3
     for (uint32_t k = 0; k < count; k++)
         for (uint32_t j = im->offset[welded[k]]; j < im->offset[welded[k] + 1]; j++)
             im->scratch[n++] = im->input[j];
-    qsort(im->scratch, n, sizeof(uint32_t), cmp_u32);
+    qsort(im->scratch, n, sizeof(uint32_t), sort_cmp_u32);
     json_u32_array(jw, im->scratch, n);
 }
 

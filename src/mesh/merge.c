@@ -2,6 +2,7 @@
 #include "mesh/partition.h"
 
 #include "core/error.h"
+#include "core/sort.h"
 
 #include <math.h>
 #include <stdbool.h>
@@ -187,18 +188,6 @@ static int sgn(double c)
     return (c > 0.0) - (c < 0.0);
 }
 
-static int cmp_u32(const void *a, const void *b)
-{
-    uint32_t x = *(const uint32_t *)a, y = *(const uint32_t *)b;
-    return (x > y) - (x < y);
-}
-
-static int cmp_u64(const void *a, const void *b)
-{
-    uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
-    return (x > y) - (x < y);
-}
-
 static void push(merger_t *m, uint32_t i)
 {
     if (m->queued[i] || !m->alive[i])
@@ -238,7 +227,7 @@ static void push_around(merger_t *m, uint32_t s)
             if (sy->slot[d] != SLOT_EMPTY && sy->slot[d] != s)
                 m->scratch[cnt++] = (uint64_t)m->key[sy->slot[d]] << 32 | sy->slot[d];
     }
-    qsort(m->scratch, cnt, sizeof *m->scratch, cmp_u64);
+    qsort(m->scratch, cnt, sizeof *m->scratch, sort_cmp_u64);
     for (uint32_t q = 0; q < cnt; q++)
         push(m, (uint32_t)m->scratch[q]);
 }
@@ -354,7 +343,7 @@ static int run_rule3(merger_t *m, uint32_t *merges)
         for (uint32_t c = 0; c < si_set->cap; c++)
             if (si_set->slot[c] != SLOT_EMPTY)
                 m->scratch[cnt++] = (uint64_t)m->key[si_set->slot[c]] << 32 | si_set->slot[c];
-        qsort(m->scratch, cnt, sizeof *m->scratch, cmp_u64);
+        qsort(m->scratch, cnt, sizeof *m->scratch, sort_cmp_u64);
         for (uint32_t q = 0; q < cnt; q++)
             list[q] = (uint32_t)m->scratch[q];
 
@@ -374,7 +363,7 @@ static int run_rule3(merger_t *m, uint32_t *merges)
                 if (y != SLOT_EMPTY && y != i && !uset_has(&m->nb[i], y))
                     m->scratch[fresh++] = (uint64_t)m->key[y] << 32 | y;
             }
-            qsort(m->scratch, fresh, sizeof *m->scratch, cmp_u64);
+            qsort(m->scratch, fresh, sizeof *m->scratch, sort_cmp_u64);
             int err = merge_pair(m, i, x, &s);
             if (err)
                 return err;
@@ -466,7 +455,7 @@ static int rank_nodes(const partition_graph_t *g, uint32_t *order)
             if (i != MESH_NONE)
                 k[i] = (uint64_t)v << 32 | i;
         }
-    qsort(k, n, sizeof *k, cmp_u64);
+    qsort(k, n, sizeof *k, sort_cmp_u64);
     for (uint32_t r = 0; r < n; r++)
         order[r] = (uint32_t)k[r];
     free(k);
@@ -604,7 +593,7 @@ int partition_merge(const partition_graph_t *nodes, partition_graph_t *parts,
             for (uint32_t c = 0; c < s->cap; c++)
                 if (s->slot[c] != SLOT_EMPTY)
                     p_adj[q++] = m.queue[s->slot[c]];
-            qsort(p_adj + p_off[p], q - p_off[p], sizeof *p_adj, cmp_u32);
+            qsort(p_adj + p_off[p], q - p_off[p], sizeof *p_adj, sort_cmp_u32);
         }
     if (nodes->node_of_vertex) {
         p_nov = malloc(sizeof(uint32_t) * (nodes->vertex_count ? nodes->vertex_count : 1));

@@ -2,6 +2,7 @@
 #include "mesh/partition.h"
 
 #include "core/error.h"
+#include "core/sort.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -11,12 +12,6 @@
 static void *alloc_n(size_t count, size_t size)
 {
     return malloc((count ? count : 1) * size);
-}
-
-static int cmp_u32(const void *a, const void *b)
-{
-    uint32_t x = *(const uint32_t *)a, y = *(const uint32_t *)b;
-    return (x > y) - (x < y);
 }
 
 void partition_graph_free(partition_graph_t *g)
@@ -258,7 +253,7 @@ int partition_nodes(const mesh_topology_t *t, const double *g_norm, uint32_t k,
             }
             if (pass)
                 qsort(adj + adj_offset[i], adj_offset[i + 1] - adj_offset[i], sizeof *adj,
-                      cmp_u32);
+                      sort_cmp_u32);
         }
         if (!pass) {
             for (uint32_t i = 0; i < nn; i++)
