@@ -453,69 +453,63 @@ static void test_bvh_hit_vertex_is_largest_weight(void **state)
     assert_int_equal(bvh_hit_vertex(NULL, 0, (float[3]){1, 0, 0}), MESH_NONE);
 }
 
-static double now_ms(void)
+/* Build quality without a clock (the machine varies; timings belong in
+ * `morphtable bench`): the shape of the tree follows from the build's rules,
+ * and its SAH cost -- the expected steps + triangle tests of a ray that
+ * hits the mesh's box -- grows like log n for a useful tree, where one leaf
+ * of everything would cost n. Refitting after a small deformation keeps
+ * that cost. */
+static void check_tree_quality(const mesh_t *m)
 {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
-}
-
-/* Prints build / refit / ray-cast times (not asserted: the machine varies). */
-static void report_timings(const char *name, const mesh_t *m)
-{
-    enum { RAYS = 100000, REFITS = 20 };
-    double t0 = now_ms();
     bvh_t *b = build_or_fail(m->positions, m->vertex_count, m->faces, m->face_count);
-    double t_build = now_ms() - t0;
+    uint32_t nodes = bvh_node_count(b), leaves = bvh_leaf_count(b), faces = m->face_count;
+    double log2n = log2((double)faces);
+    /* A binary tree; leaves hold 1..4 triangles (LEAF_MAX in bvh.c). */
+    assert_int_equal(bvh_face_count(b), faces);
+    assert_int_equal(nodes, 2 * leaves - 1);
+    assert_true(leaves >= (faces + 3) / 4);
+    assert_true(leaves <= faces);
+    /* Balanced enough: the longest path within twice a balanced tree's. */
+    assert_true(bvh_depth(b) <= 2.0 * log2((double)leaves) + 1.0);
+    double cost = bvh_sah_cost(b);
+    assert_true(cost >= 1.0);            /* the root's step at least */
+    assert_true(cost <= 3.0 * log2n);    /* spot: 21.6 at log2 n = 10.7 */
+    assert_true(cost < 0.05 * faces);    /* far below testing every triangle */
     float *moved = malloc(3 * (size_t)m->vertex_count * sizeof *moved);
     assert_non_null(moved);
     wave(m->positions, moved, m->vertex_count, 0.01f, 0.0f);
-    t0 = now_ms();
-    for (int i = 0; i < REFITS; i++)
-        bvh_refit(b, i % 2 ? moved : m->positions);
-    double t_refit = (now_ms() - t0) / REFITS;
+    bvh_refit(b, moved);
+    assert_true(bvh_sah_cost(b) <= 1.1 * cost);
     bvh_refit(b, m->positions);
-    float lo[3], hi[3], c[3];
-    mesh_bbox(m->positions, m->vertex_count, lo, hi);
-    for (int a = 0; a < 3; a++)
-        c[a] = 0.5f * (lo[a] + hi[a]);
-    float r = (float)mesh_bbox_diagonal(m->positions, m->vertex_count);
-    rng_seed(77);
-    int hits = 0;
-    t0 = now_ms();
-    for (int i = 0; i < RAYS; i++) {
-        float o[3], d[3];
-        for (int a = 0; a < 3; a++) {
-            o[a] = c[a] + r * rng_range(-1, 1);
-            d[a] = rng_range(lo[a], hi[a]) - o[a];
-        }
-        hits += bvh_raycast(b, m->positions, o, d, INFINITY, NULL);
-    }
-    double t_rays = now_ms() - t0;
-    printf("bvh timings %s: %u vertices, %u faces, %u nodes, depth %u: build %.2f ms, refit "
-           "%.3f ms, raycast %.2f us/ray (%d/%d hits)\n",
-           name, m->vertex_count, m->face_count, bvh_node_count(b), bvh_depth(b), t_build,
-           t_refit, 1e3 * t_rays / RAYS, hits, RAYS);
+    assert_true(bvh_sah_cost(b) == cost); /* the same boxes again, bit for bit */
     bvh_destroy(&b);
     free(moved);
+    /* The reference point of the measure: one leaf over a few triangles. */
+    const float p[] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1};
+    const uint32_t f[] = {0, 1, 2, 0, 1, 3};
+    b = build_or_fail(p, 4, f, 2);
+    assert_int_equal(bvh_leaf_count(b), 1);
+    assert_true(bvh_sah_cost(b) == 2.0);
+    bvh_destroy(&b);
+    assert_true(bvh_sah_cost(NULL) == 0.0);
 }
 
-static void test_bvh_timings_spot(void **state)
+static void test_bvh_spot_tree_quality(void **state)
 {
     (void)state;
     mesh_t m = {0};
     load_or_fail(SPOT, &m);
-    report_timings("spot", &m);
+    check_tree_quality(&m);
     mesh_free(&m);
 }
 
-static void test_bvh_timings_feline(void **state)
+static void test_bvh_feline_tree_quality(void **state)
 {
     (void)state;
     MT_REQUIRE_SHARED(FELINE);
     mesh_t m = {0};
     load_or_fail(mt_test_shared(FELINE), &m);
-    report_timings("feline", &m);
+    check_tree_quality(&m);
     /* A ~50k mesh also checks correctness at scale, on fewer rays. */
     bvh_t *b = build_or_fail(m.positions, m.vertex_count, m.faces, m.face_count);
     cast_random_rays(b, m.positions, m.vertex_count, m.faces, m.face_count, 300, 3);
@@ -536,8 +530,8 @@ int main(void)
         cmocka_unit_test(test_bvh_empty_mesh),
         cmocka_unit_test(test_bvh_build_rejects_bad_input),
         cmocka_unit_test(test_bvh_hit_vertex_is_largest_weight),
-        cmocka_unit_test(test_bvh_timings_spot),
-        cmocka_unit_test(test_bvh_timings_feline),
+        cmocka_unit_test(test_bvh_spot_tree_quality),
+        cmocka_unit_test(test_bvh_feline_tree_quality),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

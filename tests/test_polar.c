@@ -1,7 +1,6 @@
 /* polar3_svd / polar3_rotation: random, near-singular, reflected and non-finite matrices. */
 #include "helpers.h"
 
-#include "core/clock.h"
 #include "solver/polar.h"
 
 #include <float.h>
@@ -332,63 +331,40 @@ static void test_polar_non_finite(void **st)
 }
 
 /* Median ns per polar3_rotation over `n` matrices (25 repetitions). */
-static double time_rotation(const double *ms, int n)
-{
-    enum { REPS = 25 };
-    double times[REPS], sink = 0;
-    for (int rep = 0; rep < REPS; rep++) {
-        double t0 = mt_now();
-        for (int i = 0; i < n; i++) {
-            double r[9];
-            polar3_rotation(ms + 9 * i, r, NULL);
-            sink += r[0];
-        }
-        times[rep] = (mt_now() - t0) / n;
-    }
-    for (int a = 0; a < REPS; a++) /* insertion sort for the median */
-        for (int b = a; b > 0 && times[b] < times[b - 1]; b--) {
-            double t = times[b];
-            times[b] = times[b - 1], times[b - 1] = t;
-        }
-    assert_true(isfinite(sink));
-    return times[REPS / 2] * 1e9;
-}
-
-/* Not a timed assertion: prints the cost per call for ARAP-like covariances
- * (a rotation times a stretch), which are nearly flat on a surface -- the
- * edges of a 1-ring lie close to the tangent plane -- and for the SVD. */
-static void test_polar_cost(void **st)
+/* The ARAP hot path's work, without a clock: on ARAP-like covariances (a
+ * rotation times a stretch, nearly flat on a surface -- the edges of a
+ * 1-ring lie close to the tangent plane -- or exactly flat) the scaled
+ * Newton iteration from M + cof(M)/|M|_F converges quadratically from a
+ * start whose singular values are within ~0.5 of each other, so double
+ * precision takes at most 5 steps (error ~0.3^(2^5) < 1e-16) and the
+ * rotation is the one the matrix was made from. The SVD, the fallback, uses
+ * at most half of its sweep budget on the flat ones. */
+static void test_polar_arap_cells_converge_in_few_steps(void **st)
 {
     (void)st;
     enum { N = 4096 };
-    double *ms = malloc(sizeof(double) * 9 * N);
-    assert_non_null(ms);
-    static const struct {
-        const char *name;
-        double s3_max;
-    } families[] = {{"curved cells (s3 up to 0.25)", 0.25},
-                    {"nearly flat (s3 <= 1e-3)", 1e-3},
-                    {"flat (s3 = 0)", 0.0}};
-    for (size_t f = 0; f < sizeof families / sizeof families[0]; f++) {
+    static const double s3_max[] = {0.25, 1e-3, 0.0}; /* curved, nearly flat, flat */
+    for (size_t f = 0; f < sizeof s3_max / sizeof s3_max[0]; f++) {
         for (int i = 0; i < N; i++) {
-            double s[3] = {1.0 + 0.3 * urand(), 0.8 + 0.3 * urand(), families[f].s3_max * urand()};
-            make_matrix(s, ms + 9 * i);
+            double s[3] = {1.0 + 0.3 * urand(), 0.8 + 0.3 * urand(), s3_max[f] * urand()};
+            double q1[9], q2[9], q2t[9], d[9] = {0}, m[9], want[9], r[9];
+            random_rotation(q1);
+            random_rotation(q2);
+            transpose(q2, q2t);
+            d[0] = s[0], d[4] = s[1], d[8] = s[2];
+            mul(q1, d, m);
+            mul(m, q2t, m);
+            mul(q1, q2t, want); /* M = Q1 D Q2ᵀ, D >= 0: its polar rotation is Q1 Q2ᵀ */
+            int it = polar3_rotation(m, r, NULL);
+            assert_true(it >= 1 && it <= 5);
+            assert_true(diff(r, want) < 1e-14);
+            if (s3_max[f] == 0.0) {
+                double u[9], v[9], sv[3];
+                int sweeps = polar3_svd(m, u, sv, v);
+                assert_true(sweeps >= 1 && sweeps <= POLAR3_MAX_SWEEPS / 2);
+            }
         }
-        printf("polar3_rotation, %s: median %.0f ns per call\n", families[f].name,
-               time_rotation(ms, N));
     }
-    int hist[POLAR3_MAX_SWEEPS + 1] = {0};
-    double t0 = mt_now();
-    for (int i = 0; i < N; i++) {
-        double u[9], v[9], sv[3];
-        hist[polar3_svd(ms + 9 * i, u, sv, v)]++;
-    }
-    printf("polar3_svd (flat): %.0f ns per call; Jacobi sweeps:", (mt_now() - t0) / N * 1e9);
-    for (int k = 1; k <= POLAR3_MAX_SWEEPS; k++)
-        if (hist[k])
-            printf(" %d:%d", k, hist[k]);
-    printf("\n");
-    free(ms);
 }
 
 int main(void)
@@ -400,7 +376,7 @@ int main(void)
         cmocka_unit_test(test_polar_reflection),
         cmocka_unit_test(test_polar_is_optimal),
         cmocka_unit_test(test_polar_non_finite),
-        cmocka_unit_test(test_polar_cost),
+        cmocka_unit_test(test_polar_arap_cells_converge_in_few_steps),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -481,3 +481,29 @@ uint32_t bvh_hit_vertex(const uint32_t *faces, uint32_t face, const float bary[3
 uint32_t bvh_node_count(const bvh_t *b) { return b != NULL ? b->node_count : 0; }
 uint32_t bvh_depth(const bvh_t *b) { return b != NULL ? b->depth : 0; }
 uint32_t bvh_face_count(const bvh_t *b) { return b != NULL ? b->face_count : 0; }
+
+double bvh_sah_cost(const bvh_t *b)
+{
+    if (b == NULL || b->node_count == 0)
+        return 0.0;
+    double root = box_area(b->nodes[0].lo, b->nodes[0].hi), cost = 0.0;
+    if (!(root > 0.0))
+        return (double)b->face_count;
+    /* A ray that hits the root hits a node with probability area / root
+     * area (uniform rays, the surface area heuristic); entering an inner
+     * node costs one traversal step, a leaf one test per triangle, and the
+     * build prices a step like a triangle test (split_range). */
+    for (uint32_t i = 0; i < b->node_count; i++) {
+        const bvh_node_t *n = &b->nodes[i];
+        cost += box_area(n->lo, n->hi) / root * (n->count ? (double)n->count : 1.0);
+    }
+    return cost;
+}
+
+uint32_t bvh_leaf_count(const bvh_t *b)
+{
+    uint32_t leaves = 0;
+    for (uint32_t i = 0; b != NULL && i < b->node_count; i++)
+        leaves += b->nodes[i].count > 0;
+    return leaves;
+}

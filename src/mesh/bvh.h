@@ -67,7 +67,13 @@ uint32_t bvh_hit_vertex(const uint32_t *faces, uint32_t face, const float bary[3
 
 /* Statistics for logs and tests. */
 uint32_t bvh_node_count(const bvh_t *b);
+uint32_t bvh_leaf_count(const bvh_t *b);
 uint32_t bvh_depth(const bvh_t *b);
 uint32_t bvh_face_count(const bvh_t *b);
+/* The tree's surface-area-heuristic cost at its current boxes: the expected
+ * number of traversal steps plus triangle tests of a ray that hits the root
+ * box, a step priced like a test (MacDonald & Booth 1990; the build's own
+ * measure). A single leaf over all faces costs face_count; 0 for NULL. */
+double bvh_sah_cost(const bvh_t *b);
 
 #endif

@@ -23,8 +23,9 @@
  * flat (rank-2) covariances and mild reflections (see polar.c). Matrices that
  * stay badly conditioned (X's det below POLAR3_NEWTON_MIN_DET times the cube
  * of its RMS singular value: rank 1, strong reflections, near-ties) and the
- * rare non-converged case take the SVD path. Costs are measured in
- * tests/test_polar.c (test_polar_cost). */
+ * rare non-converged case take the SVD path. On ARAP-like cells Newton
+ * takes at most 5 steps (tests/test_polar.c); the time per ARAP iteration,
+ * local step included, is in `morphtable bench deform`. */
 
 /* Signed SVD: M = U diag(s) Vᵀ with U and V rotations (orthonormal, det +1)
  * and s[0] >= s[1] >= |s[2]|; s[2] < 0 exactly when det M < 0 (the reflection
