@@ -93,8 +93,9 @@ static void random_rotation(double *r)
     quat_to_rot(q[0], q[1], q[2], q[3], r);
 }
 
-/* M = Q1 diag(s) Q2ᵀ with random rotations Q1, Q2. */
-static void make_matrix(const double s[3], double *m)
+/* M = Q1 diag(s) Q2ᵀ with random rotations Q1, Q2; *rot (may be NULL)
+ * gets Q1 Q2ᵀ, M's polar rotation when every s >= 0. */
+static void make_matrix_rot(const double s[3], double *m, double *rot)
 {
     double q1[9], q2[9], q2t[9], d[9] = {0};
     random_rotation(q1);
@@ -103,6 +104,13 @@ static void make_matrix(const double s[3], double *m)
     d[0] = s[0], d[4] = s[1], d[8] = s[2];
     mul(q1, d, m);
     mul(m, q2t, m);
+    if (rot)
+        mul(q1, q2t, rot);
+}
+
+static void make_matrix(const double s[3], double *m)
+{
+    make_matrix_rot(s, m, NULL);
 }
 
 static void assert_rotation(const double *r, double tol)
@@ -347,14 +355,8 @@ static void test_polar_arap_cells_converge_in_few_steps(void **st)
     for (size_t f = 0; f < sizeof s3_max / sizeof s3_max[0]; f++) {
         for (int i = 0; i < N; i++) {
             double s[3] = {1.0 + 0.3 * urand(), 0.8 + 0.3 * urand(), s3_max[f] * urand()};
-            double q1[9], q2[9], q2t[9], d[9] = {0}, m[9], want[9], r[9];
-            random_rotation(q1);
-            random_rotation(q2);
-            transpose(q2, q2t);
-            d[0] = s[0], d[4] = s[1], d[8] = s[2];
-            mul(q1, d, m);
-            mul(m, q2t, m);
-            mul(q1, q2t, want); /* M = Q1 D Q2ᵀ, D >= 0: its polar rotation is Q1 Q2ᵀ */
+            double m[9], want[9], r[9];
+            make_matrix_rot(s, m, want);
             int it = polar3_rotation(m, r, NULL);
             assert_true(it >= 1 && it <= 5);
             assert_true(diff(r, want) < 1e-14);
