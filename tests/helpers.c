@@ -102,3 +102,24 @@ int mt_test_count_lines(const char *s)
         n += *s == '\n';
     return n;
 }
+
+uint32_t mt_test_grid(uint32_t nx, uint32_t ny, float sx, float sy, float ox, float *pos,
+                      uint32_t *faces, uint32_t base)
+{
+    for (uint32_t j = 0; j <= ny; j++)
+        for (uint32_t i = 0; i <= nx; i++) {
+            float *p = pos + 3 * (j * (nx + 1) + i);
+            p[0] = ox + sx * (float)i;
+            p[1] = sy * (float)j;
+            p[2] = 0.0f;
+        }
+    uint32_t f = 0;
+    for (uint32_t j = 0; j < ny; j++)
+        for (uint32_t i = 0; i < nx; i++) {
+            uint32_t a = base + j * (nx + 1) + i, b = a + 1, c = a + nx + 1, d = c + 1;
+            uint32_t *q = faces + 6 * f++;
+            q[0] = a, q[1] = b, q[2] = d;
+            q[3] = a, q[4] = d, q[5] = c;
+        }
+    return 2 * f;
+}

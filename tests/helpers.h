@@ -46,4 +46,12 @@ mt_test_run_t mt_test_run(const char *args);
 void mt_test_run_free(mt_test_run_t *r);
 int mt_test_count_lines(const char *s);
 
+/* (nx+1)×(ny+1) grid on z = 0 with spacing (sx, sy), shifted by ox along x,
+ * every quad split by its (i,j)-(i+1,j+1) diagonal. Vertex (i,j) is written
+ * at pos[3 * (j*(nx+1) + i)] and named base + j*(nx+1) + i in the faces
+ * (pos and faces point at where this grid starts). Returns the face count,
+ * 2·nx·ny. */
+uint32_t mt_test_grid(uint32_t nx, uint32_t ny, float sx, float sy, float ox, float *pos,
+                      uint32_t *faces, uint32_t base);
+
 #endif

@@ -35,29 +35,6 @@ static void fixture_free(fixture_t *f)
     mesh_free(&f->m);
 }
 
-/* (nx+1)×(ny+1) grid on z = 0 with spacing (sx, sy), every quad split by its
- * (i,j)-(i+1,j+1) diagonal. Vertex (i,j) is j*(nx+1)+i, offset by `base`. */
-static uint32_t grid(uint32_t nx, uint32_t ny, float sx, float sy, float ox, float *pos,
-                     uint32_t *faces, uint32_t base)
-{
-    for (uint32_t j = 0; j <= ny; j++)
-        for (uint32_t i = 0; i <= nx; i++) {
-            float *p = pos + 3 * (j * (nx + 1) + i);
-            p[0] = ox + sx * (float)i;
-            p[1] = sy * (float)j;
-            p[2] = 0.0f;
-        }
-    uint32_t f = 0;
-    for (uint32_t j = 0; j < ny; j++)
-        for (uint32_t i = 0; i < nx; i++) {
-            uint32_t a = base + j * (nx + 1) + i, b = a + 1, c = a + nx + 1, d = c + 1;
-            uint32_t *q = faces + 6 * f++;
-            q[0] = a, q[1] = b, q[2] = d;
-            q[3] = a, q[4] = d, q[5] = c;
-        }
-    return 2 * f;
-}
-
 /* Open tube along z, `around` × (`along`+1) vertices, radius 1 + 0.4 sin(z)
  * so that the geodesic sum has some structure. */
 static void tube(uint32_t around, uint32_t along, float length, float **pos, uint32_t **faces,
@@ -203,7 +180,7 @@ static void test_geodesic_dijkstra_matches_floyd_warshall(void **state)
     enum { NX = 8, NY = 6, NV = (NX + 1) * (NY + 1), NF = 2 * NX * NY };
     float pos[3 * NV];
     uint32_t faces[3 * NF];
-    grid(NX, NY, 1.0f, 0.7f, 0.0f, pos, faces, 0);
+    mt_test_grid(NX, NY, 1.0f, 0.7f, 0.0f, pos, faces, 0);
     /* Uneven heights so that distances are not all sums of two lengths. */
     for (uint32_t v = 0; v < NV; v++)
         pos[3 * v + 2] = 0.3f * sinf(1.7f * (float)v);
@@ -228,7 +205,7 @@ static void test_geodesic_sums_grid_equal_floyd_warshall(void **state)
     enum { K = 9, NV = (K + 1) * (K + 1), NF = 2 * K * K };
     float pos[3 * NV];
     uint32_t faces[3 * NF];
-    grid(K, K, 1.0f, 1.0f, 0.0f, pos, faces, 0);
+    mt_test_grid(K, K, 1.0f, 1.0f, 0.0f, pos, faces, 0);
     fixture_t f = {0};
     fixture_build(&f, pos, NV, faces, NF);
     double *fw = floyd_warshall(&f);
@@ -256,7 +233,7 @@ static void test_geodesic_sums_open_grid_closed_form(void **state)
     enum { NX = 14, NY = 9, NV = (NX + 1) * (NY + 1), NF = 2 * NX * NY };
     float pos[3 * NV];
     uint32_t faces[3 * NF];
-    grid(NX, NY, 1.0f, 1.0f, 0.0f, pos, faces, 0);
+    mt_test_grid(NX, NY, 1.0f, 1.0f, 0.0f, pos, faces, 0);
     fixture_t f = {0};
     fixture_build(&f, pos, NV, faces, NF);
     assert_true(f.t.boundary_edge_count > 0);
@@ -289,8 +266,8 @@ static void test_geodesic_sums_components_sum_separately(void **state)
     enum { NV = NA + NB + 2, NF = 2 * A * A + 2 * B * B + 2 };
     float pos[3 * NV];
     uint32_t faces[3 * NF];
-    uint32_t nf = grid(A, A, 1.0f, 1.0f, 0.0f, pos, faces, 0);
-    nf += grid(B, B, 0.5f, 2.0f, 100.0f, pos + 3 * NA, faces + 3 * nf, NA);
+    uint32_t nf = mt_test_grid(A, A, 1.0f, 1.0f, 0.0f, pos, faces, 0);
+    nf += mt_test_grid(B, B, 0.5f, 2.0f, 100.0f, pos + 3 * NA, faces + 3 * nf, NA);
     uint32_t lone = NA + NB;
     pos[3 * lone] = -7.0f, pos[3 * lone + 1] = 3.0f, pos[3 * lone + 2] = 1.0f;
     faces[3 * nf] = 0, faces[3 * nf + 1] = 0, faces[3 * nf + 2] = NA, nf++;
@@ -540,7 +517,7 @@ static void test_geodesic_rejects_bad_input(void **state)
     enum { K = 2, NV = (K + 1) * (K + 1), NF = 2 * K * K };
     float pos[3 * NV];
     uint32_t faces[3 * NF];
-    grid(K, K, 1.0f, 1.0f, 0.0f, pos, faces, 0);
+    mt_test_grid(K, K, 1.0f, 1.0f, 0.0f, pos, faces, 0);
     fixture_t f = {0};
     fixture_build(&f, pos, NV, faces, NF);
     double g[NV];

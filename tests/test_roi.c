@@ -22,27 +22,6 @@ typedef struct fixture {
     uint32_t nx, ny;      /* grid size in quads (first grid) */
 } fixture_t;
 
-/* (nx+1)×(ny+1) grid on z = 0 with unit spacing, shifted by ox; every quad
- * split by its (i,j)-(i+1,j+1) diagonal. Vertex (i,j) is base + j*(nx+1)+i. */
-static void grid(uint32_t nx, uint32_t ny, float ox, float *pos, uint32_t *faces, uint32_t base)
-{
-    for (uint32_t j = 0; j <= ny; j++)
-        for (uint32_t i = 0; i <= nx; i++) {
-            float *q = pos + 3 * (base + j * (nx + 1) + i);
-            q[0] = ox + (float)i;
-            q[1] = (float)j;
-            q[2] = 0.0f;
-        }
-    uint32_t f = 0;
-    for (uint32_t j = 0; j < ny; j++)
-        for (uint32_t i = 0; i < nx; i++) {
-            uint32_t a = base + j * (nx + 1) + i, b = a + 1, c = a + nx + 1, d = c + 1;
-            uint32_t *q = faces + 6 * f++;
-            q[0] = a, q[1] = b, q[2] = d;
-            q[3] = a, q[4] = d, q[5] = c;
-        }
-}
-
 static uint32_t vid(const fixture_t *f, uint32_t i, uint32_t j) { return j * (f->nx + 1) + i; }
 
 /* Parts given per welded vertex; adjacency computed from the mesh edges, as
@@ -83,7 +62,7 @@ static void strip3(fixture_t *f)
     memset(f, 0, sizeof *f);
     f->nx = 9, f->ny = 3;
     assert_int_equal(mesh_alloc(&f->m, 40, 54), 0);
-    grid(9, 3, 0.0f, f->m.positions, f->m.faces, 0);
+    mt_test_grid(9, 3, 1.0f, 1.0f, 0.0f, f->m.positions, f->m.faces, 0);
     assert_int_equal(mesh_topology_build(&f->m, &f->t), 0);
     uint32_t part[40];
     for (uint32_t j = 0; j <= 3; j++)
@@ -567,8 +546,8 @@ static void test_roi_handles_on_two_components(void **state)
     memset(&f, 0, sizeof f);
     f.nx = 4, f.ny = 4;
     assert_int_equal(mesh_alloc(&f.m, 50, 64), 0);
-    grid(4, 4, 0.0f, f.m.positions, f.m.faces, 0);
-    grid(4, 4, 10.0f, f.m.positions, f.m.faces + 3 * 32, 25);
+    mt_test_grid(4, 4, 1.0f, 1.0f, 0.0f, f.m.positions, f.m.faces, 0);
+    mt_test_grid(4, 4, 1.0f, 1.0f, 10.0f, f.m.positions + 3 * 25, f.m.faces + 3 * 32, 25);
     assert_int_equal(mesh_topology_build(&f.m, &f.t), 0);
     assert_int_equal(f.t.component_count, 2);
     uint32_t part[50];
@@ -796,8 +775,8 @@ static void test_roi_welded_duplicates_move_together(void **state)
     memset(&f, 0, sizeof f);
     f.nx = 3, f.ny = 3;
     assert_int_equal(mesh_alloc(&f.m, 32, 36), 0);
-    grid(3, 3, 0.0f, f.m.positions, f.m.faces, 0);
-    grid(3, 3, 3.0f, f.m.positions, f.m.faces + 3 * 18, 16);
+    mt_test_grid(3, 3, 1.0f, 1.0f, 0.0f, f.m.positions, f.m.faces, 0);
+    mt_test_grid(3, 3, 1.0f, 1.0f, 3.0f, f.m.positions + 3 * 16, f.m.faces + 3 * 18, 16);
     assert_int_equal(mesh_topology_build(&f.m, &f.t), 0);
     assert_int_equal(f.t.welded_count, 28);
     assert_int_equal(f.t.component_count, 1);
@@ -878,7 +857,7 @@ static void square(fixture_t *f, uint32_t k)
     f->nx = f->ny = k;
     uint32_t w = k + 1;
     assert_int_equal(mesh_alloc(&f->m, w * w, 2 * k * k), 0);
-    grid(k, k, 0.0f, f->m.positions, f->m.faces, 0);
+    mt_test_grid(k, k, 1.0f, 1.0f, 0.0f, f->m.positions, f->m.faces, 0);
     assert_int_equal(mesh_topology_build(&f->m, &f->t), 0);
 }
 
