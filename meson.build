@@ -42,7 +42,8 @@ glfw_args = glfw_dep.found() ? ['-DMT_HAVE_GLFW=1'] : []
 # Each folder appends its sources to one of these lists.
 mt_sources = []         # core, ecs, mesh, third_party glue: no Vulkan, no window
 mt_render_sources = []  # src/render: the only code that touches Vulkan / GLFW windows
-mt_app_sources = []     # src/systems, src/app.c + src/app, src/cli, src/bench: the world and what runs it
+mt_systems_sources = [] # src/systems: the world's systems (their own library: tests/test_systems.c reads its objects)
+mt_app_sources = []     # src/app.c + src/app, src/cli, src/bench: the app that runs the world
 mt_generated = []       # embedded SPIR-V shaders (render library)
 mt_asset_generated = [] # embedded default model (app library)
 
@@ -94,12 +95,18 @@ mt_render_dep = declare_dependency(link_with : mt_render_lib, include_directorie
   compile_args : glfw_args,
   dependencies : [mt_dep, vulkan_dep, glfw_dep])
 
+mt_systems_lib = static_library('mt_systems', mt_systems_sources,
+  include_directories : inc,
+  dependencies : [mt_render_dep])
+mt_systems_dep = declare_dependency(link_with : mt_systems_lib, include_directories : inc,
+  dependencies : [mt_render_dep])
+
 mt_app_lib = static_library('mt_app', mt_app_sources, mt_asset_generated,
   include_directories : inc,
   c_args : glfw_args,
-  dependencies : [mt_render_dep, mt_libinput_dep])
+  dependencies : [mt_systems_dep, mt_libinput_dep])
 mt_app_dep = declare_dependency(link_with : mt_app_lib, include_directories : inc,
-  dependencies : [mt_render_dep, mt_libinput_dep])
+  dependencies : [mt_systems_dep, mt_libinput_dep])
 
 morphtable = executable('morphtable', 'src/main.c',
   include_directories : inc,

@@ -10,9 +10,19 @@
 #include "ecs/jobs.h"
 #include "mesh/io.h"
 #include "render/render.h"
-#include "systems/components.h"
+#include "solver/registry.h"
 #include "input/glfw_mouse.h"
 #include "input/libinput_touch.h"
+#include "systems/controls.h"
+#include "systems/deform.h"
+#include "systems/job_results.h"
+#include "systems/kiosk.h"
+#include "systems/overlay.h"
+#include "systems/parts.h"
+#include "systems/record.h"
+#include "systems/scene.h"
+#include "systems/touch.h"
+#include "systems/world.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -29,6 +39,64 @@ extern const unsigned char mt_default_model_obj[];
 extern const unsigned long mt_default_model_obj_size;
 
 #define TURNTABLE_FPS 30.0
+
+/* The app's systems, the one list of them. Registered in this order after
+ * the world's shared components (world_register); inside a phase, systems
+ * run in registration order, so the order here is the frame's:
+ *   INPUT     jobs (job results), kiosk, record_input
+ *   CONTROLS  controls
+ *   TOUCH     touch
+ *   PLACEMENT turntable
+ *   ROI_BIND  roi_bind, prebind     SOLVE solve     VOLUME volume
+ *   ANIMATION record_frame
+ *   RENDER    latency, ui (overlay), render
+ * Any of them can be left out (app_options_t.without); what needs a system
+ * that is not there is refused with a notice, never a crash. */
+typedef struct app_system {
+    const char *name;
+    int (*reg)(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d);
+} app_system_t;
+
+static const app_system_t app_systems[] = {
+    {"jobs", job_results_register}, {"deform", deform_register},    {"touch", touch_register},
+    {"overlay", overlay_register},  {"kiosk", kiosk_register},      {"controls", controls_register},
+    {"record", record_register},    {"scene", scene_register},
+};
+#define APP_SYSTEM_COUNT (sizeof app_systems / sizeof app_systems[0])
+
+/* Whether `name` is in the comma-separated list `without`. */
+static bool listed(const char *without, const char *name)
+{
+    size_t n = strlen(name);
+    for (const char *p = without; p && *p;) {
+        const char *end = strchr(p, ',');
+        size_t len = end ? (size_t)(end - p) : strlen(p);
+        if (len == n && !memcmp(p, name, n))
+            return true;
+        p = end ? end + 1 : p + len;
+    }
+    return false;
+}
+
+/* The world and its systems, less those left out. */
+static int register_systems(ecs_world_t *w, scene_components_t *sc, const char *without, mt_diag_t *d)
+{
+    for (const char *p = without; p && *p;) {
+        const char *end = strchr(p, ',');
+        size_t len = end ? (size_t)(end - p) : strlen(p);
+        bool known = false;
+        for (size_t i = 0; i < APP_SYSTEM_COUNT && !known; i++)
+            known = strlen(app_systems[i].name) == len && !memcmp(app_systems[i].name, p, len);
+        if (!known)
+            return mt_diag_set(d, MT_ERR_INVALID, "no system named '%.*s' to leave out", (int)len, p);
+        p = end ? end + 1 : p + len;
+    }
+    int err = world_register(w, sc, d);
+    for (size_t i = 0; i < APP_SYSTEM_COUNT && !err; i++)
+        if (!listed(without, app_systems[i].name))
+            err = app_systems[i].reg(w, sc, d);
+    return err;
+}
 
 static int load_model(const char *path, mesh_t *m)
 {
@@ -83,13 +151,13 @@ typedef struct app {
 
 static void app_teardown(app_t *a)
 {
-    /* Jobs first: a running job reads the meshes that scene_release frees. */
+    /* Jobs first: a running job reads the meshes that world_release frees. */
     jobs_destroy(&a->jobs);
     libinput_touch_close(&a->touch);
     if (a->rr)
         render_destroy(&a->rr->renderer);
     if (a->world) {
-        scene_release(a->world, &a->sc);
+        world_release(a->world, &a->sc);
         ecs_world_destroy(&a->world);
     }
 #ifdef MT_HAVE_GLFW
@@ -107,11 +175,11 @@ static void app_teardown(app_t *a)
 static int run_headless(app_t *a, uint32_t frames)
 {
     double dt = 1.0 / TURNTABLE_FPS;
-    parts_t *p = ecs_get(a->world, a->model, a->sc.parts);
+    parts_t *p = world_get(a->world, a->model, a->sc.parts);
     if (p && p->show) {
         jobs_wait_idle(a->jobs);
         jobs_poll(a->jobs, UINT32_MAX);
-        p = ecs_get(a->world, a->model, a->sc.parts);
+        p = world_get(a->world, a->model, a->sc.parts);
         if (!p || !p->seg)
             return cli_fail(MT_EXIT_INPUT, "partitioning the model failed: %s", mt_strerror(p ? p->error : 0));
     }
@@ -171,31 +239,32 @@ static ecs_entity_t app_next_model(void *user)
         mt_diag_t d = {{0}};
         if (mesh_load(o->model_paths[idx], &m, &d)) {
             MT_WARN("app", "skipping the next model: %s", d.msg);
-            ui_notice(a->world, &a->sc, "cannot load %s", d.msg);
+            notice_post(a->world, &a->sc, "cannot load %s", d.msg);
             continue;
         }
         jobs_wait_idle(a->jobs);
         jobs_poll(a->jobs, UINT32_MAX);
-        const parts_t *p = ecs_get(a->world, a->model, a->sc.parts);
+        const parts_t *p = world_get(a->world, a->model, a->sc.parts);
         uint32_t k = p ? p->k : 0;
         bool show = p && p->show;
         /* The solver goes on with the next model (a plugin that failed stays switched off). */
-        const deform_t *df = ecs_get(a->world, a->model, a->sc.deform);
+        const deform_t *df = world_get(a->world, a->model, a->sc.deform);
         const mt_solver_vtable_t *solver = df ? df->solver : NULL;
-        scene_despawn_model(a->world, &a->sc, a->model);
-        ecs_entity_t e = scene_spawn_model(a->world, &a->sc, &m, 0.0f, &d);
+        world_despawn_model(a->world, &a->sc, a->model);
+        ecs_entity_t e = world_spawn_model(a->world, &a->sc, &m, 0.0f, &d);
         if (!ecs_is_alive(a->world, e)) {
             MT_WARN("app", "%s", d.msg);
             continue;
         }
-        if (solver && deform_set_solver(a->world, &a->sc, e, solver->name))
-            MT_WARN("app", "the next model keeps the default solver: '%s' is gone", solver->name);
+        deform_t *ndf = world_get(a->world, e, a->sc.deform);
+        if (solver && ndf) /* the deform system switches (a notice if it is gone) */
+            snprintf(ndf->solver_want, sizeof ndf->solver_want, "%s", solver->name);
         a->model = e;
         a->model_index = idx;
-        if (scene_request_parts(a->world, &a->sc, e, k, show))
+        if (parts_request(a->world, &a->sc, e, k, show))
             MT_WARN("app", "cannot start partitioning the model");
         const char *name = strrchr(o->model_paths[idx], '/');
-        ui_notice(a->world, &a->sc, "model %u of %u: %s", idx + 1, n, name ? name + 1 : o->model_paths[idx]);
+        notice_post(a->world, &a->sc, "model %u of %u: %s", idx + 1, n, name ? name + 1 : o->model_paths[idx]);
         return e;
     }
     return a->model;
@@ -250,45 +319,52 @@ static void on_key(GLFWwindow *win, int key, int scancode, int action, int mods)
         return;
     ecs_world_t *w = key_app->world;
     const scene_components_t *sc = &key_app->sc;
+    control_request_t rq = {.what = -1, .value_kind = REPLAY_VALUE_NONE, .source = CONTROL_SOURCE_KEY};
     switch (key) {
     case GLFW_KEY_ESCAPE:
         glfwSetWindowShouldClose(win, GLFW_TRUE);
-        break;
+        return;
     case GLFW_KEY_A:
-        ui_activate(w, sc, UI_CONTROL_ANIMATION, REPLAY_VALUE_NONE, 0, NULL);
+        rq.what = UI_CONTROL_ANIMATION;
         break;
     case GLFW_KEY_V:
-        ui_activate(w, sc, UI_CONTROL_VOLUME, REPLAY_VALUE_NONE, 0, NULL);
+        rq.what = UI_CONTROL_VOLUME;
         break;
     case GLFW_KEY_P:
-        ui_activate(w, sc, UI_CONTROL_PARTS, REPLAY_VALUE_NONE, 0, NULL);
+        rq.what = UI_CONTROL_PARTS;
         break;
     case GLFW_KEY_R:
-        ui_activate(w, sc, UI_CONTROL_RESET, REPLAY_VALUE_NONE, 0, NULL);
+        rq.what = UI_CONTROL_RESET;
         break;
     case GLFW_KEY_N:
-        ui_activate(w, sc, UI_CONTROL_PIN, REPLAY_VALUE_NONE, 0, NULL);
+        rq.what = UI_CONTROL_PIN;
         break;
     case GLFW_KEY_W:
-        ui_command(w, sc, "widget", REPLAY_VALUE_NONE, 0, NULL);
+        rq.what = CONTROL_WIDGET;
         break;
     default:
-        if (key >= GLFW_KEY_5 && key <= GLFW_KEY_9)
-            ui_activate(w, sc, UI_CONTROL_PARTS, REPLAY_VALUE_NUMBER, (double)(key - GLFW_KEY_0), NULL);
+        if (key >= GLFW_KEY_5 && key <= GLFW_KEY_9) {
+            rq.what = UI_CONTROL_PARTS;
+            rq.value_kind = REPLAY_VALUE_NUMBER;
+            rq.value = (double)(key - GLFW_KEY_0);
+        }
         break;
     }
+    mt_diag_t d = {{0}};
+    if (rq.what >= 0 && control_push(w, sc, &rq, NULL, NULL, &d))
+        MT_WARN("app", "key %s: %s", control_name(rq.what), d.msg);
 }
 
 static void mouse_sink(void *user, const input_event_t *ev)
 {
     app_t *a = user;
-    touch_push(a->world, &a->sc, ev);
+    input_push(a->world, &a->sc, ev);
 }
 
 /* The window title names the model; the state is on the control bar. */
 static void update_title(app_t *a)
 {
-    const parts_t *p = ecs_get(a->world, a->model, a->sc.parts);
+    const parts_t *p = world_get(a->world, a->model, a->sc.parts);
     char title[256];
     snprintf(title, sizeof title, "morphtable%s", p && p->pending ? " | preparing parts..." : "");
     glfwSetWindowTitle(a->window, title);
@@ -304,9 +380,10 @@ static int seek_frames(app_t *a)
     uint32_t width = a->rr->width, height = a->rr->height;
     render_size(renderer, &a->rr->width, &a->rr->height);
     int err = 0;
-    for (uint32_t i = 0; i + 1 < SEEK_FRAMES_PER_DRAW && !err && record_seeking(a->world, &a->sc); i++) {
+    const record_resource_t *rec = world_resource(a->world, a->sc.record);
+    for (uint32_t i = 0; i + 1 < SEEK_FRAMES_PER_DRAW && !err && record_is_seeking(rec); i++) {
         a->rr->renderer = NULL;
-        err = ecs_progress(a->world, record_seek_dt(a->world, &a->sc));
+        err = ecs_progress(a->world, record_seek_dt(rec));
         a->rr->renderer = renderer;
         jobs_wait_idle(a->jobs);
     }
@@ -381,11 +458,12 @@ static int run_window(app_t *a, const app_options_t *o, uint32_t frames)
         last = now;
         /* Seeking, every frame has the fixed step and waits for the job
          * thread (the re-simulation must not depend on how fast jobs are). */
-        bool seeking = record_seeking(a->world, &a->sc);
+        const record_resource_t *rec = world_resource(a->world, a->sc.record);
+        bool seeking = record_is_seeking(rec);
         if (seeking && seek_frames(a))
             return cli_fail(MT_EXIT_INPUT, "%s", ecs_last_error_msg(a->world));
-        seeking = seeking && record_seeking(a->world, &a->sc);
-        if (ecs_progress(a->world, seeking ? record_seek_dt(a->world, &a->sc) : dt > 0.1 ? 0.1 : dt))
+        seeking = seeking && record_is_seeking(rec);
+        if (ecs_progress(a->world, seeking ? record_seek_dt(rec) : dt > 0.1 ? 0.1 : dt))
             return cli_fail(MT_EXIT_INPUT, "%s", ecs_last_error_msg(a->world));
         if (seeking)
             jobs_wait_idle(a->jobs);
@@ -393,7 +471,7 @@ static int run_window(app_t *a, const app_options_t *o, uint32_t frames)
             continue;
         if (a->rr->error)
             return cli_fail(MT_EXIT_INPUT, "%s", a->rr->error_msg);
-        ui_resource_t *ui = ecs_singleton_get(a->world, a->sc.ui);
+        ui_resource_t *ui = world_resource(a->world, a->sc.ui);
         if (ui && ui->next_model_requested) {
             ui->next_model_requested = false;
             app_next_model(a);
@@ -490,27 +568,30 @@ int app_run(const app_options_t *o)
         goto out;
     }
 
-    if (ecs_world_create(NULL, &a.world, &d) || scene_register(a.world, &a.sc, &d)) {
+    if (ecs_world_create(NULL, &a.world, &d) || register_systems(a.world, &a.sc, o->without, &d)) {
         mesh_free(&m);
         status = cli_fail(MT_EXIT_INPUT, "%s", d.msg);
         goto out;
     }
     /* Headless: one full turn over the captured frames; windowed: 20°/s. */
     float speed = replaying ? 0.0f : headless ? (float)(6.28318531 * TURNTABLE_FPS / frames) : 0.35f;
-    ecs_entity_t model = scene_spawn_model(a.world, &a.sc, &m, speed, &d);
+    ecs_entity_t model = world_spawn_model(a.world, &a.sc, &m, speed, &d);
     if (!ecs_is_alive(a.world, model)) {
         status = cli_fail(MT_EXIT_INPUT, "%s", d.msg);
         goto out;
     }
     a.model = model;
     a.o = o;
-    ui_resource_t *ui = ecs_singleton_get(a.world, a.sc.ui);
+    ui_resource_t *ui = world_resource(a.world, a.sc.ui);
     if (ui)
         ui->model_count = o->model_count > 1 ? o->model_count : 1;
-    if (o->solver && deform_set_solver(a.world, &a.sc, model, o->solver)) {
+    if (o->solver && !solver_find(o->solver)) {
         status = cli_fail(MT_EXIT_USAGE, "unknown solver '%s'", o->solver);
         goto out;
     }
+    deform_t *df = world_get(a.world, model, a.sc.deform);
+    if (o->solver && df)
+        snprintf(df->solver_want, sizeof df->solver_want, "%s", o->solver); /* the deform system switches */
     if (o->kiosk) {
         if (ui)
             ui->allowed = o->kiosk_controls;
@@ -521,7 +602,7 @@ int app_run(const app_options_t *o)
     }
     /* Recordings go to $XDG_DATA_HOME/morphtable/recordings (headless
      * replays: the capture folder, src/app/replay.c). */
-    record_resource_t *rec = ecs_singleton_get(a.world, a.sc.record);
+    record_resource_t *rec = world_resource(a.world, a.sc.record);
     if (rec && !replaying)
         recordings_dir(rec->dir, sizeof rec->dir);
 
@@ -532,11 +613,11 @@ int app_run(const app_options_t *o)
         goto out;
     }
     jr->jobs = a.jobs;
-    if (scene_request_parts(a.world, &a.sc, model, o->parts_k, o->parts_k != 0))
+    if (parts_request(a.world, &a.sc, model, o->parts_k, o->parts_k != 0))
         MT_WARN("app", "cannot start partitioning the model");
     if (headless && !replaying) {
         /* Start one step back so frame 0 shows the default three-quarter view. */
-        turntable_t *tt = ecs_get(a.world, model, a.sc.turntable);
+        turntable_t *tt = world_get(a.world, model, a.sc.turntable);
         if (tt)
             tt->angle = -speed / (float)TURNTABLE_FPS;
     }

@@ -1,13 +1,18 @@
-/* Tests of the deform systems in a real world: grab → bind on the job thread → per-frame solve → release. */
+/* Tests of the deform systems in a world of their own (the job results and deform systems, nothing else): handle
+ * entities made by the test → bind on the job thread → per-frame solve → volume → release. */
 #include "helpers.h"
 
 #include "ecs/jobs.h"
 #include "solver/registry.h"
 #include "solver/roi.h"
 #include "mesh/io.h"
-#include "systems/components.h"
+#include "systems/deform.h"
+#include "systems/job_results.h"
+#include "systems/parts.h"
+#include "systems/world.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -22,15 +27,18 @@ static int setup(void **state)
 {
     fixture_t *f = calloc(1, sizeof *f);
     mesh_t m = {0};
-    if (!f || ecs_world_create(NULL, &f->w, NULL) || scene_register(f->w, &f->sc, NULL) ||
+    /* Only what the deform system needs: the shared components, the job
+     * threads' results (binds, prebinds, the partition) and deform itself. */
+    if (!f || ecs_world_create(NULL, &f->w, NULL) || world_register(f->w, &f->sc, NULL) ||
+        job_results_register(f->w, &f->sc, NULL) || deform_register(f->w, &f->sc, NULL) ||
         mesh_load("assets/spot.obj", &m, NULL))
         return -1;
-    f->model = scene_spawn_model(f->w, &f->sc, &m, 0.0f, NULL);
+    f->model = world_spawn_model(f->w, &f->sc, &m, 0.0f, NULL);
     jobs_resource_t *jr = ecs_singleton_add(f->w, f->sc.jobs);
     if (!ecs_is_alive(f->w, f->model) || !jr || jobs_create(&(jobs_desc_t){.n_workers = 1}, &f->jobs, NULL))
         return -1;
     jr->jobs = f->jobs;
-    if (scene_request_parts(f->w, &f->sc, f->model, 7, false))
+    if (parts_request(f->w, &f->sc, f->model, 7, false))
         return -1;
     *state = f;
     return 0;
@@ -40,7 +48,7 @@ static int teardown(void **state)
 {
     fixture_t *f = *state;
     jobs_destroy(&f->jobs);
-    scene_release(f->w, &f->sc);
+    world_release(f->w, &f->sc);
     ecs_world_destroy(&f->w);
     free(f);
     return 0;
@@ -61,6 +69,17 @@ static void settle(fixture_t *f)
 }
 
 static const mesh_component_t *mesh_of(fixture_t *f) { return ecs_get(f->w, f->model, f->sc.mesh); }
+
+static deform_t *deform_of(fixture_t *f) { return ecs_get(f->w, f->model, f->sc.deform); }
+
+/* A handle as the touch system makes one: an entity, held by `slot`. */
+static ecs_entity_t grab(fixture_t *f, uint32_t slot, uint32_t vertex)
+{
+    ecs_entity_t h = ECS_ENTITY_NULL;
+    assert_int_equal(handle_grab(f->w, &f->sc, f->model, slot, vertex, &h), 0);
+    assert_true(ecs_is_alive(f->w, h));
+    return h;
+}
 
 static bool parts_touch(const partition_result_t *r, uint32_t pa, uint32_t pb)
 {
@@ -107,14 +126,14 @@ static void test_deform_system_grab_drag_release(void **state)
     }
     assert_int_not_equal(best, MESH_NONE);
     uint32_t v = vertex_in_part(f, best, NULL);
-    assert_int_equal(deform_grab(f->w, &f->sc, f->model, 3, v), 0);
+    ecs_entity_t h = grab(f, 3, v);
     const float t[3] = {0.0f, 0.05f, 0.02f};
-    assert_int_equal(deform_move(f->w, &f->sc, f->model, 3, t), 0);
+    assert_int_equal(handle_move(f->w, &f->sc, h, t), 0);
     settle(f);
-    const deform_t *df = ecs_get(f->w, f->model, f->sc.deform);
+    const deform_t *df = deform_of(f);
     assert_non_null(df);
     assert_int_equal(df->error, 0);
-    assert_int_equal(deform_bound_roi_count(df), 1);
+    assert_int_equal(df->roi_count, 1);
     const mesh_component_t *mc = mesh_of(f);
     /* The handle vertex sits on its target. */
     for (int c = 0; c < 3; c++)
@@ -131,7 +150,7 @@ static void test_deform_system_grab_drag_release(void **state)
     assert_true(moved > 1);
 
     /* Release: back to the rest shape, bit for bit. */
-    assert_int_equal(deform_release(f->w, &f->sc, f->model, 3), 0);
+    assert_int_equal(handle_release(f->w, &f->sc, h), 0);
     settle(f);
     mc = mesh_of(f);
     assert_memory_equal(mc->current, mc->rest.positions, sizeof(float) * 3 * mc->rest.vertex_count);
@@ -140,15 +159,29 @@ static void test_deform_system_grab_drag_release(void **state)
 static void test_deform_system_bad_calls(void **state)
 {
     fixture_t *f = *state;
-    assert_int_equal(deform_grab(f->w, &f->sc, f->model, 0, 829), MT_ERR_RANGE);
-    assert_int_equal(deform_grab(f->w, &f->sc, f->model, 0, 5), 0);
-    assert_int_equal(deform_grab(f->w, &f->sc, f->model, 0, 6), MT_ERR_BUSY); /* slot held */
-    assert_int_equal(deform_grab(f->w, &f->sc, f->model, 1, 5), MT_ERR_BUSY); /* vertex held */
+    ecs_entity_t h = ECS_ENTITY_NULL;
+    assert_int_equal(handle_grab(f->w, &f->sc, f->model, 0, 829, &h), MT_ERR_RANGE);
+    assert_int_equal(handle_grab(f->w, &f->sc, f->model, 0, 5, &h), 0);
+    ecs_entity_t other = ECS_ENTITY_NULL;
+    assert_int_equal(handle_grab(f->w, &f->sc, f->model, 0, 6, &other), MT_ERR_BUSY); /* slot held */
+    assert_int_equal(handle_grab(f->w, &f->sc, f->model, 1, 5, &other), MT_ERR_BUSY); /* vertex held */
+    assert_int_equal(handle_grab(f->w, &f->sc, f->model, 1, 829, &other), MT_ERR_RANGE);
     const float nan3[3] = {NAN, 0, 0};
-    assert_int_equal(deform_move(f->w, &f->sc, f->model, 0, nan3), MT_ERR_INVALID);
-    assert_int_equal(deform_move(f->w, &f->sc, f->model, 9, (float[3]){0, 0, 0}), MT_ERR_INVALID);
-    assert_int_equal(deform_release(f->w, &f->sc, f->model, 9), MT_ERR_INVALID);
-    assert_int_equal(deform_set_solver(f->w, &f->sc, f->model, "no-such-solver"), MT_ERR_INVALID);
+    assert_int_equal(handle_move(f->w, &f->sc, h, nan3), MT_ERR_INVALID);
+    assert_int_equal(handle_move(f->w, &f->sc, f->model, (float[3]){0, 0, 0}), MT_ERR_INVALID); /* not a handle */
+    assert_int_equal(handle_release(f->w, &f->sc, f->model), MT_ERR_INVALID);
+    assert_int_equal(handle_release(f->w, &f->sc, h), 0);
+    assert_int_equal(handle_release(f->w, &f->sc, h), MT_ERR_INVALID); /* gone */
+    /* A solver that does not exist is refused in the deform system's phase;
+     * the one in use stays. */
+    deform_t *df = deform_of(f);
+    snprintf(df->solver_want, sizeof df->solver_want, "%s", "no-such-solver");
+    assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    df = deform_of(f);
+    assert_int_equal(df->solver_error, MT_ERR_INVALID);
+    assert_null(df->solver);
+    const notice_t *n = ecs_singleton_get(f->w, f->sc.notice);
+    assert_non_null(strstr(n->text, "no-such-solver"));
     settle(f);
 }
 
@@ -172,21 +205,23 @@ static void test_deform_system_two_far_handles_every_solver(void **state)
     assert_int_not_equal(b, MESH_NONE);
     const char *solvers[] = {"laplacian", "laplacian-rot", "arap"};
     for (int s = 0; s < 3; s++) {
-        assert_int_equal(deform_set_solver(f->w, &f->sc, f->model, solvers[s]), 0);
-        assert_int_equal(deform_grab(f->w, &f->sc, f->model, 0, a), 0);
-        assert_int_equal(deform_grab(f->w, &f->sc, f->model, 1, b), 0);
-        assert_int_equal(deform_move(f->w, &f->sc, f->model, 0, (float[3]){0.03f, 0, 0}), 0);
-        assert_int_equal(deform_move(f->w, &f->sc, f->model, 1, (float[3]){0, -0.03f, 0}), 0);
+        deform_t *want = deform_of(f);
+        snprintf(want->solver_want, sizeof want->solver_want, "%s", solvers[s]);
+        ecs_entity_t ha = grab(f, 0, a), hb = grab(f, 1, b);
+        assert_int_equal(handle_move(f->w, &f->sc, ha, (float[3]){0.03f, 0, 0}), 0);
+        assert_int_equal(handle_move(f->w, &f->sc, hb, (float[3]){0, -0.03f, 0}), 0);
         settle(f);
-        const deform_t *df = ecs_get(f->w, f->model, f->sc.deform);
+        const deform_t *df = deform_of(f);
         if (df->error)
             fail_msg("%s: %s", solvers[s], df->error_msg);
-        assert_int_equal(deform_bound_roi_count(df), 2);
+        assert_int_equal(df->solver_error, 0);
+        assert_string_equal(((const mt_solver_vtable_t *)df->solver)->name, solvers[s]);
+        assert_int_equal(df->roi_count, 2);
         mc = mesh_of(f);
         assert_true(fabsf(mc->current[3 * a] - (mc->rest.positions[3 * a] + 0.03f)) < 1e-4f);
         assert_true(fabsf(mc->current[3 * b + 1] - (mc->rest.positions[3 * b + 1] - 0.03f)) < 1e-4f);
-        assert_int_equal(deform_release(f->w, &f->sc, f->model, 0), 0);
-        assert_int_equal(deform_release(f->w, &f->sc, f->model, 1), 0);
+        assert_int_equal(handle_release(f->w, &f->sc, ha), 0);
+        assert_int_equal(handle_release(f->w, &f->sc, hb), 0);
         settle(f);
     }
 }
@@ -203,13 +238,13 @@ static void test_deform_system_prebound_grab_answers_in_the_same_frame(void **st
     for (int i = 0; i < 200; i++) {
         jobs_wait_idle(f->jobs);
         assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
-        df = ecs_get(f->w, f->model, f->sc.deform);
-        if (df && deform_prebound_count(df) + 1 >= r->part_count) /* a part may not be a plain ROI */
+        df = deform_of(f);
+        if (df && df->prebound + 1 >= r->part_count) /* a part may not be a plain ROI */
             break;
     }
     assert_non_null(df);
-    assert_true(deform_prebound_count(df) + 1 >= r->part_count);
-    uint32_t before = deform_prebound_count(df);
+    assert_true(df->prebound + 1 >= r->part_count);
+    uint32_t before = df->prebound;
 
     /* The smallest part again; one frame, no waiting for the job thread. */
     uint32_t best = MESH_NONE, best_size = UINT32_MAX;
@@ -221,13 +256,13 @@ static void test_deform_system_prebound_grab_answers_in_the_same_frame(void **st
     }
     uint32_t v = vertex_in_part(f, best, NULL);
     const float t[3] = {0.02f, 0.04f, -0.01f};
-    assert_int_equal(deform_grab(f->w, &f->sc, f->model, 7, v), 0);
-    assert_int_equal(deform_move(f->w, &f->sc, f->model, 7, t), 0);
+    ecs_entity_t held = grab(f, 7, v);
+    assert_int_equal(handle_move(f->w, &f->sc, held, t), 0);
     assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
-    df = ecs_get(f->w, f->model, f->sc.deform);
+    df = deform_of(f);
     assert_true(df->last_bind_prebound);
-    assert_int_equal(deform_bound_roi_count(df), 1);
-    assert_int_equal(deform_prebound_count(df), before - 1);
+    assert_int_equal(df->roi_count, 1);
+    assert_int_equal(df->prebound, before - 1);
     const mesh_component_t *mc = mesh_of(f);
     for (int c = 0; c < 3; c++)
         assert_true(fabsf(mc->current[3 * v + c] - (mc->rest.positions[3 * v + c] + t[c])) < 1e-5f);
@@ -258,7 +293,7 @@ static void test_deform_system_prebound_grab_answers_in_the_same_frame(void **st
     roi_set_free(&rs);
     free(out);
     free(pos);
-    assert_int_equal(deform_release(f->w, &f->sc, f->model, 7), 0);
+    assert_int_equal(handle_release(f->w, &f->sc, held), 0);
     settle(f);
 }
 
@@ -271,7 +306,7 @@ static void test_deform_system_volume_toggle(void **state)
 {
     fixture_t *f = *state;
     settle(f);
-    assert_int_equal(deform_set_volume(f->w, &f->sc, f->model, true, NULL), 0);
+    deform_of(f)->volume_want = true; /* as the controls system writes it */
     const mesh_component_t *mc = mesh_of(f);
     double v0 = mesh_signed_volume(mc->rest.positions, mc->rest.faces, mc->rest.face_count);
     /* A big drag of a small part (a horn or a hoof). */
@@ -285,18 +320,19 @@ static void test_deform_system_volume_toggle(void **state)
             best = part, best_size = size;
     }
     uint32_t v = vertex_in_part(f, best, NULL);
-    assert_int_equal(deform_grab(f->w, &f->sc, f->model, 2, v), 0);
-    assert_int_equal(deform_move(f->w, &f->sc, f->model, 2, (float[3]){0.0f, 0.1f, 0.04f}), 0);
+    ecs_entity_t h = grab(f, 2, v);
+    assert_int_equal(handle_move(f->w, &f->sc, h, (float[3]){0.0f, 0.1f, 0.04f}), 0);
     settle(f);
     mc = mesh_of(f);
-    const deform_t *df = ecs_get(f->w, f->model, f->sc.deform);
+    const deform_t *df = deform_of(f);
+    assert_true(df->volume_on);
     assert_int_equal(df->volume_status, 0 /* VOLUME_CORRECTED */);
     double corrected = volume_of(mc);
     assert_true(fabs(corrected - v0) / v0 <= 1e-6);
     assert_true(fabs(df->volume_shown - v0) / v0 <= 1e-6);
 
     /* Off: the very next frame shows the uncorrected shape, whose volume differs. */
-    assert_int_equal(deform_set_volume(f->w, &f->sc, f->model, false, NULL), 0);
+    deform_of(f)->volume_want = false;
     assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
     mc = mesh_of(f);
     double plain = volume_of(mc);
@@ -306,12 +342,12 @@ static void test_deform_system_volume_toggle(void **state)
     float *first_plain = malloc(sizeof(float) * 3 * mc->rest.vertex_count);
     assert_non_null(first_plain);
     memcpy(first_plain, mc->current, sizeof(float) * 3 * mc->rest.vertex_count);
-    assert_int_equal(deform_set_volume(f->w, &f->sc, f->model, true, NULL), 0);
+    deform_of(f)->volume_want = true;
     settle(f);
     mc = mesh_of(f);
     assert_true(fabs(volume_of(mc) - v0) / v0 <= 1e-6);
-    assert_int_equal(deform_set_volume(f->w, &f->sc, f->model, false, NULL), 0);
-    assert_int_equal(deform_move(f->w, &f->sc, f->model, 2, (float[3]){0.0f, 0.1f, 0.04f}), 0);
+    deform_of(f)->volume_want = false;
+    assert_int_equal(handle_move(f->w, &f->sc, h, (float[3]){0.0f, 0.1f, 0.04f}), 0);
     assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
     mc = mesh_of(f);
     assert_memory_equal(mc->current, first_plain, sizeof(float) * 3 * mc->rest.vertex_count);
@@ -324,7 +360,8 @@ static void test_deform_system_volume_refused_on_open_mesh(void **state)
     ecs_world_t *w = NULL;
     scene_components_t sc;
     assert_int_equal(ecs_world_create(NULL, &w, NULL), 0);
-    assert_int_equal(scene_register(w, &sc, NULL), 0);
+    assert_int_equal(world_register(w, &sc, NULL), 0);
+    assert_int_equal(deform_register(w, &sc, NULL), 0);
     /* An open square of two triangles. */
     mesh_t m = {0};
     assert_int_equal(mesh_alloc(&m, 4, 2), 0);
@@ -332,13 +369,18 @@ static void test_deform_system_volume_refused_on_open_mesh(void **state)
     const uint32_t tri[6] = {0, 1, 2, 0, 2, 3};
     memcpy(m.positions, pos, sizeof pos);
     memcpy(m.faces, tri, sizeof tri);
-    ecs_entity_t e = scene_spawn_model(w, &sc, &m, 0.0f, NULL);
-    mt_diag_t d = {{0}};
-    assert_int_equal(deform_set_volume(w, &sc, e, true, &d), MT_ERR_UNSUPPORTED);
-    assert_non_null(strstr(d.msg, "open"));
-    const deform_t *df = ecs_get(w, e, sc.deform);
+    ecs_entity_t e = world_spawn_model(w, &sc, &m, 0.0f, NULL);
+    deform_t *df = ecs_get(w, e, sc.deform);
+    df->volume_want = true;
+    assert_int_equal(ecs_progress(w, 1.0 / 60.0), 0);
+    df = ecs_get(w, e, sc.deform);
+    assert_int_equal(df->volume_error, MT_ERR_UNSUPPORTED);
+    assert_non_null(strstr(df->volume_error_msg, "open"));
     assert_false(df->volume_on);
-    scene_release(w, &sc);
+    assert_false(df->volume_want); /* refused: the wanted state follows */
+    const notice_t *n = ecs_singleton_get(w, sc.notice);
+    assert_non_null(strstr(n->text, "open")); /* and the user is told */
+    world_release(w, &sc);
     ecs_world_destroy(&w);
 }
 

@@ -664,17 +664,17 @@ static void test_ecs_phase_order_and_declaration_order(void **state)
     sys_ctx_t ctx[] = {
         {&log, 'R'}, /* render */
         {&log, 'i'}, /* input, 1st */
-        {&log, 's'}, /* solve_submit */
+        {&log, 's'}, /* solve */
         {&log, 'I'}, /* input, 2nd */
         {&log, 'a'}, /* animation */
-        {&log, 'g'}, /* gesture */
-        {&log, 'c'}, /* solve_collect */
+        {&log, 'g'}, /* controls */
+        {&log, 'c'}, /* volume */
         {&log, 'j'}, /* input, 3rd */
         {&log, 'x'}, /* disabled */
     };
-    ecs_phase_t phase[] = {ECS_PHASE_RENDER,        ECS_PHASE_INPUT,     ECS_PHASE_SOLVE_SUBMIT,
-                           ECS_PHASE_INPUT,         ECS_PHASE_ANIMATION, ECS_PHASE_GESTURE,
-                           ECS_PHASE_SOLVE_COLLECT, ECS_PHASE_INPUT,     ECS_PHASE_PICK};
+    ecs_phase_t phase[] = {ECS_PHASE_RENDER, ECS_PHASE_INPUT,     ECS_PHASE_SOLVE,
+                           ECS_PHASE_INPUT,  ECS_PHASE_ANIMATION, ECS_PHASE_CONTROLS,
+                           ECS_PHASE_VOLUME, ECS_PHASE_INPUT,     ECS_PHASE_TOUCH};
     ecs_system_t ids[9];
     for (int i = 0; i < 9; i++) {
         char name[16];
@@ -694,7 +694,7 @@ static void test_ecs_phase_order_and_declaration_order(void **state)
     assert_true(log.dt == 0.016);
     assert_int_equal(ecs_frame_count(f->w), 1);
 
-    /* Same order every frame; re-enabled system runs in its phase (pick). */
+    /* Same order every frame; re-enabled system runs in its phase (touch). */
     assert_int_equal(ecs_system_set_enabled(f->w, ids[8], true), 0);
     memset(&log, 0, sizeof log);
     assert_int_equal(ecs_progress(f->w, 0.5), 0);
@@ -792,7 +792,7 @@ static void test_ecs_commands_flushed_between_systems(void **state)
     /* Registered second-phase first, to show order is by phase. */
     assert_int_equal(ecs_system_register(f->w,
                                          &(ecs_system_desc_t){.name = "count",
-                                                              .phase = ECS_PHASE_GESTURE,
+                                                              .phase = ECS_PHASE_CONTROLS,
                                                               .fn = sys_count_vel,
                                                               .user = &c},
                                          NULL),
@@ -821,7 +821,7 @@ static void test_ecs_progress_reports_unfinished_iteration(void **state)
     flush_ctx_t c = {.f = f, .leave_open = true};
     assert_int_equal(ecs_system_register(f->w,
                                          &(ecs_system_desc_t){.name = "leaky",
-                                                              .phase = ECS_PHASE_HANDLE,
+                                                              .phase = ECS_PHASE_TOUCH,
                                                               .fn = sys_add_vel,
                                                               .user = &c},
                                          NULL),

@@ -56,6 +56,11 @@ typedef struct app_options {
     const char *kiosk_monitor;    /* with kiosk: monitor index or part of its name, as written; NULL: primary */
     int32_t kiosk_monitor_index;  /* kiosk_monitor as an index 0..63; -1: by name (or primary when NULL) */
     const char *solver;           /* deformation solver name (solver_find); NULL: SOLVER_DEFAULT_NAME */
+    /* Systems left out of the world: a comma-separated list of the names in
+     * src/app.c's list ("record", "kiosk", ...); NULL: all. The app runs
+     * without them (tests: the app without the recorder). An unknown name
+     * fails the run. */
+    const char *without;
 
     /* Embedding (export, bench): */
     const replay_script_t *script; /* run headless, driven by this parsed script (instead of replay_path) */

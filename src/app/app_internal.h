@@ -5,6 +5,7 @@
 #include "app/app.h"
 #include "input/replay.h"
 #include "systems/components.h"
+#include "systems/world.h"
 
 /* What the replay runner needs of the app's world. */
 typedef struct app_replay_world {

@@ -8,6 +8,11 @@
 #include "core/log.h"
 #include "ecs/jobs.h"
 #include "solver/registry.h"
+#include "systems/deform.h"
+#include "systems/kiosk.h"
+#include "systems/record.h"
+#include "systems/scene.h"
+#include "systems/touch.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -27,22 +32,37 @@ typedef struct replay_ctx {
     char msg[600];
 } replay_ctx_t;
 
-/* `ui NAME [on|off|VALUE]`: what a tap on the control does (ui_command:
- * also `widget`, `widget-follow` and `layer-remove`). */
+/* `ui NAME [on|off|VALUE]`: what a tap on the control does (also `widget`,
+ * `widget-follow` and `layer-remove`): a control request, applied in the
+ * next frame's CONTROLS phase. What it cannot do is said naming the line:
+ * at once when the line asks for something no control takes, after the
+ * frame when the world refused it (ui_script_answers). */
 static void ui_script_line(replay_ctx_t *c, const replay_cmd_t *cmd)
 {
     mt_diag_t d = {{0}};
-    if (ui_command(c->aw->world, c->aw->sc, cmd->name, (int)cmd->value_kind, cmd->value, &d))
+    if (control_push_named(c->aw->world, c->aw->sc, cmd->name, cmd->value_kind, cmd->value, CONTROL_SOURCE_SCRIPT,
+                           cmd->line, NULL, &d))
         fprintf(stderr, "morphtable: line %u: ui %s: %s\n", cmd->line, cmd->name, d.msg);
+}
+
+/* The answers to the script's requests that the frame just applied. */
+static void ui_script_answers(replay_ctx_t *c)
+{
+    const control_queue_t *q = world_resource(c->aw->world, c->aw->sc->controls);
+    for (uint32_t i = 0; q && i < q->done_count; i++) {
+        const control_request_t *rq = &q->done[i];
+        if (rq->source == CONTROL_SOURCE_SCRIPT && rq->status)
+            fprintf(stderr, "morphtable: line %u: ui %s: %s\n", rq->line, control_name(rq->what), rq->msg);
+    }
 }
 
 static int on_item(void *user, const input_event_t *ev, const replay_cmd_t *cmd)
 {
     replay_ctx_t *c = user;
     if (ev) {
-        if (ev->type != INPUT_FRAME && touch_push(c->aw->world, c->aw->sc, ev) != 0)
+        if (ev->type != INPUT_FRAME && input_push(c->aw->world, c->aw->sc, ev) != 0)
             MT_WARN("replay", "line %u: more than %u touch events in one frame: dropped", cmd ? cmd->line : 0,
-                    TOUCH_QUEUE_MAX);
+                    INPUT_QUEUE_MAX);
         return 0;
     }
     switch (cmd->kind) {
@@ -79,12 +99,16 @@ static void json_vec3(json_writer_t *w, const float *p) { json_float_array(w, p,
 static int write_report(const char *path, app_replay_world_t *aw, uint64_t frames, double *frame_ms, uint32_t nms,
                         mt_diag_t *d)
 {
-    const mesh_component_t *mc = ecs_get(aw->world, aw->model, aw->sc->mesh);
-    const transform_t *tf = ecs_get(aw->world, aw->model, aw->sc->transform);
-    const touch_resource_t *tr = ecs_singleton_get(aw->world, aw->sc->touch);
-    const parts_t *p = ecs_get(aw->world, aw->model, aw->sc->parts);
-    const deform_t *df = ecs_get(aw->world, aw->model, aw->sc->deform);
-    if (!mc || !tf || !tr)
+    const mesh_component_t *mc = world_get(aw->world, aw->model, aw->sc->mesh);
+    const transform_t *tf = world_get(aw->world, aw->model, aw->sc->transform);
+    const touch_resource_t *tr = world_resource(aw->world, aw->sc->touch);
+    const parts_t *p = world_get(aw->world, aw->model, aw->sc->parts);
+    const deform_t *df = world_get(aw->world, aw->model, aw->sc->deform);
+    /* Without a touch system its part of the report says what a fresh one would. */
+    touch_resource_t none = {.widget.follows = true};
+    if (!tr)
+        tr = &none;
+    if (!mc || !tf)
         return mt_diag_set(d, MT_ERR_INVALID, "%s: no model to report on", path);
     atomic_file_t af;
     int err = atomic_file_open(&af, path, d);
@@ -119,11 +143,8 @@ static int write_report(const char *path, app_replay_world_t *aw, uint64_t frame
     json_end_object(&w);
     json_key(&w, "pin");
     json_bool(&w, tr->pin);
-    uint32_t easing = 0, pinned = 0;
-    for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++) {
-        easing += tr->loose[i].active && !tr->loose[i].pinned;
-        pinned += tr->loose[i].active && tr->loose[i].pinned;
-    }
+    uint32_t easing = handle_count(aw->world, aw->sc, aw->model, HANDLE_EASING);
+    uint32_t pinned = handle_count(aw->world, aw->sc, aw->model, HANDLE_PINNED);
     json_key(&w, "easing_handles");
     json_int(&w, easing);
     json_key(&w, "pinned_handles");
@@ -151,7 +172,7 @@ static int write_report(const char *path, app_replay_world_t *aw, uint64_t frame
         json_end_object(&w);
     }
     json_end_array(&w);
-    const kiosk_resource_t *kr = ecs_singleton_get(aw->world, aw->sc->kiosk);
+    const kiosk_resource_t *kr = world_resource(aw->world, aw->sc->kiosk);
     if (kr && kr->on) {
         json_key(&w, "kiosk");
         json_begin_object(&w);
@@ -164,7 +185,7 @@ static int write_report(const char *path, app_replay_world_t *aw, uint64_t frame
     json_key(&w, "renderer_recoveries");
     json_int(&w, aw->rr->recoveries);
     json_key(&w, "rois");
-    json_int(&w, df ? deform_bound_roi_count(df) : 0);
+    json_int(&w, df ? df->roi_count : 0);
     json_key(&w, "volume");
     json_begin_object(&w);
     json_key(&w, "rest");
@@ -189,17 +210,15 @@ static int write_report(const char *path, app_replay_world_t *aw, uint64_t frame
     const mt_solver_vtable_t *solver = df && df->solver ? df->solver : solver_find(SOLVER_DEFAULT_NAME);
     json_key(&w, "solver");
     json_string(&w, solver ? solver->name : SOLVER_DEFAULT_NAME);
-    uint8_t *mask = df ? malloc(mc->rest.vertex_count ? mc->rest.vertex_count : 1) : NULL;
+    const uint8_t *mask = df && df->roi_generation ? df->roi_mask : NULL; /* the deform system's */
     uint32_t moved = 0, moved_outside = 0, in_roi = 0;
-    bool have_mask = mask && deform_roi_mask(df, mc, mask);
     for (uint32_t i = 0; i < mc->rest.vertex_count; i++) {
-        bool roi = have_mask && mask[i] == 1;
+        bool roi = mask && mask[i] == 1;
         bool m = memcmp(mc->current + 3 * i, mc->rest.positions + 3 * i, 3 * sizeof(float)) != 0;
         in_roi += roi;
         moved += m;
         moved_outside += m && !roi;
     }
-    free(mask);
     json_key(&w, "deformation");
     json_begin_object(&w);
     json_key(&w, "moved_vertices");
@@ -226,7 +245,7 @@ static int write_report(const char *path, app_replay_world_t *aw, uint64_t frame
     json_key(&w, "p99");
     json_double(&w, p99);
     json_end_object(&w);
-    const record_resource_t *rec = ecs_singleton_get(aw->world, aw->sc->record);
+    const record_resource_t *rec = world_resource(aw->world, aw->sc->record);
     if (rec) {
         static const char *const modes[] = {"idle", "seeking", "playing", "paused"};
         json_key(&w, "recording");
@@ -273,16 +292,17 @@ static int write_report(const char *path, app_replay_world_t *aw, uint64_t frame
 
 static int seek(app_replay_world_t *aw, jobs_resource_t *jr)
 {
-    if (!record_seeking(aw->world, aw->sc))
+    const record_resource_t *rec = world_resource(aw->world, aw->sc->record);
+    if (!record_is_seeking(rec))
         return 0;
     render_t *renderer = aw->rr->renderer;
     uint32_t width = aw->rr->width, height = aw->rr->height;
     if (renderer)
         render_size(renderer, &aw->rr->width, &aw->rr->height);
     int err = 0;
-    for (uint32_t i = 0; i < SEEK_MAX_FRAMES && !err && record_seeking(aw->world, aw->sc); i++) {
+    for (uint32_t i = 0; i < SEEK_MAX_FRAMES && !err && record_is_seeking(rec); i++) {
         aw->rr->renderer = NULL;
-        err = ecs_progress(aw->world, record_seek_dt(aw->world, aw->sc));
+        err = ecs_progress(aw->world, record_seek_dt(rec));
         aw->rr->renderer = renderer;
         if (jr && jr->jobs)
             jobs_wait_idle(jr->jobs);
@@ -306,7 +326,7 @@ int app_replay_run(app_replay_world_t *aw, const replay_script_t *script, const 
         return cli_fail(MT_EXIT_INPUT, "out of memory");
     replay_ctx_t c = {.aw = aw, .capture_dir = capture_dir};
     /* Recordings: timed on this fixed step, saved next to the captures. */
-    record_resource_t *rec = ecs_singleton_get(aw->world, aw->sc->record);
+    record_resource_t *rec = world_resource(aw->world, aw->sc->record);
     if (rec) {
         rec->step = REPLAY_DT;
         snprintf(rec->dir, sizeof rec->dir, "%s", capture_dir ? capture_dir : ".");
@@ -323,9 +343,10 @@ int app_replay_run(app_replay_world_t *aw, const replay_script_t *script, const 
             break;
         }
         frame_ms[frames++] = 1e3 * (mt_now() - t0);
+        ui_script_answers(&c);
         if (aw->on_frame) {
-            const mesh_component_t *mc = ecs_get(aw->world, aw->model, aw->sc->mesh);
-            const transform_t *tf = ecs_get(aw->world, aw->model, aw->sc->transform);
+            const mesh_component_t *mc = world_get(aw->world, aw->model, aw->sc->mesh);
+            const transform_t *tf = world_get(aw->world, aw->model, aw->sc->transform);
             if (mc && tf && aw->on_frame(aw->hook_user, frames - 1, mc->current, mc->rest.vertex_count, tf->model.m)) {
                 status = MT_EXIT_INPUT;
                 break;
@@ -334,7 +355,7 @@ int app_replay_run(app_replay_world_t *aw, const replay_script_t *script, const 
         /* Deterministic: the job thread's work of this frame (partition,
          * bind, prebind) is finished before the next step, as if each job
          * took less than a frame; results arrive at the next frame's poll. */
-        jobs_resource_t *jr = ecs_singleton_get(aw->world, aw->sc->jobs);
+        jobs_resource_t *jr = world_resource(aw->world, aw->sc->jobs);
         if (jr && jr->jobs)
             jobs_wait_idle(jr->jobs);
         /* A seek of the recording (Play after a pause, Record over the
@@ -344,7 +365,7 @@ int app_replay_run(app_replay_world_t *aw, const replay_script_t *script, const 
             status = cli_fail(MT_EXIT_INPUT, "frame %llu: %s", (unsigned long long)step, ecs_last_error_msg(aw->world));
             break;
         }
-        const kiosk_resource_t *kr = ecs_singleton_get(aw->world, aw->sc->kiosk);
+        const kiosk_resource_t *kr = world_resource(aw->world, aw->sc->kiosk);
         if (aw->rr->error && kr && kr->on && aw->rr->recoveries < 5) {
             /* Kiosk: the device was lost; everything is made again. */
             MT_WARN("kiosk", "frame %llu: %s: making the renderer again", (unsigned long long)step,
@@ -356,7 +377,7 @@ int app_replay_run(app_replay_world_t *aw, const replay_script_t *script, const 
             status = cli_fail(MT_EXIT_INPUT, "frame %llu: %s", (unsigned long long)step, aw->rr->error_msg);
             break;
         }
-        ui_resource_t *ui = ecs_singleton_get(aw->world, aw->sc->ui);
+        ui_resource_t *ui = world_resource(aw->world, aw->sc->ui);
         if (ui && ui->next_model_requested) {
             ui->next_model_requested = false;
             if (aw->next_model)
@@ -371,7 +392,7 @@ int app_replay_run(app_replay_world_t *aw, const replay_script_t *script, const 
             break;
     }
     if (aw->stats) {
-        const touch_resource_t *tr = ecs_singleton_get(aw->world, aw->sc->touch);
+        const touch_resource_t *tr = world_resource(aw->world, aw->sc->touch);
         app_replay_stats_t *st = aw->stats;
         *st = (app_replay_stats_t){.frames = frames, .latency_max_frames = tr ? tr->latency_max : 0};
         if (frames) {

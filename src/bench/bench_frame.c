@@ -12,7 +12,7 @@
 #include "mesh/segment.h"
 #include "render/render.h"
 #include "solver/roi.h"
-#include "systems/components.h" /* TOUCH_EASE_SECONDS */
+#include "systems/touch.h" /* TOUCH_EASE_SECONDS */
 #include "ui/ui.h"
 
 #include <math.h>

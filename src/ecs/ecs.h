@@ -336,24 +336,28 @@ uint32_t ecs_query_count(ecs_world_t *w, const ecs_query_desc_t *desc);
 /* Systems and phases                                                       */
 /* ------------------------------------------------------------------------ */
 
-/* Phases in the frame order fixed by DESIGN.md §1. Systems run phase by phase,
- * and inside a phase in registration order. */
+/* Phases in the frame order of DESIGN.md §1. Systems run phase by phase,
+ * and inside a phase in registration order. Every phase has a system in the
+ * app (src/app.c lists them); DESIGN's gesture, pick and handle steps are one
+ * phase, TOUCH, because a down's gesture, its pick and its grab depend on the
+ * order of the frame's events, and its solve submit / collect are one,
+ * SOLVE, because the per-frame solve is synchronous (only binding runs on
+ * the job thread). CONTROLS, where taps, keys, scripts and playback take
+ * effect, sits between the input and the touches. */
 typedef enum ecs_phase {
-    ECS_PHASE_INPUT = 0,     /* input backends -> touch events */
-    ECS_PHASE_GESTURE,       /* touch events -> gestures (tap, double tap, drag) */
-    ECS_PHASE_PICK,          /* ray casts: which mesh/vertex is under a finger */
-    ECS_PHASE_HANDLE,        /* create / move / drop handles */
-    ECS_PHASE_WIDGET,        /* transformation widget and camera */
-    ECS_PHASE_ROI_BIND,      /* (re)bind regions of interest, start bind jobs */
-    ECS_PHASE_SOLVE_SUBMIT,  /* submit per-ROI solves */
-    ECS_PHASE_SOLVE_COLLECT, /* collect solve results */
-    ECS_PHASE_VOLUME,        /* volume correction */
-    ECS_PHASE_ANIMATION,     /* animation record / playback */
-    ECS_PHASE_RENDER,        /* draw */
+    ECS_PHASE_INPUT = 0, /* the job threads' results, the kiosk, the recorder's input (live and recorded) */
+    ECS_PHASE_CONTROLS,  /* control requests applied (taps, keys, scripts, playback, kiosk) */
+    ECS_PHASE_TOUCH,     /* touch events -> gestures, picks, handles, the widget, the global transform */
+    ECS_PHASE_PLACEMENT, /* the model's placement where no finger sets it (turntable) */
+    ECS_PHASE_ROI_BIND,  /* (re)bind regions of interest, start bind jobs */
+    ECS_PHASE_SOLVE,     /* per-ROI solves */
+    ECS_PHASE_VOLUME,    /* volume correction */
+    ECS_PHASE_ANIMATION, /* animation record / playback */
+    ECS_PHASE_RENDER,    /* draw */
     ECS_PHASE_COUNT
 } ecs_phase_t;
 
-/* "input", "gesture", ...; "?" for an out-of-range value. */
+/* "input", "controls", ...; "?" for an out-of-range value. */
 const char *ecs_phase_name(ecs_phase_t phase);
 
 typedef void (*ecs_system_fn)(ecs_world_t *w, void *user, double dt);

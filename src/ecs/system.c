@@ -8,13 +8,11 @@
 
 static const char *const phase_names[ECS_PHASE_COUNT] = {
     [ECS_PHASE_INPUT] = "input",
-    [ECS_PHASE_GESTURE] = "gesture",
-    [ECS_PHASE_PICK] = "pick",
-    [ECS_PHASE_HANDLE] = "handle",
-    [ECS_PHASE_WIDGET] = "widget",
+    [ECS_PHASE_CONTROLS] = "controls",
+    [ECS_PHASE_TOUCH] = "touch",
+    [ECS_PHASE_PLACEMENT] = "placement",
     [ECS_PHASE_ROI_BIND] = "roi_bind",
-    [ECS_PHASE_SOLVE_SUBMIT] = "solve_submit",
-    [ECS_PHASE_SOLVE_COLLECT] = "solve_collect",
+    [ECS_PHASE_SOLVE] = "solve",
     [ECS_PHASE_VOLUME] = "volume",
     [ECS_PHASE_ANIMATION] = "animation",
     [ECS_PHASE_RENDER] = "render",

@@ -1,5 +1,7 @@
-/* Deform systems: handles → ROIs bound on the job thread → solver evaluated every frame (issue 4, DESIGN §3). */
-#include "systems/components.h"
+/* Deform systems: the model's handles → ROIs bound on the job thread → solver evaluated → volume corrected (issue 4-5, DESIGN §3-4). */
+#include "systems/deform.h"
+
+#include "systems/world.h"
 
 #include "core/clock.h"
 #include "core/log.h"
@@ -23,12 +25,14 @@ struct deform_binding {
     float **solved;       /* rois.count arrays of n×3 */
     float **t_local;      /* rois.count arrays of handle_count×3 */
     float *t_request;     /* handle requests ×3, request order */
-    uint32_t *slot_of;    /* handle request -> slot */
+    ecs_entity_t *handle_of; /* handle request -> handle entity */
+    uint32_t *moves_seen; /* handle request -> its handle_t.moves at the last solve */
     uint32_t handle_count;
     roi_set_t *prebound;  /* rois.count: the ROI a prebound state was made from (zeroed if none) */
     volume_state_t **vstates; /* rois.count, when bound with volume preservation */
     volume_set_t *vset;
     float **corrected;        /* rois.count arrays of n×3: v'' (never fed back to the solver) */
+    bool fresh;               /* `solved` holds this frame's solve; the volume system shows it */
 };
 
 /* Prebinding (DESIGN §3.3, issue 4 item 6): after load every part of the
@@ -66,7 +70,7 @@ struct prebind_cache {
     bool pending;
 };
 
-static deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, const uint32_t *slots,
+static deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, const ecs_entity_t *handles,
                                             const mt_solver_vtable_t *vt);
 static int prebound_set_handles(deform_binding_t *b, mt_diag_t *d);
 static uint64_t prebound_cost(const deform_binding_t *b);
@@ -129,7 +133,8 @@ static void binding_free(deform_binding_t *b)
     free(b->solved);
     free(b->t_local);
     free(b->t_request);
-    free(b->slot_of);
+    free(b->handle_of);
+    free(b->moves_seen);
     roi_set_free(&b->rois);
     free(b);
 }
@@ -148,8 +153,8 @@ typedef struct bind_job {
     const volume_mesh_t *volume_mesh; /* non-NULL: attach volume preservation */
     uint32_t generation;
     uint32_t handle_count;
-    roi_handle_t handles[DEFORM_MAX_HANDLES];
-    uint32_t slots[DEFORM_MAX_HANDLES];
+    roi_handle_t handles[HANDLE_MAX];
+    ecs_entity_t entities[HANDLE_MAX];
     deform_binding_t *result;
     deform_binding_t *fast; /* taken from the prebound parts: only set_handles is left */
     bool solver_failed;     /* the failure was the solver's bind (solver_fallback) */
@@ -157,7 +162,7 @@ typedef struct bind_job {
 } bind_job_t;
 
 /* Allocates the per-ROI buffers of a binding whose `rois` are built. */
-static int binding_alloc(deform_binding_t *b, const uint32_t *slots)
+static int binding_alloc(deform_binding_t *b, const ecs_entity_t *handles)
 {
     uint32_t nr = b->rois.count;
     b->states = calloc(nr ? nr : 1, sizeof *b->states);
@@ -165,10 +170,11 @@ static int binding_alloc(deform_binding_t *b, const uint32_t *slots)
     b->t_local = calloc(nr ? nr : 1, sizeof *b->t_local);
     b->prebound = calloc(nr ? nr : 1, sizeof *b->prebound);
     b->t_request = calloc(3 * (size_t)b->handle_count, sizeof *b->t_request);
-    b->slot_of = malloc(sizeof(uint32_t) * b->handle_count);
-    if (!b->states || !b->solved || !b->t_local || !b->prebound || !b->t_request || !b->slot_of)
+    b->handle_of = malloc(sizeof(ecs_entity_t) * (b->handle_count ? b->handle_count : 1));
+    b->moves_seen = calloc(b->handle_count ? b->handle_count : 1, sizeof(uint32_t));
+    if (!b->states || !b->solved || !b->t_local || !b->prebound || !b->t_request || !b->handle_of || !b->moves_seen)
         return MT_ERR_NOMEM;
-    memcpy(b->slot_of, slots, sizeof(uint32_t) * b->handle_count);
+    memcpy(b->handle_of, handles, sizeof(ecs_entity_t) * b->handle_count);
     for (uint32_t r = 0; r < nr; r++) {
         const roi_t *roi = &b->rois.rois[r];
         b->solved[r] = malloc(sizeof(float) * solver_result_floats(roi->n)); /* + guard: solver_solve_checked */
@@ -233,7 +239,7 @@ static int bind_job_run(void *user)
         free(b);
         return err;
     }
-    if (binding_alloc(b, job->slots)) {
+    if (binding_alloc(b, job->entities)) {
         binding_free(b);
         return mt_diag_set(&job->diag, MT_ERR_NOMEM, "out of memory");
     }
@@ -285,26 +291,106 @@ static void bind_job_done(void *user, int status)
     free(job);
 }
 
-static uint32_t active_handles(const deform_t *df)
+static void handles_changed(deform_t *df)
 {
+    df->generation++;
+    df->error = 0;
+    df->dirty = true;
+    df->change_time = mt_now();
+}
+
+/* The wanted state others wrote (deform.h): the solver by name, volume
+ * preservation on or off. */
+static void apply_wants(ecs_world_t *w, const scene_components_t *sc, deform_t *df, const mesh_component_t *mc)
+{
+    if (df->solver_want[0]) {
+        const mt_solver_vtable_t *vt = solver_find(df->solver_want);
+        const mt_solver_vtable_t *now = df->solver ? df->solver : solver_find(SOLVER_DEFAULT_NAME);
+        df->solver_error = vt ? 0 : MT_ERR_INVALID;
+        if (!vt)
+            notice_post(w, sc, "there is no solver named '%s': %s stays", df->solver_want, now ? now->name : "none");
+        else if (df->solver != vt) {
+            df->solver = vt;
+            handles_changed(df);
+        }
+        df->solver_want[0] = 0;
+    }
+    if (df->volume_want == df->volume_on)
+        return;
+    if (df->volume_want && !df->volume_mesh) {
+        volume_mesh_t *vm = NULL;
+        mt_diag_t d = {{0}};
+        int err = volume_mesh_create(&(volume_mesh_desc_t){.topology = &mc->topology, .positions = mc->rest.positions},
+                                     &vm, &d);
+        if (err) {
+            df->volume_want = false;
+            df->volume_error = err;
+            snprintf(df->volume_error_msg, sizeof df->volume_error_msg, "%s", d.msg);
+            notice_post(w, sc, "volume preservation unavailable: %s", d.msg);
+            control_request_t *rq = control_done_find(w, sc, df->volume_request);
+            if (rq)
+                control_answer(rq, err, "%s", d.msg);
+            return;
+        }
+        df->volume_mesh = vm;
+        df->volume_rest = volume_mesh_rest_volume(vm);
+        df->volume_shown = df->volume_rest;
+    }
+    df->volume_on = df->volume_want;
+    df->volume_error = 0;
+    df->dirty = true;
+    /* On: the binding needs volume states, so bind again (the prebound path
+     * makes that immediate). Off: the next solve shows v' at once. */
+    if (df->volume_on && df->bound && !df->bound->vset)
+        handles_changed(df);
+}
+
+/* The model's handles in index order (handle_t.index): entities and
+ * grabbed input vertices. */
+static uint32_t gather_handles(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t model,
+                               ecs_entity_t out[HANDLE_MAX], uint32_t vertex[HANDLE_MAX])
+{
+    ecs_entity_t by_index[HANDLE_MAX] = {{0}};
+    uint32_t v[HANDLE_MAX] = {0};
+    ecs_iter_t it;
+    ecs_query_iter(w, &(ecs_query_desc_t){.with = {sc->handle}}, &it);
+    while (ecs_iter_next(&it)) {
+        const handle_t *h = it.fields[0];
+        if (ecs_entity_eq(h->model, model) && h->index < HANDLE_MAX) {
+            by_index[h->index] = it.entity;
+            v[h->index] = h->vertex;
+        }
+    }
     uint32_t n = 0;
-    for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++)
-        n += df->handles[i].active;
+    for (uint32_t i = 0; i < HANDLE_MAX; i++)
+        if (by_index[i].id) {
+            out[n] = by_index[i];
+            vertex[n++] = v[i];
+        }
     return n;
 }
 
-/* Bind (phase ROI_BIND): when the handle set changed and no job is running,
- * starts a bind job; the last result stays on screen meanwhile. */
+/* Bind (phase ROI_BIND): applies the wanted state, notices a changed set of
+ * handles, and when no job is running starts a bind job for it; the last
+ * result stays on screen meanwhile. */
 static void bind_system(ecs_world_t *w, void *user, double dt)
 {
     const scene_components_t *sc = user;
-    jobs_resource_t *jr = ecs_singleton_get(w, sc->jobs);
+    jobs_resource_t *jr = world_resource(w, sc->jobs);
     ecs_iter_t it;
     ecs_query_iter(w, &(ecs_query_desc_t){.with = {sc->deform, sc->mesh}}, &it);
     while (ecs_iter_next(&it)) {
         deform_t *df = it.fields[0];
         const mesh_component_t *mc = it.fields[1];
-        uint32_t n = active_handles(df);
+        apply_wants(w, sc, df, mc);
+        ecs_entity_t set[HANDLE_MAX];
+        uint32_t vertex[HANDLE_MAX];
+        uint32_t n = gather_handles(w, sc, it.entity, set, vertex);
+        if (n != df->handle_count || memcmp(set, df->set, sizeof set[0] * n)) {
+            memcpy(df->set, set, sizeof set[0] * n);
+            df->handle_count = n;
+            handles_changed(df);
+        }
         if (n == 0) {
             if (df->bound) {
                 binding_free(df->bound);
@@ -318,7 +404,7 @@ static void bind_system(ecs_world_t *w, void *user, double dt)
             continue;
         /* Parts first: a grab during partitioning waits (the model shows that
          * its parts are still being prepared) rather than binding twice. */
-        const parts_t *p = ecs_get(w, it.entity, sc->parts);
+        const parts_t *p = world_get(w, it.entity, sc->parts);
         if (p && p->pending)
             continue;
         bind_job_t *job = calloc(1, sizeof *job);
@@ -333,15 +419,14 @@ static void bind_system(ecs_world_t *w, void *user, double dt)
         job->vt = df->solver ? df->solver : solver_find(SOLVER_DEFAULT_NAME);
         job->volume_mesh = df->volume_on ? df->volume_mesh : NULL;
         job->generation = df->generation;
-        for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++) {
-            if (!df->handles[i].active)
-                continue;
-            job->handles[job->handle_count] = (roi_handle_t){.vertex = df->handles[i].welded};
-            job->slots[job->handle_count++] = df->handles[i].slot;
+        for (uint32_t i = 0; i < n; i++) {
+            uint32_t v = vertex[i] < mc->rest.vertex_count ? vertex[i] : 0;
+            job->handles[job->handle_count] = (roi_handle_t){.vertex = mc->topology.weld[v]};
+            job->entities[job->handle_count++] = set[i];
         }
         roi_desc_t rd = {.topology = &mc->topology, .positions = mc->rest.positions, .parts = job->parts,
                          .handles = job->handles, .handle_count = job->handle_count};
-        deform_binding_t *fast = job->vt ? bind_from_prebound(df, &rd, job->slots, job->vt) : NULL;
+        deform_binding_t *fast = job->vt ? bind_from_prebound(df, &rd, job->entities, job->vt) : NULL;
         if (fast && prebound_cost(fast) > PREBOUND_SYNC_BUDGET) {
             /* Too much for one frame (a big part, a dense mesh): the handles
              * are added on the job thread; the frame goes on meanwhile. */
@@ -466,7 +551,7 @@ static void prebind_job_done(void *user, int status)
 static void prebind_system(ecs_world_t *w, void *user, double dt)
 {
     const scene_components_t *sc = user;
-    jobs_resource_t *jr = ecs_singleton_get(w, sc->jobs);
+    jobs_resource_t *jr = world_resource(w, sc->jobs);
     if (!jr || !jr->jobs)
         return;
     ecs_iter_t it;
@@ -519,11 +604,9 @@ static void prebind_system(ecs_world_t *w, void *user, double dt)
     }
 }
 
-uint32_t deform_prebound_count(const deform_t *df) { return df->prebind ? df->prebind->count : 0; }
-
 /* The same-frame path: when every ROI of the new handle set is a prebound
  * part, take those states and add the handles (set_handles) right here. */
-static deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, const uint32_t *slots,
+static deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, const ecs_entity_t *handles,
                                             const mt_solver_vtable_t *vt)
 {
     prebind_cache_t *c = df->prebind;
@@ -539,8 +622,8 @@ static deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, 
         free(b);
         return NULL;
     }
-    uint32_t match[DEFORM_MAX_HANDLES];
-    bool all = b->rois.count <= DEFORM_MAX_HANDLES;
+    uint32_t match[HANDLE_MAX];
+    bool all = b->rois.count <= HANDLE_MAX;
     for (uint32_t r = 0; r < b->rois.count && all; r++) {
         const roi_t *roi = &b->rois.rois[r];
         match[r] = UINT32_MAX;
@@ -551,7 +634,7 @@ static deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, 
         }
         all = match[r] != UINT32_MAX;
     }
-    if (!all || binding_alloc(b, slots) != 0) {
+    if (!all || binding_alloc(b, handles) != 0) {
         binding_free(b);
         return NULL;
     }
@@ -598,17 +681,62 @@ static uint64_t prebound_cost(const deform_binding_t *b)
     return c;
 }
 
-static const deform_handle_t *handle_of_slot(const deform_t *df, uint32_t slot)
+/* What others read of the bound ROIs (deform.h): how many, their
+ * generation, and which vertices move (1) or are the fixed ring (2). The
+ * mask is made when the ROIs change (an event), into buffers allocated once
+ * per model. */
+static void publish(deform_t *df, const mesh_component_t *mc)
 {
-    for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++)
-        if (df->handles[i].active && df->handles[i].slot == slot)
-            return &df->handles[i];
-    return NULL;
+    const deform_binding_t *b = df->bound;
+    bool current = b && b->generation == df->generation;
+    df->roi_count = current ? b->rois.count : 0;
+    df->prebound = df->prebind ? df->prebind->count : 0;
+    uint32_t g = current && df->handle_count > 0 ? b->generation : 0;
+    if (g == df->roi_generation)
+        return;
+    df->roi_generation = g;
+    uint32_t n = mc->rest.vertex_count, nw = mc->topology.welded_count;
+    if (!g)
+        return;
+    if (!df->roi_mask)
+        df->roi_mask = malloc(n ? n : 1);
+    if (!df->welded_mark)
+        df->welded_mark = malloc(nw ? nw : 1);
+    if (!df->roi_mask || !df->welded_mark)
+        return;
+    /* Welded marks first, then per input vertex (duplicates share a mark). */
+    uint8_t *wm = df->welded_mark;
+    memset(wm, 0, nw);
+    for (uint32_t r = 0; r < b->rois.count; r++) {
+        const roi_t *roi = &b->rois.rois[r];
+        for (uint32_t i = 0; i < roi->vertex_count; i++)
+            wm[roi->vertices[i]] = 1;
+        for (uint32_t i = 0; i < roi->boundary_count; i++)
+            if (!wm[roi->boundary[i]])
+                wm[roi->boundary[i]] = 2;
+    }
+    for (uint32_t i = 0; i < n; i++)
+        df->roi_mask[i] = wm[mc->topology.weld[i]];
 }
 
-/* Solve (phase SOLVE_SUBMIT): evaluates the bound solvers with the current
- * handle translations and writes the shown positions. Per frame: no
- * allocation (the binding holds every buffer). */
+/* Writes the shown positions of binding `b`: the ROIs' `shown` arrays over
+ * rest. Vertices outside the ROIs stay at rest: they are reset only when the
+ * ROIs changed (a released part's vertices go back), not every frame. */
+static void show(deform_t *df, mesh_component_t *mc, const deform_binding_t *b, const float *const *shown)
+{
+    if (df->applied_generation != b->generation) {
+        memcpy(mc->current, mc->rest.positions, sizeof(float) * 3 * mc->rest.vertex_count);
+        df->applied_generation = b->generation;
+    }
+    roi_set_apply(&b->rois, &mc->topology, shown, mc->current);
+    mc->positions_dirty = true;
+    mc->positions_version++;
+}
+
+/* Solve (phase SOLVE): evaluates the bound solvers when a handle moved (or
+ * the binding is new) and shows the result, unless the volume system
+ * corrects it first. Per frame: no allocation (the binding holds every
+ * buffer). */
 static void solve_system(ecs_world_t *w, void *user, double dt)
 {
     const scene_components_t *sc = user;
@@ -617,15 +745,21 @@ static void solve_system(ecs_world_t *w, void *user, double dt)
     while (ecs_iter_next(&it)) {
         deform_t *df = it.fields[0];
         mesh_component_t *mc = it.fields[1];
-        if (!df->dirty)
+        publish(df, mc);
+        deform_binding_t *b = df->bound;
+        bool bound = b && b->generation == df->generation;
+        bool moved = false;
+        for (uint32_t h = 0; bound && h < b->handle_count && !moved; h++) {
+            const handle_t *hh = world_get(w, b->handle_of[h], sc->handle);
+            moved = (hh ? hh->moves : 0) != b->moves_seen[h];
+        }
+        if (!df->dirty && !moved)
             continue;
         df->dirty = false;
-        size_t bytes = sizeof(float) * 3 * mc->rest.vertex_count;
-        deform_binding_t *b = df->bound;
-        if (!b || b->generation != df->generation) {
+        if (!bound) {
             /* No handles: the rest shape. A re-bind in flight: keep the last result. */
-            if (!b && active_handles(df) == 0) {
-                memcpy(mc->current, mc->rest.positions, bytes);
+            if (!b && df->handle_count == 0) {
+                memcpy(mc->current, mc->rest.positions, sizeof(float) * 3 * mc->rest.vertex_count);
                 df->applied_generation = 0;
                 mc->positions_dirty = true;
                 mc->positions_version++;
@@ -634,9 +768,10 @@ static void solve_system(ecs_world_t *w, void *user, double dt)
             continue;
         }
         for (uint32_t h = 0; h < b->handle_count; h++) {
-            const deform_handle_t *dh = handle_of_slot(df, b->slot_of[h]);
+            const handle_t *hh = world_get(w, b->handle_of[h], sc->handle);
             for (int c = 0; c < 3; c++)
-                b->t_request[3 * h + c] = dh ? dh->t[c] : 0.0f;
+                b->t_request[3 * h + c] = hh ? hh->t[c] : 0.0f;
+            b->moves_seen[h] = hh ? hh->moves : 0;
         }
         bool ok = true;
         for (uint32_t r = 0; r < b->rois.count && ok; r++) {
@@ -650,40 +785,37 @@ static void solve_system(ecs_world_t *w, void *user, double dt)
         }
         if (!ok)
             continue;
-        const float *const *shown = (const float *const *)b->solved;
-        if (df->volume_on && b->vset) {
-            volume_report_t total;
-            if (volume_set_correct(b->vset, (const float *const *)b->solved, b->corrected, NULL, &total) == 0) {
-                shown = (const float *const *)b->corrected;
-                df->volume_shown = total.status == VOLUME_NO_ROOT ? total.before : total.after;
-                df->volume_status = total.status;
-            }
-        }
-        /* Vertices outside the ROIs stay at rest: reset them only when the
-         * ROIs changed (a released part's vertices go back), not every frame. */
-        if (df->applied_generation != b->generation) {
-            memcpy(mc->current, mc->rest.positions, bytes);
-            df->applied_generation = b->generation;
-        }
-        roi_set_apply(&b->rois, &mc->topology, shown, mc->current);
-        mc->positions_dirty = true;
-        mc->positions_version++;
+        if (df->volume_on && b->vset)
+            b->fresh = true; /* the volume system corrects and shows it */
+        else
+            show(df, mc, b, (const float *const *)b->solved);
     }
 }
 
-static deform_t *deform_of(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e)
+/* Volume (phase VOLUME, after the solve): one λ per ROI restores the closed
+ * mesh's volume (von Funck 2008, DESIGN §4); the corrected positions are
+ * shown, the solver keeps its own (thesis fig. 3.12). */
+static void volume_system(ecs_world_t *w, void *user, double dt)
 {
-    if (!ecs_is_alive(w, e) || !ecs_has(w, e, sc->mesh))
-        return NULL;
-    return ecs_add(w, e, sc->deform);
-}
-
-static void handles_changed(deform_t *df)
-{
-    df->generation++;
-    df->error = 0;
-    df->dirty = true;
-    df->change_time = mt_now();
+    const scene_components_t *sc = user;
+    ecs_iter_t it;
+    ecs_query_iter(w, &(ecs_query_desc_t){.with = {sc->deform, sc->mesh}}, &it);
+    while (ecs_iter_next(&it)) {
+        deform_t *df = it.fields[0];
+        mesh_component_t *mc = it.fields[1];
+        deform_binding_t *b = df->bound;
+        if (!b || !b->fresh)
+            continue;
+        b->fresh = false;
+        const float *const *shown = (const float *const *)b->solved;
+        volume_report_t total;
+        if (volume_set_correct(b->vset, (const float *const *)b->solved, b->corrected, NULL, &total) == 0) {
+            shown = (const float *const *)b->corrected;
+            df->volume_shown = total.status == VOLUME_NO_ROOT ? total.before : total.after;
+            df->volume_status = total.status;
+        }
+        show(df, mc, b, shown);
+    }
 }
 
 /* A plugin that fails -- an error from bind or solve, a non-finite or
@@ -699,138 +831,19 @@ static bool solver_fallback(ecs_world_t *w, const scene_components_t *sc, deform
     if (!solver_is_plugin(failed) || df->solver != failed || !def)
         return false;
     MT_WARN("deform", "%s: dropping solver '%s' for this session, '%s' takes over", why, failed->name, def->name);
-    ui_notice(w, sc, "Solver %s failed and was switched off: using %s", failed->name, def->name);
+    notice_post(w, sc, "Solver %s failed and was switched off: using %s", failed->name, def->name);
     df->solver = def;
     handles_changed(df);
     return true;
 }
 
-int deform_grab(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, uint32_t slot, uint32_t vertex)
+/* Frees what one deform component owns (bindings, prebound parts, volume mesh, masks). */
+static void deform_remove(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, void *value)
 {
-    deform_t *df = deform_of(w, sc, e);
-    const mesh_component_t *mc = ecs_get(w, e, sc->mesh);
-    if (!df || !mc)
-        return MT_ERR_INVALID;
-    if (vertex >= mc->rest.vertex_count)
-        return MT_ERR_RANGE;
-    if (handle_of_slot(df, slot))
-        return MT_ERR_BUSY;
-    uint32_t welded = mc->topology.weld[vertex];
-    for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++)
-        if (df->handles[i].active && df->handles[i].welded == welded)
-            return MT_ERR_BUSY; /* two fingers on one vertex: the first keeps it */
-    for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++) {
-        if (!df->handles[i].active) {
-            df->handles[i] = (deform_handle_t){.active = true, .slot = slot, .welded = welded};
-            handles_changed(df);
-            return 0;
-        }
-    }
-    return MT_ERR_LIMIT;
-}
-
-int deform_move(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, uint32_t slot, const float t[3])
-{
-    deform_t *df = ecs_is_alive(w, e) ? ecs_get(w, e, sc->deform) : NULL;
-    deform_handle_t *h = df ? (deform_handle_t *)handle_of_slot(df, slot) : NULL;
-    if (!h || !isfinite(t[0]) || !isfinite(t[1]) || !isfinite(t[2]))
-        return MT_ERR_INVALID;
-    memcpy(h->t, t, sizeof h->t);
-    df->dirty = true;
-    return 0;
-}
-
-int deform_release(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, uint32_t slot)
-{
-    deform_t *df = ecs_is_alive(w, e) ? ecs_get(w, e, sc->deform) : NULL;
-    deform_handle_t *h = df ? (deform_handle_t *)handle_of_slot(df, slot) : NULL;
-    if (!h)
-        return MT_ERR_INVALID;
-    h->active = false;
-    handles_changed(df);
-    return 0;
-}
-
-int deform_set_solver(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, const char *name)
-{
-    deform_t *df = deform_of(w, sc, e);
-    const mt_solver_vtable_t *vt = solver_find(name);
-    if (!df || !vt)
-        return MT_ERR_INVALID;
-    if (df->solver != vt) {
-        df->solver = vt;
-        handles_changed(df);
-    }
-    return 0;
-}
-
-int deform_set_volume(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, bool on, mt_diag_t *d)
-{
-    deform_t *df = deform_of(w, sc, e);
-    const mesh_component_t *mc = ecs_get(w, e, sc->mesh);
-    if (!df || !mc)
-        return mt_diag_set(d, MT_ERR_INVALID, "no model");
-    if (on && !df->volume_mesh) {
-        volume_mesh_t *vm = NULL;
-        int err = volume_mesh_create(&(volume_mesh_desc_t){.topology = &mc->topology,
-                                                           .positions = mc->rest.positions}, &vm, d);
-        if (err)
-            return err;
-        df->volume_mesh = vm;
-        df->volume_rest = volume_mesh_rest_volume(vm);
-        df->volume_shown = df->volume_rest;
-    }
-    if (on == df->volume_on)
-        return 0;
-    df->volume_on = on;
-    df->dirty = true;
-    /* On: the binding needs volume states, so bind again (the prebound path
-     * makes that immediate). Off: the next solve shows v' at once. */
-    if (on && df->bound && !df->bound->vset)
-        handles_changed(df);
-    return 0;
-}
-
-uint32_t deform_bound_generation(const deform_t *df)
-{
-    const deform_binding_t *b = df->bound;
-    return b && b->generation == df->generation && active_handles(df) > 0 ? b->generation : 0;
-}
-
-uint32_t deform_roi_mask(const deform_t *df, const mesh_component_t *mc, uint8_t *mask)
-{
-    uint32_t n = mc->rest.vertex_count;
-    memset(mask, 0, n);
-    const deform_binding_t *b = df->bound;
-    if (!deform_bound_generation(df))
-        return 0;
-    /* Welded marks first, then per input vertex (duplicates share a mark). */
-    uint32_t nw = mc->topology.welded_count;
-    uint8_t *wm = calloc(nw ? nw : 1, 1);
-    if (!wm)
-        return 0;
-    for (uint32_t r = 0; r < b->rois.count; r++) {
-        const roi_t *roi = &b->rois.rois[r];
-        for (uint32_t i = 0; i < roi->vertex_count; i++)
-            wm[roi->vertices[i]] = 1;
-        for (uint32_t i = 0; i < roi->boundary_count; i++)
-            if (!wm[roi->boundary[i]])
-                wm[roi->boundary[i]] = 2;
-    }
-    for (uint32_t i = 0; i < n; i++)
-        mask[i] = wm[mc->topology.weld[i]];
-    free(wm);
-    return b->generation;
-}
-
-uint32_t deform_bound_roi_count(const deform_t *df)
-{
-    return df->bound && df->bound->generation == df->generation ? df->bound->rois.count : 0;
-}
-
-
-void deform_free(deform_t *df)
-{
+    (void)w;
+    (void)sc;
+    (void)e;
+    deform_t *df = value;
     binding_free(df->bound);
     df->bound = NULL;
     if (df->prebind) {
@@ -841,30 +854,25 @@ void deform_free(deform_t *df)
     volume_mesh_t *vm = df->volume_mesh;
     volume_mesh_destroy(&vm);
     df->volume_mesh = NULL;
+    free(df->roi_mask);
+    free(df->welded_mark);
+    df->roi_mask = df->welded_mark = NULL;
 }
 
-static void release_deform(ecs_iter_t *it, void *user)
-{
-    (void)user;
-    deform_free(it->fields[0]);
-}
-
-void scene_release_deform(ecs_world_t *w, const scene_components_t *sc)
-{
-    ecs_query_each(w, &(ecs_query_desc_t){.with = {sc->deform}}, release_deform, NULL);
-}
-
-int scene_register_deform(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d)
+int deform_register(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d)
 {
     int err;
-    if ((err = ecs_component_register(w, &ECS_COMPONENT_DESC(deform_t), &sc->deform)))
+    if ((err = ecs_component_register(w, &ECS_COMPONENT_DESC(deform_t), &sc->deform)) ||
+        (err = world_on_remove(w, sc, sc->deform, deform_remove)))
         return mt_diag_set(d, err, "cannot register the deform component: %s", ecs_last_error_msg(w));
     if ((err = ecs_system_register(w, &(ecs_system_desc_t){.name = "roi_bind", .phase = ECS_PHASE_ROI_BIND,
                                                            .fn = bind_system, .user = sc}, NULL)) ||
         (err = ecs_system_register(w, &(ecs_system_desc_t){.name = "prebind", .phase = ECS_PHASE_ROI_BIND,
                                                            .fn = prebind_system, .user = sc}, NULL)) ||
-        (err = ecs_system_register(w, &(ecs_system_desc_t){.name = "solve", .phase = ECS_PHASE_SOLVE_SUBMIT,
-                                                           .fn = solve_system, .user = sc}, NULL)))
+        (err = ecs_system_register(w, &(ecs_system_desc_t){.name = "solve", .phase = ECS_PHASE_SOLVE,
+                                                           .fn = solve_system, .user = sc}, NULL)) ||
+        (err = ecs_system_register(w, &(ecs_system_desc_t){.name = "volume", .phase = ECS_PHASE_VOLUME,
+                                                           .fn = volume_system, .user = sc}, NULL)))
         return mt_diag_set(d, err, "cannot register the deform systems: %s", ecs_last_error_msg(w));
     return 0;
 }

@@ -1,5 +1,7 @@
-/* Parts system: partitions the model on the job thread at load and hands the result back to the world. */
-#include "systems/components.h"
+/* Parts: partitions the model on the job thread at load; the result comes back to its parts_t (parts.h). */
+#include "systems/parts.h"
+
+#include "systems/world.h"
 
 #include "core/log.h"
 #include "ecs/jobs.h"
@@ -55,10 +57,10 @@ static void parts_job_done(void *user, int status)
     free(job);
 }
 
-int scene_request_parts(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, uint32_t k, bool show)
+int parts_request(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, uint32_t k, bool show)
 {
-    jobs_resource_t *jr = ecs_singleton_get(w, sc->jobs);
-    const mesh_component_t *mc = ecs_get(w, e, sc->mesh);
+    jobs_resource_t *jr = world_resource(w, sc->jobs);
+    const mesh_component_t *mc = world_get(w, e, sc->mesh);
     if (!jr || !jr->jobs || !mc)
         return MT_ERR_INVALID;
     parts_t *p = ecs_add(w, e, sc->parts);
@@ -78,26 +80,5 @@ int scene_request_parts(ecs_world_t *w, const scene_components_t *sc, ecs_entity
         return err;
     }
     p->pending = true;
-    return 0;
-}
-
-/* Jobs (phase INPUT, first): hands finished jobs back without waiting. */
-static void jobs_system(ecs_world_t *w, void *user, double dt)
-{
-    const scene_components_t *sc = user;
-    jobs_resource_t *jr = ecs_singleton_get(w, sc->jobs);
-    if (jr && jr->jobs)
-        jobs_poll(jr->jobs, 16);
-}
-
-int scene_register_parts(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d)
-{
-    int err;
-    if ((err = ecs_component_register(w, &ECS_COMPONENT_DESC(parts_t), &sc->parts)) ||
-        (err = ecs_component_register(w, &ECS_COMPONENT_DESC(jobs_resource_t), &sc->jobs)))
-        return mt_diag_set(d, err, "cannot register the parts components: %s", ecs_last_error_msg(w));
-    if ((err = ecs_system_register(w, &(ecs_system_desc_t){.name = "jobs", .phase = ECS_PHASE_INPUT,
-                                                           .fn = jobs_system, .user = sc}, NULL)))
-        return mt_diag_set(d, err, "cannot register the jobs system: %s", ecs_last_error_msg(w));
     return 0;
 }

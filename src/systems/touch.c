@@ -1,12 +1,13 @@
 /* Touch system: input events → gestures → picking → what each finger does:
  * a control, the Arcball widget, a handle on the model, or the global
  * transform (issue 6, DESIGN §5, thesis §3.4). */
-#include "systems/components.h"
+#include "systems/touch.h"
 
 #include "core/log.h"
-#include "input/replay.h"
 #include "mesh/bvh.h"
 #include "mesh/pick.h"
+#include "systems/deform.h"
+#include "systems/world.h"
 
 #include <math.h>
 #include <string.h>
@@ -17,19 +18,6 @@
 #define ORBIT_RADIUS 1.1f
 #define SCALE_MIN 0.05f
 #define SCALE_MAX 20.0f
-/* Deform handle ids start here (ids are never reused within a run). */
-#define HANDLE_ID_FIRST 1000u
-
-int touch_push(ecs_world_t *w, const scene_components_t *sc, const input_event_t *ev)
-{
-    touch_resource_t *tr = ecs_singleton_get(w, sc->touch);
-    if (!tr || tr->count >= TOUCH_QUEUE_MAX)
-        return MT_ERR_LIMIT;
-    tr->queue[tr->count++] = *ev;
-    tr->live_events++;
-    return 0;
-}
-
 /* Everything one frame of the touch system works with. */
 typedef struct touch_ctx {
     ecs_world_t *w;
@@ -37,6 +25,7 @@ typedef struct touch_ctx {
     touch_resource_t *tr;
     const render_resource_t *rr;
     const ui_resource_t *ui;
+    input_queue_t *in;
     ecs_entity_t e;
     mesh_component_t *mc;
     transform_t *tf;
@@ -105,19 +94,24 @@ static bool pick_vertex(const touch_ctx_t *c, float x, float y, uint32_t *vertex
 
 /* ---- handles ------------------------------------------------------------- */
 
-static touch_loose_t *loose_of(touch_resource_t *tr, uint32_t handle)
+/* Handles are entities (components.h): an iteration over the handle store,
+ * keeping the model's. */
+static void handles_begin(const touch_ctx_t *c, ecs_iter_t *it)
 {
-    for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++)
-        if (tr->loose[i].active && tr->loose[i].handle == handle)
-            return &tr->loose[i];
+    ecs_query_iter(c->w, &(ecs_query_desc_t){.with = {c->sc->handle}}, it);
+}
+
+static handle_t *handles_next(const touch_ctx_t *c, ecs_iter_t *it)
+{
+    while (ecs_iter_next(it)) {
+        handle_t *h = it->fields[0];
+        if (ecs_entity_eq(h->model, c->e))
+            return h;
+    }
     return NULL;
 }
 
-static void loose_drop(touch_ctx_t *c, touch_loose_t *l)
-{
-    deform_release(c->w, c->sc, c->e, l->handle);
-    *l = (touch_loose_t){0};
-}
+static bool loose(const handle_t *h) { return h && h->state != HANDLE_HELD; }
 
 static void grab(touch_ctx_t *c, uint32_t slot, float x, float y)
 {
@@ -127,35 +121,35 @@ static void grab(touch_ctx_t *c, uint32_t slot, float x, float y)
         return;
     const uint32_t *weld = c->mc->topology.weld;
     /* A finger on a vertex that a loose handle (easing or pinned) holds takes it over. */
-    uint32_t id = 0;
-    for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++) {
-        touch_loose_t *l = &c->tr->loose[i];
-        if (l->active && weld[l->vertex] == weld[v]) {
-            id = l->handle;
-            v = l->vertex;
-            *l = (touch_loose_t){0};
+    ecs_entity_t he = ECS_ENTITY_NULL;
+    ecs_iter_t it;
+    handles_begin(c, &it);
+    for (handle_t *h; (h = handles_next(c, &it));)
+        if (loose(h) && weld[h->vertex] == weld[v]) {
+            he = it.entity;
+            v = h->vertex;
+            h->state = HANDLE_HELD;
+            h->slot = slot;
+            ecs_iter_fini(&it);
             break;
         }
-    }
-    if (!id) {
-        id = c->tr->next_handle++;
-        int err = deform_grab(c->w, c->sc, c->e, id, v);
+    if (!he.id) {
+        int err = handle_grab(c->w, c->sc, c->e, slot, v, &he);
         if (err == MT_ERR_LIMIT)
-            ui_notice(c->w, c->sc, "at most %u handles at once: press Reset to let pinned parts go",
-                      DEFORM_MAX_HANDLES);
+            notice_post(c->w, c->sc, "at most %u handles at once: press Reset to let pinned parts go", HANDLE_MAX);
         if (err)
             return;
     }
     const float *p = c->mc->current + 3 * v;
     ts->role = TOUCH_ROLE_HANDLE;
     ts->grabbed = true;
-    ts->handle = id;
+    ts->handle = he;
     ts->vertex = v;
     ts->target = v3(p[0], p[1], p[2]);
     /* The handle starts where the vertex is shown now (a part still easing
      * back is caught where it is). */
     const float *r = c->mc->rest.positions + 3 * v;
-    deform_move(c->w, c->sc, c->e, id, (float[3]){p[0] - r[0], p[1] - r[1], p[2] - r[2]});
+    handle_move(c->w, c->sc, he, (float[3]){p[0] - r[0], p[1] - r[1], p[2] - r[2]});
 }
 
 static void drag_handle(touch_ctx_t *c, uint32_t slot, float x, float y)
@@ -168,7 +162,7 @@ static void drag_handle(touch_ctx_t *c, uint32_t slot, float x, float y)
         return; /* the ray missed the plane: keep the old target */
     ts->target = next;
     const float *r = c->mc->rest.positions + 3 * ts->vertex;
-    deform_move(c->w, c->sc, c->e, ts->handle, (float[3]){next.x - r[0], next.y - r[1], next.z - r[2]});
+    handle_move(c->w, c->sc, ts->handle, (float[3]){next.x - r[0], next.y - r[1], next.z - r[2]});
     if (!ts->pending_since)
         ts->pending_since = c->tr->frame;
 }
@@ -181,15 +175,15 @@ static void let_go(touch_ctx_t *c, uint32_t slot, bool ease)
         return;
     ts->released = ts->handle;
     const float *r = c->mc->rest.positions + 3 * ts->vertex;
-    touch_loose_t *l = NULL;
-    for (uint32_t i = 0; ease && i < DEFORM_MAX_HANDLES && !l; i++)
-        if (!c->tr->loose[i].active)
-            l = &c->tr->loose[i];
-    if (l) {
-        *l = (touch_loose_t){.active = true, .pinned = c->tr->pin, .handle = ts->handle, .vertex = ts->vertex,
-                             .t0 = {ts->target.x - r[0], ts->target.y - r[1], ts->target.z - r[2]}};
+    handle_t *h = world_get(c->w, ts->handle, c->sc->handle);
+    if (h && ease) {
+        h->state = c->tr->pin ? HANDLE_PINNED : HANDLE_EASING;
+        h->elapsed = 0.0;
+        h->t0[0] = ts->target.x - r[0];
+        h->t0[1] = ts->target.y - r[1];
+        h->t0[2] = ts->target.z - r[2];
     } else {
-        deform_release(c->w, c->sc, c->e, ts->handle);
+        handle_release(c->w, c->sc, ts->handle);
     }
     ts->grabbed = false;
     ts->pending_since = 0;
@@ -199,18 +193,19 @@ static void let_go(touch_ctx_t *c, uint32_t slot, bool ease)
  * TOUCH_EASE_SECONDS; at the end the handle goes and its part is at rest. */
 static void ease(touch_ctx_t *c, double dt)
 {
-    for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++) {
-        touch_loose_t *l = &c->tr->loose[i];
-        if (!l->active || l->pinned)
+    ecs_iter_t it;
+    handles_begin(c, &it);
+    for (handle_t *h; (h = handles_next(c, &it));) {
+        if (h->state != HANDLE_EASING)
             continue;
-        l->elapsed += dt;
-        double s = l->elapsed / TOUCH_EASE_SECONDS;
+        h->elapsed += dt;
+        double s = h->elapsed / TOUCH_EASE_SECONDS;
         if (s >= 1.0) {
-            loose_drop(c, l);
+            handle_release(c->w, c->sc, it.entity); /* at the end of the iteration */
             continue;
         }
         float f = (float)(1.0 - s * s * (3.0 - 2.0 * s));
-        deform_move(c->w, c->sc, c->e, l->handle, (float[3]){f * l->t0[0], f * l->t0[1], f * l->t0[2]});
+        handle_move(c->w, c->sc, it.entity, (float[3]){f * h->t0[0], f * h->t0[1], f * h->t0[2]});
     }
 }
 
@@ -323,17 +318,133 @@ static void orbit_restart(touch_ctx_t *c)
         drag_begin(c, &c->tr->slots[g[0]], &ab, c->tr->slots[g[0]].x, c->tr->slots[g[0]].y);
 }
 
+/* ---- the touch system's own actions (from the controls system) ------------ */
+
+/* Lets every handle go: fingers' and loose ones; `ease` false drops them at once. */
+static void release_all(touch_ctx_t *c, bool ease_back)
+{
+    for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++) {
+        touch_slot_t *ts = &c->tr->slots[s];
+        if (ts->role == TOUCH_ROLE_HANDLE) {
+            let_go(c, s, ease_back);
+            ts->role = TOUCH_ROLE_NONE;
+        }
+    }
+    if (ease_back)
+        return;
+    ecs_iter_t it;
+    handles_begin(c, &it);
+    for (handle_t *h; (h = handles_next(c, &it));)
+        if (loose(h))
+            handle_release(c->w, c->sc, it.entity); /* at the end of the iteration */
+}
+
+/* Pin on/off: off lets the pinned handles ease back to rest. */
+static void set_pin(touch_ctx_t *c, bool on)
+{
+    c->tr->pin = on;
+    if (on)
+        return;
+    ecs_iter_t it;
+    handles_begin(c, &it);
+    for (handle_t *h; (h = handles_next(c, &it));)
+        if (h->state == HANDLE_PINNED) {
+            h->state = HANDLE_EASING;
+            h->elapsed = 0.0;
+        }
+}
+
+/* Opens (centred on the model, or at (x, y) when it stays put) or closes the widget. */
+static void set_widget(touch_ctx_t *c, bool open, float x, float y)
+{
+    widget_t *wd = &c->tr->widget;
+    if (open && (!wd->open || !widget_in_use(c->tr))) {
+        float mx, my;
+        if (wd->follows && model_on_screen(c, &mx, &my))
+            widget_place(c, mx, my);
+        else
+            widget_place(c, x, y);
+    }
+    if (!open)
+        for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++)
+            if (c->tr->slots[s].role == TOUCH_ROLE_WIDGET)
+                c->tr->slots[s] = (touch_slot_t){.role = TOUCH_ROLE_NONE, .control = -1};
+    wd->open = open;
+}
+
+/* Reset: every handle dropped, the widget closed, the model back at its rest placement. */
+static void reset(touch_ctx_t *c)
+{
+    release_all(c, false);
+    set_widget(c, false, 0, 0);
+    for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++)
+        if (c->tr->slots[s].role != TOUCH_ROLE_CONTROL)
+            c->tr->slots[s].role = TOUCH_ROLE_NONE;
+    *c->tf = transform_identity();
+    transform_compose(c->tf, c->mc->bmin, c->mc->bmax);
+    c->tr->touched = true; /* the turntable does not come back */
+}
+
+static bool toggle(replay_value_kind_t kind, bool now)
+{
+    return kind == REPLAY_VALUE_NONE ? !now : kind == REPLAY_VALUE_ON;
+}
+
+/* The actions the controls system handed over, in the order they came. */
+static void perform_actions(touch_ctx_t *c)
+{
+    touch_resource_t *tr = c->tr;
+    for (uint32_t i = 0; i < tr->action_count; i++) {
+        const touch_action_t *a = &tr->actions[i];
+        switch (a->what) {
+        case UI_CONTROL_ANIMATION:
+            tr->animation = toggle(a->value_kind, tr->animation);
+            if (!tr->animation)
+                release_all(c, true);
+            break;
+        case UI_CONTROL_PIN:
+            set_pin(c, toggle(a->value_kind, tr->pin));
+            break;
+        case UI_CONTROL_RESET:
+            reset(c);
+            break;
+        case CONTROL_WIDGET:
+            /* As a double tap on the model opens and closes it; centred when it stays put. */
+            set_widget(c, toggle(a->value_kind, tr->widget.open), 0.5f, 0.5f);
+            break;
+        case CONTROL_WIDGET_FOLLOW:
+            tr->widget.follows = toggle(a->value_kind, tr->widget.follows);
+            break;
+        default:
+            break;
+        }
+    }
+    tr->action_count = 0;
+}
+
+/* A tap on a control (or a slider position): a request for the controls system. */
+static void tap_control(touch_ctx_t *c, ui_control_t control, replay_value_kind_t kind, double value)
+{
+    mt_diag_t d = {{0}};
+    if (control_push(c->w, c->sc,
+                     &(control_request_t){.what = (int)control, .value_kind = kind, .value = value,
+                                          .source = CONTROL_SOURCE_TOUCH},
+                     NULL, NULL, &d))
+        MT_DEBUG("touch", "%s: %s", ui_control_name(control), d.msg);
+}
+
 /* ---- per touch ------------------------------------------------------------ */
 
 static void touch_down(touch_ctx_t *c, uint32_t slot, float x, float y)
 {
     touch_resource_t *tr = c->tr;
     touch_slot_t *ts = &tr->slots[slot];
-    uint32_t released = ts->released;
+    ecs_entity_t released = ts->released;
     *ts = (touch_slot_t){.x = x, .y = y, .released = released, .control = -1};
     tr->touched = true;
     float px = x * (float)c->ui->width, py = y * (float)c->ui->height;
-    if (record_timeline_hit(c->w, c->sc, px, py)) { /* the record system handles it */
+    const ui_timeline_layout_t *tl = &c->ui->timeline;
+    if (tl->strip.h > 0.0f && ui_timeline_hit(tl, px, py) >= 0) { /* the recorder handles it */
         ts->role = TOUCH_ROLE_CONTROL;
         ts->control = TOUCH_CONTROL_TIMELINE;
         return;
@@ -343,8 +454,7 @@ static void touch_down(touch_ctx_t *c, uint32_t slot, float x, float y)
         ts->role = TOUCH_ROLE_CONTROL;
         ts->control = ctl;
         if (ctl == UI_CONTROL_PARTS && c->ui->enabled[ctl])
-            ui_activate(c->w, c->sc, UI_CONTROL_PARTS, REPLAY_VALUE_NUMBER,
-                        ui_parts_slider_value(&c->ui->layout, px), NULL);
+            tap_control(c, UI_CONTROL_PARTS, REPLAY_VALUE_NUMBER, ui_parts_slider_value(&c->ui->layout, px));
         return;
     }
     if (tr->widget.open && arcball_classify(&tr->widget.ab, x, y) != ARCBALL_ZONE_OUTSIDE) {
@@ -377,8 +487,8 @@ static void touch_motion(touch_ctx_t *c, uint32_t slot, float x, float y)
         break;
     case TOUCH_ROLE_CONTROL:
         if (ts->control == UI_CONTROL_PARTS && c->ui->enabled[UI_CONTROL_PARTS])
-            ui_activate(c->w, c->sc, UI_CONTROL_PARTS, REPLAY_VALUE_NUMBER,
-                        ui_parts_slider_value(&c->ui->layout, x * (float)c->ui->width), NULL);
+            tap_control(c, UI_CONTROL_PARTS, REPLAY_VALUE_NUMBER,
+                        ui_parts_slider_value(&c->ui->layout, x * (float)c->ui->width));
         break;
     case TOUCH_ROLE_GLOBAL: {
         uint32_t g[2];
@@ -404,9 +514,10 @@ static void touch_up(touch_ctx_t *c, uint32_t slot, bool cancel)
     if (role == TOUCH_ROLE_HANDLE)
         let_go(c, slot, true);
     if (role == TOUCH_ROLE_CONTROL && !cancel && ts->control != UI_CONTROL_PARTS &&
+        ts->control != TOUCH_CONTROL_TIMELINE &&
         ui_layout_hit(&c->ui->layout, ts->x * (float)c->ui->width, ts->y * (float)c->ui->height) == ts->control &&
         c->ui->enabled[ts->control])
-        ui_activate(c->w, c->sc, (ui_control_t)ts->control, REPLAY_VALUE_NONE, 0.0, NULL);
+        tap_control(c, (ui_control_t)ts->control, REPLAY_VALUE_NONE, 0.0);
     ts->role = TOUCH_ROLE_NONE;
     ts->drag_open = false;
     ts->velocity = v3(0, 0, 0);
@@ -425,14 +536,13 @@ static void double_tap(touch_ctx_t *c, const gesture_event_t *ge)
     if (ts->role == TOUCH_ROLE_CONTROL)
         return; /* two quick taps on a button are two taps */
     if (ts->grabbed) {
-        deform_release(c->w, c->sc, c->e, ts->handle);
+        handle_release(c->w, c->sc, ts->handle);
         ts->grabbed = false;
     }
     touch_slot_t *first = &tr->slots[ge->first_slot];
-    touch_loose_t *l = first->released ? loose_of(tr, first->released) : NULL;
-    if (l)
-        loose_drop(c, l);
-    first->released = 0;
+    if (first->released.id && loose(world_get(c->w, first->released, c->sc->handle)))
+        handle_release(c->w, c->sc, first->released);
+    first->released = ECS_ENTITY_NULL;
     if (tr->tap_valid[ge->first_slot]) {
         *c->tf = tr->tap_transform[ge->first_slot];
         c->transform_changed = true;
@@ -441,34 +551,37 @@ static void double_tap(touch_ctx_t *c, const gesture_event_t *ge)
     bool on_widget = tr->widget.open && arcball_classify(&tr->widget.ab, ge->x, ge->y) != ARCBALL_ZONE_OUTSIDE;
     uint32_t v;
     if (tr->widget.open && (on_widget || pick_vertex(c, ge->x, ge->y, &v)))
-        touch_set_widget(c->w, c->sc, false, 0, 0);
+        set_widget(c, false, 0, 0);
     else if (!tr->widget.open && pick_vertex(c, ge->x, ge->y, &v))
-        touch_set_widget(c->w, c->sc, true, ge->x, ge->y);
+        set_widget(c, true, ge->x, ge->y);
     ts->role = TOUCH_ROLE_NONE;
     ts->drag_open = false;
     orbit_restart(c);
 }
 
-/* Touch (phase PICK): consumes the frame's events, then advances what goes
- * on without events (the ring's translation by velocity, easing). Handles
- * are grabbed at touch-down (no waiting for the double-tap window); drags
- * follow the raw motion so that what is under the finger moves with it in
- * the same frame. */
+/* Touch (phase TOUCH): performs the controls system's actions, consumes the
+ * frame's events, then advances what goes on without events (the ring's
+ * translation by velocity, easing). Handles are grabbed at touch-down (no
+ * waiting for the double-tap window); drags follow the raw motion so that
+ * what is under the finger moves with it in the same frame. */
 static void touch_system(ecs_world_t *w, void *user, double dt)
 {
     const scene_components_t *sc = user;
-    touch_resource_t *tr = ecs_singleton_get(w, sc->touch);
-    const render_resource_t *rr = ecs_singleton_get(w, sc->render);
-    const ui_resource_t *ui = ecs_singleton_get(w, sc->ui);
-    if (!tr)
+    touch_resource_t *tr = world_resource(w, sc->touch);
+    const render_resource_t *rr = world_resource(w, sc->render);
+    const ui_resource_t *ui = world_resource(w, sc->ui);
+    input_queue_t *in = world_resource(w, sc->input);
+    if (!tr || !in)
         return;
     tr->frame++;
-    touch_ctx_t c = {.w = w, .sc = sc, .tr = tr, .rr = rr, .ui = ui};
-    if (!rr || !ui || !scene_find_model(w, sc, &c.e, &c.mc, &c.tf)) {
-        tr->count = 0;
+    touch_ctx_t c = {.w = w, .sc = sc, .tr = tr, .rr = rr, .ui = ui, .in = in};
+    if (!rr || !ui || !world_find_model(w, sc, &c.e, &c.mc, &c.tf)) {
+        in->count = 0;
+        tr->action_count = 0;
         return;
     }
     c.aspect = view_aspect(rr);
+    perform_actions(&c);
     if (!tr->bvh) {
         if (bvh_build(c.mc->current, c.mc->rest.vertex_count, c.mc->rest.faces, c.mc->rest.face_count,
                       (bvh_t **)&tr->bvh, NULL) != 0)
@@ -479,8 +592,8 @@ static void touch_system(ecs_world_t *w, void *user, double dt)
      * vertices, so only when something moved and only when a touch needs
      * it: picking happens at a DOWN; drags and taps do not cast rays). */
     bool downs = false;
-    for (uint32_t i = 0; i < tr->count && !downs; i++)
-        downs = tr->queue[i].type == INPUT_DOWN;
+    for (uint32_t i = 0; i < in->count && !downs; i++)
+        downs = in->events[i].type == INPUT_DOWN;
     if (tr->bvh && downs && tr->bvh_version != c.mc->positions_version) {
         bvh_refit(tr->bvh, c.mc->current);
         tr->bvh_version = c.mc->positions_version;
@@ -494,8 +607,8 @@ static void touch_system(ecs_world_t *w, void *user, double dt)
         else
             tr->widget.ab.desc.aspect = c.aspect;
     }
-    for (uint32_t i = 0; i < tr->count; i++) {
-        const input_event_t *ev = &tr->queue[i];
+    for (uint32_t i = 0; i < in->count; i++) {
+        const input_event_t *ev = &in->events[i];
         gesture_event_t ge[GESTURE_MAX_EVENTS_PER_FEED];
         size_t n = 0;
         tr->gesture.desc.aspect = c.aspect;
@@ -527,7 +640,7 @@ static void touch_system(ecs_world_t *w, void *user, double dt)
             isfinite(ev->x) && isfinite(ev->y))
             touch_motion(&c, ev->slot, ev->x, ev->y);
     }
-    tr->count = 0;
+    in->count = 0;
     /* The ring and the z strip translate by velocity, every frame the finger
      * stays (thesis fig. 3.16), scaled to the model so that any model moves
      * at the same apparent speed. */
@@ -545,107 +658,19 @@ static void touch_system(ecs_world_t *w, void *user, double dt)
         transform_compose(c.tf, c.mc->bmin, c.mc->bmax);
 }
 
-/* ---- actions shared with the controls and scripts -------------------------- */
-
-static bool ctx_of(ecs_world_t *w, const scene_components_t *sc, touch_ctx_t *c)
-{
-    *c = (touch_ctx_t){.w = w, .sc = sc, .tr = ecs_singleton_get(w, sc->touch),
-                       .rr = ecs_singleton_get(w, sc->render), .ui = ecs_singleton_get(w, sc->ui)};
-    if (!c->tr || !scene_find_model(w, sc, &c->e, &c->mc, &c->tf))
-        return false;
-    c->aspect = view_aspect(c->rr);
-    return true;
-}
-
-void touch_release_all(ecs_world_t *w, const scene_components_t *sc, bool ease_back)
-{
-    touch_ctx_t c;
-    if (!ctx_of(w, sc, &c))
-        return;
-    for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++) {
-        touch_slot_t *ts = &c.tr->slots[s];
-        if (ts->role == TOUCH_ROLE_HANDLE) {
-            let_go(&c, s, ease_back);
-            ts->role = TOUCH_ROLE_NONE;
-        }
-    }
-    for (uint32_t i = 0; !ease_back && i < DEFORM_MAX_HANDLES; i++)
-        if (c.tr->loose[i].active)
-            loose_drop(&c, &c.tr->loose[i]);
-}
-
-void touch_set_pin(ecs_world_t *w, const scene_components_t *sc, bool on)
-{
-    touch_resource_t *tr = ecs_singleton_get(w, sc->touch);
-    if (!tr)
-        return;
-    tr->pin = on;
-    if (!on)
-        for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++)
-            if (tr->loose[i].active && tr->loose[i].pinned) {
-                tr->loose[i].pinned = false;
-                tr->loose[i].elapsed = 0.0;
-            }
-}
-
-void touch_set_widget(ecs_world_t *w, const scene_components_t *sc, bool open, float x, float y)
-{
-    touch_ctx_t c;
-    if (!ctx_of(w, sc, &c))
-        return;
-    widget_t *wd = &c.tr->widget;
-    if (open && (!wd->open || !widget_in_use(c.tr))) {
-        float mx, my;
-        if (wd->follows && model_on_screen(&c, &mx, &my))
-            widget_place(&c, mx, my);
-        else
-            widget_place(&c, x, y);
-    }
-    if (!open)
-        for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++)
-            if (c.tr->slots[s].role == TOUCH_ROLE_WIDGET)
-                c.tr->slots[s] = (touch_slot_t){.role = TOUCH_ROLE_NONE, .control = -1};
-    wd->open = open;
-}
-
-void touch_reset(ecs_world_t *w, const scene_components_t *sc)
-{
-    touch_ctx_t c;
-    if (!ctx_of(w, sc, &c))
-        return;
-    touch_release_all(w, sc, false);
-    touch_set_widget(w, sc, false, 0, 0);
-    for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++)
-        if (c.tr->slots[s].role != TOUCH_ROLE_CONTROL)
-            c.tr->slots[s].role = TOUCH_ROLE_NONE;
-    *c.tf = transform_identity();
-    transform_compose(c.tf, c.mc->bmin, c.mc->bmax);
-    c.tr->touched = true; /* the turntable does not come back */
-}
-
-uint32_t touch_handle_count(const touch_resource_t *tr)
-{
-    uint32_t n = 0;
-    for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++)
-        n += tr->slots[s].grabbed;
-    for (uint32_t i = 0; i < DEFORM_MAX_HANDLES; i++)
-        n += tr->loose[i].active;
-    return n;
-}
-
 /* Latency (phase RENDER, before drawing): a drag is shown in this frame when
- * the deform system has a current binding. */
+ * the deform system has a current binding and has solved. */
 static void latency_system(ecs_world_t *w, void *user, double dt)
 {
     const scene_components_t *sc = user;
-    touch_resource_t *tr = ecs_singleton_get(w, sc->touch);
+    touch_resource_t *tr = world_resource(w, sc->touch);
     ecs_entity_t e;
     mesh_component_t *mc;
     transform_t *tf;
-    if (!tr || !scene_find_model(w, sc, &e, &mc, &tf))
+    if (!tr || !world_find_model(w, sc, &e, &mc, &tf))
         return;
-    const deform_t *df = ecs_get(w, e, sc->deform);
-    bool shown = df && deform_bound_roi_count(df) > 0 && !df->dirty;
+    const deform_t *df = world_get(w, e, sc->deform);
+    bool shown = df && df->roi_count > 0 && !df->dirty;
     for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++) {
         touch_slot_t *ts = &tr->slots[s];
         if (!ts->pending_since || !shown)
@@ -657,14 +682,32 @@ static void latency_system(ecs_world_t *w, void *user, double dt)
     }
 }
 
-void scene_release_touch(ecs_world_t *w, const scene_components_t *sc)
+/* The model goes: what the fingers held of it goes too (its handles go with
+ * it, world_despawn_model), and the BVH was of its mesh. */
+static void forget_model(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, void *value)
 {
-    touch_resource_t *tr = ecs_singleton_get(w, sc->touch);
-    if (tr)
-        bvh_destroy((bvh_t **)&tr->bvh);
+    (void)e;
+    (void)value;
+    touch_resource_t *tr = world_resource(w, sc->touch);
+    if (!tr)
+        return;
+    bvh_destroy((bvh_t **)&tr->bvh);
+    memset(tr->slots, 0, sizeof tr->slots);
+    for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++)
+        tr->slots[s].control = -1;
+    tr->widget.open = false;
 }
 
-int scene_register_touch(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d)
+static void release_touch(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, void *value)
+{
+    (void)w;
+    (void)sc;
+    (void)e;
+    touch_resource_t *tr = value;
+    bvh_destroy((bvh_t **)&tr->bvh);
+}
+
+int touch_register(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d)
 {
     int err;
     if ((err = ecs_component_register(w, &ECS_COMPONENT_DESC(touch_resource_t), &sc->touch)))
@@ -672,11 +715,13 @@ int scene_register_touch(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d)
     touch_resource_t *tr = ecs_singleton_add(w, sc->touch);
     if (!tr || gesture_init(&tr->gesture, NULL, d))
         return mt_diag_set(d, MT_ERR_NOMEM, "cannot create the touch resource");
-    tr->next_handle = HANDLE_ID_FIRST;
     tr->widget.follows = true;
     for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++)
         tr->slots[s].control = -1;
-    if ((err = ecs_system_register(w, &(ecs_system_desc_t){.name = "touch", .phase = ECS_PHASE_PICK,
+    if ((err = world_on_remove(w, sc, sc->mesh, forget_model)) ||
+        (err = world_on_remove(w, sc, sc->touch, release_touch)))
+        return mt_diag_set(d, err, "cannot register the touch resource's hooks");
+    if ((err = ecs_system_register(w, &(ecs_system_desc_t){.name = "touch", .phase = ECS_PHASE_TOUCH,
                                                            .fn = touch_system, .user = sc}, NULL)) ||
         (err = ecs_system_register(w, &(ecs_system_desc_t){.name = "latency", .phase = ECS_PHASE_RENDER,
                                                            .fn = latency_system, .user = sc}, NULL)))

@@ -1,0 +1,229 @@
+/* Overlay system: the control bar, the status line, the timeline, the Arcball widget and the handle circles of
+ * every frame (issue 6 §5, §7, §8). What the controls do is the controls system's (controls.c). */
+#include "systems/overlay.h"
+
+#include "core/log.h"
+#include "mesh/pick.h"
+#include "systems/deform.h"
+#include "systems/record.h"
+#include "systems/touch.h"
+#include "systems/world.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+/* ---- the overlay ----------------------------------------------------------- */
+
+static const char *status_line(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, char *buf, size_t n)
+{
+    const notice_t *no = world_resource(w, sc->notice);
+    const touch_resource_t *tr = world_resource(w, sc->touch);
+    const parts_t *p = world_get(w, e, sc->parts);
+    const deform_t *df = world_get(w, e, sc->deform);
+    if (no && no->seconds_left > 0.0 && no->text[0])
+        return no->text;
+    const record_resource_t *rec = world_resource(w, sc->record);
+    if (rec && (rec->taking || rec->mode != RECORD_IDLE)) {
+        double t = (rec->playhead_ms - RECORDING_LEAD_MS) / 1000.0;
+        if (rec->taking && rec->mode == RECORD_PLAYING)
+            snprintf(buf, n, "Recording layer %u: %.1f s. Perform now; tap Record to stop.", rec->rec.layer_count + 1, t);
+        else if (rec->mode == RECORD_SEEKING && rec->exporting)
+            snprintf(buf, n, "Exporting: playing the recording through... %.0f%%",
+                     100.0 * fmax(0.0, rec->clock_ms - RECORDING_LEAD_MS) /
+                         fmax(1.0, rec->target_ms - RECORDING_LEAD_MS));
+        else if (rec->mode == RECORD_SEEKING)
+            snprintf(buf, n, rec->taking ? "Get ready to record at %.1f s..." : "Going to %.1f s...", t);
+        else if (rec->mode == RECORD_PLAYING)
+            snprintf(buf, n, "Playing %.1f s. Tap Record to add a layer, Play to pause, drag the timeline to scrub.", t);
+        else
+            snprintf(buf, n, "Paused at %.1f s. Play goes on from here; Reset lets you pose freely.", t);
+        return buf;
+    }
+    char vol[96] = "";
+    if (df && df->volume_on && df->volume_rest != 0.0)
+        snprintf(vol, sizeof vol, "  |  volume %+.2f%%%s", 100.0 * (df->volume_shown - df->volume_rest) / df->volume_rest,
+                 df->volume_status == 3 /* VOLUME_NO_ROOT */ ? " (cannot restore this drag)" : "");
+    const char *what;
+    if (p && p->pending && p->show)
+        what = "Preparing the parts...";
+    else if (tr && tr->widget.open)
+        what = "Widget: inner circle turns, ring moves, strip moves nearer/farther. Double tap to close.";
+    else if (tr && tr->animation)
+        what = "Animation: touch the model and drag. Double tap the model for the widget.";
+    else
+        what = "Drag to turn the model, two fingers to move, pinch and twist. Tap Animation to pose it.";
+    snprintf(buf, n, "%s%s", what, vol);
+    return buf;
+}
+
+static void draw_widget(ui_draw_t *dl, const touch_resource_t *tr, uint32_t width, uint32_t height)
+{
+    ui_widget_look_t look = {.active = ARCBALL_ZONE_OUTSIDE};
+    for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++) {
+        const touch_slot_t *ts = &tr->slots[s];
+        if (ts->role != TOUCH_ROLE_WIDGET || !ts->drag_open)
+            continue;
+        look.active = ts->drag.start_zone == ARCBALL_ZONE_ZSTRIP ? ARCBALL_ZONE_ZSTRIP : ts->drag.zone;
+        if (look.active == ARCBALL_ZONE_RING && v3_len(ts->velocity) > 0.0f) {
+            look.arrow = true;
+            if (ts->drag.has_anchor) {
+                look.ax = ts->drag.ax;
+                look.ay = ts->drag.ay;
+            } else {
+                arcball_radial_anchor(&tr->widget.ab, ts->x, ts->y, &look.ax, &look.ay);
+            }
+            look.fx = ts->x;
+            look.fy = ts->y;
+        }
+        if (look.active == ARCBALL_ZONE_ZSTRIP) {
+            look.strip_marker = true;
+            look.fx = ts->x;
+            look.fy = ts->y;
+        }
+        break;
+    }
+    ui_widget_draw(dl, &tr->widget.ab, width, height, &look);
+}
+
+static void draw_handle(ui_draw_t *dl, const render_resource_t *rr, const mesh_component_t *mc, const transform_t *tf,
+                        uint32_t vertex, bool pinned, uint32_t width, uint32_t height)
+{
+    const float *p = mc->current + 3 * vertex;
+    float x, y;
+    if (pick_project(&rr->view.view, &rr->view.proj, m4_transform_point(tf->model, v3(p[0], p[1], p[2])), &x, &y))
+        return;
+    ui_handle_draw(dl, x * (float)width, y * (float)height, 0.028f * (float)height, pinned);
+}
+
+static void draw_timeline(ui_draw_t *dl, const record_resource_t *rec, const ui_layout_t *bar, uint32_t width,
+                          uint32_t height)
+{
+    ui_timeline_layout_t tl;
+    ui_timeline_layout(&tl, bar, width, height);
+    ui_timeline_state_t ts = {.time_s = (rec->playhead_ms - RECORDING_LEAD_MS) / 1000.0,
+                              .playing = rec->rec.layer_count > 0 &&
+                                         (rec->mode == RECORD_PLAYING || rec->mode == RECORD_SEEKING),
+                              .recording = rec->taking,
+                              .can_remove = !rec->taking && rec->rec.layer_count > 0,
+                              .remove_layer = rec->rec.layer_count};
+    double end = recording_end_ms(&rec->rec);
+    if (rec->taking && rec->mode == RECORD_PLAYING && rec->clock_ms > end)
+        end = rec->clock_ms;
+    ts.length_s = (end - RECORDING_LEAD_MS) / 1000.0;
+    for (uint32_t i = 0; i < rec->rec.layer_count && ts.lane_count < UI_TIMELINE_MAX_LANES; i++) {
+        ts.lane_start_s[ts.lane_count] = (rec->rec.layers[i].start_ms - RECORDING_LEAD_MS) / 1000.0;
+        ts.lane_end_s[ts.lane_count++] = (rec->rec.layers[i].end_ms - RECORDING_LEAD_MS) / 1000.0;
+    }
+    if (rec->taking && ts.lane_count < UI_TIMELINE_MAX_LANES) {
+        bool open = rec->mode == RECORD_PLAYING;
+        ts.lane_start_s[ts.lane_count] = open ? (rec->take_start_ms - RECORDING_LEAD_MS) / 1000.0 : ts.time_s;
+        ts.lane_end_s[ts.lane_count++] = ts.time_s;
+    }
+    ui_timeline_draw(dl, &tl, &ts);
+}
+
+/* Overlay (phase RENDER, before the render system): builds this frame's
+ * draw list and hands it to the renderer. */
+static void overlay_system(ecs_world_t *w, void *user, double dt)
+{
+    const scene_components_t *sc = user;
+    ui_resource_t *ui = world_resource(w, sc->ui);
+    render_resource_t *rr = world_resource(w, sc->render);
+    const touch_resource_t *tr = world_resource(w, sc->touch);
+    notice_t *no = world_resource(w, sc->notice);
+    if (!ui)
+        return;
+    if (no && no->seconds_left > 0.0)
+        no->seconds_left -= dt;
+    uint32_t width = rr ? rr->width : 0, height = rr ? rr->height : 0;
+    if (rr && rr->renderer)
+        render_size(rr->renderer, &width, &height);
+    if (width && height && (width != ui->width || height != ui->height)) {
+        ui_layout_compute(&ui->layout, width, height);
+        ui->width = width;
+        ui->height = height;
+    }
+    ecs_entity_t e;
+    mesh_component_t *mc = NULL;
+    transform_t *tf = NULL;
+    if (!world_find_model(w, sc, &e, &mc, &tf))
+        e = ECS_ENTITY_NULL;
+    const parts_t *p = world_get(w, e, sc->parts);
+    const deform_t *df = world_get(w, e, sc->deform);
+    const record_resource_t *rec = world_resource(w, sc->record);
+    bool have_rec = rec && (rec->rec.layer_count > 0 || rec->taking);
+    ui->enabled[UI_CONTROL_PARTS] = p != NULL;
+    ui->enabled[UI_CONTROL_NEXT] = ui->model_count > 1;
+    ui->enabled[UI_CONTROL_RECORD] = rec != NULL;
+    ui->enabled[UI_CONTROL_PLAY] = have_rec;
+    ui->enabled[UI_CONTROL_EXPORT] = have_rec && !rec->export_busy;
+    for (int c = 0; c < UI_CONTROL_COUNT; c++)
+        if (!(ui->allowed & (1u << c)))
+            ui->enabled[c] = false;
+    if (!rr || !rr->renderer || rr->error || !width || !height || !ecs_is_alive(w, e))
+        return;
+    if (!ui->atlas_uploaded) {
+        ui_font_atlas_t fa = ui_font_atlas();
+        mt_diag_t d = {{0}};
+        if (render_set_overlay_atlas(rr->renderer, fa.alpha, fa.width, fa.height, &d))
+            MT_WARN("ui", "cannot upload the font atlas: %s", d.msg);
+        ui->atlas_uploaded = true;
+    }
+    ui_draw_clear(&ui->draw);
+    /* Paused, the picture is a frozen frame: the live handles are not in it. */
+    if (rr->have_view && tr && !(rec && rec->mode == RECORD_PAUSED)) {
+        ecs_iter_t it;
+        ecs_query_iter(w, &(ecs_query_desc_t){.with = {sc->handle}}, &it);
+        while (ecs_iter_next(&it)) {
+            const handle_t *h = it.fields[0];
+            if (ecs_entity_eq(h->model, e) && h->state == HANDLE_PINNED)
+                draw_handle(&ui->draw, rr, mc, tf, h->vertex, true, width, height);
+        }
+        for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++)
+            if (tr->slots[s].grabbed)
+                draw_handle(&ui->draw, rr, mc, tf, tr->slots[s].vertex, false, width, height);
+    }
+    if (tr && tr->widget.open)
+        draw_widget(&ui->draw, tr, width, height);
+    if (!ui->hidden) {
+        char buf[256];
+        ui_controls_state_t st = {.parts_k = p ? p->k : 7, .parts_pending = p && p->pending,
+                                  .status = status_line(w, sc, e, buf, sizeof buf)};
+        memcpy(st.enabled, ui->enabled, sizeof st.enabled);
+        st.on[UI_CONTROL_ANIMATION] = tr && tr->animation;
+        st.on[UI_CONTROL_VOLUME] = df && df->volume_on;
+        st.on[UI_CONTROL_PIN] = tr && tr->pin;
+        st.on[UI_CONTROL_PARTS] = p && p->show;
+        st.on[UI_CONTROL_RECORD] = rec && rec->taking;
+        st.on[UI_CONTROL_PLAY] = rec && rec->rec.layer_count > 0 &&
+                                 (rec->mode == RECORD_PLAYING || rec->mode == RECORD_SEEKING);
+        ui_controls_draw(&ui->draw, &ui->layout, &st);
+        if (have_rec)
+            draw_timeline(&ui->draw, rec, &ui->layout, width, height);
+    }
+    render_set_overlay(rr->renderer, ui->draw.v, ui->draw.count);
+}
+
+static void release_overlay(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, void *value)
+{
+    (void)w;
+    (void)sc;
+    (void)e;
+    ui_resource_t *ui = value;
+    ui_draw_free(&ui->draw);
+}
+
+int overlay_register(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d)
+{
+    int err;
+    ui_resource_t *ui = world_resource(w, sc->ui);
+    if (!ui || ui_draw_init(&ui->draw, 0))
+        return mt_diag_set(d, MT_ERR_NOMEM, "cannot make the overlay's draw list");
+    if ((err = world_on_remove(w, sc, sc->ui, release_overlay)))
+        return mt_diag_set(d, err, "cannot register the overlay's hook");
+    if ((err = ecs_system_register(w, &(ecs_system_desc_t){.name = "ui", .phase = ECS_PHASE_RENDER,
+                                                           .fn = overlay_system, .user = sc}, NULL)))
+        return mt_diag_set(d, err, "cannot register the overlay system: %s", ecs_last_error_msg(w));
+    return 0;
+}
