@@ -11,6 +11,8 @@ test_env.set('MORPHTABLE_BUILD_ROOT', meson.project_build_root())
 # Sanitizer builds: leaks inside the Vulkan validation layer are not ours (see the file).
 test_env.set('LSAN_OPTIONS', 'suppressions=' + meson.project_source_root() / 'tests' / 'lsan.supp')
 test_env.set('MORPHTABLE_BIN', morphtable.full_path())
+# tests/test_systems.c reads the systems' objects (nm) to check that no system calls another.
+test_env.set('MORPHTABLE_SYSTEMS_LIB', mt_systems_lib.full_path())
 # Solver plugins (tests/test_registry.c, tests/test_solver_mods.c): the example mod and the broken test ones.
 test_env.set('MORPHTABLE_SOLVER_PLUGIN_BIHARMONIC', solver_plugin_biharmonic.full_path())
 test_env.set('MORPHTABLE_SOLVER_SYSTEM_DIR', get_option('prefix') / mt_solver_dir)
@@ -22,6 +24,7 @@ subdir('plugins')
 unit_test_depends = {
   'registry' : test_plugins + [solver_plugin_biharmonic],
   'config' : [morphtable] + test_plugins, # --kiosk/--config through the binary, solver_plugin
+  'systems' : [mt_systems_lib], # its objects, read with nm
 }
 
 # name : dependencies (each test is tests/test_<name>.c). One line per test.
@@ -56,6 +59,7 @@ unit_tests = {
   'log' : [],
   'ui' : [],
   'recording' : [],
+  'systems' : [],
 }
 render_tests = {
   'render' : [stb_dep],
@@ -84,9 +88,10 @@ if mt_have_libinput
   test('libinput', t, suite : 'unit', workdir : meson.project_source_root(), env : test_env, timeout : 300)
 endif
 
-# The systems in a real world (no renderer): the app library.
+# The systems in a world of their own (no renderer): each registers only what it needs.
 system_tests = {
   'deform_system' : [],
+  'controls' : [],
 }
 foreach name, deps : system_tests
   t = executable('test_' + name, 'test_' + name + '.c',
@@ -98,6 +103,7 @@ endforeach
 # The whole app in-process on lavapipe (replays, captures): the render suite.
 app_tests = {
   'interaction' : [stb_dep],
+  'app' : [], # systems left out (the recorder)
   'soak' : [],
   'record' : [stb_dep],
 }
