@@ -25,20 +25,12 @@ typedef struct run {
     char *err;  /* what it wrote on stderr */
 } run_t;
 
-static uint64_t fnv(const void *p, size_t n, uint64_t h)
-{
-    const uint8_t *b = p;
-    for (size_t i = 0; i < n; i++)
-        h = (h ^ b[i]) * 1099511628211ull;
-    return h;
-}
-
 static int on_frame(void *user, uint64_t frame, const float *pos, uint32_t nv, const float model[16])
 {
     (void)frame;
     run_t *r = user;
     if (r->count < MAX_FRAMES)
-        r->hash[r->count++] = fnv(model, 16 * sizeof(float), fnv(pos, sizeof(float) * 3 * nv, 1469598103934665603ull));
+        r->hash[r->count++] = mt_test_hash(model, 16 * sizeof(float), mt_test_hash(pos, sizeof(float) * 3 * nv, MT_TEST_HASH_SEED));
     return 0;
 }
 
@@ -222,6 +214,7 @@ static void test_app_refuses_to_leave_out_an_unknown_system(void **state)
 
 int main(void)
 {
+    mt_test_pin_vulkan_modules(); /* LeakSanitizer names the driver's allocations (helpers.h) */
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_app_runs_the_same_without_the_recorder),
         cmocka_unit_test(test_app_says_record_is_unavailable_without_the_recorder),

@@ -37,14 +37,6 @@ typedef struct run {
     char *json; /* the report */
 } run_t;
 
-static uint64_t fnv(const void *p, size_t n, uint64_t h)
-{
-    const uint8_t *b = p;
-    for (size_t i = 0; i < n; i++)
-        h = (h ^ b[i]) * 1099511628211ull;
-    return h;
-}
-
 static bool identity(const float m[16])
 {
     for (int i = 0; i < 16; i++)
@@ -65,7 +57,7 @@ static int on_frame(void *user, uint64_t frame, const float *pos, uint32_t nv, c
     if (r->count == MAX_FRAMES)
         return 0;
     frame_t *f = &r->frames[r->count++];
-    f->hash = fnv(pos, sizeof(float) * 3 * nv, 1469598103934665603ull);
+    f->hash = mt_test_hash(pos, sizeof(float) * 3 * nv, MT_TEST_HASH_SEED);
     memcpy(f->model, model, sizeof f->model);
     f->moved = memcmp(pos, r->rest, sizeof(float) * 3 * nv) != 0 || !identity(model);
     return 0;

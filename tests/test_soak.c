@@ -614,28 +614,10 @@ static void test_soak_random_sessions_stay_flat(void **state)
     free(s.first);
 }
 
-#if SOAK_ASAN
-#include <dlfcn.h>
-/* As tests/test_render.c does: the Vulkan loader dlcloses the driver at
- * vkDestroyInstance, so LeakSanitizer could not name the module of its
- * one-time allocations and tests/lsan.supp could not match them. Pinning the
- * drivers with RTLD_NODELETE keeps their names in the stacks. */
-static void pin_vulkan_modules(void)
-{
-    static const char *const libs[] = {
-        "libvulkan_lvp.so",    "libVkLayer_MESA_device_select.so", "libvulkan_intel.so",
-        "libvulkan_radeon.so", "libVkLayer_khronos_validation.so",
-    };
-    for (size_t i = 0; i < sizeof libs / sizeof libs[0]; i++)
-        dlopen(libs[i], RTLD_LAZY | RTLD_LOCAL | RTLD_NODELETE);
-}
-#else
-static void pin_vulkan_modules(void) {}
-#endif
-
 int main(void)
 {
-    pin_vulkan_modules();
+    if (SOAK_ASAN)
+        mt_test_pin_vulkan_modules(); /* LeakSanitizer names the driver's allocations (helpers.h) */
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_soak_random_sessions_stay_flat),
     };
