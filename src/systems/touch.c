@@ -18,6 +18,7 @@
 #define ORBIT_RADIUS 1.1f
 #define SCALE_MIN 0.05f
 #define SCALE_MAX 20.0f
+
 /* Everything one frame of the touch system works with. */
 typedef struct touch_ctx {
     ecs_world_t *w;
@@ -25,14 +26,12 @@ typedef struct touch_ctx {
     touch_resource_t *tr;
     const render_resource_t *rr;
     const ui_resource_t *ui;
-    input_queue_t *in;
     ecs_entity_t e;
     mesh_component_t *mc;
     transform_t *tf;
     float aspect;          /* view width / height */
     bool transform_changed;
 } touch_ctx_t;
-
 
 /* ---- geometry helpers ---------------------------------------------------- */
 
@@ -574,7 +573,7 @@ static void touch_system(ecs_world_t *w, void *user, double dt)
     if (!tr || !in)
         return;
     tr->frame++;
-    touch_ctx_t c = {.w = w, .sc = sc, .tr = tr, .rr = rr, .ui = ui, .in = in};
+    touch_ctx_t c = {.w = w, .sc = sc, .tr = tr, .rr = rr, .ui = ui};
     if (!rr || !ui || !world_find_model(w, sc, &c.e, &c.mc, &c.tf)) {
         in->count = 0;
         tr->action_count = 0;
