@@ -501,6 +501,13 @@ int app_run(const app_options_t *o)
             mesh_free(o->model_mesh);
         return cli_fail(MT_EXIT_INPUT, "%s", d.msg);
     }
+    /* The report by the output rule (core/atomic_file.h), before any work. */
+    if (o->report_path && mt_output_check(o->report_path, &d)) {
+        replay_script_free(&script);
+        if (o->model_mesh)
+            mesh_free(o->model_mesh);
+        return cli_fail(MT_EXIT_INPUT, "--report: %s", d.msg);
+    }
     /* `0 size W H` sets the frame size unless --size did. */
     if (replaying && !o->width && run_script->count && run_script->cmds[0].kind == REPLAY_SIZE &&
         run_script->cmds[0].time_ms == 0.0) {
@@ -651,7 +658,8 @@ int app_run(const app_options_t *o)
         a.rr->capture_dir = NULL; /* captures come from the script's `capture` lines */
         app_replay_world_t aw = {.world = a.world, .sc = &a.sc, .model = a.model, .rr = a.rr,
                                  .on_frame = o->on_frame, .hook_user = o->hook_user, .stats = o->stats,
-                                 .quiet = o->quiet, .next_model = app_next_model, .next_user = &a};
+                                 .quiet = o->quiet, .next_model = app_next_model, .next_user = &a,
+                                 .script_name = o->replay_path};
         status = app_replay_run(&aw, run_script, capture_dir, o->report_path);
         goto out;
     }

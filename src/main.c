@@ -94,14 +94,16 @@ static bool parse_calibration(const char *s, float out[6])
 /* One line per setting, for `--kiosk --check`. */
 static void print_kiosk(const kiosk_config_t *c, const mt_solver_vtable_t *solver, bool solver_from_command_line)
 {
-    printf("config: %s\n", c->path ? c->path : "(none found: built-in defaults)");
+    char safe[KIOSK_PATH_MAX * 4 + 1]; /* file names as the terminal may show them (cli_safe) */
+    printf("config: %s\n", c->path ? cli_safe(c->path, safe, sizeof safe) : "(none found: built-in defaults)");
     printf("playlist: %u model%s\n", c->playlist_count, c->playlist_count == 1 ? "" : "s");
     for (uint32_t i = 0; i < c->playlist_count; i++)
-        printf("  %s\n", c->playlist[i]);
+        printf("  %s\n", cli_safe(c->playlist[i], safe, sizeof safe));
     if (!c->playlist_count)
         printf("  (the embedded default model)\n");
     printf("idle_timeout: %g s\n", c->idle_timeout_s);
-    printf("touch_device: %s\n", c->touch_device ? c->touch_device : "(every touch device of seat0)");
+    printf("touch_device: %s\n", c->touch_device ? cli_safe(c->touch_device, safe, sizeof safe)
+                                                 : "(every touch device of seat0)");
     if (c->have_calibration)
         printf("calibration: %g %g %g %g %g %g\n", c->calibration[0], c->calibration[1], c->calibration[2],
                c->calibration[3], c->calibration[4], c->calibration[5]);
@@ -115,14 +117,15 @@ static void print_kiosk(const kiosk_config_t *c, const mt_solver_vtable_t *solve
     printf("%s\n", c->controls ? "" : " (none)");
     const char *from = solver_plugin_path(solver);
     if (from)
-        printf("solver: %s (plugin %s, solver ABI %u)\n", solver->name, from, solver->abi_version);
+        printf("solver: %s (plugin %s, solver ABI %u)\n", solver->name, cli_safe(from, safe, sizeof safe),
+               solver->abi_version);
     else
         printf("solver: %s (built-in)\n", solver->name);
-    printf("solver_plugin: %s%s\n", c->solver_plugin ? c->solver_plugin : "(none)",
+    printf("solver_plugin: %s%s\n", c->solver_plugin ? cli_safe(c->solver_plugin, safe, sizeof safe) : "(none)",
            solver_from_command_line && (c->solver || c->solver_plugin) ? " (the command line's solver replaces the file's)"
                                                                        : "");
-    printf("attract: %s\n", c->attract ? c->attract : "(the shipped attract loop)");
-    printf("monitor: %s\n", c->monitor ? c->monitor : "(the primary)");
+    printf("attract: %s\n", c->attract ? cli_safe(c->attract, safe, sizeof safe) : "(the shipped attract loop)");
+    printf("monitor: %s\n", c->monitor ? cli_safe(c->monitor, safe, sizeof safe) : "(the primary)");
 }
 
 /* Fills the kiosk fields of `o` from `c`; what the command line set stays. */
@@ -288,7 +291,9 @@ static int run_app(int argc, char **argv)
     else
         MT_INFO("kiosk", "no config file (see --help): built-in defaults");
     int status;
-    if (check) {
+    if (check && kiosk_config_check(&kc, &d)) {
+        status = cli_fail(MT_EXIT_INPUT, "%s", d.msg);
+    } else if (check) {
         print_kiosk(&kc, solver, solver_on_command_line);
         status = MT_EXIT_OK;
     } else {

@@ -332,7 +332,7 @@ static void test_config_files(void **state)
     char dir[4096], p[4300], model[4300], attract[4300];
     snprintf(dir, sizeof dir, "%s", mt_test_tmpdir());
     assert_int_equal(kiosk_config_load(dir, &c, &d), MT_ERR_IO);
-    assert_non_null(strstr(d.msg, "it is a folder"));
+    assert_non_null(strstr(d.msg, "is a folder, not a regular file"));
     /* Empty file: defaults. */
     snprintf(p, sizeof p, "%s/kiosk.ini", dir);
     write_file(p, "");

@@ -689,7 +689,7 @@ static void test_io_load_errors(void **state)
     assert_null(m.positions);
 
     assert_int_equal(mesh_load(dir, &m, &d), MT_ERR_INVALID);
-    assert_non_null(strstr(d.msg, "is a directory"));
+    assert_non_null(strstr(d.msg, "is a folder, not a regular file"));
 
     snprintf(path, sizeof path, "%s/empty.obj", dir);
     write_file(path, "");
@@ -811,7 +811,7 @@ static void test_io_save_failures_leave_no_files(void **state)
     snprintf(path, sizeof path, "%s/no/such/folder/m.obj", dir);
     assert_int_equal(mesh_save(path, &m, &d), MT_ERR_NOENT);
     assert_non_null(strstr(d.msg, path));
-    assert_non_null(strstr(d.msg, "No such file or directory"));
+    assert_non_null(strstr(d.msg, "does not exist"));
     snprintf(path, sizeof path, "%s/no/m.ply", dir);
     assert_int_equal(mesh_save_ply(path, &m, &d), MT_ERR_NOENT);
 
@@ -825,11 +825,11 @@ static void test_io_save_failures_leave_no_files(void **state)
     assert_non_null(strstr(d.msg, "refusing to save an invalid mesh"));
     m.faces[4] = 2;
 
-    /* Saving onto a directory fails at rename and removes the temp file. */
+    /* Saving onto a directory is refused by the output rule before any temporary file. */
     snprintf(path, sizeof path, "%s/sub.obj", dir);
     assert_int_equal(mkdir(path, 0755), 0);
-    assert_int_not_equal(mesh_save(path, &m, &d), 0);
-    assert_non_null(strstr(d.msg, "cannot rename"));
+    assert_int_equal(mesh_save(path, &m, &d), MT_ERR_INVALID);
+    assert_non_null(strstr(d.msg, "it is a folder"));
     assert_int_equal(count_dir_entries(dir), 1);
     rmdir(path);
 

@@ -373,8 +373,13 @@ int recording_write(const char *path, const recording_t *r, mt_diag_t *d)
 
 /* ---- reading ---------------------------------------------------------------------- */
 
-/* The tag of each line: -1 none, -2 "start", n >= 1 for "L<n>". Lines are
- * split as the parser splits them (LF, an optional CR before it). */
+/* The tag of each line: -1 none, -2 "start", n >= 1 for "L<n>", TAG_BAD for a
+ * comment that is one word starting with 'L' but not a layer number in
+ * 1..RECORDING_MAX_TAG ("L0", "Lx", "L4294967297"): a typo there would
+ * otherwise move the line into the wrong layer, or out of every layer,
+ * without a word. Lines are split as the parser splits them (LF, an optional
+ * CR before it). */
+#define TAG_BAD (-3)
 typedef struct tags {
     int32_t *of_line; /* index line - 1 */
     uint32_t lines;
@@ -393,16 +398,18 @@ static int32_t parse_tag(const char *s, size_t n)
         q--;
     if (q - p == 5 && !memcmp(p, "start", 5))
         return -2;
-    if (q - p >= 2 && q - p <= 6 && p[0] == 'L') {
-        int32_t v = 0;
-        for (const char *c = p + 1; c < q; c++) {
-            if (!isdigit((unsigned char)*c))
-                return -1;
-            v = v * 10 + (*c - '0');
-        }
-        return v >= 1 ? v : -1;
+    if (q == p || p[0] != 'L')
+        return -1;
+    for (const char *c = p; c < q; c++)
+        if (*c == ' ' || *c == '\t')
+            return -1; /* several words: an ordinary comment */
+    int64_t v = 0;
+    for (const char *c = p + 1; c < q; c++) {
+        if (!isdigit((unsigned char)*c) || v > RECORDING_MAX_TAG)
+            return TAG_BAD;
+        v = v * 10 + (*c - '0');
     }
-    return -1;
+    return q - p >= 2 && v >= 1 && v <= RECORDING_MAX_TAG ? (int32_t)v : TAG_BAD;
 }
 
 static int tags_scan(const char *text, size_t len, tags_t *t)
@@ -430,6 +437,24 @@ typedef struct layer_ids {
     uint32_t count;
 } layer_ids_t;
 
+/* The comment of line `line` (1-based), for a message: from its '#' to the
+ * end of the line, at most 40 bytes. */
+static void tag_text(const char *text, size_t len, uint32_t line, char *buf, size_t size)
+{
+    size_t pos = 0;
+    for (uint32_t l = 1; l < line && pos < len; l++) {
+        const char *nl = memchr(text + pos, '\n', len - pos);
+        pos = nl ? (size_t)(nl - text) + 1 : len;
+    }
+    const char *nl = pos < len ? memchr(text + pos, '\n', len - pos) : NULL;
+    size_t n = nl ? (size_t)(nl - (text + pos)) : len - pos;
+    const char *hash = memchr(text + pos, '#', n);
+    size_t k = hash ? n - (size_t)(hash - (text + pos)) : 0;
+    while (k && (hash[k - 1] == '\r' || hash[k - 1] == ' ' || hash[k - 1] == '\t'))
+        k--;
+    snprintf(buf, size, "%.*s", (int)(k > 40 ? 40 : k), hash ? hash : "");
+}
+
 int recording_parse(const char *text, size_t len, recording_t *out, mt_diag_t *d)
 {
     if (!out)
@@ -453,6 +478,13 @@ int recording_parse(const char *text, size_t len, recording_t *out, mt_diag_t *d
     layer_ids_t ids = {.count = 0};
     for (size_t i = 0; i < sc.count && !err; i++) {
         int32_t t = TAG(&sc.cmds[i]);
+        if (t == TAG_BAD) {
+            char tag[48];
+            tag_text(text, len, sc.cmds[i].line, tag, sizeof tag);
+            err = mt_diag_set(d, MT_ERR_FORMAT, "line %u: bad layer tag '%s' (expected '# L<n>' with n from 1 to %d)",
+                              sc.cmds[i].line, tag, RECORDING_MAX_TAG);
+            break;
+        }
         if (t < 1)
             continue;
         if (i < start && start < sc.count) {

@@ -43,6 +43,7 @@
 #define RECORDING_LEAD_MS 500.0
 #define RECORDING_MAX_LAYERS 16u
 #define RECORDING_PREAMBLE_MAX 24u
+#define RECORDING_MAX_TAG 999999 /* the largest n of a '# L<n>' tag */
 
 /* One take: commands in time order, kinds DOWN, MOVE, UP, CANCEL and UI
  * (`name` one of replay_ui_names). Each finger goes down and up inside the
@@ -148,9 +149,11 @@ int recording_write(const char *path, const recording_t *r, mt_diag_t *d);
  * `capture`, `end`) are not part of any layer. A script with no `# start`
  * line (any replay script) is one layer: its `ui`/`size` lines at time 0 are
  * the preamble. Each layer on its own must press a slot before it moves or
- * lifts it. Errors: those of replay_parse; MT_ERR_FORMAT "line N: ..." for a
- * touch before the start, a bad tag, a layer that lifts a slot it never
- * pressed; MT_ERR_LIMIT for more than RECORDING_MAX_LAYERS layers or
+ * lifts it. A comment that is one word starting with 'L' is a layer tag and
+ * must name a layer number 1..RECORDING_MAX_TAG ("# L0", "# Lx" and
+ * "# L4294967297" are errors). Errors: those of replay_parse; MT_ERR_FORMAT
+ * "line N: ..." for a touch or a layer line before the start, a bad tag, a
+ * layer that lifts a slot it never pressed; MT_ERR_LIMIT for more than RECORDING_MAX_LAYERS layers or
  * RECORDING_PREAMBLE_MAX preamble lines. */
 int recording_parse(const char *text, size_t len, recording_t *out, mt_diag_t *d);
 /* recording_parse of the file at `path`; `d` starts with the path. Also

@@ -21,11 +21,14 @@ typedef struct app_replay_world {
     ecs_entity_t (*next_model)(void *user);
     void *next_user;
     bool quiet;
+    const char *script_name; /* the script's file, for messages; NULL: "script" */
 } app_replay_world_t;
 
 /* Runs every step of `script` at 60 Hz: the script's touches become input
  * events of the touch system, `ui` commands act as taps on the controls,
- * `capture FILE` writes DIR/FILE after that frame. Writes the JSON report
+ * `capture FILE` writes DIR/FILE after that frame (its folder must exist
+ * inside DIR: every capture target is checked before the first frame, and
+ * again when written). Writes the JSON report
  * (issue 6 shape) to `report_path` when given. Returns the exit status. */
 int app_replay_run(app_replay_world_t *aw, const replay_script_t *script, const char *capture_dir,
                    const char *report_path);

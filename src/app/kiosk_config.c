@@ -1,7 +1,11 @@
 /* The kiosk config file: a strict INI parser for [kiosk], and the file-system checks. */
 #include "app/kiosk_config.h"
 
+#include "anim/recording.h"
+#include "core/input_file.h"
+#include "core/parse.h"
 #include "input/replay.h"
+#include "mesh/io.h"
 #include "solver/registry.h"
 #include "ui/ui.h"
 
@@ -106,38 +110,6 @@ static char *trim(char *s)
     return s;
 }
 
-/* A strict decimal number: [+-]digits[.digits][e[+-]digits] (no hex, inf or nan). */
-static bool parse_number(const char *s, double *out)
-{
-    const char *q = s;
-    if (*q == '+' || *q == '-')
-        q++;
-    size_t digits = 0;
-    while (*q >= '0' && *q <= '9')
-        q++, digits++;
-    if (*q == '.') {
-        q++;
-        while (*q >= '0' && *q <= '9')
-            q++, digits++;
-    }
-    if (!digits)
-        return false;
-    if (*q == 'e' || *q == 'E') {
-        q++;
-        if (*q == '+' || *q == '-')
-            q++;
-        if (!(*q >= '0' && *q <= '9'))
-            return false;
-        while (*q >= '0' && *q <= '9')
-            q++;
-    }
-    if (*q)
-        return false;
-    errno = 0;
-    *out = strtod(s, NULL);
-    return true; /* out of range gives ±HUGE_VAL: the caller checks isfinite */
-}
-
 /* A whole decimal number without sign, at most 9 digits. */
 static bool parse_uint(const char *s, uint32_t *out)
 {
@@ -225,7 +197,7 @@ static int set_playlist(parser_t *p, char *v)
 static int set_idle_timeout(parser_t *p, const char *v)
 {
     double s;
-    if (!parse_number(v, &s))
+    if (!mt_parse_decimal_str(v, &s))
         return fail(p, MT_ERR_FORMAT, "idle_timeout '%.60s': expected a number of seconds, e.g. 90",
                     v);
     if (!isfinite(s) || !(s > 0.0) || s > KIOSK_MAX_IDLE_TIMEOUT_S)
@@ -264,7 +236,7 @@ static int set_calibration(parser_t *p, char *v)
         if (!len)
             return fail(p, MT_ERR_FORMAT, "calibration: number %u is empty (a stray comma?)",
                         n + 1);
-        if (!parse_number(start, &x))
+        if (!mt_parse_decimal_str(start, &x))
             return fail(p, MT_ERR_FORMAT, "calibration: '%.40s' is not a number", start);
         if (!isfinite(x) || !isfinite((float)x))
             return fail(p, MT_ERR_RANGE, "calibration: %.40s is not a finite float", start);
@@ -422,7 +394,8 @@ static void cut_inline_comment(char *s)
         }
 }
 
-/* One line, NUL-terminated, without its line ending. `section` is 1 inside [kiosk]. */
+/* One line, NUL-terminated, without its line ending. `section` is the line of
+ * the [kiosk] header, 0 before it. */
 static int parse_line(parser_t *p, char *line, int *section)
 {
     for (const unsigned char *q = (const unsigned char *)line; *q; q++)
@@ -444,7 +417,12 @@ static int parse_line(parser_t *p, char *line, int *section)
         if (strcmp(name, "kiosk") != 0)
             return fail(p, MT_ERR_FORMAT, "unknown section [%.60s] (the only section is [kiosk])",
                         name);
-        *section = 1;
+        /* A second [kiosk] would let two halves of a file quietly disagree
+         * (and hide a key given twice behind a section break). */
+        if (*section)
+            return fail(p, MT_ERR_FORMAT, "a second [kiosk] section (the first is on line %d)",
+                        *section);
+        *section = (int)p->line;
         return 0;
     }
     char *eq = strchr(s, '=');
@@ -530,72 +508,28 @@ int kiosk_config_parse(const char *text, size_t len, const char *name, const cha
 
 /* ---- files ------------------------------------------------------------------ */
 
-/* Reads at most KIOSK_MAX_FILE_BYTES + 1 bytes of `path`. */
-static int read_bounded(const char *path, char **text, size_t *len, mt_diag_t *d)
+/* The file errors keep the codes docs/kiosk.md gives (MT_ERR_NOENT for a
+ * missing file, MT_ERR_IO for one that is there but cannot be used). */
+static int file_code(int err)
 {
-    *text = NULL;
-    *len = 0;
-    int fd = open(path, O_RDONLY | O_CLOEXEC);
-    if (fd < 0) {
-        int e = errno;
-        return mt_diag_set(d, e == ENOENT || e == ENOTDIR ? MT_ERR_NOENT : MT_ERR_IO,
-                           "%.300s: cannot open: %s", path, strerror(e));
-    }
-    struct stat st;
-    if (fstat(fd, &st) == 0 && S_ISDIR(st.st_mode)) {
-        close(fd);
-        return mt_diag_set(d, MT_ERR_IO, "%.300s: cannot read: it is a folder", path);
-    }
-    char *buf = malloc(KIOSK_MAX_FILE_BYTES + 1);
-    if (!buf) {
-        close(fd);
-        return mt_diag_set(d, MT_ERR_NOMEM, "%.300s: out of memory", path);
-    }
-    size_t n = 0;
-    while (n < KIOSK_MAX_FILE_BYTES + 1) {
-        ssize_t r = read(fd, buf + n, KIOSK_MAX_FILE_BYTES + 1 - n);
-        if (r < 0 && errno == EINTR)
-            continue;
-        if (r < 0) {
-            int e = errno;
-            close(fd);
-            free(buf);
-            return mt_diag_set(d, MT_ERR_IO, "%.300s: cannot read: %s", path, strerror(e));
-        }
-        if (r == 0)
-            break;
-        n += (size_t)r;
-    }
-    close(fd);
-    if (n > KIOSK_MAX_FILE_BYTES) {
-        free(buf);
-        return mt_diag_set(d, MT_ERR_LIMIT,
-                           "%.300s: larger than %zu bytes (a config file is a few hundred)", path,
-                           KIOSK_MAX_FILE_BYTES);
-    }
-    *text = buf;
-    *len = n;
-    return 0;
+    return err == MT_ERR_INVALID ? MT_ERR_IO : err;
 }
 
-/* A file that the app will open later: readable, not a folder. */
-static int check_readable(const kiosk_config_t *c, kiosk_key_t key, const char *what,
-                          const char *file, mt_diag_t *d)
+/* A file the kiosk opens later, by the loader's own rules (core/input_file.h:
+ * a regular file within `max_bytes`, opened without blocking, so a FIFO can
+ * never hang `--check`, the service's ExecStartPre). */
+static int check_file(const kiosk_config_t *c, kiosk_key_t key, const char *what, const char *file,
+                      uint64_t max_bytes, mt_diag_t *d)
 {
-    int fd = open(file, O_RDONLY | O_CLOEXEC);
-    if (fd < 0) {
-        int e = errno;
-        return mt_diag_set(d, e == ENOENT || e == ENOTDIR ? MT_ERR_NOENT : MT_ERR_IO,
-                           "%.200s:%u: %s '%.200s': cannot open: %s", c->path, c->line[key], what,
-                           file, strerror(e));
-    }
-    struct stat st;
-    int err = 0;
-    if (fstat(fd, &st) == 0 && S_ISDIR(st.st_mode))
-        err = mt_diag_set(d, MT_ERR_IO, "%.200s:%u: %s '%.200s': is a folder, not a file", c->path,
-                          c->line[key], what, file);
+    int fd;
+    uint64_t size;
+    mt_diag_t why = {{0}};
+    int err = mt_input_open(file, max_bytes, &fd, &size, &why);
+    if (err)
+        return mt_diag_set(d, file_code(err), "%.200s:%u: %s '%.200s': %s", c->path, c->line[key], what, file,
+                           why.msg);
     close(fd);
-    return err;
+    return 0;
 }
 
 int kiosk_config_load(const char *path, kiosk_config_t *out, mt_diag_t *d)
@@ -607,9 +541,11 @@ int kiosk_config_load(const char *path, kiosk_config_t *out, mt_diag_t *d)
         return mt_diag_set(d, MT_ERR_INVALID, "no config file named");
     char *text;
     size_t len;
-    int err = read_bounded(path, &text, &len, d);
-    if (err)
-        return err;
+    int err = mt_input_read(path, KIOSK_MAX_FILE_BYTES, &text, &len, d);
+    if (err) {
+        mt_diag_prefix(d, path);
+        return file_code(err);
+    }
     /* Relative paths in the file are relative to its folder. */
     char *base = NULL;
     const char *slash = strrchr(path, '/');
@@ -636,18 +572,21 @@ int kiosk_config_load(const char *path, kiosk_config_t *out, mt_diag_t *d)
     for (uint32_t i = 0; i < out->playlist_count && !err; i++) {
         char what[32];
         snprintf(what, sizeof what, "playlist entry %u", i + 1);
-        err = check_readable(out, KIOSK_KEY_PLAYLIST, what, out->playlist[i], d);
+        err = check_file(out, KIOSK_KEY_PLAYLIST, what, out->playlist[i], MESH_MAX_FILE_BYTES, d);
     }
     if (!err && out->solver_plugin)
-        err = check_readable(out, KIOSK_KEY_SOLVER_PLUGIN, "solver_plugin", out->solver_plugin, d);
+        err = check_file(out, KIOSK_KEY_SOLVER_PLUGIN, "solver_plugin", out->solver_plugin, UINT64_MAX, d); /* dlopen maps it: no size limit of ours */
     if (!err && out->attract) {
-        err = check_readable(out, KIOSK_KEY_ATTRACT, "attract", out->attract, d);
-        replay_script_t s = {0};
+        /* The attract loop is played as a recording (record_load): the same
+         * reader, so the same rules (a touch or a layer line before '# start',
+         * a bad '# L<n>' tag) fail here rather than in front of visitors. */
+        recording_t rec;
         mt_diag_t rd = {{0}};
-        if (!err && (err = replay_read(out->attract, &s, &rd)) != 0)
-            mt_diag_set(d, err, "%.200s:%u: attract: %s", out->path, out->line[KIOSK_KEY_ATTRACT],
-                        rd.msg);
-        replay_script_free(&s);
+        err = check_file(out, KIOSK_KEY_ATTRACT, "attract", out->attract, REPLAY_MAX_FILE_BYTES, d);
+        if (!err && (err = recording_read(out->attract, &rec, &rd)) != 0)
+            mt_diag_set(d, err, "%.200s:%u: attract: %s", out->path, out->line[KIOSK_KEY_ATTRACT], rd.msg);
+        if (!err)
+            recording_free(&rec);
     }
     return err;
 }
@@ -672,6 +611,25 @@ int kiosk_config_select_solver(const kiosk_config_t *c, const mt_solver_vtable_t
     if (err)
         return mt_diag_set(d, err == MT_ERR_NOENT || err == MT_ERR_USAGE ? MT_ERR_INVALID : err, "%.200s:%u: solver: %s",
                            file, c->line[KIOSK_KEY_SOLVER], why.msg);
+    return 0;
+}
+
+int kiosk_config_check(const kiosk_config_t *c, mt_diag_t *d)
+{
+    if (!c)
+        return mt_diag_set(d, MT_ERR_INVALID, "kiosk_config_check: no config");
+    /* Every model is loaded as the kiosk would load it (mesh_load: the format,
+     * the limits, a glTF's buffers inside its folder), so a playlist that
+     * passes the check is one the kiosk starts with and can go through. */
+    for (uint32_t i = 0; i < c->playlist_count; i++) {
+        mesh_t m = {0};
+        mt_diag_t why = {{0}};
+        int err = mesh_load(c->playlist[i], &m, &why);
+        mesh_free(&m);
+        if (err)
+            return mt_diag_set(d, err, "%.200s:%u: playlist entry %u: %s", c->path ? c->path : "config",
+                               c->line[KIOSK_KEY_PLAYLIST], i + 1, why.msg);
+    }
     return 0;
 }
 

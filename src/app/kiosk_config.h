@@ -98,14 +98,18 @@ void kiosk_config_free(kiosk_config_t *c);
 int kiosk_config_parse(const char *text, size_t len, const char *name, const char *base_dir,
                        kiosk_config_t *out, mt_diag_t *d);
 
-/* Reads the file at `path`, parses it with its folder as base_dir, then
- * checks what only the file system can tell: every playlist file and the
- * attract script and the solver plugin can be opened for reading, and the
- * attract script parses as a replay script. Also MT_ERR_NOENT ("NAME: cannot open: No such file or
- * directory"), MT_ERR_IO, MT_ERR_LIMIT (file too big); a playlist or attract
- * file that cannot be read is MT_ERR_NOENT / MT_ERR_IO naming its line and
- * key. `out->path` is set to `path`. Not thread-safe only in that it reads
- * files. */
+/* Reads the file at `path` (by the input rules of core/input_file.h: a
+ * regular file of at most KIOSK_MAX_FILE_BYTES, opened without blocking),
+ * parses it with its folder as base_dir, then checks what only the file
+ * system can tell, with the loaders' own rules: every playlist file is a
+ * regular file within mesh_load's size limit, and the attract script is one
+ * that record_load plays (recording_read: a replay script, plus the recording
+ * rules); the solver plugin can be opened (kiosk_config_select_solver loads
+ * it). Also MT_ERR_NOENT ("NAME: cannot open: No such file or
+ * directory"), MT_ERR_IO (unreadable, or a folder, FIFO, socket or device),
+ * MT_ERR_LIMIT (file too big); a playlist or attract file that fails is
+ * reported with the config's line and the key. `out->path` is set to
+ * `path`. Not thread-safe only in that it reads files. */
 int kiosk_config_load(const char *path, kiosk_config_t *out, mt_diag_t *d);
 
 /* The solver the kiosk runs with: loads `solver_plugin` when set (it is
@@ -119,6 +123,13 @@ int kiosk_config_load(const char *path, kiosk_config_t *out, mt_diag_t *d);
  * a plugin that does not load stops the kiosk before X starts. Main thread,
  * start-up only (it registers plugins). */
 int kiosk_config_select_solver(const kiosk_config_t *c, const mt_solver_vtable_t **out, mt_diag_t *d);
+
+/* `--kiosk --check`: what kiosk_config_load leaves to the start, done now:
+ * every playlist entry is loaded with mesh_load (parsed and validated, then
+ * freed), so a config that passes is one the kiosk starts with. The first
+ * failure: "NAME:LINE: playlist entry N: <mesh_load's message>" with
+ * mesh_load's code. Not thread-safe only in that it reads files. */
+int kiosk_config_check(const kiosk_config_t *c, mt_diag_t *d);
 
 /* `--kiosk` without `--config`: the first file of
  *   $XDG_CONFIG_HOME/morphtable/kiosk.ini ($HOME/.config when XDG_CONFIG_HOME is unset or empty),

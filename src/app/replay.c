@@ -3,6 +3,7 @@
 
 #include "cli/cli.h"
 #include "core/atomic_file.h"
+#include "core/input_file.h"
 #include "core/clock.h"
 #include "core/json.h"
 #include "core/log.h"
@@ -18,6 +19,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #define REPLAY_DT (1.0 / 60.0)
 #define CAPTURES_PER_FRAME 16
@@ -27,6 +29,9 @@ typedef struct replay_ctx {
     const char *capture_dir;
     const char *captures[CAPTURES_PER_FRAME];
     uint32_t capture_count;
+    const char *name; /* the script's file, for messages */
+    bool progress, tty; /* a long replay says how far it is (long_replay_progress) */
+    int last_pct;
     bool ended;
     int error;
     char msg[600];
@@ -42,7 +47,7 @@ static void ui_script_line(replay_ctx_t *c, const replay_cmd_t *cmd)
     mt_diag_t d = {{0}};
     if (control_push_named(c->aw->world, c->aw->sc, cmd->name, cmd->value_kind, cmd->value, CONTROL_SOURCE_SCRIPT,
                            cmd->line, NULL, &d))
-        fprintf(stderr, "morphtable: line %u: ui %s: %s\n", cmd->line, cmd->name, d.msg);
+        cli_note("%s: line %u: ui %s: %s", c->name, cmd->line, cmd->name, d.msg);
 }
 
 /* The answers to the script's requests that the frame just applied. */
@@ -52,7 +57,7 @@ static void ui_script_answers(replay_ctx_t *c)
     for (uint32_t i = 0; q && i < q->done_count; i++) {
         const control_request_t *rq = &q->done[i];
         if (rq->source == CONTROL_SOURCE_SCRIPT && rq->status)
-            fprintf(stderr, "morphtable: line %u: ui %s: %s\n", rq->line, control_name(rq->what), rq->msg);
+            cli_note("%s: line %u: ui %s: %s", c->name, rq->line, control_name(rq->what), rq->msg);
     }
 }
 
@@ -85,13 +90,81 @@ static int on_item(void *user, const input_event_t *ev, const replay_cmd_t *cmd)
     return 0;
 }
 
-/* Writes DIR/PATH, creating the folders of PATH. */
+/* DIR/REL may be written: its folder exists (captures create none,
+ * docs/replay-format.md) and lies inside DIR by realpath, so a symbolic link
+ * among the subfolders (or the file) cannot lead out; the file passes the
+ * output rule (core/atomic_file.h). */
+static int capture_check(const char *dir, const char *rel, char *path, size_t size, mt_diag_t *d)
+{
+    if (snprintf(path, size, "%s/%s", dir, rel) >= (int)size)
+        return mt_diag_set(d, MT_ERR_RANGE, "capture %s: path too long", rel);
+    return mt_path_within(dir, path, true, d);
+}
+
 static int capture(replay_ctx_t *c, const char *rel, mt_diag_t *d)
 {
     char path[4200];
-    snprintf(path, sizeof path, "%s/%s", c->capture_dir, rel);
-    int err = mt_make_parent_dirs(path, 0777, d);
+    int err = capture_check(c->capture_dir, rel, path, sizeof path, d);
     return err ? err : render_capture_png(c->aw->rr->renderer, path, d);
+}
+
+/* Every capture target before the first frame, so a missing subfolder is
+ * found before a long replay rather than at its end. */
+static int check_captures(const replay_script_t *s, const char *dir, const char *name)
+{
+    for (size_t i = 0; i < s->count; i++) {
+        char path[4200];
+        mt_diag_t d = {{0}};
+        if (s->cmds[i].kind == REPLAY_CAPTURE && capture_check(dir, s->cmds[i].path, path, sizeof path, &d))
+            return cli_fail(MT_EXIT_INPUT, "%s: line %u: capture %s: %s", name, s->cmds[i].line, s->cmds[i].path,
+                            d.msg);
+    }
+    return 0;
+}
+
+/* A replay is run frame by frame, every frame of every `wait` included (the
+ * job thread, easing and recordings depend on it), so a script whose last
+ * time is far away takes long: 10⁹ ms is 6·10⁷ frames, about a day. Such a
+ * replay says so at the start and then shows how far it is, as the other long
+ * work does: on a terminal one line redrawn at each percent, elsewhere (a log,
+ * the journal, CI) one line at each tenth. */
+#define LONG_REPLAY_FRAMES (10u * 60u * 60u) /* 10 minutes of script at 60 Hz */
+
+static void long_replay_start(replay_ctx_t *c, uint64_t steps)
+{
+    c->progress = !c->aw->quiet && steps > LONG_REPLAY_FRAMES;
+    c->tty = isatty(STDERR_FILENO) == 1;
+    c->last_pct = -1;
+    if (c->progress)
+        cli_note("%s: the script runs to %.0f s, %llu frames at 60 Hz; this takes a while", c->name,
+                 (double)(steps - 2) * REPLAY_DT, (unsigned long long)steps);
+}
+
+static void long_replay_progress(replay_ctx_t *c, uint64_t step, uint64_t steps)
+{
+    if (!c->progress)
+        return;
+    int pct = (int)(100.0 * (double)(step + 1) / (double)steps);
+    bool same = c->tty ? pct == c->last_pct : c->last_pct >= 0 && pct / 10 == c->last_pct / 10;
+    if (same)
+        return;
+    c->last_pct = pct;
+    if (c->tty) {
+        fprintf(stderr, "\rmorphtable: replay: frame %llu of %llu (%d%%)", (unsigned long long)step + 1,
+                (unsigned long long)steps, pct);
+        fflush(stderr);
+    } else {
+        cli_note("%s: replay: frame %llu of %llu (%d%%)", c->name, (unsigned long long)step + 1,
+                 (unsigned long long)steps, pct);
+    }
+}
+
+static void long_replay_end(replay_ctx_t *c)
+{
+    if (c->progress && c->tty && c->last_pct >= 0) {
+        fprintf(stderr, "\r%*s\r", 60, "");
+        fflush(stderr);
+    }
 }
 
 static void json_vec3(json_writer_t *w, const float *p) { json_float_array(w, p, 3); }
@@ -324,7 +397,11 @@ int app_replay_run(app_replay_world_t *aw, const replay_script_t *script, const 
     double *frame_ms = malloc(sizeof(double) * (size_t)(steps ? steps : 1));
     if (!frame_ms)
         return cli_fail(MT_EXIT_INPUT, "out of memory");
-    replay_ctx_t c = {.aw = aw, .capture_dir = capture_dir};
+    replay_ctx_t c = {.aw = aw, .capture_dir = capture_dir, .name = aw->script_name ? aw->script_name : "script"};
+    if (script->count && check_captures(script, capture_dir ? capture_dir : ".", c.name)) {
+        free(frame_ms);
+        return MT_EXIT_INPUT;
+    }
     /* Recordings: timed on this fixed step, saved next to the captures. */
     record_resource_t *rec = world_resource(aw->world, aw->sc->record);
     if (rec) {
@@ -333,7 +410,9 @@ int app_replay_run(app_replay_world_t *aw, const replay_script_t *script, const 
     }
     uint64_t frames = 0;
     int status = MT_EXIT_OK;
+    long_replay_start(&c, steps);
     for (uint64_t step = 0; step < steps && !c.ended; step++) {
+        long_replay_progress(&c, step, steps);
         c.capture_count = 0;
         replay_events_until(&pl, step * REPLAY_DT, on_item, &c);
         double t0 = mt_now();
@@ -391,6 +470,7 @@ int app_replay_run(app_replay_world_t *aw, const replay_script_t *script, const 
         if (status != MT_EXIT_OK || (replay_player_done(&pl) && step * REPLAY_DT >= t_last))
             break;
     }
+    long_replay_end(&c);
     if (aw->stats) {
         const touch_resource_t *tr = world_resource(aw->world, aw->sc->touch);
         app_replay_stats_t *st = aw->stats;

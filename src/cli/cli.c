@@ -1,6 +1,7 @@
 /* Shared helpers of the command-line tools: one-line failures, number parsing. */
 #include "cli/cli.h"
 
+#include "core/error.h"
 #include "core/log.h"
 #include "core/sort.h"
 #include "solver/registry.h"
@@ -11,18 +12,25 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* "[<N>]morphtable: MESSAGE\n" on stderr, the message sanitised (mt_sanitize:
+ * it quotes file names and values the user typed). */
+static void say(const char *journal_priority, const char *fmt, va_list ap)
+{
+    char raw[2048], msg[1024];
+    int n = vsnprintf(raw, sizeof raw, fmt, ap);
+    if (n < 0)
+        n = 0;
+    mt_sanitize(msg, sizeof msg, raw, (size_t)n < sizeof raw ? (size_t)n : sizeof raw - 1);
+    /* Under systemd, "<3>" makes the journal keep it as an error (src/core/log.h). */
+    fprintf(stderr, "%smorphtable: %s\n", mt_log_to_journal() ? journal_priority : "", msg);
+}
+
 int cli_fail(int status, const char *fmt, ...)
 {
-    char msg[1024];
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(msg, sizeof msg, fmt, ap);
+    say("<3>", fmt, ap);
     va_end(ap);
-    for (char *p = msg; *p; p++)
-        if (*p == '\n')
-            *p = ' ';
-    /* Under systemd, "<3>" makes the journal keep it as an error (src/core/log.h). */
-    fprintf(stderr, "%smorphtable: %s\n", mt_log_to_journal() ? "<3>" : "", msg);
     return status;
 }
 
@@ -42,6 +50,43 @@ int cli_select_solver(int argc, char **argv, const char *name, const char *who, 
      * bad input -- except solver_resolve's NOENT, which is an unknown name. */
     bool usage = err == MT_ERR_USAGE || (loaded >= 0 && err == MT_ERR_NOENT);
     return cli_fail(usage ? MT_EXIT_USAGE : MT_EXIT_INPUT, "%s%s%s", who ? who : "", who ? ": " : "", d.msg);
+}
+
+void cli_note(const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    say("<4>", fmt, ap);
+    va_end(ap);
+}
+
+const char *cli_safe(const char *s, char *buf, size_t size)
+{
+    mt_sanitize(buf, size, s, s ? strlen(s) : 0);
+    return buf;
+}
+
+int cli_option(int argc, char **argv, int *i, const char *name, bool numeric, const char **value)
+{
+    const char *a = argv[*i];
+    size_t n = strlen(name);
+    if (strncmp(a, name, n) != 0)
+        return 0;
+    if (a[n] == '=') {
+        *value = a + n + 1;
+        return 1;
+    }
+    if (a[n] != 0)
+        return 0;
+    if (*i + 1 >= argc)
+        return -1;
+    const char *v = argv[*i + 1];
+    bool negative_number = numeric && v[0] == '-' && ((v[1] >= '0' && v[1] <= '9') || v[1] == '.');
+    if (v[0] == '-' && v[1] && !negative_number)
+        return -1;
+    *value = v;
+    ++*i;
+    return 1;
 }
 
 bool cli_parse_u32(const char *s, uint32_t lo, uint32_t hi, uint32_t *out)

@@ -5,6 +5,7 @@
 #include "solver/solver_abi.h"
 
 #include <stdbool.h>
+#include <stddef.h>
 #include <stdint.h>
 
 /* Exit statuses of the command-line contract (DESIGN §8). */
@@ -21,8 +22,23 @@ int cmd_deform(int argc, char **argv);
 int cmd_export(int argc, char **argv);
 int cmd_solvers(int argc, char **argv);
 
-/* Prints "morphtable: <message>" to stderr (one line) and returns `status`. */
+/* Prints "morphtable: <message>" to stderr (one line, through mt_sanitize, so
+ * a quoted file name or value cannot reach the terminal raw) and returns
+ * `status`. Under systemd the line carries the priority <3> (error). */
 int cli_fail(int status, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+/* The same line for a warning or a note that does not end the command (<4>). */
+void cli_note(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+/* `s` sanitised into `buf` (mt_sanitize), for text output on stdout that
+ * quotes input (a file name in `info`): returns buf. */
+const char *cli_safe(const char *s, char *buf, size_t size);
+
+/* One option with a value, as "--name VALUE" or "--name=VALUE". Returns 0
+ * when argv[*i] is not `name`; 1 with *value set (and *i moved past a
+ * separate VALUE) when it is; -1 when it is `name` with no value. A separate
+ * VALUE that starts with '-' is taken only for a `numeric` option, and only
+ * when it looks like a number ("-1", "-.5"), so "--tolerance -1" reaches the
+ * range check and "--out --json" is still a missing value. */
+int cli_option(int argc, char **argv, int *i, const char *name, bool numeric, const char **value);
 
 /* The solver a command runs with (the app, deform): loads every
  * `--solver-plugin PATH` of argv[1..] in order (solver_load_plugins_from_args),

@@ -224,14 +224,19 @@ static int correct_volume(const volume_mesh_t *vm, const roi_set_t *rs, const pa
     }
     if (!err)
         err = volume_set_create(states, rs->count, &set, d);
-    if (!err)
-        err = volume_set_correct(set, (const float *const *)solved, solved, NULL, &res->volume_total);
+    /* volume_set_correct gives no message of its own: its one failure on
+     * valid states is a volume or field that is not finite, which only a
+     * displacement far beyond the model's size (e.g. 1e20) produces. */
+    if (!err && volume_set_correct(set, (const float *const *)solved, solved, NULL, &res->volume_total))
+        err = mt_diag_set(d, MT_ERR_RANGE,
+                          "--volume: the deformed volume is not finite (the handle displacements are too large for "
+                          "the volume computation; give displacements on the scale of the model)");
     if (!err) {
         res->volume = true;
         if (res->volume_total.status == VOLUME_NO_ROOT)
-            fprintf(stderr, "morphtable: warning: volume preservation could not restore the volume "
-                            "(%+.2f%% remains): the correction field cannot undo this drag\n",
-                    100.0 * (res->volume_total.after - res->volume_total.rest) / res->volume_total.rest);
+            cli_note("warning: volume preservation could not restore the volume (%+.2f%% remains): the "
+                     "correction field cannot undo this drag",
+                     100.0 * (res->volume_total.after - res->volume_total.rest) / res->volume_total.rest);
     }
     volume_set_destroy(&set);
     for (uint32_t r = 0; states && r < rs->count; r++)
@@ -338,7 +343,7 @@ static int deform(const char *path, const deform_handle_t *handles, uint32_t han
         goto out;
     }
     if (s.cache_note[0])
-        fprintf(stderr, "morphtable: %s\n", s.cache_note);
+        cli_note("%s", s.cache_note);
     double t1 = mt_now();
     res.seconds_partition = t1 - t0;
     for (uint32_t h = 0; h < handle_count; h++) {
@@ -375,7 +380,8 @@ static int deform(const char *path, const deform_handle_t *handles, uint32_t han
         moved += rs.rois[r].vertex_count;
         fixed += rs.rois[r].boundary_count;
     }
-    printf("%s: %u handle%s, %u ROI%s (k=%u, %u vertices moved, %u fixed), solver %s\n", path,
+    char safe[4 * 4096 + 1];
+    printf("%s: %u handle%s, %u ROI%s (k=%u, %u vertices moved, %u fixed), solver %s\n", cli_safe(path, safe, sizeof safe),
            handle_count, handle_count == 1 ? "" : "s", rs.count, rs.count == 1 ? "" : "s", k,
            moved, fixed, vt->name);
     printf("  seconds: partition %.4f, roi %.4f, bind %.4f, solve %.6f; max handle error %.3g\n",
@@ -468,6 +474,13 @@ int cmd_deform(int argc, char **argv)
         return status;
     }
 
+    mt_diag_t d = {{0}};
+    /* Every output by the one rule (core/atomic_file.h) before any work, so a
+     * bad --json does not fail after --out was written. */
+    if (mt_outputs_check((const char *[]){out_path, json_path}, 2, &d)) {
+        status = cli_fail(MT_EXIT_INPUT, "deform: %s", d.msg);
+        goto out;
+    }
     /* Without --solver, a loaded plugin is what the user asked for (the last
      * one); otherwise the default built-in. */
     const mt_solver_vtable_t *vt = NULL;

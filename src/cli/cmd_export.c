@@ -2,10 +2,12 @@
 #include "cli/cli.h"
 
 #include "anim/anim.h"
+#include "anim/recording.h"
 #include "app/app.h"
-#include "cli/cli.h"
+#include "core/atomic_file.h"
 #include "core/clock.h"
 #include "core/json.h"
+#include "core/parse.h"
 #include "input/replay.h"
 #include "mesh/io.h"
 
@@ -76,28 +78,53 @@ static void clear_progress(export_ctx_t *c)
     }
 }
 
-/* The folder of `path` must exist and be writable: checked before the replay
- * so that a typo does not cost the whole replay. */
-static int check_out_dir(const char *path, char *dir, size_t len)
+/* The recording by the recording rules (recording_parse: a touch or a layer
+ * line before '# start', a bad '# L<n>' tag, a layer lifting a finger it did
+ * not press are errors), then as the replay script the app plays. */
+static int read_recording(const char *path, replay_script_t *script, mt_diag_t *d)
 {
-    const char *slash = strrchr(path, '/');
+    char *text;
+    size_t len;
+    int err = replay_read_text(path, &text, &len, d);
+    if (err)
+        return err;
+    recording_t rec;
+    err = recording_parse(text, len, &rec, d);
+    if (!err) {
+        recording_free(&rec);
+        err = replay_parse(text, len, script, d);
+    }
+    free(text);
+    if (err)
+        mt_diag_prefix(d, path);
+    return err;
+}
+
+/* The output by the one rule (core/atomic_file.h), before the replay, so a
+ * typo, a folder or a device does not cost (or survive) the whole replay;
+ * `dir` gets the folder of the file it will replace, where the recording's
+ * `capture` lines write. */
+static int check_out(const char *path, char *dir, size_t len)
+{
+    char target[4096];
+    mt_diag_t d = {{0}};
+    if (mt_output_resolve(path, target, sizeof target, &d))
+        return cli_fail(MT_EXIT_INPUT, "export: %s", d.msg);
+    const char *slash = strrchr(target, '/');
     if (!slash)
         snprintf(dir, len, ".");
-    else if (slash == path)
+    else if (slash == target)
         snprintf(dir, len, "/");
     else
-        snprintf(dir, len, "%.*s", (int)(slash - path), path);
-    if (access(dir, W_OK) != 0)
-        return cli_fail(MT_EXIT_INPUT, "%s: cannot write into the folder '%s': %s", path, dir, strerror(errno));
+        snprintf(dir, len, "%.*s", (int)(slash - target), target);
     return 0;
 }
 
+/* A plain decimal (core/parse.h: no hex, inf or nan), finite, >= 0. */
 static bool parse_tolerance(const char *s, double *out)
 {
-    char *end;
-    errno = 0;
-    double v = strtod(s, &end);
-    if (end == s || *end || errno == ERANGE || !isfinite(v) || v < 0.0)
+    double v;
+    if (!mt_parse_decimal_str(s, &v) || !isfinite(v) || v < 0.0)
         return false;
     *out = v;
     return true;
@@ -138,23 +165,22 @@ int cmd_export(int argc, char **argv)
     double tolerance = ANIM_TOLERANCE_DEFAULT;
     bool json = false;
     for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        bool has_value = i + 1 < argc && !(argv[i + 1][0] == '-' && argv[i + 1][1]);
+        const char *a = argv[i], *v = NULL;
+        int m = 0;
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
             puts(export_usage);
             return MT_EXIT_OK;
         } else if (!strcmp(a, "--json")) {
             json = true;
-        } else if (!strcmp(a, "--model") || !strcmp(a, "--out") || !strcmp(a, "--tolerance")) {
-            if (!has_value)
-                return cli_fail(MT_EXIT_USAGE, "export: option '%s' needs a value (see export --help)", a);
-            const char *v = argv[++i];
-            if (!strcmp(a, "--model"))
-                model = v;
-            else if (!strcmp(a, "--out"))
-                out = v;
-            else if (!parse_tolerance(v, &tolerance))
+        } else if ((m = cli_option(argc, argv, &i, "--model", false, &v)) > 0) {
+            model = v;
+        } else if (m == 0 && (m = cli_option(argc, argv, &i, "--out", false, &v)) > 0) {
+            out = v;
+        } else if (m == 0 && (m = cli_option(argc, argv, &i, "--tolerance", true, &v)) > 0) {
+            if (!parse_tolerance(v, &tolerance))
                 return cli_fail(MT_EXIT_USAGE, "export: --tolerance '%s': expected a finite number >= 0 (model units)", v);
+        } else if (m < 0) {
+            return cli_fail(MT_EXIT_USAGE, "export: option '%s' needs a value (see export --help)", a);
         } else if (a[0] == '-' && a[1]) {
             return cli_fail(MT_EXIT_USAGE, "export: unknown option '%s' (see export --help)", a);
         } else if (recording) {
@@ -174,13 +200,13 @@ int cmd_export(int argc, char **argv)
     char dir[4096];
     int status = MT_EXIT_INPUT;
 
-    /* Every input is checked before the replay starts. */
-    if (replay_read(recording, &script, &d)) {
+    /* Every input and the output are checked before the replay starts. */
+    if (check_out(out, dir, sizeof dir))
+        goto out;
+    if (read_recording(recording, &script, &d)) {
         cli_fail(MT_EXIT_INPUT, "%s", d.msg);
         goto out;
     }
-    if (check_out_dir(out, dir, sizeof dir))
-        goto out;
     if (mesh_load(model, &mesh, &d)) {
         cli_fail(MT_EXIT_INPUT, "%s", d.msg);
         goto out;
@@ -201,6 +227,7 @@ int cmd_export(int argc, char **argv)
     app_options_t o = {
         .headless = true,
         .capture_dir = dir, /* `capture` lines of the recording write next to the .glb */
+        .replay_path = recording, /* for messages: the script itself is `script` */
         .script = &script,
         .model_mesh = &mesh,
         .on_frame = on_frame,
@@ -237,14 +264,15 @@ int cmd_export(int argc, char **argv)
         goto out;
     }
     double seconds = mt_now() - t0;
+    char safe_rec[4 * 4096 + 1], safe_out[4 * 4096 + 1];
     if (json)
         print_json(&st, seconds);
     else
         printf("exported %s: %u frames -> %u key poses (%u morph targets, %u of %u vertices move, %u transform keys), "
                "%llu bytes (dense %llu), max error %.3g (tolerance %.3g), %.0f ms -> %s\n",
-               recording, st.frames, st.keys, st.targets, st.moving_vertices, st.vertices, st.transform_keys,
+               cli_safe(recording, safe_rec, sizeof safe_rec), st.frames, st.keys, st.targets, st.moving_vertices, st.vertices, st.transform_keys,
                (unsigned long long)st.bytes, (unsigned long long)st.dense_bytes, st.max_error, st.tolerance,
-               1e3 * seconds, out);
+               1e3 * seconds, cli_safe(out, safe_out, sizeof safe_out));
     status = fflush(stdout) == 0 ? MT_EXIT_OK : MT_EXIT_INPUT;
 out:
     anim_store_destroy(&c.store);

@@ -52,7 +52,8 @@ static void print_text(const char *path, const mesh_t *m, const mesh_topology_t 
                        const float lo[3], const float hi[3], double seconds)
 {
     bool closed = mesh_topology_closed(t);
-    printf("model               %s\n", path);
+    char safe[4 * 4096 + 1];
+    printf("model               %s\n", cli_safe(path, safe, sizeof safe));
     printf("vertices            %u\n", m->vertex_count);
     printf("welded vertices     %u\n", t->welded_count);
     printf("faces               %u\n", m->face_count);

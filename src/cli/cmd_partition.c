@@ -190,6 +190,9 @@ int cmd_partition(int argc, char **argv)
 
     mesh_t m = {0};
     mt_diag_t d = {{0}};
+    /* Every output by the one rule (core/atomic_file.h) before any work. */
+    if (mt_outputs_check((const char *[]){json_path, png_path}, 2, &d))
+        return cli_fail(MT_EXIT_INPUT, "%s", d.msg);
     if (mesh_load(path, &m, &d))
         return cli_fail(MT_EXIT_INPUT, "%s", d.msg);
     mesh_topology_t t = {0};
@@ -209,7 +212,7 @@ int cmd_partition(int argc, char **argv)
         goto out;
     }
     if (s.cache_note[0])
-        fprintf(stderr, "morphtable: %s\n", s.cache_note);
+        cli_note("%s", s.cache_note);
     if (json_path && write_json(json_path, &t, &s, k_lo, k_hi, &d)) {
         status = cli_fail(MT_EXIT_INPUT, "%s", d.msg);
         goto out_seg;
@@ -219,7 +222,8 @@ int cmd_partition(int argc, char **argv)
         status = cli_fail(MT_EXIT_INPUT, "%s", d.msg);
         goto out_seg;
     }
-    printf("%s: %u vertices, geodesics %s\n", path, m.vertex_count,
+    char safe[4 * 4096 + 1];
+    printf("%s: %u vertices, geodesics %s\n", cli_safe(path, safe, sizeof safe), m.vertex_count,
            s.from_cache ? "from the cache" : s.geodesic.used == GEODESIC_APPROX ? "approximate" : "exact");
     for (uint32_t kk = k_lo; kk <= k_hi; kk++) {
         const partition_result_t *r = segment_result(&s, kk);

@@ -2,6 +2,7 @@
 #include "core/log.h"
 
 #include "core/clock.h"
+#include "core/error.h"
 
 #include <pthread.h>
 #include <stdarg.h>
@@ -180,13 +181,16 @@ void mt_log(mt_log_level_t level, const char *component, const char *fmt, ...)
     if (!fmt)
         fmt = "";
     /* The message is formatted outside the lock; only the table and the write are serialised. */
-    char msg[LINE_MAX_BYTES];
+    char raw[2 * LINE_MAX_BYTES], msg[LINE_MAX_BYTES];
     va_list ap;
     va_start(ap, fmt);
-    int m = vsnprintf(msg, sizeof msg, fmt, ap);
+    int m = vsnprintf(raw, sizeof raw, fmt, ap);
     va_end(ap);
     if (m < 0)
-        msg[0] = 0;
+        m = 0;
+    /* Messages quote input (file names, values, parser errors): no control
+     * byte or malformed UTF-8 reaches the terminal or the journal. */
+    mt_sanitize(msg, sizeof msg, raw, (size_t)m < sizeof raw ? (size_t)m : sizeof raw - 1);
     unsigned limit = mt_log_get_rate_limit();
 
     pthread_mutex_lock(&lock);
@@ -205,10 +209,11 @@ void mt_log(mt_log_level_t level, const char *component, const char *fmt, ...)
         }
         if (++s->count > limit) {
             if (s->suppressed++ == 0) {
-                snprintf(s->sample, sizeof s->sample, "%s", msg);
+                /* Already sanitised: this only cuts it at a character boundary. */
+                mt_sanitize(s->sample, sizeof s->sample, msg, strlen(msg));
                 for (char *p = s->sample; *p; p++)
-                    if (*p == '"' || *p == '\n' || *p == '\r')
-                        *p = *p == '"' ? '\'' : ' ';
+                    if (*p == '"')
+                        *p = '\'';
                 atomic_fetch_add(&pending, 1);
             }
             if (s->count == UINT32_MAX)

@@ -18,7 +18,9 @@ mt_log_level_t mt_log_get_level(void);
 
 /* Writes "<level> <component>: <message>\n" to stderr in one write so lines
  * from several threads never interleave; level is "error", "warning", "info"
- * or "debug", newlines in the message become spaces, a line is cut at 1 KiB.
+ * or "debug"; the message goes through mt_sanitize (src/core/error.h:
+ * newlines become spaces, other control bytes and malformed UTF-8 "\xNN"),
+ * a line is cut at 1 KiB.
  * When stderr is the systemd journal (JOURNAL_STREAM names it, as systemd
  * sets it for a service's stderr), the line also starts with the syslog
  * priority "<3>".."<7>" (sd-daemon(3)), which journald strips and keeps as

@@ -2,13 +2,14 @@
 #include "input/replay.h"
 
 #include "core/atomic_file.h"
+#include "core/input_file.h"
+#include "core/parse.h"
 
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 
 const char *const replay_ui_names[] = {
     "animation", "volume", "parts", "reset",         "record",
@@ -112,7 +113,7 @@ static int check_cmd(check_state_t *st, const replay_cmd_t *c, const char *where
         return mt_diag_set(d, MT_ERR_FORMAT, "%s: '%s' after 'end' (%u); nothing may follow it",
                            where, spec->name, st->end_line);
     if (!isfinite(c->time_ms) || c->time_ms < 0 || c->time_ms > REPLAY_MAX_TIME_MS)
-        return mt_diag_set(d, MT_ERR_RANGE, "%s: time %g ms out of range (0 .. %g)", where,
+        return mt_diag_set(d, MT_ERR_RANGE, "%s: time %.17g ms out of range (0 to %.0f ms)", where,
                            c->time_ms, REPLAY_MAX_TIME_MS);
     if (c->time_ms < st->last_time)
         return mt_diag_set(d, MT_ERR_FORMAT,
@@ -200,19 +201,12 @@ static bool tok_is(tok_t t, const char *w)
     return strlen(w) == t.n && memcmp(t.s, w, t.n) == 0;
 }
 
-/* A finite decimal number filling the whole token (strtod needs a NUL, so the
- * token is copied into a bounded buffer first). */
+/* A finite plain decimal number filling the whole token (core/parse.h: no
+ * hex, inf or nan, which strtod alone would take). */
 static bool parse_double(tok_t t, double *out)
 {
-    char buf[64];
-    if (t.n == 0 || t.n >= sizeof buf)
-        return false;
-    memcpy(buf, t.s, t.n);
-    buf[t.n] = 0;
-    char *end;
-    errno = 0;
-    double v = strtod(buf, &end);
-    if (end != buf + t.n || !isfinite(v))
+    double v;
+    if (!mt_parse_decimal(t.s, t.n, &v) || !isfinite(v))
         return false;
     *out = v;
     return true;
@@ -246,7 +240,7 @@ static int bad_number(mt_diag_t *d, uint32_t line, const char *what, tok_t t)
                        (int)(t.n > 40 ? 40 : t.n), t.s,
                        strcmp(what, "slot") == 0 || strcmp(what, "size") == 0
                            ? "a non-negative integer"
-                           : "a finite number");
+                           : "a finite decimal number");
 }
 
 static int parse_command(parser_t *ps, uint32_t line, const tok_t *tok, size_t ntok,
@@ -482,41 +476,12 @@ int replay_read_text(const char *path, char **text, size_t *len, mt_diag_t *d)
         return mt_diag_set(d, MT_ERR_INVALID, "replay_read_text: text or len is NULL");
     if (!path || !*path)
         return mt_diag_set(d, MT_ERR_INVALID, "replay_read: empty path");
-    FILE *f = fopen(path, "rb");
-    if (!f) {
-        int e = errno;
-        int err = e == ENOENT || e == ENOTDIR ? MT_ERR_NOENT : MT_ERR_IO;
-        mt_diag_set(d, err, "cannot open: %s", strerror(e));
+    /* The input rules (core/input_file.h): a regular file within the size
+     * limit; a FIFO or a device is refused at once instead of hanging. */
+    int err = mt_input_read(path, REPLAY_MAX_FILE_BYTES, text, len, d);
+    if (err)
         mt_diag_prefix(d, path);
-        return err;
-    }
-    struct stat st;
-    int err = 0;
-    if (fstat(fileno(f), &st) != 0 || !S_ISREG(st.st_mode))
-        err = mt_diag_set(d, MT_ERR_IO, "not a regular file");
-    else if ((uint64_t)st.st_size > REPLAY_MAX_FILE_BYTES)
-        err = mt_diag_set(d, MT_ERR_LIMIT, "file is %llu bytes, more than the %zu byte limit",
-                          (unsigned long long)st.st_size, REPLAY_MAX_FILE_BYTES);
-    char *buf = NULL;
-    size_t n = 0;
-    if (!err) {
-        size_t want = (size_t)st.st_size;
-        buf = malloc(want + 1);
-        if (!buf)
-            err = mt_diag_set(d, MT_ERR_NOMEM, "out of memory reading %zu bytes", want);
-        else if ((n = fread(buf, 1, want, f)) != want || ferror(f))
-            err = mt_diag_set(d, MT_ERR_IO, "read failed after %zu of %zu bytes", n, want);
-    }
-    fclose(f);
-    if (err) {
-        free(buf);
-        mt_diag_prefix(d, path);
-        return err;
-    }
-    buf[n] = 0;
-    *text = buf;
-    *len = n;
-    return 0;
+    return err;
 }
 
 int replay_read(const char *path, replay_script_t *out, mt_diag_t *d)

@@ -3,19 +3,15 @@
 
 #include "mesh/io_internal.h"
 
+#include "core/input_file.h"
+
 #include <errno.h>
-#include <fcntl.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
-/* Files larger than this are refused before reading: no supported mesh that
- * fits MESH_MAX_* needs more, and it stops /dev/zero-like surprises. */
-#define IO_MAX_FILE_BYTES ((size_t)1 << 30)
 
 /* ------------------------------------------------------------------------ */
 /* Text cursor                                                               */
@@ -518,73 +514,18 @@ int mesh_read(mesh_format_t f, const char *data, size_t len, const char *base_di
     return 0;
 }
 
-/* Reads a whole regular file into a malloc'd buffer (one spare NUL byte, never
- * relied on by the readers). */
+/* Reads a whole mesh file by the input rules (core/input_file.h: a regular
+ * file of at most MESH_MAX_FILE_BYTES, never blocking on a FIFO) into a
+ * malloc'd buffer (one spare NUL byte, never relied on by the readers). */
 static int read_file(const char *path, char **data, size_t *len, mt_diag_t *d)
 {
-    *data = NULL;
-    *len = 0;
-    /* O_NONBLOCK: opening a FIFO must not wait for a writer (it is then
-     * refused as not a regular file); it changes nothing for regular files. */
-    int fd = open(path, O_RDONLY | O_CLOEXEC | O_NONBLOCK);
-    if (fd < 0) {
-        int e = errno;
-        return mt_diag_set(d, e == ENOENT || e == ENOTDIR ? MT_ERR_NOENT : MT_ERR_IO,
-                           "cannot open: %s", strerror(e));
-    }
-    struct stat st;
-    if (fstat(fd, &st) != 0) {
-        int e = errno;
-        close(fd);
-        return mt_diag_set(d, MT_ERR_IO, "cannot stat: %s", strerror(e));
-    }
-    if (S_ISDIR(st.st_mode)) {
-        close(fd);
-        return mt_diag_set(d, MT_ERR_INVALID, "is a directory, not a mesh file");
-    }
-    if (!S_ISREG(st.st_mode)) {
-        close(fd);
-        return mt_diag_set(d, MT_ERR_INVALID, "not a regular file");
-    }
-    if (st.st_size == 0) {
-        close(fd);
+    int err = mt_input_read(path, MESH_MAX_FILE_BYTES, data, len, d);
+    if (!err && *len == 0) {
+        free(*data);
+        *data = NULL;
         return mt_diag_set(d, MT_ERR_EMPTY, "file is empty");
     }
-    if ((uint64_t)st.st_size > IO_MAX_FILE_BYTES) {
-        close(fd);
-        return mt_diag_set(d, MT_ERR_LIMIT, "file is %llu bytes, more than the %zu byte limit",
-                           (unsigned long long)st.st_size, IO_MAX_FILE_BYTES);
-    }
-    size_t n = (size_t)st.st_size;
-    char *buf = malloc(n + 1);
-    if (!buf) {
-        close(fd);
-        return mt_diag_set(d, MT_ERR_NOMEM, "out of memory reading %zu bytes", n);
-    }
-    size_t got = 0;
-    while (got < n) {
-        ssize_t r = read(fd, buf + got, n - got);
-        if (r < 0 && errno == EINTR)
-            continue;
-        if (r < 0) {
-            int e = errno;
-            free(buf);
-            close(fd);
-            return mt_diag_set(d, MT_ERR_IO, "read failed at byte %zu: %s", got, strerror(e));
-        }
-        if (r == 0) {
-            free(buf);
-            close(fd);
-            return mt_diag_set(d, MT_ERR_IO, "file shrank while reading (%zu of %zu bytes)", got,
-                               n);
-        }
-        got += (size_t)r;
-    }
-    close(fd);
-    buf[n] = 0;
-    *data = buf;
-    *len = n;
-    return 0;
+    return err;
 }
 
 int mesh_load(const char *path, mesh_t *out, mt_diag_t *d)

@@ -39,8 +39,15 @@ int mesh_read_glb(const char *data, size_t len, const char *base_dir, mesh_t *ou
 int mesh_read(mesh_format_t f, const char *data, size_t len, const char *base_dir, mesh_t *out,
               mt_diag_t *d);
 
-/* Loads a file: reads it whole, guesses the format, parses. The diagnostic is
- * prefixed with the path, e.g. "models/cat.obj: line 3: bad number 'x1'". */
+/* Mesh files larger than this are refused before reading: no supported mesh
+ * that fits MESH_MAX_* needs more. */
+#define MESH_MAX_FILE_BYTES ((uint64_t)1 << 30)
+
+/* Loads a file: reads it whole by the input rules (core/input_file.h: a
+ * regular file of at most MESH_MAX_FILE_BYTES, opened without blocking, so a
+ * FIFO or a device is refused at once), guesses the format, parses. The
+ * diagnostic is prefixed with the path, e.g. "models/cat.obj: line 3: bad
+ * number 'x1'". */
 int mesh_load(const char *path, mesh_t *out, mt_diag_t *d);
 
 /* Savers write positions with "%.9g" (enough digits that every float
