@@ -60,6 +60,9 @@ unit_tests = {
   'ui' : [],
   'recording' : [],
   'systems' : [],
+  'error' : [],
+  'atomic_file' : [],
+  'input_file' : [],
 }
 render_tests = {
   'render' : [stb_dep],
