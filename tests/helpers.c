@@ -68,12 +68,14 @@ const char *mt_test_bin(void)
     return b;
 }
 
-mt_test_run_t mt_test_run(const char *args)
+static mt_test_run_t run_in(const char *dir, unsigned timeout_s, const char *args)
 {
     mt_test_run_t r = {0};
-    snprintf(r.dir, sizeof r.dir, "%s", mt_test_tmpdir());
-    char cmd[16384];
-    snprintf(cmd, sizeof cmd, "cd '%s' && '%s' %s >out.txt 2>err.txt", r.dir, mt_test_bin(), args);
+    snprintf(r.dir, sizeof r.dir, "%s", dir);
+    char cmd[16384], limit[64] = "";
+    if (timeout_s)
+        snprintf(limit, sizeof limit, "timeout -k 5 %u ", timeout_s);
+    snprintf(cmd, sizeof cmd, "cd '%s' && %s'%s' %s >out.txt 2>err.txt", r.dir, limit, mt_test_bin(), args);
     int s = system(cmd);
     r.status = WIFEXITED(s) ? WEXITSTATUS(s) : -1;
     char p[4200];
@@ -86,10 +88,24 @@ mt_test_run_t mt_test_run(const char *args)
     return r;
 }
 
+mt_test_run_t mt_test_run(const char *args)
+{
+    return run_in(mt_test_tmpdir(), 0, args);
+}
+
+mt_test_run_t mt_test_run_in(const char *dir, unsigned timeout_s, const char *args)
+{
+    mt_test_run_t r = run_in(dir, timeout_s, args);
+    r.keep_dir = 1;
+    return r;
+}
+
 void mt_test_run_free(mt_test_run_t *r)
 {
     free(r->out);
     free(r->err);
+    if (r->keep_dir)
+        return;
     char cmd[4200];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", r->dir);
     if (system(cmd) != 0)

@@ -38,11 +38,16 @@ typedef struct mt_test_run {
     char *out, *err;
     size_t out_len, err_len;
     char dir[4096];
+    int keep_dir; /* mt_test_run_in: the caller's folder */
 } mt_test_run_t;
 
 const char *mt_test_bin(void);
 mt_test_run_t mt_test_run(const char *args);
-/* Frees the captures and removes the dir. */
+/* The same in an existing folder `dir` (fixtures already there; it is not
+ * removed by mt_test_run_free), killed after `timeout_s` seconds (status 124:
+ * a hang is a failure, not a stuck test run). */
+mt_test_run_t mt_test_run_in(const char *dir, unsigned timeout_s, const char *args);
+/* Frees the captures and removes the dir (mt_test_run only). */
 void mt_test_run_free(mt_test_run_t *r);
 int mt_test_count_lines(const char *s);
 

@@ -138,4 +138,8 @@ test('solver_mods', test_solver_mods, suite : 'render', workdir : meson.project_
 test_cli = executable('test_cli', 'test_cli.c', dependencies : [test_helpers_dep])
 test('cli', test_cli, suite : 'render', workdir : meson.project_source_root(), env : test_env,
   depends : morphtable, timeout : 600, is_parallel : false)
+# Hostile input through the binary (issue 16): special files as outputs and inputs, control bytes, captures.
+test_cli_safety = executable('test_cli_safety', 'test_cli_safety.c', dependencies : [test_helpers_dep])
+test('cli_safety', test_cli_safety, suite : 'render', workdir : meson.project_source_root(), env : test_env,
+  depends : morphtable, timeout : 600, is_parallel : false)
 
