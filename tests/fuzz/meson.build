@@ -9,6 +9,7 @@ fuzz_targets = [
   'glb',
   'replay',
   'config',
+  'recording',
 ]
 if get_option('fuzz')
   foreach name : fuzz_targets
