@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Sets up, builds and runs every test: unit + render suites (warnings as errors), the unit suite
-# again under ASan+UBSan, and short bounded fuzz runs of every loader. Ends with "N passed, N failed".
+# Sets up, builds and runs every test: unit + render suites (warnings as errors), both suites
+# again under ASan+UBSan, and short bounded fuzz runs of every loader and parser. Ends with "N passed, N failed".
 #   FUZZ_SECONDS=N  seconds per fuzz target (default 15; 0 skips fuzzing)
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -56,17 +56,18 @@ else
   echo "test.sh: build failed"; failed=$((failed + 1))
 fi
 
-step "unit tests under AddressSanitizer + UndefinedBehaviorSanitizer"
+step "unit, render and interaction tests under AddressSanitizer + UndefinedBehaviorSanitizer"
 if configure build-asan -Dwerror=true -Db_sanitize=address,undefined -Db_lundef=false \
      && ninja -C build-asan; then
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
     meson_suite build-asan --suite unit
-  # The soak test (render suite) too, but short: memory errors and leaks over ~15 s of random
-  # multi-finger sessions on lavapipe (LeakSanitizer at exit: the test pins the Vulkan driver as
-  # test_render does, so no suppression beyond tests/lsan.supp is needed). The normal build runs
-  # it for 60 s with the RSS and frame-time bounds.
+  # The render suite too (renderer, interaction, recording, export and the binary's command line
+  # on lavapipe; about 3 minutes of CPU here), with the soak short: memory errors and leaks over
+  # ~15 s of random multi-finger sessions. LeakSanitizer runs at every exit: sanitizer builds keep
+  # the Vulkan driver mapped (src/render/render_pin.c), so tests/lsan.supp needs no entry for it.
+  # The normal build runs the soak for 60 s with the RSS and frame-time bounds.
   MORPHTABLE_SOAK_SECONDS=15 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
-    UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 meson_suite build-asan soak
+    UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 meson_suite build-asan --suite render
 else
   echo "test.sh: sanitizer build failed"; failed=$((failed + 1))
 fi

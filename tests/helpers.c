@@ -1,7 +1,6 @@
 /* Shared cmocka test helpers. */
 #include "helpers.h"
 
-#include <dlfcn.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -139,16 +138,6 @@ uint32_t mt_test_grid(uint32_t nx, uint32_t ny, float sx, float sy, float ox, fl
             q[3] = a, q[4] = d, q[5] = c;
         }
     return 2 * f;
-}
-
-void mt_test_pin_vulkan_modules(void)
-{
-    static const char *const libs[] = {
-        "libvulkan_lvp.so",    "libVkLayer_MESA_device_select.so", "libvulkan_intel.so",
-        "libvulkan_radeon.so", "libVkLayer_khronos_validation.so",
-    };
-    for (size_t i = 0; i < sizeof libs / sizeof libs[0]; i++)
-        dlopen(libs[i], RTLD_LAZY | RTLD_LOCAL | RTLD_NODELETE);
 }
 
 uint64_t mt_test_hash(const void *p, size_t n, uint64_t h)

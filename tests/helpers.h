@@ -64,11 +64,5 @@ uint32_t mt_test_grid(uint32_t nx, uint32_t ny, float sx, float sy, float ox, fl
 #define MT_TEST_HASH_SEED 1469598103934665603ull
 uint64_t mt_test_hash(const void *p, size_t n, uint64_t h);
 
-/* For LeakSanitizer in tests that render in-process: the Vulkan loader
- * dlcloses the driver and layers at vkDestroyInstance, so the stacks of their
- * one-time allocations would lose their module's name and tests/lsan.supp
- * could not match them. Loading them once more with RTLD_NODELETE keeps them
- * (and their names) to the end. Call first thing in main. */
-void mt_test_pin_vulkan_modules(void);
 
 #endif

@@ -214,7 +214,6 @@ static void test_app_refuses_to_leave_out_an_unknown_system(void **state)
 
 int main(void)
 {
-    mt_test_pin_vulkan_modules(); /* LeakSanitizer names the driver's allocations (helpers.h) */
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_app_runs_the_same_without_the_recorder),
         cmocka_unit_test(test_app_says_record_is_unavailable_without_the_recorder),

@@ -1105,32 +1105,9 @@ static void test_render_overlay_frame_time(void **state)
     free_mesh(&m);
 }
 
-#if defined(__SANITIZE_ADDRESS__)
-#include <dlfcn.h>
-/* The Vulkan loader dlcloses drivers and layers at vkDestroyInstance, so
- * LeakSanitizer could not name the module of their (one-time) allocations
- * and no suppression could match them. Pinning them with RTLD_NODELETE keeps
- * them mapped; tests/lsan.supp then suppresses leaks inside exactly these
- * libraries (never ours). RTLD_LOCAL keeps their vk* symbols from
- * interposing the loader's. Loaders >= 1.3.261 offer
- * VK_LOADER_DISABLE_DYNAMIC_LIBRARY_UNLOADING=1 for the same purpose. */
-static void pin_vulkan_modules(void)
-{
-    static const char *const libs[] = {
-        "libvulkan_lvp.so",          "libVkLayer_khronos_validation.so",
-        "libVkLayer_MESA_device_select.so", "libvulkan_intel.so",
-        "libvulkan_intel_hasvk.so",  "libvulkan_radeon.so",
-    };
-    for (size_t i = 0; i < sizeof libs / sizeof libs[0]; i++)
-        dlopen(libs[i], RTLD_LAZY | RTLD_LOCAL | RTLD_NODELETE);
-}
-#else
-static void pin_vulkan_modules(void) {}
-#endif
 
 int main(void)
 {
-    pin_vulkan_modules();
     /* Quiet loader chatter about ICDs for absent hardware, and keep
      * runtime files in a writable place. */
     if (!getenv("XDG_RUNTIME_DIR")) {

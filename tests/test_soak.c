@@ -616,8 +616,6 @@ static void test_soak_random_sessions_stay_flat(void **state)
 
 int main(void)
 {
-    if (SOAK_ASAN)
-        mt_test_pin_vulkan_modules(); /* LeakSanitizer names the driver's allocations (helpers.h) */
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_soak_random_sessions_stay_flat),
     };

@@ -7,6 +7,7 @@ mt_render_sources += files(
   'overlay.c',
   'pipeline.c',
   'render.c',
+  'render_pin.c',
   'swapchain.c',
   'view.c',
   'vk_context.c',

@@ -175,6 +175,12 @@ int render__vk_fail(mt_diag_t *d, const char *call, VkResult res, const char *fm
 int render__context_create(render_t *r, const char *device_pref, const char *pref_origin,
                            mt_diag_t *d);
 void render__context_destroy(render_t *r);
+/* render_pin.c: in sanitizer builds, remembers the loaded modules before the
+ * loader runs, then marks those it opened meanwhile (driver, layers) never to
+ * be unloaded, so LeakSanitizer sees the driver's state at exit (why: the
+ * file). No-ops otherwise. Not thread-safe (called by render__context_create). */
+void render__pin_snapshot(void);
+void render__pin_new_modules(void);
 /* Picks colour/depth formats and the sample count (needs r->phys; windowed
  * also needs r->sc.surface). */
 int render__choose_formats(render_t *r, mt_diag_t *d);

@@ -418,8 +418,7 @@ static int device_create(render_t *r, mt_diag_t *d)
     return 0;
 }
 
-int render__context_create(render_t *r, const char *device_pref, const char *pref_origin,
-                           mt_diag_t *d)
+static int context_create(render_t *r, const char *device_pref, const char *pref_origin, mt_diag_t *d)
 {
     int err = instance_create(r, d);
     if (err)
@@ -431,6 +430,16 @@ int render__context_create(render_t *r, const char *device_pref, const char *pre
     if ((err = device_pick(r, device_pref, pref_origin, d)) != 0)
         return err;
     return device_create(r, d);
+}
+
+int render__context_create(render_t *r, const char *device_pref, const char *pref_origin,
+                           mt_diag_t *d)
+{
+    /* Sanitizer builds: the modules the loader opens stay mapped (render_pin.c). */
+    render__pin_snapshot();
+    int err = context_create(r, device_pref, pref_origin, d);
+    render__pin_new_modules();
+    return err;
 }
 
 void render__context_destroy(render_t *r)
