@@ -41,8 +41,12 @@
  *   - Frame time: the app's own measure of one frame (ecs_progress: every system and the
  *     software-rendered 320x240 frame; the replay's wait for the job thread between frames is
  *     not in it, a live kiosk does not wait). Measured here on lavapipe, 2 cores, alone: median
- *     7-9 ms, p99 20-30 ms, worst 85-305 ms (a rebind of a ROI held by several fingers, and the
- *     first frames' pipeline builds). 500 ms - 30 frames at 60 Hz, a freeze a visitor notices -
+ *     7-9 ms, p99 20-30 ms. A 10-minute run on the busy machine (load ~11, 50 frames/s): median
+ *     13.9 ms, p99 52 ms, worst 118 ms - a frame waiting on lavapipe's starved threads (3.7 ms of
+ *     the frame thread's own CPU). The worst frames used to be the same-frame grab of a prebound
+ *     part, whose cost src/systems/deform.c underestimated (prebound_cost): 22-90 ms of CPU
+ *     on the frame thread for several fingers on Spot's 800-vertex body, 448-505 ms on a busy
+ *     machine; those grabs now go to the job thread. 500 ms - 30 frames at 60 Hz, a freeze a visitor notices -
  *     leaves ~1.6x headroom over that worst case; it assumes the soak runs alone, as meson runs
  *     the render suite (a parallel build on the same 2 cores pushed the worst frame to 1.2 s:
  *     raise MORPHTABLE_SOAK_MAX_FRAME_MS on a shared machine). */

@@ -45,11 +45,11 @@ struct deform_binding {
  * is prebound again after release. */
 #define PREBIND_MAX_ENTRIES 32u
 #define PREBIND_MAX_VERTICES 400000u
-/* A grab on a prebound part adds its handles in the same frame when
- * Σ handle vertices × ROI vertices stays under this (about 8 ms on this
- * 2-core machine: a 3k-vertex part with 47 handle vertices, 141k, took
- * 57–170 ms); beyond, on the job thread so the frame never stalls. */
-#define PREBOUND_SYNC_BUDGET 12000u
+/* A grab on a prebound part adds its handles in the same frame when the
+ * estimated cost of set_handles (prebound_cost) stays under this, about 4 ms
+ * of CPU on this 2-core machine; beyond, on the job thread, so the frame never
+ * stalls (the last result stays on screen for the frame or two it takes). */
+#define PREBOUND_SYNC_BUDGET 3.0e6
 
 typedef struct prebound {
     uint32_t part;
@@ -73,7 +73,7 @@ struct prebind_cache {
 static deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, const ecs_entity_t *handles,
                                             const mt_solver_vtable_t *vt);
 static int prebound_set_handles(deform_binding_t *b, mt_diag_t *d);
-static uint64_t prebound_cost(const deform_binding_t *b);
+static double prebound_cost(const deform_binding_t *b);
 static bool solver_fallback(ecs_world_t *w, const scene_components_t *sc, deform_t *df,
                             const mt_solver_vtable_t *failed, const char *why);
 
@@ -672,12 +672,29 @@ static int prebound_set_handles(deform_binding_t *b, mt_diag_t *d)
     return 0;
 }
 
-/* Rough cost of prebound_set_handles in the units of PREBOUND_SYNC_BUDGET. */
-static uint64_t prebound_cost(const deform_binding_t *b)
+/* Estimated cost of prebound_set_handles, in the units of PREBOUND_SYNC_BUDGET:
+ * the Schur path's own count (src/solver/laplacian.c, DESIGN §3.3), 3 solves
+ * per handle vertex m and per handle h, each ≈ 4 nnz(L), plus the (3m)³/3
+ * dense Cholesky. nnz(L) is the prebound factor's (the solver's stats); a
+ * solver that reports none gets 1.3 n^1.9, what the coupled 3n×3n factors of
+ * Spot's parts measure (n = 43..828: nnz(L) = 1.8k..339k). Measured, thread
+ * CPU on this busy 2-core machine: 0.3–1.2 ns per unit (Spot, n = 43..828,
+ * m = 1..10: 0.03–22 ms). The old estimate, handles × n, missed the
+ * superlinear factor: a grab of 10 fingers on Spot's 828-vertex body part
+ * counted 8280 < 12000 and ran 22–90 ms on the frame thread, which a busy
+ * machine stretched to the soak's 448–505 ms worst frames. */
+static double prebound_cost(const deform_binding_t *b)
 {
-    uint64_t c = 0;
-    for (uint32_t r = 0; r < b->rois.count; r++)
-        c += (uint64_t)b->rois.rois[r].view.handle_count * b->rois.rois[r].n;
+    double c = 0.0;
+    for (uint32_t r = 0; r < b->rois.count; r++) {
+        const roi_t *roi = &b->rois.rois[r];
+        mt_solver_stats_t st = {0};
+        if (b->vt->stats && b->states[r])
+            b->vt->stats(b->states[r], &st);
+        double nnz = st.factor_nonzeros ? (double)st.factor_nonzeros : 1.3 * pow((double)roi->n, 1.9);
+        double m = roi->handle_vertex_count, h = roi->view.handle_count;
+        c += 12.0 * (m + h) * nnz + 9.0 * m * m * m;
+    }
     return c;
 }
 
