@@ -297,6 +297,61 @@ static void test_deform_system_prebound_grab_answers_in_the_same_frame(void **st
     settle(f);
 }
 
+/* Ten fingers on the largest part: adding them to the prebound factor costs
+ * tens of milliseconds (3 solves per handle vertex with an 800-vertex part's
+ * coupled factor), so it goes to the job thread and the frame does not
+ * stall; the old estimate (handles x part vertices, 10 x ~800 < 12000) kept
+ * it on the frame thread, the soak's worst frames (issue 16, item 10). */
+static void test_deform_system_big_prebound_grab_goes_to_the_job_thread(void **state)
+{
+    fixture_t *f = *state;
+    settle(f);
+    const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
+    const partition_result_t *r = segment_result(p->seg, 7);
+    const deform_t *df = NULL;
+    for (int i = 0; i < 200; i++) {
+        jobs_wait_idle(f->jobs);
+        assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+        df = deform_of(f);
+        if (df && df->prebound + 1 >= r->part_count)
+            break;
+    }
+    uint32_t best = MESH_NONE, best_size = 0;
+    for (uint32_t part = 0; part < r->part_count; part++) {
+        uint32_t size;
+        vertex_in_part(f, part, &size);
+        if (size > best_size)
+            best = part, best_size = size;
+    }
+    assert_true(best_size >= 300);
+    const mesh_component_t *mc = mesh_of(f);
+    uint32_t grabbed[10], n = 0, seen = 0;
+    ecs_entity_t held[10];
+    for (uint32_t i = 0; i < mc->rest.vertex_count && n < 10; i++)
+        if (r->part_of_vertex[mc->topology.weld[i]] == best && seen++ % (best_size / 10) == 0) {
+            held[n] = grab(f, n, i);
+            grabbed[n++] = i;
+        }
+    assert_int_equal(n, 10);
+    const float t[3] = {0.0f, 0.03f, 0.0f};
+    for (uint32_t k = 0; k < n; k++)
+        assert_int_equal(handle_move(f->w, &f->sc, held[k], t), 0);
+    assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    df = deform_of(f);
+    assert_true(df->last_bind_prebound); /* the prebound states, not a fresh bind... */
+    assert_true(df->bind_pending);       /* ...but their handles added off the frame thread */
+    settle(f);
+    df = deform_of(f);
+    assert_int_equal(df->roi_count, 1);
+    for (uint32_t k = 0; k < n; k++)
+        for (int c = 0; c < 3; c++)
+            assert_true(fabsf(mc->current[3 * grabbed[k] + c] - (mc->rest.positions[3 * grabbed[k] + c] + t[c])) <
+                        1e-5f);
+    for (uint32_t k = 0; k < n; k++)
+        assert_int_equal(handle_release(f->w, &f->sc, held[k]), 0);
+    settle(f);
+}
+
 static double volume_of(const mesh_component_t *mc)
 {
     return mesh_signed_volume(mc->current, mc->rest.faces, mc->rest.face_count);
@@ -391,6 +446,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_deform_system_bad_calls, setup, teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_two_far_handles_every_solver, setup, teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_prebound_grab_answers_in_the_same_frame, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_deform_system_big_prebound_grab_goes_to_the_job_thread, setup, teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_volume_toggle, setup, teardown),
         cmocka_unit_test(test_deform_system_volume_refused_on_open_mesh),
     };
