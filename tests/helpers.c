@@ -4,8 +4,11 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
+#include <sys/un.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 const char *mt_test_shared(const char *rel)
 {
@@ -31,6 +34,53 @@ const char *mt_test_tmpdir(void)
     if (!mkdtemp(buf))
         fail_msg("mkdtemp failed for %s", buf);
     return buf;
+}
+
+const char *mt_test_short_tmpdir(void)
+{
+    static char buf[64];
+    snprintf(buf, sizeof buf, "/tmp/mt-XXXXXX");
+    if (!mkdtemp(buf))
+        fail_msg("mkdtemp failed for %s", buf);
+    return buf;
+}
+
+const char *mt_test_join(const char *dir, const char *name)
+{
+    static char buf[4][4200];
+    static int k;
+    k = (k + 1) % 4;
+    snprintf(buf[k], sizeof buf[k], "%s/%s", dir, name);
+    return buf[k];
+}
+
+void mt_test_write_text(const char *path, const char *text)
+{
+    FILE *f = fopen(path, "wb");
+    if (!f)
+        fail_msg("cannot create %s", path);
+    fputs(text, f);
+    if (fclose(f) != 0)
+        fail_msg("cannot write %s", path);
+}
+
+int mt_test_bind_socket(const char *path)
+{
+    int s = socket(AF_UNIX, SOCK_STREAM, 0);
+    struct sockaddr_un a = {.sun_family = AF_UNIX};
+    if (s < 0 || strlen(path) >= sizeof a.sun_path)
+        fail_msg("cannot make a socket at %s", path);
+    memcpy(a.sun_path, path, strlen(path) + 1);
+    if (bind(s, (struct sockaddr *)&a, sizeof a) != 0)
+        fail_msg("cannot bind a socket at %s", path);
+    return s;
+}
+
+int mt_test_remove_tree(const char *dir)
+{
+    char cmd[4200];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    return system(cmd) == 0 ? 0 : -1;
 }
 
 char *mt_test_read_file(const char *path, size_t *len)

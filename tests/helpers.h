@@ -27,6 +27,17 @@ const char *mt_test_shared(const char *rel);
  * and returns its path (static buffer). */
 const char *mt_test_tmpdir(void);
 
+/* Fixture folders for the file-system tests: a fresh folder under /tmp with
+ * a short name (a UNIX socket path holds at most 107 bytes), "dir/name" in one
+ * of four rotating static buffers, a text file written whole (the test fails
+ * on error), a bound UNIX socket at `path` (the stand-in for a device node: no
+ * mknod needed; returns its fd), and rm -rf (0 on success). */
+const char *mt_test_short_tmpdir(void);
+const char *mt_test_join(const char *dir, const char *name);
+void mt_test_write_text(const char *path, const char *text);
+int mt_test_bind_socket(const char *path);
+int mt_test_remove_tree(const char *dir);
+
 /* Reads a whole file; returns malloc'd bytes (NUL-terminated) and sets *len; NULL on failure. */
 char *mt_test_read_file(const char *path, size_t *len);
 

@@ -4,34 +4,17 @@
 #include "core/atomic_file.h"
 
 #include <dirent.h>
-#include <errno.h>
-#include <fcntl.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/socket.h>
 #include <sys/stat.h>
-#include <sys/un.h>
 #include <unistd.h>
 
 static char dir[1024];
 
-static const char *at(const char *name)
-{
-    static char buf[4][2048];
-    static int k;
-    k = (k + 1) % 4;
-    snprintf(buf[k], sizeof buf[k], "%s/%s", dir, name);
-    return buf[k];
-}
+static const char *at(const char *name) { return mt_test_join(dir, name); }
 
-static void put(const char *path, const char *text)
-{
-    FILE *f = fopen(path, "wb");
-    assert_non_null(f);
-    fputs(text, f);
-    assert_int_equal(fclose(f), 0);
-}
+static void put(const char *path, const char *text) { mt_test_write_text(path, text); }
 
 static char *get(const char *path)
 {
@@ -69,33 +52,17 @@ static int mode_of(const char *path)
     return (int)(st.st_mode & S_IFMT);
 }
 
-/* A bound UNIX socket: the stand-in for a device node (no mknod needed). */
-static int make_socket(const char *path)
-{
-    int s = socket(AF_UNIX, SOCK_STREAM, 0);
-    assert_true(s >= 0);
-    struct sockaddr_un a = {.sun_family = AF_UNIX};
-    assert_true(strlen(path) < sizeof a.sun_path);
-    strcpy(a.sun_path, path);
-    assert_int_equal(bind(s, (struct sockaddr *)&a, sizeof a), 0);
-    return s;
-}
-
 static int setup(void **state)
 {
     (void)state;
-    /* Short: socket paths are limited to 108 bytes. */
-    snprintf(dir, sizeof dir, "/tmp/mt-atomic-XXXXXX");
-    assert_non_null(mkdtemp(dir));
+    snprintf(dir, sizeof dir, "%s", mt_test_short_tmpdir());
     return 0;
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    char cmd[1200];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    return system(cmd) == 0 ? 0 : -1;
+    return mt_test_remove_tree(dir);
 }
 
 static void test_atomic_file_replaces_regular_file_keeping_its_mode(void **state)
@@ -184,7 +151,7 @@ static void test_atomic_file_refuses_a_socket_and_a_folder(void **state)
 {
     (void)state;
     mt_diag_t d = {{0}};
-    int s = make_socket(at("sock"));
+    int s = mt_test_bind_socket(at("sock")); /* the stand-in for a device node */
     assert_int_equal(write_atomic(at("sock"), "x", &d), MT_ERR_INVALID);
     assert_non_null(strstr(d.msg, "socket"));
     assert_int_equal(mode_of(at("sock")), S_IFSOCK);

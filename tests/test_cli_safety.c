@@ -5,9 +5,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/socket.h>
 #include <sys/stat.h>
-#include <sys/un.h>
 #include <unistd.h>
 
 /* Generous for lavapipe on a busy machine; a hang shows as status 124. */
@@ -15,22 +13,9 @@
 
 static char dir[1024];
 
-static const char *at(const char *name)
-{
-    static char buf[4][2048];
-    static int k;
-    k = (k + 1) % 4;
-    snprintf(buf[k], sizeof buf[k], "%s/%s", dir, name);
-    return buf[k];
-}
+static const char *at(const char *name) { return mt_test_join(dir, name); }
 
-static void put(const char *name, const char *text)
-{
-    FILE *f = fopen(at(name), "wb");
-    assert_non_null(f);
-    fputs(text, f);
-    assert_int_equal(fclose(f), 0);
-}
+static void put(const char *name, const char *text) { mt_test_write_text(at(name), text); }
 
 static bool exists(const char *name)
 {
@@ -71,9 +56,7 @@ static mt_test_run_t run(const char *fmt, ...)
 static int setup(void **state)
 {
     (void)state;
-    /* Short: UNIX socket paths hold at most 107 bytes. */
-    snprintf(dir, sizeof dir, "/tmp/mt-cli-XXXXXX");
-    assert_non_null(mkdtemp(dir));
+    snprintf(dir, sizeof dir, "%s", mt_test_short_tmpdir());
     char cmd[4400];
     snprintf(cmd, sizeof cmd, "cp '%s/assets/spot.obj' '%s/spot.obj'", getenv("MORPHTABLE_SOURCE_ROOT"), dir);
     assert_int_equal(system(cmd), 0);
@@ -84,9 +67,7 @@ static int setup(void **state)
 static int teardown(void **state)
 {
     (void)state;
-    char cmd[1200];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    return system(cmd) == 0 ? 0 : -1;
+    return mt_test_remove_tree(dir);
 }
 
 /* Item 1: outputs that are not regular files are refused and left as they were; links are followed. */
@@ -94,10 +75,7 @@ static void test_cli_safety_outputs_never_replace_special_files(void **state)
 {
     (void)state;
     assert_int_equal(mkfifo(at("pipe.json"), 0600), 0);
-    int s = socket(AF_UNIX, SOCK_STREAM, 0);
-    struct sockaddr_un a = {.sun_family = AF_UNIX};
-    snprintf(a.sun_path, sizeof a.sun_path, "%s", at("sock.json"));
-    assert_int_equal(bind(s, (struct sockaddr *)&a, sizeof a), 0); /* the stand-in for a device node */
+    int s = mt_test_bind_socket(at("sock.json")); /* the stand-in for a device node */
     put("real.json", "old");
     assert_int_equal(symlink("real.json", at("link.json")), 0);
     assert_int_equal(symlink("pipe.json", at("to-pipe.json")), 0);

@@ -7,44 +7,26 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/socket.h>
 #include <sys/stat.h>
-#include <sys/un.h>
 #include <unistd.h>
 
 static char dir[1024];
 
-static const char *at(const char *name)
-{
-    static char buf[4][2048];
-    static int k;
-    k = (k + 1) % 4;
-    snprintf(buf[k], sizeof buf[k], "%s/%s", dir, name);
-    return buf[k];
-}
+static const char *at(const char *name) { return mt_test_join(dir, name); }
 
-static void put(const char *path, const char *text)
-{
-    FILE *f = fopen(path, "wb");
-    assert_non_null(f);
-    fputs(text, f);
-    assert_int_equal(fclose(f), 0);
-}
+static void put(const char *path, const char *text) { mt_test_write_text(path, text); }
 
 static int setup(void **state)
 {
     (void)state;
-    snprintf(dir, sizeof dir, "/tmp/mt-input-XXXXXX");
-    assert_non_null(mkdtemp(dir));
+    snprintf(dir, sizeof dir, "%s", mt_test_short_tmpdir());
     return 0;
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    char cmd[1200];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    return system(cmd) == 0 ? 0 : -1;
+    return mt_test_remove_tree(dir);
 }
 
 static void test_input_file_reads_a_regular_file(void **state)
@@ -89,10 +71,7 @@ static void test_input_file_refuses_sockets_folders_devices_and_big_files(void *
     int fd;
     uint64_t size;
     /* A bound socket cannot be opened at all: refused, not hung. */
-    int s = socket(AF_UNIX, SOCK_STREAM, 0);
-    struct sockaddr_un a = {.sun_family = AF_UNIX};
-    snprintf(a.sun_path, sizeof a.sun_path, "%s", at("sock"));
-    assert_int_equal(bind(s, (struct sockaddr *)&a, sizeof a), 0);
+    int s = mt_test_bind_socket(at("sock"));
     assert_int_not_equal(mt_input_open(at("sock"), 100, &fd, &size, &d), 0);
     close(s);
     assert_int_equal(mt_input_open(dir, 100, &fd, &size, &d), MT_ERR_INVALID);
@@ -117,8 +96,7 @@ static void test_input_file_containment_by_realpath(void **state)
     (void)state;
     mt_diag_t d = {{0}};
     char outside[1024];
-    snprintf(outside, sizeof outside, "/tmp/mt-outside-XXXXXX");
-    assert_non_null(mkdtemp(outside));
+    snprintf(outside, sizeof outside, "%s", mt_test_short_tmpdir());
     assert_int_equal(mkdir(at("base"), 0755), 0);
     assert_int_equal(mkdir(at("base/sub"), 0755), 0);
     put(at("base/sub/a.bin"), "a");
@@ -142,9 +120,7 @@ static void test_input_file_containment_by_realpath(void **state)
     /* A sibling whose name starts with the folder's is not inside it. */
     assert_int_equal(mkdir(at("base2"), 0755), 0);
     assert_int_equal(mt_path_within(at("base"), at("base2/x.png"), true, &d), MT_ERR_INVALID);
-    char cmd[1200];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", outside);
-    assert_int_equal(system(cmd), 0);
+    assert_int_equal(mt_test_remove_tree(outside), 0);
 }
 
 int main(void)
