@@ -63,6 +63,7 @@ unit_tests = {
   'error' : [],
   'atomic_file' : [],
   'input_file' : [],
+  'event_queue' : [],
 }
 render_tests = {
   'render' : [stb_dep],

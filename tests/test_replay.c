@@ -500,6 +500,36 @@ static void test_replay_player_bad_args(void **state)
     assert_true(replay_player_done(&p));
 }
 
+/* At most REPLAY_MAX_DOWNS_PER_STEP touches may start within one 60 Hz step
+ * (the touch queue holds every up then): one more is refused with its line;
+ * the same downs spread over more than a step are fine. */
+static void test_replay_too_many_downs_in_one_step(void **state)
+{
+    (void)state;
+    static char text[65536];
+    for (int spread = 0; spread < 2; spread++) {
+        size_t k = (size_t)snprintf(text, sizeof text, "morphtable-replay 1\n");
+        for (uint32_t i = 0; i <= REPLAY_MAX_DOWNS_PER_STEP; i++) {
+            double t = 100.0 + (spread ? 0.5 * i : 0.01 * i);
+            k += (size_t)snprintf(text + k, sizeof text - k, "%.3f down %u 0.5 0.5\n%.3f up %u\n", t,
+                                  i % INPUT_MAX_SLOTS, t, i % INPUT_MAX_SLOTS);
+        }
+        replay_script_t s;
+        mt_diag_t d = {{0}};
+        int err = parse_str(text, &s, &d);
+        if (spread) {
+            assert_int_equal(err, 0); /* 49 downs over 24 ms: two steps */
+            replay_script_free(&s);
+        } else {
+            assert_int_equal(err, MT_ERR_LIMIT);
+            char want[64];
+            snprintf(want, sizeof want, "line %u: more than %u downs", 2 + 2 * REPLAY_MAX_DOWNS_PER_STEP,
+                     REPLAY_MAX_DOWNS_PER_STEP);
+            assert_non_null(strstr(d.msg, want));
+        }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -516,6 +546,7 @@ int main(void)
         cmocka_unit_test(test_replay_read_missing_file),
         cmocka_unit_test(test_replay_player_event_order),
         cmocka_unit_test(test_replay_player_bad_args),
+        cmocka_unit_test(test_replay_too_many_downs_in_one_step),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

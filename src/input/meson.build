@@ -1,5 +1,5 @@
 # src/input: the touch event stream and its sources (replay scripts, libinput; the GLFW mouse is in src/systems).
-mt_sources += files('replay.c', 'gesture.c', 'arcball.c')
+mt_sources += files('replay.c', 'gesture.c', 'arcball.c', 'event_queue.c')
 
 # The libinput touch backend (udev seat or one device path). Its own library,
 # because it alone links libinput and libudev; without them it builds as stubs

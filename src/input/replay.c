@@ -57,6 +57,10 @@ typedef struct check_state {
     bool ended;
     uint8_t slot_state[INPUT_MAX_SLOTS];
     uint32_t slot_line[INPUT_MAX_SLOTS]; /* line (or index) of the last change */
+    /* The last REPLAY_MAX_DOWNS_PER_STEP downs (a ring), for the per-step bound. */
+    double down_time[REPLAY_MAX_DOWNS_PER_STEP];
+    uint32_t down_at[REPLAY_MAX_DOWNS_PER_STEP];
+    uint64_t downs;
 } check_state_t;
 
 static const char *ui_lookup(const char *s, size_t n)
@@ -146,6 +150,20 @@ static int check_cmd(check_state_t *st, const replay_cmd_t *c, const char *where
                 return mt_diag_set(d, MT_ERR_FORMAT,
                                    "%s: down on slot %u, which is already down (since %u)",
                                    where, c->slot, st->slot_line[c->slot]);
+            /* One frame's touch queue holds every up and cancel only when at
+             * most this many touches start in it (input/event_queue.h): a
+             * script with more within one 60 Hz step is refused here rather
+             * than losing fingers later. */
+            uint32_t ring = (uint32_t)(st->downs % REPLAY_MAX_DOWNS_PER_STEP);
+            if (st->downs >= REPLAY_MAX_DOWNS_PER_STEP && c->time_ms - st->down_time[ring] < REPLAY_STEP_MS)
+                return mt_diag_set(d, MT_ERR_LIMIT,
+                                   "%s: more than %u downs within one 60 Hz frame (%.1f ms, since %u); at most %u "
+                                   "touches may start in one frame",
+                                   where, REPLAY_MAX_DOWNS_PER_STEP, REPLAY_STEP_MS, st->down_at[ring],
+                                   REPLAY_MAX_DOWNS_PER_STEP);
+            st->down_time[ring] = c->time_ms;
+            st->down_at[ring] = at;
+            st->downs++;
             st->slot_state[c->slot] = SLOT_DOWN;
             st->slot_line[c->slot] = at;
         } else if (s == SLOT_NEVER) {

@@ -3,6 +3,7 @@
 #define MT_INPUT_REPLAY_H
 
 #include "core/error.h"
+#include "input/event_queue.h"
 #include "input/events.h"
 
 #include <stdbool.h>
@@ -16,6 +17,11 @@
 #define REPLAY_MAX_TIME_MS 1e9          /* about 11.5 days */
 #define REPLAY_MAX_SIZE 16384           /* `size W H`: 1 .. this, each */
 #define REPLAY_MAX_FILE_BYTES ((size_t)64 << 20)
+/* The app's fixed step (ms), and the most touches that may start (`down`)
+ * within any window of one step: one frame's touch queue then holds every
+ * up and cancel (input/event_queue.h; moves are merged, never dropped). */
+#define REPLAY_STEP_MS (1000.0 / 60.0)
+#define REPLAY_MAX_DOWNS_PER_STEP INPUT_QUEUE_MAX_DOWNS
 
 typedef enum replay_kind {
     REPLAY_SIZE,    /* size W H: the view size in pixels (width, height) */
@@ -72,8 +78,9 @@ typedef struct replay_script {
  *   MT_ERR_UNSUPPORTED  a header with another version;
  *   MT_ERR_RANGE        position outside [0,1], slot >= INPUT_MAX_SLOTS,
  *                       size or time out of its range;
- *   MT_ERR_LIMIT        a line longer than REPLAY_LINE_MAX or more than
- *                       REPLAY_MAX_COMMANDS commands;
+ *   MT_ERR_LIMIT        a line longer than REPLAY_LINE_MAX, more than
+ *                       REPLAY_MAX_COMMANDS commands, or more than
+ *                       REPLAY_MAX_DOWNS_PER_STEP downs within REPLAY_STEP_MS;
  *   MT_ERR_NOMEM.
  * Thread-safe (no shared state). */
 int replay_parse(const char *text, size_t len, replay_script_t *out, mt_diag_t *d);
