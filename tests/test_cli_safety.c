@@ -286,6 +286,43 @@ static void test_cli_safety_captures_stay_in_their_folder(void **state)
     mt_test_run_free(&r);
 }
 
+/* Item 6: a thousand moves in one frame and then the up: the finger is lifted
+ * (it used to stay down: the up was dropped with the moves past 256). */
+static void test_cli_safety_lifted_finger_is_released_after_a_burst(void **state)
+{
+    (void)state;
+    /* At 320x240 Spot is framed above the bar, around (0.52, 0.27). */
+    static char text[65536];
+    size_t k = (size_t)snprintf(text, sizeof text,
+                                "morphtable-replay 1\n0 size 320 240\n0 ui animation on\n500 down 0 0.52 0.27\n");
+    char held[sizeof text];
+    memcpy(held, text, k + 1);
+    for (int i = 0; i < 1000; i++)
+        k += (size_t)snprintf(text + k, sizeof text - k, "600 move 0 %.4f 0.25\n", 0.52 + 0.00002 * i);
+    snprintf(text + k, sizeof text - k, "600 up 0\n650 wait\n");
+    put("burst.replay", text);
+    /* The same finger without the burst: it does grab the model (so the test sees a handle go). */
+    snprintf(held + strlen(held), sizeof held - strlen(held), "650 wait\n");
+    put("held.replay", held);
+    mt_test_run_t r = run("--headless --replay held.replay --report held.json");
+    assert_int_equal(r.status, 0);
+    size_t len;
+    char *j = mt_test_read_file(at("held.json"), &len);
+    assert_non_null(j);
+    assert_non_null(strstr(j, "\"handles\":[{\"slot\":0,"));
+    free(j);
+    mt_test_run_free(&r);
+    r = run("--headless --replay burst.replay --report burst.json");
+    assert_int_equal(r.status, 0);
+    assert_null(strstr(r.err, "dropped"));
+    j = mt_test_read_file(at("burst.json"), &len);
+    assert_non_null(j);
+    assert_non_null(strstr(j, "\"handles\":[]"));          /* no finger stays down */
+    assert_non_null(strstr(j, "\"easing_handles\":1"));     /* the released handle eases back */
+    free(j);
+    mt_test_run_free(&r);
+}
+
 /* Item 7: a displacement too large for the volume computation gets a message, not an empty line. */
 static void test_cli_safety_huge_displacement_says_why(void **state)
 {
@@ -384,6 +421,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_cli_safety_kiosk_check_passes_only_what_starts, setup, teardown),
         cmocka_unit_test_setup_teardown(test_cli_safety_messages_never_carry_control_bytes, setup, teardown),
         cmocka_unit_test_setup_teardown(test_cli_safety_captures_stay_in_their_folder, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_cli_safety_lifted_finger_is_released_after_a_burst, setup, teardown),
         cmocka_unit_test_setup_teardown(test_cli_safety_huge_displacement_says_why, setup, teardown),
         cmocka_unit_test_setup_teardown(test_cli_safety_recording_rules_for_export_and_attract, setup, teardown),
         cmocka_unit_test_setup_teardown(test_cli_safety_numbers_names_and_sections, setup, teardown),

@@ -65,9 +65,11 @@ static int on_item(void *user, const input_event_t *ev, const replay_cmd_t *cmd)
 {
     replay_ctx_t *c = user;
     if (ev) {
+        /* The parser allows no more downs in a step than the queue keeps
+         * (REPLAY_MAX_DOWNS_PER_STEP), so this holds for a replay. */
         if (ev->type != INPUT_FRAME && input_push(c->aw->world, c->aw->sc, ev) != 0)
-            MT_WARN("replay", "line %u: more than %u touch events in one frame: dropped", cmd ? cmd->line : 0,
-                    INPUT_QUEUE_MAX);
+            MT_WARN("replay", "%s: line %u: more than %u touches start in one frame: left out", c->name,
+                    cmd ? cmd->line : 0, INPUT_QUEUE_MAX_DOWNS);
         return 0;
     }
     switch (cmd->kind) {

@@ -134,8 +134,11 @@ typedef struct jobs_resource {
 
 /* The touch events of this frame: queued by the input backends and scripts
  * between frames (input_push), rewritten by the recorder (its slots, the
- * recording's fingers), consumed by the touch system. */
+ * recording's fingers), consumed by the touch system. Always through
+ * input_queue_push (input/event_queue.h), which merges moves when it is full
+ * and never drops a down, up or cancel. */
 #define INPUT_QUEUE_MAX 256u
+_Static_assert(INPUT_QUEUE_MAX >= INPUT_QUEUE_MIN_CAPACITY, "the queue holds every change of a frame");
 
 typedef struct input_queue {
     input_event_t events[INPUT_QUEUE_MAX];

@@ -2,6 +2,8 @@
  * commands injected, the preamble that puts the app at a recording's start. */
 #include "systems/record_internal.h"
 
+#include "input/event_queue.h"
+
 #include "core/log.h"
 #include "systems/deform.h"
 #include "systems/touch.h"
@@ -81,13 +83,13 @@ void record__capture_preamble(ecs_world_t *w, const scene_components_t *sc, reco
                                NULL);
 }
 
+/* Into the frame's queue by its rules (input/event_queue.h: moves merge when
+ * it is full; a down, up or cancel is never dropped). */
 static void push_event(input_queue_t *in, input_event_type_t type, uint32_t slot, float x, float y, double t)
 {
-    if (in->count >= INPUT_QUEUE_MAX) {
-        MT_WARN("record", "more than %u touch events in one frame: one dropped", INPUT_QUEUE_MAX);
-        return;
-    }
-    in->events[in->count++] = (input_event_t){.type = type, .slot = slot, .x = x, .y = y, .time = t};
+    input_event_t ev = {.type = type, .slot = slot, .x = x, .y = y, .time = t};
+    if (input_queue_push(in->events, &in->count, INPUT_QUEUE_MAX, &ev) == INPUT_QUEUE_LEFT_OUT)
+        MT_WARN("record", "more than %u touches start in one frame: one left out", INPUT_QUEUE_MAX_DOWNS);
 }
 
 /* Lifts every injected finger (CANCEL: the touch system drops it without acting). */
@@ -110,8 +112,8 @@ void record__cancel_injected(ecs_world_t *w, const scene_components_t *sc, recor
  * take's recorded; what is kept goes back into the queue. */
 static void keep(input_queue_t *in, const input_event_t *ev)
 {
-    if (in->count < INPUT_QUEUE_MAX)
-        in->events[in->count++] = *ev;
+    if (input_queue_push(in->events, &in->count, INPUT_QUEUE_MAX, ev) == INPUT_QUEUE_LEFT_OUT)
+        MT_WARN("record", "more than %u touches start in one frame: one left out", INPUT_QUEUE_MAX_DOWNS);
 }
 
 void record__live_events(ecs_world_t *w, const scene_components_t *sc, record_resource_t *r, input_queue_t *q,

@@ -4,6 +4,7 @@
 #include "anim/recording.h"
 #include "core/log.h"
 #include "input/arcball.h"
+#include "input/event_queue.h"
 
 #include <math.h>
 #include <stdarg.h>
@@ -212,11 +213,14 @@ void notice_post(ecs_world_t *w, const scene_components_t *sc, const char *fmt, 
 int input_push(ecs_world_t *w, const scene_components_t *sc, const input_event_t *ev)
 {
     input_queue_t *q = world_resource(w, sc->input);
-    if (!q || q->count >= INPUT_QUEUE_MAX)
-        return MT_ERR_LIMIT;
-    q->events[q->count++] = *ev;
+    if (!q)
+        return MT_ERR_INVALID;
+    /* Never drops a down, up or cancel: moves merge when the queue is full (input/event_queue.h). */
+    input_queue_result_t r = input_queue_push(q->events, &q->count, INPUT_QUEUE_MAX, ev);
+    if (r < 0)
+        return MT_ERR_INVALID;
     q->live++;
-    return 0;
+    return r == INPUT_QUEUE_LEFT_OUT ? MT_ERR_LIMIT : 0;
 }
 
 /* ---- control requests --------------------------------------------------------------------- */

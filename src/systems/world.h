@@ -70,8 +70,12 @@ bool world_find_model(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t
 void notice_post(ecs_world_t *w, const scene_components_t *sc, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
 
-/* Queues one input event for the next frame (backends and scripts).
- * Returns 0 or MT_ERR_LIMIT when the frame's queue is full (dropped). */
+/* Queues one input event for the next frame (backends and scripts) by the
+ * queue's rules (input/event_queue.h): when the frame's queue is full, a
+ * finger's moves merge (its last position stays); a down, up or cancel is
+ * never dropped. Returns 0, or MT_ERR_LIMIT when more than
+ * INPUT_QUEUE_MAX_DOWNS touches start in one frame (that touch is left out).
+ * Not thread-safe (the frame loop). */
 int input_push(ecs_world_t *w, const scene_components_t *sc, const input_event_t *ev);
 
 /* ---- control requests --------------------------------------------------------------------- */
