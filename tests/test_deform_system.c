@@ -226,6 +226,21 @@ static void test_deform_system_two_far_handles_every_solver(void **state)
     }
 }
 
+/* Frames until the background prebinding covers every part of `r` (a part
+ * may not be a plain ROI, so all but one may do). */
+static const deform_t *prebind_all(fixture_t *f, const partition_result_t *r)
+{
+    const deform_t *df = NULL;
+    for (int i = 0; i < 200; i++) {
+        jobs_wait_idle(f->jobs);
+        assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+        df = deform_of(f);
+        if (df && df->prebound + 1 >= r->part_count)
+            break;
+    }
+    return df;
+}
+
 static void test_deform_system_prebound_grab_answers_in_the_same_frame(void **state)
 {
     fixture_t *f = *state;
@@ -234,14 +249,7 @@ static void test_deform_system_prebound_grab_answers_in_the_same_frame(void **st
     const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
     assert_non_null(p->seg);
     const partition_result_t *r = segment_result(p->seg, 7);
-    const deform_t *df = NULL;
-    for (int i = 0; i < 200; i++) {
-        jobs_wait_idle(f->jobs);
-        assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
-        df = deform_of(f);
-        if (df && df->prebound + 1 >= r->part_count) /* a part may not be a plain ROI */
-            break;
-    }
+    const deform_t *df = prebind_all(f, r);
     assert_non_null(df);
     assert_true(df->prebound + 1 >= r->part_count);
     uint32_t before = df->prebound;
@@ -308,14 +316,7 @@ static void test_deform_system_big_prebound_grab_goes_to_the_job_thread(void **s
     settle(f);
     const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
     const partition_result_t *r = segment_result(p->seg, 7);
-    const deform_t *df = NULL;
-    for (int i = 0; i < 200; i++) {
-        jobs_wait_idle(f->jobs);
-        assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
-        df = deform_of(f);
-        if (df && df->prebound + 1 >= r->part_count)
-            break;
-    }
+    const deform_t *df = prebind_all(f, r);
     uint32_t best = MESH_NONE, best_size = 0;
     for (uint32_t part = 0; part < r->part_count; part++) {
         uint32_t size;
