@@ -1,7 +1,6 @@
 /* arap and laplacian-rot (and cotan.c): rest, rigid motions, 30° rotations, bad input, timings. */
 #include "helpers.h"
 
-#include "core/clock.h"
 #include "core/error.h"
 #include "mesh/geodesic.h"
 #include "mesh/io.h"
@@ -13,7 +12,6 @@
 
 #include <malloc.h>
 #include <math.h>
-#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -307,16 +305,6 @@ static void solve_ok(const mt_solver_vtable_t *vt, void *st, const float *t, flo
     int rc = vt->solve(st, t, out, err, sizeof err);
     if (rc)
         fail_msg("%s solve: %d %s", vt->name, rc, err);
-}
-
-static double median(double *v, int n)
-{
-    for (int a = 0; a < n; a++)
-        for (int b = a; b > 0 && v[b] < v[b - 1]; b--) {
-            double t = v[b];
-            v[b] = v[b - 1], v[b - 1] = t;
-        }
-    return n ? v[n / 2] : 0.0;
 }
 
 /* ---- cotan.c ------------------------------------------------------------------ */
@@ -900,109 +888,6 @@ static void test_arap_threads_and_no_allocation(void **state)
     test_mesh_free(&tm);
 }
 
-/* ---- timings (printouts, not assertions) --------------------------------------- */
-
-static void *empty_thread(void *arg)
-{
-    return arg;
-}
-
-/* ROI ~10k of a real scan: arap per iteration (local / global, 1 and 2
- * threads) and laplacian-rot per solve. Set MORPHTABLE_BENCH=1 to run
- * (a few seconds; meaningless under sanitizers). */
-static void test_arap_bench_10k(void **state)
-{
-    (void)state;
-    const char *env = getenv("MORPHTABLE_BENCH");
-    if (!env || !*env || !strcmp(env, "0")) {
-        printf("SKIP: set MORPHTABLE_BENCH=1 for the ROI-10k timings\n");
-        skip();
-    }
-    const char *rel = getenv("MORPHTABLE_BENCH_MESH");
-    if (!rel || !*rel)
-        rel = "assets/scale/armadillo.obj";
-    MT_REQUIRE_SHARED(rel);
-    test_mesh_t tm;
-    assert_int_equal(load_mesh(rel, &tm), 0);
-    uint32_t sizes[3] = {1000, 10000, 50000};
-    for (int sz = 0; sz < 3; sz++) {
-        uint32_t ball = sizes[sz];
-        if (ball * 1.2 > tm.t.welded_count)
-            continue;
-        test_roi_t r;
-        /* Handles: ROI/100 vertices around the source (DESIGN §10's set-up). */
-        geodesic_ball(&tm, tm.t.welded_count / 3, ball, ball / 100, &r);
-        float t[3] = {(float)(0.05 * r.diagonal), (float)(0.08 * r.diagonal), 0.0f};
-        float *out = malloc(sizeof(float) * 3 * r.roi.n);
-        assert_non_null(out);
-        printf("%s: ROI %u vertices (%u free + ring), %u handle vertices\n", rel, r.roi.n, ball,
-               ball / 100);
-        for (uint32_t threads = 1; threads <= 2; threads++) {
-            enum { N = 15, ITERS = 8 };
-            double it_s[N], loc[N], glob[N], bind_s = 0;
-            mt_solver_options_t opt = {.iterations = ITERS, .threads = threads};
-            double b0 = mt_now();
-            void *st = bind_ok(solver_arap(), &r, &opt);
-            bind_s = mt_now() - b0;
-            arap_info_t info;
-            mt_solver_stats_t stats;
-            solver_arap()->stats(st, &stats);
-            for (int k = 0; k < 3; k++) /* warm-up */
-                solve_ok(solver_arap(), st, t, out);
-            for (int k = 0; k < N; k++) {
-                double t0 = mt_now();
-                solve_ok(solver_arap(), st, t, out);
-                it_s[k] = (mt_now() - t0) / ITERS;
-                arap_get_info(st, &info);
-                assert_int_equal(info.iterations_run, ITERS);
-                loc[k] = info.seconds_local / ITERS;
-                glob[k] = info.seconds_global / ITERS;
-            }
-            printf("  arap threads=%u (used %u): bind %.1f ms (assemble %.1f, analyze %.1f, "
-                   "factorize %.1f; "
-                   "nnz(L) %zu); per iteration (solves of 8) median %.2f ms = local %.2f + global "
-                   "%.2f\n",
-                   threads, info.threads, bind_s * 1e3, stats.seconds_assemble * 1e3,
-                   stats.seconds_analyze * 1e3, stats.seconds_factorize * 1e3,
-                   stats.factor_nonzeros, median(it_s, N) * 1e3, median(loc, N) * 1e3,
-                   median(glob, N) * 1e3);
-            solver_arap()->release(st);
-        }
-        {
-            enum { N = 15 };
-            double s_t[N];
-            void *st = bind_ok(solver_laplacian_rot(), &r, NULL);
-            for (int k = 0; k < N; k++) {
-                double t0 = mt_now();
-                solve_ok(solver_laplacian_rot(), st, t, out);
-                s_t[k] = mt_now() - t0;
-            }
-            laplacian_rot_info_t li;
-            laplacian_rot_get_info(st, &li);
-            printf("  laplacian-rot (%u passes): per solve median %.2f ms (last: rotations %.2f, "
-                   "solves %.2f)\n",
-                   li.passes, median(s_t, N) * 1e3, li.seconds_rotations * 1e3,
-                   li.seconds_solves * 1e3);
-            solver_laplacian_rot()->release(st);
-        }
-        free(out);
-        test_roi_free(&r);
-    }
-    /* What a fork-join with thread creation per iteration would cost instead
-     * of the persistent worker. */
-    enum { M = 200 };
-    double ct[M];
-    for (int k = 0; k < M; k++) {
-        pthread_t th;
-        double t0 = mt_now();
-        assert_int_equal(pthread_create(&th, NULL, empty_thread, NULL), 0);
-        pthread_join(th, NULL);
-        ct[k] = mt_now() - t0;
-    }
-    printf("  pthread_create + join of an empty thread: median %.1f us\n", median(ct, M) * 1e6);
-    test_mesh_free(&tm);
-}
-
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1015,7 +900,6 @@ int main(void)
         cmocka_unit_test(test_arap_invalid_input),
         cmocka_unit_test(test_arap_all_constrained),
         cmocka_unit_test(test_arap_threads_and_no_allocation),
-        cmocka_unit_test(test_arap_bench_10k),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1,7 +1,6 @@
 /* laplacian solver: rest/translation/scale identities, handles, response, prebinding, ill-posed. */
 #include "helpers.h"
 
-#include "core/clock.h"
 #include "core/error.h"
 #include "mesh/generate.h"
 #include "mesh/geodesic.h"
@@ -1048,181 +1047,6 @@ static void test_laplacian_spot_ball(void **state)
     meshfix_free(&f);
 }
 
-/* ---- benchmark (MORPHTABLE_BENCH=1; prints, never asserts on time) -------- */
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
-static double median(double *v, int n)
-{
-    qsort(v, (size_t)n, sizeof *v, cmp_double);
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-/* Handles: `count` points of the ball spread by farthest-point sampling at
- * about 70% of its radius, each with the ROI/100 vertices nearest to it. */
-static uint32_t bench_handles(const meshfix_t *f, const uint32_t *order, uint32_t nball,
-                              uint32_t count, uint8_t *role, uint32_t *hid)
-{
-    uint32_t per = nball / 100 ? nball / 100 : 1;
-    uint32_t W = f->t.welded_count;
-    double *dist = malloc(sizeof(double) * W);
-    uint32_t *idx = malloc(sizeof(uint32_t) * W);
-    uint32_t centres[4];
-    if (count == 1) {
-        centres[0] = order[0];
-    } else {
-        for (uint32_t h = 0; h < count; h++)
-            centres[h] = order[(uint32_t)(0.5 * nball) + h * (nball / 10)];
-    }
-    for (uint32_t h = 0; h < count; h++) {
-        assert_int_equal(geodesic_dijkstra(&f->t, f->m.positions, centres[h], dist), 0);
-        for (uint32_t w = 0; w < W; w++)
-            idx[w] = w;
-        g_sort_dist = dist;
-        qsort(idx, W, sizeof *idx, by_dist);
-        for (uint32_t k = 0, got = 0; k < W && got < per; k++)
-            if (role[idx[k]] == MT_SOLVER_FREE) {
-                role[idx[k]] = MT_SOLVER_HANDLE;
-                hid[idx[k]] = h;
-                got++;
-            }
-    }
-    free(dist);
-    free(idx);
-    return per;
-}
-
-static void bench_case(const meshfix_t *f, uint32_t nball, uint32_t handles, int reps)
-{
-    const mt_solver_vtable_t *vt = solver_laplacian();
-    uint32_t W = f->t.welded_count;
-    uint8_t *role = malloc(W);
-    uint32_t *hid = malloc(sizeof(uint32_t) * W);
-    uint32_t *order = malloc(sizeof(uint32_t) * W);
-    ball_roles(f, 0, nball, role, hid, order);
-    uint32_t per = bench_handles(f, order, nball, handles, role, hid);
-    lroi_t L, L0;
-    lroi_build(&L, f, role, hid, handles);
-    double ta[16], tn[16], tf[16], tr[16], tb[16], tframe[16], tbs[16], tgrab[16];
-    size_t nnz = 0;
-    uint32_t n = L.r.n;
-    float *t = malloc(sizeof(float) * 3 * handles), *out = malloc(sizeof(float) * 3 * n);
-    double *x = malloc(sizeof(double) * 3 * n), *td = malloc(sizeof(double) * 3 * handles);
-    for (int r = 0; r < reps; r++) {
-        void *st = NULL;
-        char err[512];
-        double t0 = mt_now();
-        if (vt->bind(&L.r, NULL, &st, err, sizeof err))
-            fail_msg("bench bind: %s", err);
-        tb[r] = mt_now() - t0;
-        mt_solver_stats_t s;
-        vt->stats(st, &s);
-        ta[r] = s.seconds_assemble, tn[r] = s.seconds_analyze, tf[r] = s.seconds_factorize;
-        tr[r] = s.seconds_response;
-        nnz = s.factor_nonzeros;
-        laplacian_info_t li;
-        laplacian_get_info(st, &li);
-        if (r == 0)
-            fprintf(stderr, "BENCH   factor %u unknowns: %.3g Gflop, %s, %s, rcond %.2g\n",
-                    3 * li.unknowns, li.factor_flops * 1e-9, li.factor_ordering,
-                    li.factor_supernodal ? "supernodal" : "simplicial", li.factor_rcond);
-        const int frames = 2000;
-        t0 = mt_now();
-        for (int k = 0; k < frames; k++) {
-            for (uint32_t c = 0; c < 3 * handles; c++)
-                t[c] = 0.01f * (float)sin(0.01 * k + c);
-            vt->solve(st, t, out, NULL, 0);
-        }
-        tframe[r] = (mt_now() - t0) / frames;
-        for (uint32_t c = 0; c < 3 * handles; c++)
-            td[c] = t[c];
-        const int bsn = 20;
-        t0 = mt_now();
-        for (int k = 0; k < bsn; k++)
-            laplacian_solve_d(st, td, x, LAPLACIAN_PATH_BACKSUB, NULL);
-        tbs[r] = (mt_now() - t0) / bsn;
-        vt->release(st);
-        tgrab[r] = 0.0;
-    }
-    /* Prebinding: bind the ball with no handle, then grab (set_handles). */
-    uint32_t *hof = malloc(sizeof(uint32_t) * n);
-    memcpy(hof, L.hof, sizeof(uint32_t) * n);
-    for (uint32_t v = 0; v < n; v++)
-        if (L.role[v] == MT_SOLVER_HANDLE)
-            L.role[v] = MT_SOLVER_FREE, L.hof[v] = NONE;
-    L.r.handle_count = 0;
-    L0 = L;
-    double tpre[16];
-    for (int r = 0; r < reps; r++) {
-        void *st = NULL;
-        char err[512];
-        double t0 = mt_now();
-        if (vt->bind(&L0.r, NULL, &st, err, sizeof err))
-            fail_msg("bench prebind: %s", err);
-        tpre[r] = mt_now() - t0;
-        t0 = mt_now();
-        if (vt->set_handles(st, hof, handles, err, sizeof err))
-            fail_msg("bench set_handles: %s", err);
-        tgrab[r] = mt_now() - t0;
-        vt->release(st);
-    }
-    fprintf(stderr,
-            "BENCH ROI %u (+%u boundary, %u handle(s) x %u vertices): bind %.2f ms [assemble %.2f, "
-            "analyze %.2f, factorize %.2f, response %.2f], L nnz %zu; frame %.4f ms (response), "
-            "back substitution %.3f ms; prebind %.2f ms + grab (set_handles) %.2f ms  [medians of "
-            "%d]\n",
-            nball, n - nball, handles, per, 1e3 * median(tb, reps), 1e3 * median(ta, reps),
-            1e3 * median(tn, reps), 1e3 * median(tf, reps), 1e3 * median(tr, reps), nnz,
-            1e3 * median(tframe, reps), 1e3 * median(tbs, reps), 1e3 * median(tpre, reps),
-            1e3 * median(tgrab, reps), reps);
-    free(hof);
-    free(t);
-    free(out);
-    free(x);
-    free(td);
-    free(role);
-    free(hid);
-    free(order);
-    lroi_free(&L);
-}
-
-static void test_laplacian_bench(void **state)
-{
-    (void)state;
-    const char *b = getenv("MORPHTABLE_BENCH");
-    if (!b || !*b || !strcmp(b, "0")) {
-        fprintf(stderr, "SKIP: set MORPHTABLE_BENCH=1 for the laplacian benchmark\n");
-        skip();
-    }
-    const char *path = getenv("MORPHTABLE_BENCH_MESH");
-    const char *rel = path && *path ? path : "assets/scale/armadillo.obj";
-    MT_REQUIRE_SHARED(rel);
-    meshfix_t f;
-    mt_diag_t d = {{0}};
-    memset(&f, 0, sizeof f);
-    if (mesh_load(mt_test_shared(rel), &f.m, &d))
-        fail_msg("%s", d.msg);
-    assert_int_equal(mesh_topology_build(&f.m, &f.t), 0);
-    const char *o = getenv("MORPHTABLE_BENCH_ORDERING"), *k = getenv("MORPHTABLE_BENCH_KIND");
-    uint32_t ord = o ? (uint32_t)atoi(o) : 0, kind = k ? (uint32_t)atoi(k) : 0;
-    assert_int_equal(laplacian_set_sparse_options(ord, kind), 0);
-    fprintf(stderr, "BENCH mesh %s (%u vertices), ordering %u kind %u, BLAS %s\n", rel,
-            f.t.welded_count, ord, kind, sparse_blas_name());
-    const char *sz = getenv("MORPHTABLE_BENCH_SIZES");
-    uint32_t sizes[4] = {1000, 10000, 0, 0};
-    if (sz && *sz)
-        sscanf(sz, "%u,%u,%u", &sizes[0], &sizes[1], &sizes[2]);
-    for (int i = 0; i < 3 && sizes[i]; i++)
-        for (uint32_t h = 1; h <= 4; h += 3)
-            bench_case(&f, sizes[i], h, sizes[i] <= 2000 ? 11 : 5);
-    laplacian_set_sparse_options(0, 0);
-    meshfix_free(&f);
-}
-
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1236,7 +1060,6 @@ int main(void)
         cmocka_unit_test(test_laplacian_degenerate_rings),
         cmocka_unit_test(test_laplacian_rotation_distortion_spot),
         cmocka_unit_test(test_laplacian_spot_ball),
-        cmocka_unit_test(test_laplacian_bench),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -11,8 +11,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Costs (tests/test_arap.c with MORPHTABLE_BENCH=1, 2-core reference
- * machine, medians, a Dijkstra ball on armadillo with ROI/100 handle
+/* Costs (a one-off timing harness, 2-core reference machine, medians;
+ * `morphtable bench deform --solver arap` reproduces the bind and
+ * per-iteration figures, a Dijkstra ball on armadillo with ROI/100 handle
  * vertices): ROI 10k, 4.3 ms per iteration on one thread (local 2.8 ms:
  * covariances, polar3_rotation, right-hand side parts; global 1.6 ms: gather,
  * CHOLMOD solve with 3 columns, scatter) and 3.3 ms on two (local 1.7 ms);
