@@ -46,7 +46,8 @@ configure() {
   fi
 }
 
-step() { printf '\n=== %s\n' "$*"; }
+# Each step says when it starts (seconds since the script began), so a slow CI run shows where.
+step() { printf '\n=== %s (at %ds)\n' "$*" "$SECONDS"; }
 
 step "build (warnings are errors)"
 if configure build-test -Dwerror=true && ninja -C build-test; then
@@ -105,5 +106,6 @@ if [ "$fuzz_seconds" -gt 0 ]; then
 fi
 
 echo
+echo "(all steps: ${SECONDS}s)"
 echo "$passed passed, $failed failed, $skipped skipped"
 [ "$failed" -eq 0 ]
