@@ -39,6 +39,7 @@ unit_tests = {
   'gltf' : [],
   'gltf_malformed' : [],
   'normals' : [],
+  'materials' : [stb_dep],
   'partition' : [],
   'segment' : [],
   'curvature' : [],

@@ -1,4 +1,4 @@
-/* `morphtable info MODEL [--json]`: counts, topology, volume and bounding box of a mesh file. */
+/* `morphtable info MODEL [--json]`: counts, topology, volume, bounding box and appearance of a mesh file. */
 #include "cli/cli.h"
 
 #include "core/clock.h"
@@ -44,6 +44,33 @@ static void print_json(const char *path, const mesh_t *m, const mesh_topology_t 
     json_end_array(&w);
     json_key(&w, "load_seconds");
     json_double(&w, seconds);
+    /* What the model looks like as authored (issue 15). */
+    const mesh_appearance_t *a = &m->look;
+    json_key(&w, "appearance");
+    json_begin_object(&w);
+    json_key(&w, "texcoords");
+    json_bool(&w, a->face_uv != NULL);
+    json_key(&w, "colors");
+    json_bool(&w, a->color != NULL);
+    json_key(&w, "materials");
+    json_int(&w, a->material_count);
+    json_key(&w, "images");
+    json_begin_array(&w);
+    for (uint32_t i = 0; i < a->image_count; i++) {
+        json_begin_object(&w);
+        json_key(&w, "name");
+        json_string(&w, a->images[i].name);
+        json_key(&w, "size");
+        json_u32_array(&w, (uint32_t[2]){a->images[i].width, a->images[i].height}, 2);
+        json_end_object(&w);
+    }
+    json_end_array(&w);
+    json_key(&w, "warning");
+    if (a->warning[0])
+        json_string(&w, a->warning);
+    else
+        json_null(&w);
+    json_end_object(&w);
     json_end_object(&w);
     fputc('\n', stdout);
 }
@@ -69,6 +96,22 @@ static void print_text(const char *path, const mesh_t *m, const mesh_topology_t 
     printf("bbox                [%.9g, %.9g, %.9g] .. [%.9g, %.9g, %.9g]\n", (double)lo[0],
            (double)lo[1], (double)lo[2], (double)hi[0], (double)hi[1], (double)hi[2]);
     printf("load time           %.4f s\n", seconds);
+    const mesh_appearance_t *a = &m->look;
+    printf("appearance          %s texture coordinates, %s vertex colours, %u material%s, %u image%s\n",
+           a->face_uv ? "with" : "no", a->color ? "with" : "no", a->material_count,
+           a->material_count == 1 ? "" : "s", a->image_count, a->image_count == 1 ? "" : "s");
+    for (uint32_t i = 0; i < a->material_count; i++) {
+        const mesh_material_t *mt = &a->materials[i];
+        static const char *const modes[] = {"opaque", "mask", "blend"};
+        printf("  material %-8u  %s: base colour %.3g %.3g %.3g %.3g%s%s, %s%s\n", i, mt->name,
+               (double)mt->base_color[0], (double)mt->base_color[1], (double)mt->base_color[2],
+               (double)mt->base_color[3], mt->image >= 0 ? " x image " : "",
+               mt->image >= 0 ? a->images[mt->image].name : "", modes[mt->alpha_mode % 3], mt->unlit ? ", unlit" : "");
+    }
+    for (uint32_t i = 0; i < a->image_count; i++)
+        printf("  image %-11u  %s, %ux%u\n", i, a->images[i].name, a->images[i].width, a->images[i].height);
+    if (a->warning[0])
+        printf("warning             %s\n", a->warning);
 }
 
 int cmd_info(int argc, char **argv)

@@ -256,30 +256,110 @@ static int grow(void **p, uint32_t *cap, uint64_t need, size_t elem, uint32_t ma
     return 0;
 }
 
+/* Keeps the optional per-vertex / per-triangle arrays as large as the
+ * capacities of the positions / triangles they go with. */
+static int grow_attrs(io_builder_t *b)
+{
+    if (b->col) {
+        void *q = realloc(b->col, sizeof(float) * 4 * (size_t)(b->vcap ? b->vcap : 1));
+        if (!q)
+            return MT_ERR_NOMEM;
+        b->col = q;
+    }
+    if (b->tri_uv) {
+        void *q = realloc(b->tri_uv, sizeof(uint32_t) * 3 * (size_t)(b->tcap ? b->tcap : 1));
+        if (!q)
+            return MT_ERR_NOMEM;
+        b->tri_uv = q;
+    }
+    if (b->tri_mat) {
+        void *q = realloc(b->tri_mat, sizeof(uint32_t) * (size_t)(b->tcap ? b->tcap : 1));
+        if (!q)
+            return MT_ERR_NOMEM;
+        b->tri_mat = q;
+    }
+    return 0;
+}
+
 int mesh__builder_reserve(io_builder_t *b, uint64_t vertices, uint64_t triangles)
 {
     int err = grow((void **)&b->pos, &b->vcap, vertices, 3 * sizeof(float), MESH_MAX_VERTICES);
     if (!err)
         err = grow((void **)&b->tri, &b->tcap, triangles, 3 * sizeof(uint32_t), MESH_MAX_FACES);
-    return err;
+    return err ? err : grow_attrs(b);
 }
 
 int mesh__builder_grow_vertices(io_builder_t *b)
 {
-    return grow((void **)&b->pos, &b->vcap, (uint64_t)b->nv + 1, 3 * sizeof(float),
-                MESH_MAX_VERTICES);
+    int err = grow((void **)&b->pos, &b->vcap, (uint64_t)b->nv + 1, 3 * sizeof(float), MESH_MAX_VERTICES);
+    return err ? err : grow_attrs(b);
 }
 
 int mesh__builder_grow_tris(io_builder_t *b)
 {
-    return grow((void **)&b->tri, &b->tcap, (uint64_t)b->nt + 1, 3 * sizeof(uint32_t),
-                MESH_MAX_FACES);
+    int err = grow((void **)&b->tri, &b->tcap, (uint64_t)b->nt + 1, 3 * sizeof(uint32_t), MESH_MAX_FACES);
+    return err ? err : grow_attrs(b);
+}
+
+int mesh__builder_enable_colors(io_builder_t *b)
+{
+    if (b->col)
+        return 0;
+    b->col = malloc(sizeof(float) * 4 * (size_t)(b->vcap ? b->vcap : 1));
+    if (!b->col)
+        return MT_ERR_NOMEM;
+    for (size_t i = 0; i < 4 * (size_t)b->nv; i++)
+        b->col[i] = 1.0f;
+    return 0;
+}
+
+int mesh__builder_uv(io_builder_t *b, float u, float v)
+{
+    int err = grow((void **)&b->uv, &b->uvcap, (uint64_t)b->nuv + 1, 2 * sizeof(float), MESH_MAX_VERTICES);
+    if (err)
+        return err;
+    b->uv[2 * (size_t)b->nuv] = u;
+    b->uv[2 * (size_t)b->nuv + 1] = v;
+    b->nuv++;
+    return 0;
+}
+
+int mesh__builder_enable_face_uv(io_builder_t *b)
+{
+    if (b->tri_uv)
+        return 0;
+    /* Corners without a coordinate (before this, or written without one)
+     * point at one (0,0) entry: a material that samples there gets a colour,
+     * never an out-of-range index. */
+    int err = mesh__builder_uv(b, 0.0f, 0.0f);
+    if (err)
+        return err;
+    b->uv_none = b->nuv - 1;
+    b->tri_uv = malloc(sizeof(uint32_t) * 3 * (size_t)(b->tcap ? b->tcap : 1));
+    if (!b->tri_uv)
+        return MT_ERR_NOMEM;
+    for (size_t i = 0; i < 3 * (size_t)b->nt; i++)
+        b->tri_uv[i] = b->uv_none;
+    return 0;
+}
+
+int mesh__builder_enable_face_material(io_builder_t *b)
+{
+    if (b->tri_mat)
+        return 0;
+    b->tri_mat = calloc(b->tcap ? b->tcap : 1, sizeof(uint32_t));
+    return b->tri_mat ? 0 : MT_ERR_NOMEM;
 }
 
 void mesh__builder_free(io_builder_t *b)
 {
     free(b->pos);
     free(b->tri);
+    free(b->col);
+    free(b->tri_uv);
+    free(b->tri_mat);
+    free(b->uv);
+    mesh_appearance_free(&b->look);
     memset(b, 0, sizeof *b);
 }
 
@@ -314,17 +394,31 @@ int mesh__builder_finish(io_builder_t *b, mesh_t *out, mt_diag_t *d)
     out->face_count = b->nt;
     out->positions = b->pos;
     out->faces = b->tri;
+    b->pos = NULL;
+    b->tri = NULL;
+    /* The appearance: the attributes collected, then what the reader set in b->look. */
+    out->look = b->look;
+    memset(&b->look, 0, sizeof b->look);
+    out->look.color = b->col;
+    b->col = NULL;
+    if (b->tri_uv && b->nuv) {
+        out->look.uv = b->uv;
+        out->look.uv_count = b->nuv;
+        out->look.face_uv = b->tri_uv;
+        b->uv = NULL;
+        b->tri_uv = NULL;
+    }
+    out->look.face_material = b->tri_mat;
+    b->tri_mat = NULL;
+    mesh__builder_free(b);
     if (!out->positions) {
         /* No vertices but triangles cannot pass validation; keep mesh_t's "allocated" rule. */
         out->positions = malloc(sizeof(float) * 3);
         if (!out->positions) {
-            free(b->tri);
-            memset(out, 0, sizeof *out);
-            memset(b, 0, sizeof *b);
+            mesh_free(out);
             return mt_diag_set(d, MT_ERR_NOMEM, "%s", mt_strerror(MT_ERR_NOMEM));
         }
     }
-    memset(b, 0, sizeof *b);
     char why[256];
     if (mesh_validate(out, why, sizeof why) != 0) {
         mesh_free(out);
@@ -474,13 +568,13 @@ int mesh_read(mesh_format_t f, const char *data, size_t len, const char *base_di
     int err;
     switch (f) {
     case MESH_FORMAT_OBJ:
-        err = mesh_read_obj(data, len, out, d);
+        err = mesh_read_obj_dir(data, len, base_dir, out, d);
         break;
     case MESH_FORMAT_OFF:
         err = mesh_read_off(data, len, out, d);
         break;
     case MESH_FORMAT_PLY:
-        err = mesh_read_ply(data, len, out, d);
+        err = mesh_read_ply_dir(data, len, base_dir, out, d);
         break;
     case MESH_FORMAT_STL:
         err = mesh_read_stl(data, len, out, d);

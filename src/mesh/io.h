@@ -35,6 +35,41 @@ int mesh_read_stl(const char *data, size_t len, mesh_t *out, mt_diag_t *d);
 int mesh_read_gltf(const char *data, size_t len, const char *base_dir, mesh_t *out, mt_diag_t *d);
 int mesh_read_glb(const char *data, size_t len, const char *base_dir, mesh_t *out, mt_diag_t *d);
 
+/* OBJ with its materials: `mtllib` libraries and their `map_Kd` textures are
+ * read from `base_dir` (relative paths inside it only, see
+ * mesh__read_relative); NULL or "": mesh_read_obj, which reads no file (the
+ * materials then have no textures and the mesh carries a warning). */
+int mesh_read_obj_dir(const char *data, size_t len, const char *base_dir, mesh_t *out, mt_diag_t *d);
+/* PLY with its "comment TextureFile" texture read from `base_dir` (as OBJ). */
+int mesh_read_ply_dir(const char *data, size_t len, const char *base_dir, mesh_t *out, mt_diag_t *d);
+
+/* One MTL material library (Wavefront): newmtl, Kd, d / Tr, map_Kd (options
+ * such as -s or -o are skipped, the file name is the rest of the line) and
+ * map_d; other statements are ignored. Kd is taken as the linear base colour
+ * (as Blender and obj2gltf do); d < 1 makes the material blended. Thread-safe,
+ * safe on any bytes (fuzzed); errors name the line. */
+typedef struct mesh_mtl_entry {
+    mesh_material_t material; /* image -1: the texture, if any, is named in map_kd */
+    char map_kd[256];         /* the file name as written, "" for none */
+} mesh_mtl_entry_t;
+
+typedef struct mesh_mtl {
+    mesh_mtl_entry_t *entries; /* owned */
+    uint32_t count;
+} mesh_mtl_t;
+
+int mesh_read_mtl(const char *data, size_t len, mesh_mtl_t *out, mt_diag_t *d);
+void mesh_mtl_free(mesh_mtl_t *m);
+
+/* Decodes a PNG or JPEG held in memory into out->rgba (RGBA8, sRGB) and keeps
+ * a copy of the bytes in out->encoded. The size is checked from the header
+ * before anything is allocated (MESH_IMAGE_MAX_SIDE, MESH_IMAGE_MAX_PIXELS).
+ * `name` (may be NULL) names the image in messages and out->name. Returns 0,
+ * MT_ERR_UNSUPPORTED (neither PNG nor JPEG), MT_ERR_LIMIT (too large),
+ * MT_ERR_FORMAT (corrupt) or MT_ERR_NOMEM; on failure *out is empty.
+ * Thread-safe; safe on any bytes (fuzzed). */
+int mesh_image_decode(const void *data, size_t len, const char *name, mesh_image_t *out, mt_diag_t *d);
+
 /* Reads any supported format from memory. */
 int mesh_read(mesh_format_t f, const char *data, size_t len, const char *base_dir, mesh_t *out,
               mt_diag_t *d);

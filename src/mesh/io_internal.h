@@ -5,6 +5,7 @@
 #include "core/error.h"
 #include "mesh/mesh.h"
 
+#include <math.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -58,6 +59,14 @@ int mesh__parse_double(io_tok_t tok, double *out);
 /* Decimal integer with optional sign; IO_NUM_NONFINITE when it overflows int64. */
 int mesh__parse_int(io_tok_t tok, int64_t *out);
 
+/* The sRGB transfer function (IEC 61966-2-1) inverted: an 8-bit or [0,1]
+ * display colour from a file to the linear value mesh_appearance_t holds. */
+static inline float mesh__srgb_to_linear(float c)
+{
+    c = c < 0.0f ? 0.0f : (c > 1.0f ? 1.0f : c);
+    return c <= 0.04045f ? c / 12.92f : powf((c + 0.055f) / 1.055f, 2.4f);
+}
+
 /* Printable, bounded copy of a token for messages ("abc", "1.#IND", "x\?y...").
  * Returns `buf`. */
 #define IO_QUOTE_LEN 48
@@ -71,7 +80,25 @@ typedef struct io_builder {
     uint32_t *tri;
     uint32_t nv, nt;     /* vertices, triangles */
     uint32_t vcap, tcap; /* capacities, in vertices / triangles */
+    /* Optional attributes, absent (NULL) until a reader first needs them;
+     * once there, they grow with the positions / triangles. */
+    float *col;          /* vcap×4 linear RGBA (mesh__builder_enable_colors) */
+    uint32_t *tri_uv;    /* tcap×3 indices into uv (mesh__builder_enable_face_uv) */
+    uint32_t *tri_mat;   /* tcap material indices (mesh__builder_enable_face_material) */
+    float *uv;           /* uvcap×2 texture coordinates */
+    uint32_t nuv, uvcap;
+    uint32_t uv_none;    /* index of the (0,0) coordinate for corners without one (made by enable_face_uv) */
+    mesh_appearance_t look; /* materials, images and the warning, moved into the mesh by finish */
 } io_builder_t;
+
+/* Allocate an attribute for everything added so far (white / no uv / material 0)
+ * and from then on with every vertex / triangle. Return 0, MT_ERR_NOMEM. */
+int mesh__builder_enable_colors(io_builder_t *b);
+int mesh__builder_enable_face_uv(io_builder_t *b);
+int mesh__builder_enable_face_material(io_builder_t *b);
+/* Appends a texture coordinate (v already flipped to the top-left origin).
+ * Returns 0, MT_ERR_LIMIT or MT_ERR_NOMEM. */
+int mesh__builder_uv(io_builder_t *b, float u, float v);
 
 /* Ensure room for `n` vertices / triangles in total (not additional). Returns
  * 0, MT_ERR_LIMIT or MT_ERR_NOMEM. */
@@ -94,6 +121,10 @@ static inline int mesh__builder_vertex(io_builder_t *b, float x, float y, float 
         if (err)
             return err;
     }
+    if (b->col) {
+        float *c = b->col + 4 * (size_t)b->nv;
+        c[0] = c[1] = c[2] = c[3] = 1.0f;
+    }
     float *p = b->pos + 3 * (size_t)b->nv++;
     p[0] = x;
     p[1] = y;
@@ -108,11 +139,46 @@ static inline int mesh__builder_tri(io_builder_t *b, uint32_t i, uint32_t j, uin
         if (err)
             return err;
     }
+    if (b->tri_uv) {
+        uint32_t *u = b->tri_uv + 3 * (size_t)b->nt;
+        u[0] = u[1] = u[2] = b->uv_none;
+    }
+    if (b->tri_mat)
+        b->tri_mat[b->nt] = 0;
     uint32_t *f = b->tri + 3 * (size_t)b->nt++;
     f[0] = i;
     f[1] = j;
     f[2] = k;
     return 0;
 }
+
+/* Sets the texture coordinates / material of the triangle added last. */
+static inline void mesh__builder_last_uv(io_builder_t *b, uint32_t i, uint32_t j, uint32_t k)
+{
+    uint32_t *u = b->tri_uv + 3 * (size_t)(b->nt - 1);
+    u[0] = i;
+    u[1] = j;
+    u[2] = k;
+}
+
+static inline void mesh__builder_last_material(io_builder_t *b, uint32_t m)
+{
+    b->tri_mat[b->nt - 1] = m;
+}
+
+/* ---- files next to the model and images (io_image.c) ---- */
+
+/* Reads `rel`, a file name written inside a model (an MTL library, a
+ * texture), from the folder `base_dir`: only plain relative paths that stay
+ * inside it (no absolute path, drive or URI scheme, no "..", no symbolic link
+ * out), regular files of 1..max_bytes bytes. *data is malloc'd (one spare
+ * NUL byte). Returns 0, MT_ERR_NOENT (missing), MT_ERR_UNSUPPORTED (a path
+ * that is not allowed), MT_ERR_LIMIT, MT_ERR_IO, ... with `d` naming `rel`. */
+int mesh__read_relative(const char *base_dir, const char *rel, size_t max_bytes, char **data, size_t *len,
+                        mt_diag_t *d);
+/* Appends a non-fatal problem to a->warning ("; " between them, as far as it holds). */
+void mesh__look_warn(mesh_appearance_t *a, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+/* Largest image file read from disk (a PNG or JPEG within the pixel limits is far smaller). */
+#define IO_MAX_IMAGE_FILE_BYTES ((size_t)256 << 20)
 
 #endif

@@ -1,4 +1,4 @@
-/* OFF reader: [ST][C][N]OFF headers, colours ignored, polygons fan-triangulated. */
+/* OFF reader: [ST][C][N]OFF headers, COFF vertex colours, polygons fan-triangulated. */
 #include "mesh/io.h"
 
 #include "mesh/io_internal.h"
@@ -12,32 +12,46 @@
  *    keyword ("OFF8 6 12"). 4OFF / nOFF (other dimensions) and "OFF BINARY"
  *    are refused as unsupported.
  *  - '#' comments anywhere, blank lines and any blanks (spaces, tabs, CR).
- *  - One vertex per line: the first three numbers are x y z; whatever follows
- *    on that line (normal, colour, texture coordinate) is ignored.
+ *  - One vertex per line: the first three numbers are x y z. With a C in the
+ *    keyword (COFF, CNOFF...) a colour follows them (after the normal, with
+ *    N): r g b [a], sRGB, as floats in [0,1] or, when any value of the file
+ *    is above 1, as bytes 0..255 (both are written in the wild); it is made
+ *    linear. Whatever else follows on the line is ignored.
  *  - One face per line: "n i0 ... i(n-1)", 0-based indices, then an optional
  *    colour that is ignored. A face with n < 3 is an error (not skipped): an OFF
  *    file that declares nf faces should have nf usable faces, and silently
  *    dropping some would change the face count the file promises.
  *  - Anything after the last face is ignored. */
 
+/* What the keyword says a vertex line holds besides x y z. */
+typedef struct off_layout {
+    bool color, normal;
+} off_layout_t;
+
 /* Splits a header keyword. Returns 0 and sets *rest to what follows "OFF"
  * within the token, 1 when the token is not a keyword, or a negative error. */
-static int parse_keyword(io_tok_t tok, io_tok_t *rest, uint32_t line, mt_diag_t *d)
+static int parse_keyword(io_tok_t tok, io_tok_t *rest, off_layout_t *lay, uint32_t line, mt_diag_t *d)
 {
     size_t i = 0;
     if (tok.n >= 2 && tok.s[0] == 'S' && tok.s[1] == 'T')
         i = 2;
-    if (i < tok.n && tok.s[i] == 'C')
+    if (i < tok.n && tok.s[i] == 'C') {
+        lay->color = true;
         i++;
-    if (i < tok.n && tok.s[i] == 'N')
+    }
+    if (i < tok.n && tok.s[i] == 'N') {
+        lay->normal = true;
         i++;
+    }
     bool other_dim = false;
     if (i < tok.n && (tok.s[i] == '4' || tok.s[i] == 'n')) {
         other_dim = true;
         i++;
     }
-    if (tok.n - i < 3 || memcmp(tok.s + i, "OFF", 3) != 0)
+    if (tok.n - i < 3 || memcmp(tok.s + i, "OFF", 3) != 0) {
+        *lay = (off_layout_t){0};
         return 1;
+    }
     if (other_dim)
         return mt_diag_set(d, MT_ERR_UNSUPPORTED,
                            "line %u: only 3D OFF is supported (header '%.*s')", line, (int)(i + 3),
@@ -62,12 +76,12 @@ static bool next_token(io_text_t *t, io_tok_t *tok)
     return mesh__text_token_any(t, tok);
 }
 
-static int read_header(io_text_t *t, int64_t *nv, int64_t *nf, mt_diag_t *d)
+static int read_header(io_text_t *t, int64_t *nv, int64_t *nf, off_layout_t *lay, mt_diag_t *d)
 {
     io_tok_t tok, rest = {NULL, 0};
     if (!next_token(t, &tok))
         return mt_diag_set(d, MT_ERR_EMPTY, "no OFF header (file is blank)");
-    int r = parse_keyword(tok, &rest, t->line, d);
+    int r = parse_keyword(tok, &rest, lay, t->line, d);
     if (r < 0)
         return r;
     bool have_keyword = r == 0;
@@ -112,8 +126,32 @@ static int read_header(io_text_t *t, int64_t *nv, int64_t *nf, mt_diag_t *d)
     return 0;
 }
 
-static int read_vertices(io_text_t *t, io_builder_t *b, uint32_t nv, mt_diag_t *d)
+/* Reads the colour after x y z (and the normal): 3 or 4 numbers into rgba
+ * (alpha 1 when absent); false when the line does not hold one. */
+static bool read_color(io_text_t *t, const off_layout_t *lay, float rgba[4], float *max)
 {
+    io_tok_t tok;
+    float skip;
+    for (int k = 0; lay->normal && k < 3; k++)
+        if (!mesh__text_token(t, &tok) || mesh__parse_float(tok, &skip) != IO_NUM_OK)
+            return false;
+    int n = 0;
+    rgba[3] = -1.0f;
+    while (n < 4 && mesh__text_token(t, &tok)) {
+        if (mesh__parse_float(tok, &rgba[n]) != IO_NUM_OK || rgba[n] < 0.0f)
+            return false;
+        n++;
+    }
+    if (n < 3)
+        return false;
+    for (int k = 0; k < n; k++)
+        *max = rgba[k] > *max ? rgba[k] : *max;
+    return true;
+}
+
+static int read_vertices(io_text_t *t, io_builder_t *b, uint32_t nv, const off_layout_t *lay, mt_diag_t *d)
+{
+    float max = 0.0f;
     for (uint32_t i = 0; i < nv; i++) {
         io_tok_t tok;
         if (!next_token(t, &tok))
@@ -137,7 +175,24 @@ static int read_vertices(io_text_t *t, io_builder_t *b, uint32_t nv, mt_diag_t *
         }
         /* Reserved up front, so this cannot fail. */
         (void)mesh__builder_vertex(b, xyz[0], xyz[1], xyz[2]);
+        if (lay->color && b->col) {
+            /* -1: no colour on this line (white), or no alpha (opaque); scaled below. */
+            float rgba[4];
+            if (!read_color(t, lay, rgba, &max))
+                rgba[0] = rgba[1] = rgba[2] = rgba[3] = -1.0f;
+            memcpy(b->col + 4 * (size_t)i, rgba, sizeof rgba);
+        }
         mesh__text_skip_line(t); /* normal / colour / texture coordinate */
+    }
+    if (!b->col)
+        return 0;
+    /* Bytes or floats is a property of the file, not of one vertex. */
+    float scale = max > 1.0f ? 1.0f / 255.0f : 1.0f;
+    for (uint32_t i = 0; i < nv; i++) {
+        float *c = b->col + 4 * (size_t)i;
+        for (int k = 0; k < 3; k++)
+            c[k] = c[k] < 0.0f ? 1.0f : mesh__srgb_to_linear(c[k] * scale);
+        c[3] = c[3] < 0.0f ? 1.0f : c[3] * scale > 1.0f ? 1.0f : c[3] * scale;
     }
     return 0;
 }
@@ -196,7 +251,8 @@ int mesh_read_off(const char *data, size_t len, mesh_t *out, mt_diag_t *d)
     mesh__text_init(&t, data, len);
     t.hash_comments = true;
     int64_t nv, nf;
-    int err = read_header(&t, &nv, &nf, d);
+    off_layout_t lay = {0};
+    int err = read_header(&t, &nv, &nf, &lay, d);
     if (err)
         return err;
     if (nv > MESH_MAX_VERTICES || nf > MESH_MAX_FACES)
@@ -217,7 +273,11 @@ int mesh_read_off(const char *data, size_t len, mesh_t *out, mt_diag_t *d)
         mesh__builder_free(&b);
         return mesh__builder_fail(err, "header", d);
     }
-    err = read_vertices(&t, &b, (uint32_t)nv, d);
+    if (lay.color && (err = mesh__builder_enable_colors(&b)) != 0) {
+        mesh__builder_free(&b);
+        return mesh__builder_fail(err, "header", d);
+    }
+    err = read_vertices(&t, &b, (uint32_t)nv, &lay, d);
     if (!err)
         err = read_faces(&t, &b, (uint32_t)nv, (uint32_t)nf, d);
     if (err) {

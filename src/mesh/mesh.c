@@ -1,4 +1,4 @@
-/* Mesh arrays: allocation, validation, bounding box and enclosed volume. */
+/* Mesh arrays and their appearance: allocation, copy, validation, bounding box and enclosed volume. */
 #include "mesh/mesh.h"
 
 #include "core/error.h"
@@ -25,13 +25,68 @@ int mesh_alloc(mesh_t *m, uint32_t vertex_count, uint32_t face_count)
     return 0;
 }
 
+mesh_material_t mesh_material_default(void)
+{
+    return (mesh_material_t){.base_color = {1.0f, 1.0f, 1.0f, 1.0f}, .image = -1,
+                             .alpha_cutoff = 0.5f, .double_sided = true};
+}
+
+bool mesh_has_appearance(const mesh_t *m)
+{
+    const mesh_appearance_t *a = &m->look;
+    if (a->color)
+        return true;
+    for (uint32_t i = 0; i < a->material_count; i++) {
+        const mesh_material_t *mt = &a->materials[i];
+        if ((mt->image >= 0 && a->face_uv) || mt->unlit || mt->alpha_mode != MESH_ALPHA_OPAQUE)
+            return true;
+        for (int c = 0; c < 4; c++)
+            if (mt->base_color[c] != 1.0f)
+                return true;
+    }
+    return false;
+}
+
+void mesh_appearance_free(mesh_appearance_t *a)
+{
+    if (!a)
+        return;
+    free(a->uv);
+    free(a->face_uv);
+    free(a->color);
+    free(a->normal);
+    free(a->face_material);
+    free(a->materials);
+    for (uint32_t i = 0; a->images && i < a->image_count; i++) {
+        free(a->images[i].rgba);
+        free(a->images[i].encoded);
+    }
+    free(a->images);
+    memset(a, 0, sizeof *a);
+}
+
 void mesh_free(mesh_t *m)
 {
     if (!m)
         return;
     free(m->positions);
     free(m->faces);
+    mesh_appearance_free(&m->look);
     memset(m, 0, sizeof *m);
+}
+
+/* malloc + memcpy of n bytes; NULL source gives NULL (and *ok stays). */
+static void *dup_bytes(const void *src, size_t n, bool *ok)
+{
+    if (!src)
+        return NULL;
+    void *p = malloc(n ? n : 1);
+    if (!p) {
+        *ok = false;
+        return NULL;
+    }
+    memcpy(p, src, n);
+    return p;
 }
 
 int mesh_copy(mesh_t *dst, const mesh_t *src)
@@ -41,6 +96,96 @@ int mesh_copy(mesh_t *dst, const mesh_t *src)
         return err;
     memcpy(dst->positions, src->positions, sizeof(float) * 3 * src->vertex_count);
     memcpy(dst->faces, src->faces, sizeof(uint32_t) * 3 * src->face_count);
+    dst->y_up_by_format = src->y_up_by_format;
+    const mesh_appearance_t *a = &src->look;
+    mesh_appearance_t *b = &dst->look;
+    bool ok = true;
+    size_t nv = src->vertex_count, nf = src->face_count;
+    b->uv = dup_bytes(a->uv, sizeof(float) * 2 * a->uv_count, &ok);
+    b->uv_count = a->uv_count;
+    b->face_uv = dup_bytes(a->face_uv, sizeof(uint32_t) * 3 * nf, &ok);
+    b->color = dup_bytes(a->color, sizeof(float) * 4 * nv, &ok);
+    b->normal = dup_bytes(a->normal, sizeof(float) * 3 * nv, &ok);
+    b->face_material = dup_bytes(a->face_material, sizeof(uint32_t) * nf, &ok);
+    b->materials = dup_bytes(a->materials, sizeof(mesh_material_t) * a->material_count, &ok);
+    b->material_count = a->material_count;
+    memcpy(b->warning, a->warning, sizeof b->warning);
+    if (a->image_count && ok) {
+        b->images = calloc(a->image_count, sizeof *b->images);
+        ok = b->images != NULL;
+        for (uint32_t i = 0; ok && i < a->image_count; i++) {
+            const mesh_image_t *s = &a->images[i];
+            mesh_image_t *t = &b->images[i];
+            *t = *s;
+            t->rgba = t->encoded = NULL;
+            b->image_count = i + 1; /* so that a failure frees what was copied */
+            t->rgba = dup_bytes(s->rgba, (size_t)s->width * s->height * 4, &ok);
+            t->encoded = dup_bytes(s->encoded, s->encoded_size, &ok);
+        }
+    }
+    if (!ok) {
+        mesh_free(dst);
+        return MT_ERR_NOMEM;
+    }
+    return 0;
+}
+
+/* The appearance half of mesh_validate. */
+static int validate_look(const mesh_t *m, char *why, size_t why_len)
+{
+    const mesh_appearance_t *a = &m->look;
+#define LOOK_FAIL(...)                                                                             \
+    do {                                                                                           \
+        if (why)                                                                                   \
+            snprintf(why, why_len, __VA_ARGS__);                                                   \
+        return MT_ERR_FORMAT;                                                                      \
+    } while (0)
+    if (a->face_uv && !a->uv)
+        LOOK_FAIL("texture coordinates are indexed but there are none");
+    for (uint32_t i = 0; a->uv && i < 2 * a->uv_count; i++)
+        if (!isfinite(a->uv[i]))
+            LOOK_FAIL("texture coordinate %u is not finite", i / 2);
+    for (size_t i = 0; a->face_uv && i < 3 * (size_t)m->face_count; i++)
+        if (a->face_uv[i] >= a->uv_count)
+            LOOK_FAIL("face %zu uses texture coordinate %u but there are only %u", i / 3, a->face_uv[i],
+                      a->uv_count);
+    for (size_t i = 0; a->color && i < 4 * (size_t)m->vertex_count; i++)
+        if (!(a->color[i] >= 0.0f && a->color[i] <= 1.0f))
+            LOOK_FAIL("vertex %zu has a colour outside [0,1]", i / 4);
+    for (size_t i = 0; a->normal && i < 3 * (size_t)m->vertex_count; i++)
+        if (!isfinite(a->normal[i]))
+            LOOK_FAIL("vertex %zu has a non-finite normal", i / 3);
+    if (a->material_count > MESH_MAX_MATERIALS || a->image_count > MESH_MAX_IMAGES)
+        LOOK_FAIL("%u materials / %u images exceed the limits (%u / %u)", a->material_count, a->image_count,
+                  MESH_MAX_MATERIALS, MESH_MAX_IMAGES);
+    for (size_t i = 0; a->face_material && i < m->face_count; i++)
+        if (a->face_material[i] >= (a->material_count ? a->material_count : 1))
+            LOOK_FAIL("face %zu uses material %u but there are only %u", i, a->face_material[i],
+                      a->material_count);
+    for (uint32_t i = 0; i < a->material_count; i++) {
+        const mesh_material_t *mt = &a->materials[i];
+        if (mt->image < -1 || mt->image >= (int32_t)a->image_count)
+            LOOK_FAIL("material %u uses image %d but there are only %u", i, mt->image, a->image_count);
+        for (int c = 0; c < 4; c++)
+            if (!(mt->base_color[c] >= 0.0f && mt->base_color[c] <= 1.0f))
+                LOOK_FAIL("material %u has a base colour outside [0,1]", i);
+        if (!(mt->alpha_cutoff >= 0.0f) || !isfinite(mt->alpha_cutoff) || mt->alpha_mode > MESH_ALPHA_BLEND ||
+            mt->wrap_s > MESH_WRAP_MIRROR || mt->wrap_t > MESH_WRAP_MIRROR)
+            LOOK_FAIL("material %u has an invalid alpha mode, cutoff or wrap mode", i);
+    }
+    uint64_t pixels = 0;
+    for (uint32_t i = 0; i < a->image_count; i++) {
+        const mesh_image_t *im = &a->images[i];
+        if (!im->rgba || im->width == 0 || im->height == 0 || im->width > MESH_IMAGE_MAX_SIDE ||
+            im->height > MESH_IMAGE_MAX_SIDE || (uint64_t)im->width * im->height > MESH_IMAGE_MAX_PIXELS)
+            LOOK_FAIL("image %u is %ux%u (at most %u per side and %u pixels)", i, im->width, im->height,
+                      MESH_IMAGE_MAX_SIDE, MESH_IMAGE_MAX_PIXELS);
+        pixels += (uint64_t)im->width * im->height;
+    }
+    if (pixels > MESH_IMAGES_MAX_PIXELS)
+        LOOK_FAIL("the images hold %llu pixels, more than the %llu allowed", (unsigned long long)pixels,
+                  (unsigned long long)MESH_IMAGES_MAX_PIXELS);
+#undef LOOK_FAIL
     return 0;
 }
 
@@ -67,7 +212,7 @@ int mesh_validate(const mesh_t *m, char *why, size_t why_len)
             return MT_ERR_FORMAT;
         }
     }
-    return 0;
+    return validate_look(m, why, why_len);
 }
 
 void mesh_bbox(const float *p, uint32_t n, float min[3], float max[3])

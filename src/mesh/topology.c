@@ -418,3 +418,34 @@ bool mesh_topology_closed(const mesh_topology_t *t)
     return t && t->edge_count > 0 && t->boundary_edge_count == 0 &&
            t->nonmanifold_edge_count == 0;
 }
+
+bool mesh_topology_outward_closed(const mesh_topology_t *t, const float *positions)
+{
+    if (!mesh_topology_closed(t) || t->degenerate_face_count)
+        return false;
+    for (uint32_t f = 0; f < t->face_count; f++)
+        for (int e = 0; e < 3; e++) {
+            uint32_t g = t->ff[3 * (size_t)f + e];
+            if (g == MESH_NONE)
+                return false;
+            uint32_t a = t->faces[3 * (size_t)f + e], b = t->faces[3 * (size_t)f + (e + 1) % 3];
+            const uint32_t *h = t->faces + 3 * (size_t)g;
+            bool opposite = false;
+            for (int k = 0; k < 3; k++)
+                opposite |= h[k] == b && h[(k + 1) % 3] == a;
+            if (!opposite)
+                return false;
+        }
+    /* Welded faces index welded vertices; their positions are the representatives'. */
+    double v = 0.0;
+    for (uint32_t f = 0; f < t->face_count; f++) {
+        const float *p[3];
+        for (int c = 0; c < 3; c++)
+            p[c] = positions + 3 * (size_t)t->welded_rep[t->faces[3 * (size_t)f + c]];
+        double cx = (double)p[1][1] * p[2][2] - (double)p[1][2] * p[2][1];
+        double cy = (double)p[1][2] * p[2][0] - (double)p[1][0] * p[2][2];
+        double cz = (double)p[1][0] * p[2][1] - (double)p[1][1] * p[2][0];
+        v += p[0][0] * cx + p[0][1] * cy + p[0][2] * cz;
+    }
+    return v > 0.0;
+}

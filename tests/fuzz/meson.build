@@ -3,6 +3,8 @@
 # scripts/test.sh also instruments the whole library (-fsanitize=fuzzer-no-link + ASan/UBSan).
 fuzz_mesh_formats = ['obj', 'off', 'ply', 'stl', 'gltf', 'glb']
 fuzz_targets = [
+  'image',
+  'mtl',
   'replay',
   'config',
   'recording',

@@ -1,0 +1,293 @@
+/* Split vertices for drawing and export, and the smoothing groups of their normals. */
+#include "mesh/split.h"
+
+#include "core/error.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+int mesh_split_build(const mesh_t *m, mesh_split_t *out)
+{
+    memset(out, 0, sizeof *out);
+    uint32_t nv = m->vertex_count, nf = m->face_count;
+    const uint32_t *fu = m->look.face_uv;
+    size_t n3 = 3 * (size_t)nf;
+    out->faces = malloc(sizeof(uint32_t) * (n3 ? n3 : 1));
+    if (!out->faces)
+        return MT_ERR_NOMEM;
+    if (!fu || !m->look.uv) {
+        out->count = nv;
+        out->source = malloc(sizeof(uint32_t) * (nv ? nv : 1));
+        if (!out->source) {
+            mesh_split_free(out);
+            return MT_ERR_NOMEM;
+        }
+        for (uint32_t i = 0; i < nv; i++)
+            out->source[i] = i;
+        memcpy(out->faces, m->faces, sizeof(uint32_t) * n3);
+        return 0;
+    }
+    /* The first uv index seen at each vertex keeps the vertex's own number;
+     * another one makes a copy. `next` chains a vertex's copies (their
+     * number of distinct coordinates is small: seams have two or three). */
+    uint32_t cap = nv + 64;
+    uint32_t *first_uv = malloc(sizeof(uint32_t) * (nv ? nv : 1));
+    uint32_t *copy_uv = malloc(sizeof(uint32_t) * cap), *copy_next = malloc(sizeof(uint32_t) * cap);
+    uint32_t *head = malloc(sizeof(uint32_t) * (nv ? nv : 1));
+    out->source = malloc(sizeof(uint32_t) * cap);
+    int err = first_uv && copy_uv && copy_next && head && out->source ? 0 : MT_ERR_NOMEM;
+    for (uint32_t i = 0; !err && i < nv; i++) {
+        first_uv[i] = UINT32_MAX;
+        head[i] = MESH_NONE;
+        out->source[i] = i;
+    }
+    uint32_t count = nv;
+    for (size_t c = 0; !err && c < n3; c++) {
+        uint32_t v = m->faces[c], u = fu[c];
+        if (first_uv[v] == UINT32_MAX || first_uv[v] == u) {
+            first_uv[v] = u;
+            out->faces[c] = v;
+            continue;
+        }
+        uint32_t s = head[v];
+        while (s != MESH_NONE && copy_uv[s] != u)
+            s = copy_next[s];
+        if (s == MESH_NONE) {
+            if (count == MESH_MAX_VERTICES) {
+                err = MT_ERR_LIMIT;
+                break;
+            }
+            if (count == cap) {
+                uint32_t nc = cap > MESH_MAX_VERTICES / 2 ? MESH_MAX_VERTICES : 2 * cap;
+                void *a = realloc(copy_uv, sizeof(uint32_t) * nc), *b = NULL, *e = NULL;
+                if (a)
+                    copy_uv = a;
+                if (a && (b = realloc(copy_next, sizeof(uint32_t) * nc)) != NULL)
+                    copy_next = b;
+                if (b && (e = realloc(out->source, sizeof(uint32_t) * nc)) != NULL)
+                    out->source = e;
+                if (!e) {
+                    err = MT_ERR_NOMEM;
+                    break;
+                }
+                cap = nc;
+            }
+            s = count++;
+            copy_uv[s] = u;
+            copy_next[s] = head[v];
+            head[v] = s;
+            out->source[s] = v;
+        }
+        out->faces[c] = s;
+    }
+    if (!err) {
+        out->count = count;
+        out->uv = malloc(sizeof(float) * 2 * (size_t)(count ? count : 1));
+        err = out->uv ? 0 : MT_ERR_NOMEM;
+    }
+    for (uint32_t i = 0; !err && i < count; i++) {
+        uint32_t u = i < nv ? first_uv[i] : copy_uv[i];
+        out->uv[2 * (size_t)i] = u == UINT32_MAX ? 0.0f : m->look.uv[2 * (size_t)u];
+        out->uv[2 * (size_t)i + 1] = u == UINT32_MAX ? 0.0f : m->look.uv[2 * (size_t)u + 1];
+    }
+    free(first_uv);
+    free(copy_uv);
+    free(copy_next);
+    free(head);
+    if (err)
+        mesh_split_free(out);
+    return err;
+}
+
+void mesh_split_free(mesh_split_t *s)
+{
+    if (!s)
+        return;
+    free(s->source);
+    free(s->faces);
+    free(s->uv);
+    memset(s, 0, sizeof *s);
+}
+
+/* Groups: vertices of one welded position with agreeing authored normals. */
+static int assign_groups(const mesh_t *m, const mesh_topology_t *t, uint32_t *of_vertex, uint32_t *count)
+{
+    uint32_t nv = m->vertex_count;
+    const float *an = m->look.normal;
+    if (!an || !t || t->vertex_count != nv) {
+        for (uint32_t i = 0; i < nv; i++)
+            of_vertex[i] = i;
+        *count = nv;
+        return 0;
+    }
+    /* The vertices of each welded id, in vertex order (counting sort). */
+    uint32_t nw = t->welded_count;
+    uint32_t *off = calloc((size_t)nw + 1, sizeof(uint32_t)), *members = malloc(sizeof(uint32_t) * (nv ? nv : 1));
+    if (!off || !members) {
+        free(off);
+        free(members);
+        return MT_ERR_NOMEM;
+    }
+    for (uint32_t i = 0; i < nv; i++)
+        off[t->weld[i] + 1]++;
+    for (uint32_t w = 0; w < nw; w++)
+        off[w + 1] += off[w];
+    for (uint32_t i = 0; i < nv; i++)
+        members[off[t->weld[i]]++] = i;
+    for (uint32_t w = nw; w > 0; w--)
+        off[w] = off[w - 1];
+    off[0] = 0;
+    /* A vertex joins the first earlier vertex of its position whose normal
+     * agrees (that vertex's group), else starts a group. Groups are numbered
+     * in vertex order, so the result does not depend on the welding order. */
+    for (uint32_t i = 0; i < nv; i++)
+        of_vertex[i] = MESH_NONE;
+    uint32_t n = 0;
+    for (uint32_t i = 0; i < nv; i++) {
+        uint32_t w = t->weld[i];
+        const float *a = an + 3 * (size_t)i;
+        for (uint32_t k = off[w]; k < off[w + 1] && of_vertex[i] == MESH_NONE; k++) {
+            uint32_t j = members[k];
+            if (j >= i)
+                break;
+            const float *b = an + 3 * (size_t)j;
+            if (a[0] * b[0] + a[1] * b[1] + a[2] * b[2] >= MESH_NORMAL_GROUP_COS)
+                of_vertex[i] = of_vertex[j];
+        }
+        if (of_vertex[i] == MESH_NONE)
+            of_vertex[i] = n++;
+    }
+    free(off);
+    free(members);
+    *count = n;
+    return 0;
+}
+
+/* The CSR group -> faces of g->of_vertex over `faces`. */
+static int build_face_lists(mesh_normal_groups_t *g, const uint32_t *faces, uint32_t nf)
+{
+    uint32_t ng = g->count;
+    g->face_offset = calloc((size_t)ng + 1, sizeof(uint32_t));
+    if (!g->face_offset)
+        return MT_ERR_NOMEM;
+    /* Two passes over the faces (count, fill); a face is listed once per
+     * distinct group of its corners, faces ascending within a group. */
+    for (int pass = 0; pass < 2; pass++) {
+        if (pass == 1) {
+            for (uint32_t k = 0; k < ng; k++)
+                g->face_offset[k + 1] += g->face_offset[k];
+            size_t total = g->face_offset[ng];
+            g->faces = malloc(sizeof(uint32_t) * (total ? total : 1));
+            if (!g->faces)
+                return MT_ERR_NOMEM;
+        }
+        for (uint32_t f = 0; f < nf; f++) {
+            uint32_t c3[3];
+            for (int c = 0; c < 3; c++)
+                c3[c] = g->of_vertex[faces[3 * (size_t)f + c]];
+            for (int c = 0; c < 3; c++) {
+                if ((c > 0 && c3[c] == c3[0]) || (c > 1 && c3[c] == c3[1]))
+                    continue;
+                if (pass == 0)
+                    g->face_offset[c3[c] + 1]++;
+                else
+                    g->faces[g->face_offset[c3[c]]++] = f;
+            }
+        }
+        if (pass == 1) {
+            for (uint32_t k = ng; k > 0; k--)
+                g->face_offset[k] = g->face_offset[k - 1];
+            g->face_offset[0] = 0;
+        }
+    }
+    return 0;
+}
+
+int mesh_normal_groups_build(const mesh_t *m, const mesh_topology_t *t, mesh_normal_groups_t *out)
+{
+    memset(out, 0, sizeof *out);
+    uint32_t nv = m->vertex_count;
+    out->vertex_count = nv;
+    out->of_vertex = malloc(sizeof(uint32_t) * (nv ? nv : 1));
+    if (!out->of_vertex || assign_groups(m, t, out->of_vertex, &out->count) ||
+        build_face_lists(out, m->faces, m->face_count)) {
+        mesh_normal_groups_free(out);
+        return MT_ERR_NOMEM;
+    }
+    return 0;
+}
+
+int mesh_normal_groups_from(const uint32_t *of_vertex, uint32_t nv, uint32_t count, const uint32_t *faces, uint32_t nf,
+                            mesh_normal_groups_t *out)
+{
+    memset(out, 0, sizeof *out);
+    for (uint32_t i = 0; of_vertex && i < nv; i++)
+        if (of_vertex[i] >= count)
+            return MT_ERR_INVALID;
+    for (size_t i = 0; i < 3 * (size_t)nf; i++)
+        if (faces[i] >= nv)
+            return MT_ERR_INVALID;
+    out->vertex_count = nv;
+    out->count = of_vertex ? count : nv;
+    out->of_vertex = malloc(sizeof(uint32_t) * (nv ? nv : 1));
+    if (!out->of_vertex) {
+        mesh_normal_groups_free(out);
+        return MT_ERR_NOMEM;
+    }
+    for (uint32_t i = 0; i < nv; i++)
+        out->of_vertex[i] = of_vertex ? of_vertex[i] : i;
+    if (build_face_lists(out, faces, nf)) {
+        mesh_normal_groups_free(out);
+        return MT_ERR_NOMEM;
+    }
+    return 0;
+}
+
+void mesh_normal_groups_free(mesh_normal_groups_t *g)
+{
+    if (!g)
+        return;
+    free(g->of_vertex);
+    free(g->face_offset);
+    free(g->faces);
+    memset(g, 0, sizeof *g);
+}
+
+void mesh_normal_groups_eval(const mesh_normal_groups_t *g, const float *pos, const uint32_t *faces,
+                             const uint32_t *which, uint32_t n, float *normals)
+{
+    uint32_t count = which ? n : g->count;
+    for (uint32_t k = 0; k < count; k++) {
+        uint32_t gi = which ? which[k] : k;
+        /* Σ (b−a)×(c−a) over the group's faces: |cross| is twice the area, so
+         * the sum is area weighted (as mesh_vertex_normals, Max 1999). A face
+         * touching the group at two corners counts twice there, as it does
+         * for one vertex used twice by a degenerate face in mesh_vertex_normals. */
+        float s[3] = {0.0f, 0.0f, 0.0f};
+        for (uint32_t j = g->face_offset[gi]; j < g->face_offset[gi + 1]; j++) {
+            const uint32_t *f = faces + 3 * (size_t)g->faces[j];
+            const float *pa = pos + 3 * (size_t)f[0], *pb = pos + 3 * (size_t)f[1], *pc = pos + 3 * (size_t)f[2];
+            float e1x = pb[0] - pa[0], e1y = pb[1] - pa[1], e1z = pb[2] - pa[2];
+            float e2x = pc[0] - pa[0], e2y = pc[1] - pa[1], e2z = pc[2] - pa[2];
+            float cx = e1y * e2z - e1z * e2y, cy = e1z * e2x - e1x * e2z, cz = e1x * e2y - e1y * e2x;
+            int times = 0;
+            for (int c = 0; c < 3; c++)
+                times += g->of_vertex[f[c]] == gi;
+            for (int t = 0; t < times; t++) {
+                s[0] += cx;
+                s[1] += cy;
+                s[2] += cz;
+            }
+        }
+        float *o = normals + 3 * (size_t)gi;
+        float mx = fmaxf(fabsf(s[0]), fmaxf(fabsf(s[1]), fabsf(s[2])));
+        if (mx > 0.0f && isfinite(mx) && !isnan(s[0]) && !isnan(s[1]) && !isnan(s[2])) {
+            float x = s[0] / mx, y = s[1] / mx, z = s[2] / mx;
+            float inv = 1.0f / sqrtf(x * x + y * y + z * z);
+            o[0] = x * inv, o[1] = y * inv, o[2] = z * inv;
+        } else {
+            o[0] = o[1] = o[2] = 0.0f;
+        }
+    }
+}
