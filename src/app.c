@@ -225,6 +225,19 @@ static void default_attract(const app_options_t *o, char *out, size_t n)
     }
 }
 
+/* The up axis of model `idx` of the list (the kiosk's per-entry up=, else --up). */
+static mesh_up_t up_of(const app_options_t *o, uint32_t idx)
+{
+    return o->have_model_ups && idx < APP_MAX_MODELS ? o->model_ups[idx] : o->up;
+}
+
+/* Logs what a loaded model could not bring along (a missing texture, ...). */
+static void warn_look(const char *path, const mesh_t *m)
+{
+    if (m->look.warning[0])
+        MT_WARN("app", "%s: %s", path ? path : "model", m->look.warning);
+}
+
 /* Next model (the control): the next model of the list that loads, in
  * place of the current one. The job threads finish first (they read the
  * mesh): at most the partition of the old model in flight. */
@@ -251,6 +264,7 @@ static ecs_entity_t app_next_model(void *user)
         const deform_t *df = world_get(a->world, a->model, a->sc.deform);
         const mt_solver_vtable_t *solver = df ? df->solver : NULL;
         world_despawn_model(a->world, &a->sc, a->model);
+        warn_look(o->model_paths[idx], &m);
         ecs_entity_t e = world_spawn_model(a->world, &a->sc, &m, 0.0f, &d);
         if (!ecs_is_alive(a->world, e)) {
             MT_WARN("app", "%s", d.msg);
@@ -259,6 +273,7 @@ static ecs_entity_t app_next_model(void *user)
         deform_t *ndf = world_get(a->world, e, a->sc.deform);
         if (solver && ndf) /* the deform system switches (a notice if it is gone) */
             snprintf(ndf->solver_want, sizeof ndf->solver_want, "%s", solver->name);
+        world_model_set_up(a->world, &a->sc, e, up_of(o, idx));
         a->model = e;
         a->model_index = idx;
         if (parts_request(a->world, &a->sc, e, k, show))
@@ -305,7 +320,8 @@ static void on_framebuffer_size(GLFWwindow *win, int w, int h)
 
 /* Keyboard shortcuts for the controls on the bar (everything works by touch
  * or mouse too): Esc quits, A Animation mode, V volume preservation, P the
- * part view, 5..9 the parts k, R Reset, N Pin, W the widget. The mouse is
+ * part view, 5..9 the parts k, M the plain model (no materials), R Reset,
+ * N Pin, W the widget. The mouse is
  * finger 0; Ctrl+click holds a second finger. */
 static app_t *key_app;
 
@@ -338,6 +354,9 @@ static void on_key(GLFWwindow *win, int key, int scancode, int action, int mods)
         break;
     case GLFW_KEY_N:
         rq.what = UI_CONTROL_PIN;
+        break;
+    case GLFW_KEY_M:
+        rq.what = UI_CONTROL_PLAIN;
         break;
     case GLFW_KEY_W:
         rq.what = CONTROL_WIDGET;
@@ -582,11 +601,13 @@ int app_run(const app_options_t *o)
     }
     /* Headless: one full turn over the captured frames; windowed: 20°/s. */
     float speed = replaying ? 0.0f : headless ? (float)(6.28318531 * TURNTABLE_FPS / frames) : 0.35f;
+    warn_look(o->model_mesh ? NULL : o->model_count > 1 ? o->model_paths[a.model_index] : o->model_path, &m);
     ecs_entity_t model = world_spawn_model(a.world, &a.sc, &m, speed, &d);
     if (!ecs_is_alive(a.world, model)) {
         status = cli_fail(MT_EXIT_INPUT, "%s", d.msg);
         goto out;
     }
+    world_model_set_up(a.world, &a.sc, model, up_of(o, a.model_index));
     a.model = model;
     a.o = o;
     ui_resource_t *ui = world_resource(a.world, a.sc.ui);

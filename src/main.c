@@ -15,7 +15,8 @@
 
 static const char usage[] =
     "usage: morphtable [MODEL...] [--headless] [--capture DIR] [--size WxH] [--frames N]\n"
-    "                  [--parts K] [--device NAME] [--validation] [--solver NAME] [--solver-plugin PATH]\n"
+    "                  [--parts K] [--up AXIS] [--device NAME] [--validation] [--solver NAME]\n"
+    "                  [--solver-plugin PATH]\n"
     "                  [--touch-device PATH] [--touch-calibration A,B,C,D,E,F] [--touch-rotation R]\n"
     "       morphtable --kiosk [--config FILE] [--check] [MODEL...] [options above]\n"
     "       morphtable [MODEL] --headless --replay SCRIPT [--capture DIR] [--report FILE]\n"
@@ -35,6 +36,8 @@ static const char usage[] =
     "  --frames N       frames of the headless turntable (default 12); in a window,\n"
     "                   quit after N frames (default: run until closed)\n"
     "  --parts K        show the salient parts for k = 5..9\n"
+    "  --up AXIS        which axis of the model file points up: x, y, z, -x, -y, -z\n"
+    "                   (default y; glTF files are +Y up by their specification)\n"
     "  --device NAME    force a Vulkan device: part of its name, its index, 'gpu' or 'cpu'\n"
     "                   (also MORPHTABLE_DEVICE)\n"
     "  --validation     enable the Khronos validation layer (also MORPHTABLE_VALIDATION=1)\n"
@@ -61,8 +64,8 @@ static const char usage[] =
     "  --check          with --kiosk: validate the config, print what it sets, exit\n"
     "\n"
     "In the window everything is on the control bar (touch or mouse; Ctrl+click holds a\n"
-    "second finger). Keys: A Animation, V volume, P parts, 5-9 k, R reset, N pin,\n"
-    "W widget, Esc quit (not in kiosk mode).\n";
+    "second finger). Keys: A Animation, V volume, P parts, 5-9 k, M plain model, R reset,\n"
+    "N pin, W widget, Esc quit (not in kiosk mode).\n";
 
 /* Flags taking a value, so "--capture DIR" is not mistaken for MODEL. */
 static const char *need_value(int argc, char **argv, int *i)
@@ -98,7 +101,7 @@ static void print_kiosk(const kiosk_config_t *c, const mt_solver_vtable_t *solve
     printf("config: %s\n", c->path ? cli_safe(c->path, safe, sizeof safe) : "(none found: built-in defaults)");
     printf("playlist: %u model%s\n", c->playlist_count, c->playlist_count == 1 ? "" : "s");
     for (uint32_t i = 0; i < c->playlist_count; i++)
-        printf("  %s\n", cli_safe(c->playlist[i], safe, sizeof safe));
+        printf("  %s (up %s)\n", cli_safe(c->playlist[i], safe, sizeof safe), mesh_up_name(c->playlist_up[i]));
     if (!c->playlist_count)
         printf("  (the embedded default model)\n");
     printf("idle_timeout: %g s\n", c->idle_timeout_s);
@@ -132,10 +135,13 @@ static void print_kiosk(const kiosk_config_t *c, const mt_solver_vtable_t *solve
 static void apply_kiosk(app_options_t *o, const kiosk_config_t *c, bool have_rotation)
 {
     if (!o->model_count && c->playlist_count) {
-        for (uint32_t i = 0; i < c->playlist_count; i++)
+        for (uint32_t i = 0; i < c->playlist_count; i++) {
             o->model_paths[i] = c->playlist[i];
+            o->model_ups[i] = c->playlist_up[i];
+        }
         o->model_count = c->playlist_count;
         o->model_path = c->playlist[0];
+        o->have_model_ups = true;
     }
     if (!o->touch_device)
         o->touch_device = c->touch_device;
@@ -190,6 +196,14 @@ static int run_app(int argc, char **argv)
                 return MT_EXIT_USAGE;
             if (!cli_parse_u32(v, 5, 9, &o.parts_k))
                 return cli_fail(MT_EXIT_USAGE, "--parts '%s': expected k in 5..9", v);
+        } else if (!strcmp(a, "--up")) {
+            /* Not need_value: "-z" is a value here, not an option. */
+            mesh_up_t up;
+            if (i + 1 >= argc || mesh_up_parse(argv[i + 1], &up) != 0)
+                return cli_fail(MT_EXIT_USAGE, "--up '%s': expected x, y, z, -x, -y or -z",
+                                i + 1 < argc ? argv[i + 1] : "");
+            o.up = up;
+            i++;
         } else if (!strcmp(a, "--device")) {
             if (!(v = need_value(argc, argv, &i)))
                 return MT_EXIT_USAGE;

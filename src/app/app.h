@@ -61,6 +61,13 @@ typedef struct app_options {
      * without them (tests: the app without the recorder). An unknown name
      * fails the run. */
     const char *without;
+    /* --up: which axis of the model files points up (mesh_up_t; glTF files
+     * are +Y up by their specification and ignore it); the turntable, the
+     * orbit and the framing use it. Per model (the kiosk playlist's up=)
+     * when have_model_ups. */
+    mesh_up_t up;
+    mesh_up_t model_ups[APP_MAX_MODELS];
+    bool have_model_ups;
 
     /* Embedding (export, bench): */
     const replay_script_t *script; /* run headless, driven by this parsed script (instead of replay_path) */

@@ -32,6 +32,7 @@ static const char *const key_names[KIOSK_KEY_COUNT] = {
     [KIOSK_KEY_SOLVER_PLUGIN] = "solver_plugin",
     [KIOSK_KEY_ATTRACT] = "attract",
     [KIOSK_KEY_MONITOR] = "monitor",
+    [KIOSK_KEY_UP] = "up",
 };
 
 const char *kiosk_key_name(kiosk_key_t k)
@@ -177,6 +178,25 @@ static char *next_entry(char **s)
     return trim(start);
 }
 
+/* An entry's trailing " up=AXIS" (docs/kiosk.md): cut off, its axis in *up;
+ * 0 when there is none, 1 when there is one, or an error. */
+static int entry_up(parser_t *p, char *e, uint32_t i, mesh_up_t *up)
+{
+    char *sp = strrchr(e, ' '), *tab = strrchr(e, '\t');
+    char *last = sp > tab ? sp : tab;
+    const char *word = last ? last + 1 : e;
+    if (strncmp(word, "up=", 3) != 0)
+        return 0;
+    if (mesh_up_parse(word + 3, up) != 0)
+        return fail(p, MT_ERR_FORMAT, "playlist: entry %u: '%.20s' is not an up axis (x, y, z, -x, -y or -z)", i + 1,
+                    word + 3);
+    if (!last)
+        return fail(p, MT_ERR_FORMAT, "playlist: entry %u has an up axis but no model", i + 1);
+    *last = 0;
+    trim(e);
+    return 1;
+}
+
 static int set_playlist(parser_t *p, char *v)
 {
     kiosk_config_t *c = p->c;
@@ -186,6 +206,13 @@ static int set_playlist(parser_t *p, char *v)
             return fail(p, MT_ERR_FORMAT, "playlist: entry %u is empty (a stray comma?)", i + 1);
         if (i >= KIOSK_MAX_MODELS)
             return fail(p, MT_ERR_LIMIT, "playlist: more than %u models", KIOSK_MAX_MODELS);
+        mesh_up_t up = MESH_UP_COUNT; /* none given: the `up` key's, settled at the end */
+        int own = entry_up(p, e, i, &up);
+        if (own < 0)
+            return own;
+        if (!*e)
+            return fail(p, MT_ERR_FORMAT, "playlist: entry %u has an up axis but no model", i + 1);
+        c->playlist_up[i] = up;
         int err = store_path(p, KIOSK_KEY_PLAYLIST, e, &c->playlist[i]);
         if (err)
             return err;
@@ -377,6 +404,10 @@ static int set_key(parser_t *p, kiosk_key_t key, char *v)
         return store_path(p, KIOSK_KEY_ATTRACT, v, &p->c->attract);
     case KIOSK_KEY_MONITOR:
         return set_monitor(p, v);
+    case KIOSK_KEY_UP:
+        if (mesh_up_parse(v, &p->c->up) != 0)
+            return fail(p, MT_ERR_FORMAT, "up '%.20s': expected x, y, z, -x, -y or -z", v);
+        return 0;
     case KIOSK_KEY_COUNT:
         break;
     }
@@ -503,6 +534,10 @@ int kiosk_config_parse(const char *text, size_t len, const char *name, const cha
         err = parse_line(&p, buf, &section);
     }
     free(buf);
+    /* Entries without their own up= take the `up` key's (wherever it stood). */
+    for (uint32_t i = 0; !err && i < out->playlist_count; i++)
+        if (out->playlist_up[i] == MESH_UP_COUNT)
+            out->playlist_up[i] = out->up;
     return err;
 }
 

@@ -9,6 +9,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "mesh/mesh.h"
+
 /* Limits of the format, checked by the parser (MT_ERR_LIMIT when exceeded). */
 #define KIOSK_MAX_FILE_BYTES ((size_t)64 << 10) /* a config file is a few hundred bytes */
 #define KIOSK_LINE_MAX 8192                     /* bytes per line, without the line ending */
@@ -32,6 +34,7 @@ typedef enum kiosk_key {
     KIOSK_KEY_SOLVER_PLUGIN,
     KIOSK_KEY_ATTRACT,
     KIOSK_KEY_MONITOR,
+    KIOSK_KEY_UP,
     KIOSK_KEY_COUNT,
 } kiosk_key_t;
 
@@ -43,6 +46,8 @@ const char *kiosk_key_name(kiosk_key_t k);
 typedef struct kiosk_config {
     char *playlist[KIOSK_MAX_MODELS]; /* model paths in order; none: the embedded model */
     uint32_t playlist_count;
+    mesh_up_t playlist_up[KIOSK_MAX_MODELS]; /* each entry's up axis: its " up=AXIS", else `up` */
+    mesh_up_t up;                   /* `up`: the up axis of entries that name none; default +y */
     double idle_timeout_s;          /* (0, KIOSK_MAX_IDLE_TIMEOUT_S]; default 90 */
     char *touch_device;             /* absolute evdev path; NULL: every touch device of seat0 */
     float calibration[6];           /* libinput's row-major 2×3 matrix on [0,1] coordinates */

@@ -7,6 +7,7 @@
 #include "mesh/segment.h"
 #include "render/render.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -14,7 +15,7 @@
 
 static const char partition_usage[] =
     "usage: morphtable partition MODEL [--k K | --all] [--json FILE] [--png FILE]\n"
-    "                                  [--exact | --approx] [--sources M] [--no-cache] [--size WxH]";
+    "                                  [--exact | --approx] [--sources M] [--no-cache] [--size WxH] [--up AXIS]";
 
 /* Progress on a terminal only, so logs and pipes stay clean. */
 static void progress(void *user, double fraction)
@@ -104,7 +105,7 @@ static int write_json(const char *path, const mesh_topology_t *t, const segmenta
 
 /* Headless render of the parts of one k, one colour per part. */
 static int write_png(const char *path, const mesh_t *m, const mesh_topology_t *t, const partition_result_t *r,
-                     uint32_t width, uint32_t height, mt_diag_t *d)
+                     uint32_t width, uint32_t height, mesh_up_t up, mt_diag_t *d)
 {
     float *part_rgb = malloc(sizeof(float) * 3 * (r->part_count ? r->part_count : 1));
     float *rgb = malloc(sizeof(float) * 3 * (m->vertex_count ? m->vertex_count : 1));
@@ -126,10 +127,29 @@ static int write_png(const char *path, const mesh_t *m, const mesh_topology_t *t
     if (!err)
         err = render_set_colors(rd, rgb);
     if (!err) {
-        float lo[3], hi[3];
+        /* The model stood up about its box centre (as the app does, --up),
+         * the view framing the upright box. */
+        if (m->y_up_by_format)
+            up = MESH_UP_POS_Y;
+        float lo[3], hi[3], c[3], rot[9], vlo[3], vhi[3];
         mesh_bbox(m->positions, m->vertex_count, lo, hi);
+        mesh_up_rotation(up, rot, NULL);
+        mat4_t model = m4_identity();
+        for (int i = 0; i < 3; i++) {
+            c[i] = 0.5f * (lo[i] + hi[i]);
+            float h = 0.0f;
+            for (int k = 0; k < 3; k++) {
+                model.m[4 * k + i] = rot[3 * k + i];
+                h += fabsf(rot[3 * k + i]) * 0.5f * (hi[k] - lo[k]);
+            }
+            vlo[i] = c[i] - h;
+            vhi[i] = c[i] + h;
+        }
+        for (int i = 0; i < 3; i++) /* translation: c - R c */
+            model.m[12 + i] = c[i] - (rot[i] * c[0] + rot[3 + i] * c[1] + rot[6 + i] * c[2]);
         render_view_t view;
-        render_view_default(&view, lo, hi, width, height);
+        render_view_default_facing(&view, vlo, vhi, width, height, m->y_up_by_format || up != MESH_UP_POS_Y);
+        view.model = model;
         err = render_frame(rd, &view);
     }
     if (!err)
@@ -148,6 +168,7 @@ int cmd_partition(int argc, char **argv)
     uint32_t k = 0, width = 800, height = 600;
     bool all = false;
     segment_desc_t desc = {0};
+    mesh_up_t up = MESH_UP_POS_Y;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         bool has_value = i + 1 < argc;
@@ -167,6 +188,9 @@ int cmd_partition(int argc, char **argv)
         } else if (!strcmp(a, "--sources") && has_value) {
             if (!cli_parse_u32(argv[++i], 1, 1u << 20, &desc.geodesic.sources))
                 return cli_fail(MT_EXIT_USAGE, "partition: --sources '%s': expected a positive count", argv[i]);
+        } else if (!strcmp(a, "--up") && has_value) {
+            if (mesh_up_parse(argv[++i], &up) != 0)
+                return cli_fail(MT_EXIT_USAGE, "partition: --up '%s': expected x, y, z, -x, -y or -z", argv[i]);
         } else if (!strcmp(a, "--exact")) {
             desc.geodesic.method = GEODESIC_EXACT;
         } else if (!strcmp(a, "--approx")) {
@@ -218,7 +242,7 @@ int cmd_partition(int argc, char **argv)
         goto out_seg;
     }
     if (png_path && write_png(png_path, &m, &t, segment_result(&s, k ? k : PARTITION_K_DEFAULT), width,
-                              height, &d)) {
+                              height, up, &d)) {
         status = cli_fail(MT_EXIT_INPUT, "%s", d.msg);
         goto out_seg;
     }

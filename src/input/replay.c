@@ -14,7 +14,7 @@
 const char *const replay_ui_names[] = {
     "animation", "volume", "parts", "reset",         "record",
     "play",      "export", "pin",   "widget-follow", "next-model", "widget",
-    "layer-remove",
+    "layer-remove", "plain",
     NULL,
 };
 
@@ -332,7 +332,7 @@ static int parse_command(parser_t *ps, uint32_t line, const tok_t *tok, size_t n
         if (!c.name)
             return mt_diag_set(d, MT_ERR_FORMAT,
                                "line %u: unknown ui control '%.*s' (expected animation, volume, "
-                               "parts, reset, record, play, export, pin, widget, widget-follow, "
+                               "parts, plain, reset, record, play, export, pin, widget, widget-follow, "
                                "next-model or layer-remove)",
                                line, (int)(a[0].n > 40 ? 40 : a[0].n), a[0].s);
         if (nargs == 2) {

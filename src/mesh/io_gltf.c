@@ -67,6 +67,8 @@ static int take_look(mt_gltf_mesh_t *g, mesh_t *m, mt_diag_t *d)
             t->alpha_cutoff = s->alpha_cutoff;
             t->unlit = s->unlit != 0;
             t->double_sided = s->double_sided != 0;
+            t->metallic = s->metallic;
+            t->roughness = s->roughness;
         }
     }
     if (!g->image_count)

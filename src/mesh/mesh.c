@@ -7,6 +7,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 
 int mesh_alloc(mesh_t *m, uint32_t vertex_count, uint32_t face_count)
 {
@@ -27,8 +28,10 @@ int mesh_alloc(mesh_t *m, uint32_t vertex_count, uint32_t face_count)
 
 mesh_material_t mesh_material_default(void)
 {
+    /* Not metallic, fully rough: a painted or scanned surface (glTF's own
+     * default material is metallic, which no OBJ or PLY author meant). */
     return (mesh_material_t){.base_color = {1.0f, 1.0f, 1.0f, 1.0f}, .image = -1,
-                             .alpha_cutoff = 0.5f, .double_sided = true};
+                             .alpha_cutoff = 0.5f, .double_sided = true, .metallic = 0.0f, .roughness = 1.0f};
 }
 
 bool mesh_has_appearance(const mesh_t *m)
@@ -169,6 +172,8 @@ static int validate_look(const mesh_t *m, char *why, size_t why_len)
         for (int c = 0; c < 4; c++)
             if (!(mt->base_color[c] >= 0.0f && mt->base_color[c] <= 1.0f))
                 LOOK_FAIL("material %u has a base colour outside [0,1]", i);
+        if (!(mt->metallic >= 0.0f && mt->metallic <= 1.0f) || !(mt->roughness >= 0.0f && mt->roughness <= 1.0f))
+            LOOK_FAIL("material %u has a metallic or roughness factor outside [0,1]", i);
         if (!(mt->alpha_cutoff >= 0.0f) || !isfinite(mt->alpha_cutoff) || mt->alpha_mode > MESH_ALPHA_BLEND ||
             mt->wrap_s > MESH_WRAP_MIRROR || mt->wrap_t > MESH_WRAP_MIRROR)
             LOOK_FAIL("material %u has an invalid alpha mode, cutoff or wrap mode", i);
@@ -255,4 +260,66 @@ double mesh_signed_volume(const float *p, const uint32_t *f, uint32_t face_count
         sum += a[0] * cx + a[1] * cy + a[2] * cz;
     }
     return sum / 6.0;
+}
+
+/* ---- up axis ---------------------------------------------------------------- */
+
+static const char *const up_names[MESH_UP_COUNT] = {"+y", "-y", "+x", "-x", "+z", "-z"};
+
+int mesh_up_parse(const char *s, mesh_up_t *out)
+{
+    if (!s || !out)
+        return MT_ERR_INVALID;
+    const char *axis = s[0] == '+' || s[0] == '-' ? s + 1 : s;
+    bool neg = s[0] == '-';
+    if (strlen(axis) != 1)
+        return MT_ERR_INVALID;
+    switch (axis[0]) {
+    case 'x':
+    case 'X':
+        *out = neg ? MESH_UP_NEG_X : MESH_UP_POS_X;
+        return 0;
+    case 'y':
+    case 'Y':
+        *out = neg ? MESH_UP_NEG_Y : MESH_UP_POS_Y;
+        return 0;
+    case 'z':
+    case 'Z':
+        *out = neg ? MESH_UP_NEG_Z : MESH_UP_POS_Z;
+        return 0;
+    default:
+        return MT_ERR_INVALID;
+    }
+}
+
+const char *mesh_up_name(mesh_up_t up)
+{
+    return (unsigned)up < MESH_UP_COUNT ? up_names[up] : "?";
+}
+
+void mesh_up_rotation(mesh_up_t up, float r[9], float q[4])
+{
+    /* Columns are the images of the file's x, y and z axes. */
+    static const float rot[MESH_UP_COUNT][9] = {
+        [MESH_UP_POS_Y] = {1, 0, 0, 0, 1, 0, 0, 0, 1},
+        [MESH_UP_NEG_Y] = {1, 0, 0, 0, -1, 0, 0, 0, -1},  /* half turn about x */
+        [MESH_UP_POS_X] = {0, 1, 0, -1, 0, 0, 0, 0, 1},   /* quarter turn about z: x -> y */
+        [MESH_UP_NEG_X] = {0, -1, 0, 1, 0, 0, 0, 0, 1},   /* -x -> y */
+        [MESH_UP_POS_Z] = {1, 0, 0, 0, 0, -1, 0, 1, 0},   /* (x, y, z) -> (x, z, -y) */
+        [MESH_UP_NEG_Z] = {1, 0, 0, 0, 0, 1, 0, -1, 0},   /* (x, y, z) -> (x, -z, y) */
+    };
+    static const float quat[MESH_UP_COUNT][4] = {
+        [MESH_UP_POS_Y] = {0, 0, 0, 1},
+        [MESH_UP_NEG_Y] = {1, 0, 0, 0},
+        [MESH_UP_POS_X] = {0, 0, 0.70710678118654752f, 0.70710678118654752f},
+        [MESH_UP_NEG_X] = {0, 0, -0.70710678118654752f, 0.70710678118654752f},
+        [MESH_UP_POS_Z] = {-0.70710678118654752f, 0, 0, 0.70710678118654752f},
+        [MESH_UP_NEG_Z] = {0.70710678118654752f, 0, 0, 0.70710678118654752f},
+    };
+    if ((unsigned)up >= MESH_UP_COUNT)
+        up = MESH_UP_POS_Y;
+    if (r)
+        memcpy(r, rot[up], sizeof rot[up]);
+    if (q)
+        memcpy(q, quat[up], sizeof quat[up]);
 }

@@ -58,6 +58,7 @@ typedef struct mesh_material {
     float alpha_cutoff;   /* MASK: fragments with alpha below it are discarded (glTF: 0.5) */
     bool unlit;           /* KHR_materials_unlit: the base colour as it is, no lighting */
     bool double_sided;    /* false: back faces are not drawn (glTF doubleSided false) */
+    float metallic, roughness; /* not drawn (morphtable lights every surface alike), kept for export */
 } mesh_material_t;
 
 /* A decoded image. `rgba` is what is drawn; `encoded` (the file's PNG or JPEG
@@ -110,6 +111,30 @@ typedef struct mesh {
  * with a textured material, vertex colours, or a material that is not plain
  * white and opaque. */
 bool mesh_has_appearance(const mesh_t *m);
+
+/* Which axis of a file points up. morphtable's world is +Y up (glTF's
+ * convention, and the turntable's axis); a Z-up scan or CAD file is stood
+ * up by the rotation mesh_up_rotation gives. */
+typedef enum mesh_up {
+    MESH_UP_POS_Y = 0, /* the default */
+    MESH_UP_NEG_Y,
+    MESH_UP_POS_X,
+    MESH_UP_NEG_X,
+    MESH_UP_POS_Z,
+    MESH_UP_NEG_Z,
+    MESH_UP_COUNT
+} mesh_up_t;
+
+/* "x", "+x", "-x", "y", ... "-z" (case-insensitive). Returns 0 or MT_ERR_INVALID. */
+int mesh_up_parse(const char *s, mesh_up_t *out);
+/* "+y", "-y", "+x", "-x", "+z", "-z"; "?" out of range. */
+const char *mesh_up_name(mesh_up_t up);
+/* The proper rotation (column-major 3×3, a signed permutation) that turns
+ * `up` into +Y. +Z goes up by (x, y, z) -> (x, z, -y), the conversion
+ * Blender's glTF exporter makes, so a Z-up file's front (-Y) faces +Z,
+ * glTF's front; ±X by a quarter turn about Z, -Y by a half turn about X.
+ * The quaternion (x, y, z, w) of the same rotation in q. */
+void mesh_up_rotation(mesh_up_t up, float r[9], float q[4]);
 
 /* Allocates positions and faces for the given counts (contents uninitialised).
  * Returns 0, MT_ERR_LIMIT or MT_ERR_NOMEM; on failure *m is left empty. */

@@ -3,6 +3,7 @@
 mt_render_sources += files(
   'buffers.c',
   'capture.c',
+  'model.c',
   'offscreen.c',
   'overlay.c',
   'pipeline.c',

@@ -1,5 +1,8 @@
-/* Render pass, descriptor layout and pool, shader modules and the shaded-mesh graphics pipeline. */
+/* Render pass, descriptor layouts and pool, shader modules, the shaded-mesh pipeline variants and texture samplers. */
 #include "render/render_internal.h"
+
+#include <stdio.h>
+#include <string.h>
 
 static int render_pass_create(render_t *r, mt_diag_t *d)
 {
@@ -153,6 +156,19 @@ static int layouts_create(render_t *r, mt_diag_t *d)
         r->set_layout = VK_NULL_HANDLE;
         return render__vk_fail(d, "vkCreateDescriptorSetLayout", res, "frame uniforms");
     }
+    /* Set 1: the material's base colour texture. */
+    VkDescriptorSetLayoutBinding tb = {
+        .binding = 0,
+        .descriptorType = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER,
+        .descriptorCount = 1,
+        .stageFlags = VK_SHADER_STAGE_FRAGMENT_BIT,
+    };
+    lci.pBindings = &tb;
+    res = vkCreateDescriptorSetLayout(r->device, &lci, NULL, &r->material_layout);
+    if (res != VK_SUCCESS) {
+        r->material_layout = VK_NULL_HANDLE;
+        return render__vk_fail(d, "vkCreateDescriptorSetLayout", res, "material texture");
+    }
     VkDescriptorPoolSize ps = {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, RENDER_FRAMES_IN_FLIGHT};
     VkDescriptorPoolCreateInfo pci = {
         .sType = VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO,
@@ -165,10 +181,15 @@ static int layouts_create(render_t *r, mt_diag_t *d)
         r->desc_pool = VK_NULL_HANDLE;
         return render__vk_fail(d, "vkCreateDescriptorPool", res, "frame uniforms");
     }
+    VkDescriptorSetLayout sets[2] = {r->set_layout, r->material_layout};
+    VkPushConstantRange pcr = {VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0,
+                               sizeof(render_material_push_t)};
     VkPipelineLayoutCreateInfo plci = {
         .sType = VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO,
-        .setLayoutCount = 1,
-        .pSetLayouts = &r->set_layout,
+        .setLayoutCount = 2,
+        .pSetLayouts = sets,
+        .pushConstantRangeCount = 1,
+        .pPushConstantRanges = &pcr,
     };
     res = vkCreatePipelineLayout(r->device, &plci, NULL, &r->pipeline_layout);
     if (res != VK_SUCCESS) {
@@ -191,11 +212,13 @@ int render__graphics_pipeline(render_t *r, const render_pipeline_desc_t *pd, VkP
         {.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO,
          .stage = VK_SHADER_STAGE_VERTEX_BIT,
          .module = vs,
-         .pName = "main"},
+         .pName = "main",
+         .pSpecializationInfo = pd->spec},
         {.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO,
          .stage = VK_SHADER_STAGE_FRAGMENT_BIT,
          .module = fs,
-         .pName = "main"},
+         .pName = "main",
+         .pSpecializationInfo = pd->spec},
     };
     VkPipelineInputAssemblyStateCreateInfo ia = {
         .sType = VK_STRUCTURE_TYPE_PIPELINE_INPUT_ASSEMBLY_STATE_CREATE_INFO,
@@ -206,14 +229,15 @@ int render__graphics_pipeline(render_t *r, const render_pipeline_desc_t *pd, VkP
         .viewportCount = 1,
         .scissorCount = 1,
     };
-    /* No culling: deformed or open meshes show their inside, which the
+    /* No culling unless asked (closed outward meshes, single-sided
+     * materials): deformed or open meshes show their inside, which the
      * fragment shader lights two-sided, and overlay callers need not care
      * about winding in y-down pixels. m4_perspective flips y, so faces
      * counter-clockwise in the world stay counter-clockwise on screen. */
     VkPipelineRasterizationStateCreateInfo rs = {
         .sType = VK_STRUCTURE_TYPE_PIPELINE_RASTERIZATION_STATE_CREATE_INFO,
         .polygonMode = VK_POLYGON_MODE_FILL,
-        .cullMode = VK_CULL_MODE_NONE,
+        .cullMode = pd->cull ? VK_CULL_MODE_BACK_BIT : VK_CULL_MODE_NONE,
         .frontFace = VK_FRONT_FACE_COUNTER_CLOCKWISE,
         .lineWidth = 1.0f,
     };
@@ -225,7 +249,7 @@ int render__graphics_pipeline(render_t *r, const render_pipeline_desc_t *pd, VkP
     VkPipelineDepthStencilStateCreateInfo ds = {
         .sType = VK_STRUCTURE_TYPE_PIPELINE_DEPTH_STENCIL_STATE_CREATE_INFO,
         .depthTestEnable = pd->depth ? VK_TRUE : VK_FALSE,
-        .depthWriteEnable = pd->depth ? VK_TRUE : VK_FALSE,
+        .depthWriteEnable = pd->depth && !pd->blend ? VK_TRUE : VK_FALSE,
         .depthCompareOp = pd->depth ? VK_COMPARE_OP_LESS : VK_COMPARE_OP_ALWAYS,
     };
     /* Straight alpha, "over". The attachment is sRGB, so the blend reads,
@@ -283,33 +307,100 @@ out:
     return err;
 }
 
-static int mesh_pipeline_create(render_t *r, mt_diag_t *d)
+int render__mesh_pipeline(render_t *r, uint32_t key, VkPipeline *out, mt_diag_t *d)
 {
-    /* Three streams so positions+normals (every frame) and colours (rarely)
-     * are written independently: 0 position, 1 normal, 2 colour. */
-    VkVertexInputBindingDescription bind[3];
-    VkVertexInputAttributeDescription attr[3];
-    for (uint32_t i = 0; i < 3; i++) {
-        bind[i] = (VkVertexInputBindingDescription){i, 3 * sizeof(float),
-                                                     VK_VERTEX_INPUT_RATE_VERTEX};
-        attr[i] = (VkVertexInputAttributeDescription){i, i, VK_FORMAT_R32G32B32_SFLOAT, 0};
+    if (key >= RENDER_KEY_COUNT)
+        return mt_diag_set(d, MT_ERR_INVALID, "mesh pipeline variant %u does not exist", key);
+    if (r->pipelines[key]) {
+        *out = r->pipelines[key];
+        return 0;
+    }
+    /* Five streams: 0 position, 1 normal (every frame), 2 tint (on events),
+     * 3 texture coordinates, 4 vertex colour (static). A stream the variant
+     * does not read has stride 0 (one element of a dummy buffer). */
+    static const struct {
+        VkFormat format;
+        uint32_t stride;
+        uint32_t needs; /* RENDER_KEY_* that makes the stream read; 0: always */
+    } streams[5] = {
+        {VK_FORMAT_R32G32B32_SFLOAT, 12, 0},
+        {VK_FORMAT_R32G32B32_SFLOAT, 12, 0},
+        {VK_FORMAT_R32G32B32A32_SFLOAT, 16, RENDER_KEY_TINT},
+        {VK_FORMAT_R32G32_SFLOAT, 8, RENDER_KEY_TEXTURED},
+        {VK_FORMAT_R32G32B32A32_SFLOAT, 16, RENDER_KEY_VCOLOR},
+    };
+    VkVertexInputBindingDescription bind[5];
+    VkVertexInputAttributeDescription attr[5];
+    for (uint32_t i = 0; i < 5; i++) {
+        uint32_t stride = !streams[i].needs || (key & streams[i].needs) ? streams[i].stride : 0;
+        bind[i] = (VkVertexInputBindingDescription){i, stride, VK_VERTEX_INPUT_RATE_VERTEX};
+        attr[i] = (VkVertexInputAttributeDescription){i, i, streams[i].format, 0};
     }
     VkPipelineVertexInputStateCreateInfo vi = {
         .sType = VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO,
-        .vertexBindingDescriptionCount = 3,
+        .vertexBindingDescriptionCount = 5,
         .pVertexBindingDescriptions = bind,
-        .vertexAttributeDescriptionCount = 3,
+        .vertexAttributeDescriptionCount = 5,
         .pVertexAttributeDescriptions = attr,
     };
+    /* shaders/mesh.*: constant_id 0..5 = TEXTURED, VCOLOR, TINT, UNLIT, MASK, BLEND (booleans are 32-bit). */
+    VkBool32 values[6];
+    VkSpecializationMapEntry entries[6];
+    for (uint32_t i = 0; i < 6; i++) {
+        values[i] = (key >> i) & 1u;
+        entries[i] = (VkSpecializationMapEntry){i, i * (uint32_t)sizeof(VkBool32), sizeof(VkBool32)};
+    }
+    VkSpecializationInfo spec = {6, entries, sizeof values, values};
+    char label[48];
+    snprintf(label, sizeof label, "mesh (variant %u)", key);
     render_pipeline_desc_t pd = {
-        .label = "mesh",
+        .label = label,
         .vert = mt_shader_mesh_vert, .vert_size = mt_shader_mesh_vert_size, .vert_name = "mesh.vert",
         .frag = mt_shader_mesh_frag, .frag_size = mt_shader_mesh_frag_size, .frag_name = "mesh.frag",
         .vertex_input = &vi,
         .depth = true,
+        .blend = (key & RENDER_KEY_BLEND) != 0,
+        .cull = (key & RENDER_KEY_CULL) != 0,
+        .spec = &spec,
         .layout = r->pipeline_layout,
     };
-    return render__graphics_pipeline(r, &pd, &r->pipeline, d);
+    int err = render__graphics_pipeline(r, &pd, &r->pipelines[key], d);
+    *out = r->pipelines[key];
+    return err;
+}
+
+int render__sampler(render_t *r, uint8_t wrap_s, uint8_t wrap_t, bool nearest, bool mipmaps, VkSampler *out,
+                    mt_diag_t *d)
+{
+    static const VkSamplerAddressMode modes[3] = {VK_SAMPLER_ADDRESS_MODE_REPEAT,
+                                                  VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE,
+                                                  VK_SAMPLER_ADDRESS_MODE_MIRRORED_REPEAT};
+    wrap_s = wrap_s < 3 ? wrap_s : 0;
+    wrap_t = wrap_t < 3 ? wrap_t : 0;
+    uint32_t i = ((wrap_s * 3u + wrap_t) * 2u + (nearest ? 1u : 0u)) * 2u + (mipmaps ? 1u : 0u);
+    if (r->samplers[i]) {
+        *out = r->samplers[i];
+        return 0;
+    }
+    /* Minification is always linear (trilinear with mipmaps): glTF's
+     * NEAREST_MIPMAP_* would alias under a turning model. */
+    VkSamplerCreateInfo ci = {
+        .sType = VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO,
+        .magFilter = nearest ? VK_FILTER_NEAREST : VK_FILTER_LINEAR,
+        .minFilter = VK_FILTER_LINEAR,
+        .mipmapMode = VK_SAMPLER_MIPMAP_MODE_LINEAR,
+        .addressModeU = modes[wrap_s],
+        .addressModeV = modes[wrap_t],
+        .addressModeW = VK_SAMPLER_ADDRESS_MODE_REPEAT,
+        .maxLod = mipmaps ? VK_LOD_CLAMP_NONE : 0.0f,
+    };
+    VkResult res = vkCreateSampler(r->device, &ci, NULL, &r->samplers[i]);
+    if (res != VK_SUCCESS) {
+        r->samplers[i] = VK_NULL_HANDLE;
+        return render__vk_fail(d, "vkCreateSampler", res, "texture sampler");
+    }
+    *out = r->samplers[i];
+    return 0;
 }
 
 int render__pipeline_create(render_t *r, mt_diag_t *d)
@@ -317,8 +408,10 @@ int render__pipeline_create(render_t *r, mt_diag_t *d)
     int err = render_pass_create(r, d);
     if (!err)
         err = layouts_create(r, d);
+    /* The plain variant (a model without appearance) up front; the others with their mesh. */
+    VkPipeline p;
     if (!err)
-        err = mesh_pipeline_create(r, d);
+        err = render__mesh_pipeline(r, 0, &p, d);
     return err;
 }
 
@@ -326,19 +419,27 @@ void render__pipeline_destroy(render_t *r)
 {
     if (!r->device)
         return;
-    if (r->pipeline)
-        vkDestroyPipeline(r->device, r->pipeline, NULL);
+    for (uint32_t i = 0; i < RENDER_KEY_COUNT; i++)
+        if (r->pipelines[i])
+            vkDestroyPipeline(r->device, r->pipelines[i], NULL);
+    for (size_t i = 0; i < sizeof r->samplers / sizeof r->samplers[0]; i++)
+        if (r->samplers[i])
+            vkDestroySampler(r->device, r->samplers[i], NULL);
     if (r->pipeline_layout)
         vkDestroyPipelineLayout(r->device, r->pipeline_layout, NULL);
     if (r->desc_pool)
         vkDestroyDescriptorPool(r->device, r->desc_pool, NULL);
     if (r->set_layout)
         vkDestroyDescriptorSetLayout(r->device, r->set_layout, NULL);
+    if (r->material_layout)
+        vkDestroyDescriptorSetLayout(r->device, r->material_layout, NULL);
     if (r->render_pass)
         vkDestroyRenderPass(r->device, r->render_pass, NULL);
-    r->pipeline = VK_NULL_HANDLE;
+    memset(r->pipelines, 0, sizeof r->pipelines);
+    memset(r->samplers, 0, sizeof r->samplers);
     r->pipeline_layout = VK_NULL_HANDLE;
     r->desc_pool = VK_NULL_HANDLE;
     r->set_layout = VK_NULL_HANDLE;
+    r->material_layout = VK_NULL_HANDLE;
     r->render_pass = VK_NULL_HANDLE;
 }

@@ -1,4 +1,4 @@
-/* Renderer lifetime, mesh and colour updates, and the per-frame record/submit/present path. */
+/* Renderer lifetime and the per-frame record/submit/present path (the mesh itself: model.c). */
 #include "render/render_internal.h"
 
 #include <math.h>
@@ -6,8 +6,6 @@
 #include <string.h>
 
 #include "core/log.h"
-#include "mesh/mesh.h"
-#include "mesh/normals.h"
 
 static bool env_true(const char *name)
 {
@@ -78,6 +76,8 @@ int render_create(const render_desc_t *desc, render_t **out, mt_diag_t *d)
         err = render__slots_create(r, d);
     if (!err)
         err = render__overlay_create(r, d);
+    if (!err)
+        err = render__white_create(r, d);
     if (!err && r->headless) {
         err = render__target_create(r, (VkExtent2D){r->width, r->height}, d);
         if (!err)
@@ -93,16 +93,6 @@ int render_create(const render_desc_t *desc, render_t **out, mt_diag_t *d)
     return 0;
 }
 
-static void mesh_release(render_t *r)
-{
-    render__mesh_buffers_destroy(r);
-    free(r->positions); /* one block: positions | normals | colours */
-    free(r->faces_cpu);
-    r->positions = r->normals = r->colors = NULL;
-    r->faces_cpu = NULL;
-    r->nv = r->nf = 0;
-}
-
 void render_destroy(render_t **p)
 {
     if (!p || !*p)
@@ -115,118 +105,19 @@ void render_destroy(render_t **p)
                     render__vk_result_string(res));
     }
     /* Reverse order of render_create. */
-    mesh_release(r);
+    render__model_release(r);
     render__capture_destroy(r);
     if (r->headless)
         render__target_destroy(r);
     else
         render__swapchain_destroy(r);
+    render__textures_destroy(r, &r->white, 1);
     render__overlay_destroy(r);
     render__slots_destroy(r);
     render__pipeline_destroy(r);
     render__context_destroy(r);
     free(r);
     *p = NULL;
-}
-
-/* ---- mesh ---------------------------------------------------------------------- */
-
-int render_set_mesh(render_t *r, const float *positions, const uint32_t *faces, uint32_t nv,
-                    uint32_t nf)
-{
-    if (!r)
-        return MT_ERR_INVALID;
-    if ((nv && !positions) || (nf && !faces) || (nf && !nv)) {
-        MT_ERROR("render", "render_set_mesh: %u vertices, %u faces with %s NULL", nv, nf,
-                 !positions ? "positions" : "faces");
-        return MT_ERR_INVALID;
-    }
-    if (nv > MESH_MAX_VERTICES || nf > MESH_MAX_FACES) {
-        MT_ERROR("render", "render_set_mesh: %u vertices / %u faces exceed %u / %u", nv, nf,
-                 MESH_MAX_VERTICES, MESH_MAX_FACES);
-        return MT_ERR_LIMIT;
-    }
-    for (uint64_t i = 0; i < (uint64_t)nf * 3; i++)
-        if (faces[i] >= nv) {
-            MT_ERROR("render", "render_set_mesh: face %llu uses vertex %u, mesh has %u",
-                     (unsigned long long)(i / 3), faces[i], nv);
-            return MT_ERR_INVALID;
-        }
-
-    /* The old buffers may be in use by frames in flight. */
-    VkResult res = vkDeviceWaitIdle(r->device);
-    if (res != VK_SUCCESS) {
-        render__vk_fail(NULL, "vkDeviceWaitIdle", res, "render_set_mesh");
-        return MT_ERR_VULKAN;
-    }
-    mesh_release(r);
-    if (nv == 0)
-        return 0;
-
-    size_t n3 = (size_t)nv * 3;
-    float *block = malloc(3 * n3 * sizeof(float));
-    if (!block) {
-        MT_ERROR("render", "render_set_mesh: out of memory for %u vertices", nv);
-        return MT_ERR_NOMEM;
-    }
-    r->positions = block;
-    r->normals = block + n3;
-    r->colors = block + 2 * n3;
-    memcpy(r->positions, positions, n3 * sizeof(float));
-    for (size_t i = 0; i < n3; i++)
-        r->colors[i] = 1.0f;
-    r->nv = nv;
-    r->nf = nf;
-
-    /* The normals need the topology on every update: keep a CPU copy. */
-    r->faces_cpu = malloc((size_t)nf * 3 * sizeof(uint32_t) + 1);
-    if (!r->faces_cpu) {
-        mesh_release(r);
-        MT_ERROR("render", "render_set_mesh: out of memory for %u faces", nf);
-        return MT_ERR_NOMEM;
-    }
-    if (nf)
-        memcpy(r->faces_cpu, faces, (size_t)nf * 3 * sizeof(uint32_t));
-    mesh_vertex_normals(r->positions, nv, faces, nf, r->normals);
-
-    mt_diag_t diag = {{0}};
-    int err = render__mesh_buffers_create(r, faces, &diag);
-    if (err) {
-        MT_ERROR("render", "render_set_mesh: %s", diag.msg);
-        mesh_release(r);
-        return err;
-    }
-    r->vertex_gen++;
-    r->color_gen++;
-    return 0;
-}
-
-int render_update_positions(render_t *r, const float *positions)
-{
-    if (!r || !positions)
-        return MT_ERR_INVALID;
-    if (r->nv == 0)
-        return MT_ERR_USAGE;
-    memcpy(r->positions, positions, (size_t)r->nv * 3 * sizeof(float));
-    mesh_vertex_normals(r->positions, r->nv, r->faces_cpu, r->nf, r->normals);
-    r->vertex_gen++;
-    return 0;
-}
-
-int render_set_colors(render_t *r, const float *rgb)
-{
-    if (!r)
-        return MT_ERR_INVALID;
-    if (r->nv == 0)
-        return MT_ERR_USAGE;
-    size_t n3 = (size_t)r->nv * 3;
-    if (rgb)
-        memcpy(r->colors, rgb, n3 * sizeof(float));
-    else
-        for (size_t i = 0; i < n3; i++)
-            r->colors[i] = 1.0f;
-    r->color_gen++;
-    return 0;
 }
 
 /* ---- frame --------------------------------------------------------------------- */
@@ -272,23 +163,6 @@ static void fill_ubo(render_ubo_t *u, const render_view_t *v)
     u->eye_pos[3] = 1.0f;
 }
 
-static void upload_slot(render_t *r, render_slot_t *s)
-{
-    if (r->nv == 0 || !s->verts.map)
-        return;
-    size_t bytes = (size_t)r->nv * 3 * sizeof(float);
-    uint8_t *base = s->verts.map;
-    if (s->vertex_gen != r->vertex_gen) {
-        memcpy(base, r->positions, bytes);
-        memcpy(base + r->verts_normal_offset, r->normals, bytes);
-        s->vertex_gen = r->vertex_gen;
-    }
-    if (s->color_gen != r->color_gen) {
-        memcpy(base + r->verts_color_offset, r->colors, bytes);
-        s->color_gen = r->color_gen;
-    }
-}
-
 static int record(render_t *r, render_slot_t *s, VkFramebuffer fb, const render_view_t *v)
 {
     VkCommandBuffer cmd = s->cmd;
@@ -325,16 +199,7 @@ static int record(render_t *r, render_slot_t *s, VkFramebuffer fb, const render_
     VkRect2D sc = {{0, 0}, e};
     vkCmdSetViewport(cmd, 0, 1, &vp);
     vkCmdSetScissor(cmd, 0, 1, &sc);
-    if (r->nv && r->nf) {
-        vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, r->pipeline);
-        vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, r->pipeline_layout, 0, 1,
-                                &s->set, 0, NULL);
-        VkBuffer bufs[3] = {s->verts.buf, s->verts.buf, s->verts.buf};
-        VkDeviceSize offs[3] = {0, r->verts_normal_offset, r->verts_color_offset};
-        vkCmdBindVertexBuffers(cmd, 0, 3, bufs, offs);
-        vkCmdBindIndexBuffer(cmd, r->index_buf.buf, 0, VK_INDEX_TYPE_UINT32);
-        vkCmdDrawIndexed(cmd, r->nf * 3, 1, 0, 0, 0);
-    }
+    render__model_record(r, s);
     /* The overlay (handle circles, widget, UI) after the mesh, in the same
      * render pass and sample count, depth test off, alpha blended. */
     render__overlay_record(r, s);
@@ -407,7 +272,7 @@ int render_frame(render_t *r, const render_view_t *view)
     if (res != VK_SUCCESS)
         return render__vk_fail(NULL, "vkResetFences", res, "frame");
     /* The fence wait above guarantees the GPU no longer reads this slot. */
-    upload_slot(r, s);
+    render__model_upload(r, s);
     fill_ubo(s->ubo.map, view);
     int err = record(r, s, fb, view);
     if (err)

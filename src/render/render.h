@@ -81,26 +81,74 @@ int render_create(const render_desc_t *desc, render_t **out, mt_diag_t *d);
 /* Waits for the GPU to go idle and destroys everything; NULL-safe, sets *r = NULL. */
 void render_destroy(render_t **r);
 
-/* Uploads a new mesh: `nv` positions (nv×3) and `nf` triangles (nf×3, every
- * index < nv). Computes the normals, resets the per-vertex colours to white,
- * and (re)allocates the per-frame vertex buffers. Waits for frames in flight,
- * so it belongs to load time, not to the per-frame path. nv = nf = 0 clears
- * the mesh (frames then only clear the background). Returns 0, MT_ERR_INVALID
- * (NULL arrays, an index out of range), MT_ERR_LIMIT, MT_ERR_NOMEM or
- * MT_ERR_VULKAN; on failure the previous mesh is gone and nothing is drawn. */
+/* A mesh as it is drawn: its appearance (mesh_appearance_t: materials,
+ * images, colours) on split vertices (mesh_split_t), whose positions come
+ * every frame from `source_count` source vertices (the mesh's own). Zero the
+ * struct; NULL / 0 fields mean "none". Everything is copied. */
+typedef struct render_mesh_desc {
+    const float *positions;          /* source_count×3: the first frame's positions */
+    uint32_t source_count;
+    const uint32_t *source;          /* vertex_count: source of each drawn vertex; NULL: identity (vertex_count = source_count) */
+    uint32_t vertex_count;           /* drawn vertices (0: source_count) */
+    const uint32_t *faces;           /* face_count×3 drawn-vertex indices, counter-clockwise */
+    uint32_t face_count;
+    const float *uv;                 /* vertex_count×2 texture coordinates (top-left origin), NULL: none */
+    const float *color;              /* source_count×4 linear RGBA vertex colours, NULL: white */
+    const uint32_t *normal_group;    /* source_count: vertices of one group share a normal (mesh_normal_groups_t); NULL: each its own */
+    uint32_t group_count;
+    const uint32_t *face_material;   /* face_count indices < material_count, NULL: all 0 */
+    const struct mesh_material *materials; /* mesh/mesh.h; 0 materials: white, opaque, lit */
+    uint32_t material_count;
+    const struct mesh_image *images; /* what materials[].image indexes (mesh_image_t, rgba used) */
+    uint32_t image_count;
+    /* The mesh is closed and faces outwards (mesh_topology_outward_closed):
+     * its back faces can never be seen, so they are culled (a large part of
+     * lavapipe's triangle cost). Single-sided materials (double_sided false,
+     * glTF's default) are culled whatever this says. */
+    bool outward_closed;
+} render_mesh_desc_t;
+
+/* Uploads a new mesh (see render_mesh_desc_t): vertex and index buffers, the
+ * textures (sRGB, with mipmaps made in linear light), the materials' samplers
+ * and pipelines; computes the normals, clears the tint. Waits for frames in
+ * flight, so it belongs to load time, not to the per-frame path. A desc with
+ * no faces clears the mesh (frames then only clear the background). Returns
+ * 0, MT_ERR_INVALID (an index out of range, a missing array; `d` names the
+ * field), MT_ERR_LIMIT, MT_ERR_NOMEM or MT_ERR_VULKAN; on failure the previous
+ * mesh is gone and nothing is drawn. An image larger than the device allows
+ * is drawn from a smaller mip level. */
+int render_set_mesh_desc(render_t *r, const render_mesh_desc_t *desc, mt_diag_t *d);
+
+/* render_set_mesh_desc with `nv` positions (nv×3) and `nf` triangles (nf×3,
+ * every index < nv), no appearance, no culling. nv = nf = 0 clears. Returns
+ * 0, MT_ERR_INVALID (NULL arrays, an index out of range), MT_ERR_LIMIT,
+ * MT_ERR_NOMEM or MT_ERR_VULKAN. */
 int render_set_mesh(render_t *r, const float *positions, const uint32_t *faces, uint32_t nv,
                     uint32_t nf);
 
-/* Per-frame path: new positions (nv×3, same count as render_set_mesh). The
- * area-weighted vertex normals are recomputed on the CPU into a persistent
- * buffer and copied into the host-visible vertex buffer of each frame in
- * flight when that frame is next recorded (after its fence), so nothing
- * stalls and nothing is allocated. Returns 0 or MT_ERR_USAGE (no mesh). */
+/* Per-frame path: new positions (source_count×3, the mesh's own vertices).
+ * Only what moved costs: the normals of the smoothing groups around vertices
+ * whose position changed are recomputed on the CPU, and each frame in flight
+ * copies the range of vertices that changed since it was last recorded
+ * (after its fence), so nothing stalls and nothing is allocated. Returns 0 or
+ * MT_ERR_USAGE (no mesh). */
 int render_update_positions(render_t *r, const float *positions);
 
-/* Per-vertex colours (nv×3 sRGB values in [0,1]); NULL resets to white.
- * Same no-stall, no-allocation path as render_update_positions. */
+/* The tint over the appearance (part colours, the ROI highlight): per source
+ * vertex RGBA, rgb sRGB display values, a in [0,1] how much of the tint
+ * replaces the surface colour (1: the tint alone; 0: the model as it is, so
+ * a texture shows through a partial tint). NULL clears it. Same no-stall,
+ * no-allocation path as render_update_positions. */
+int render_set_tint(render_t *r, const float *rgba);
+
+/* Tint with a = 1 everywhere (nv×3 sRGB values in [0,1]); NULL clears the
+ * tint, so the model shows as it is (white without an appearance). */
 int render_set_colors(render_t *r, const float *rgb);
+
+/* true: draw the plain model (white clay, lit, no textures, no vertex
+ * colours, no transparency) instead of its materials; the tint still shows.
+ * Takes effect at the next frame. */
+void render_set_plain(render_t *r, bool plain);
 
 /* The 2D overlay (handle circles, the widget, the controls and their text),
  * drawn over the shaded mesh in the same frame, without depth test, alpha
@@ -188,6 +236,9 @@ void render_view_frame_bbox(render_view_t *v, const float bmin[3], const float b
  * a three-quarter view from the front right, slightly above. */
 void render_view_default(render_view_t *v, const float bmin[3], const float bmax[3],
                          uint32_t width, uint32_t height);
+/* The same for a model whose front faces +z when `front_pz` (glTF's convention). */
+void render_view_default_facing(render_view_t *v, const float bmin[3], const float bmax[3], uint32_t width,
+                                uint32_t height, bool front_pz);
 /* Pure helper: moves the picture of `v` into the rows [top_px, height −
  * bottom_px) of a target `height` pixels tall (e.g. above a control bar),
  * scaled uniformly by the free fraction and centred horizontally, by

@@ -4,6 +4,7 @@
 
 #include <vulkan/vulkan.h>
 
+#include "mesh/split.h"
 #include "render/render.h"
 
 /* Two frames in flight: the CPU records frame N+1 while the GPU draws N.
@@ -40,10 +41,12 @@ typedef struct render_slot {
     VkFence fence;          /* signalled when the GPU is done with this slot */
     VkSemaphore acquire;    /* windowed: swapchain image available */
     render_buffer_t ubo;    /* render_ubo_t, host-visible */
-    render_buffer_t verts;  /* positions | normals | colours, host-visible */
+    render_buffer_t verts;  /* positions | normals | tint (drawn vertices), host-visible */
     VkDescriptorSet set;
-    uint64_t vertex_gen;    /* r->vertex_gen last copied into verts */
-    uint64_t color_gen;
+    /* Drawn vertices [dirty_lo, dirty_hi) changed since this slot was last
+     * recorded: only they are copied into `verts` (model.c). */
+    uint32_t dirty_lo, dirty_hi;
+    uint64_t tint_gen;      /* r->tint_gen last copied into verts */
     /* RENDER_OVERLAY_MAX_VERTICES render_overlay_vertex_t, host-visible,
      * made once at render_create (overlay.c). */
     render_buffer_t overlay;
@@ -94,6 +97,48 @@ typedef struct render_overlay {
     uint64_t gen;              /* bumped by every render_set_overlay */
 } render_overlay_t;
 
+/* A texture of the mesh (model.c): R8G8B8A8_SRGB with its mip chain. */
+typedef struct render_texture {
+    VkImage image;
+    VkDeviceMemory mem;
+    VkImageView view;
+    uint32_t levels;
+} render_texture_t;
+
+/* Push constant of shaders/mesh.{vert,frag} (the material). */
+typedef struct render_material_push {
+    float base_color[4]; /* linear RGBA */
+    float alpha_cutoff;
+    float pad[3];
+} render_material_push_t;
+
+/* Pipeline variants of the mesh (pipeline.c): the specialisation constants
+ * of shaders/mesh.* in the low bits, then the fixed-function state. */
+enum {
+    RENDER_KEY_TEXTURED = 1u << 0,
+    RENDER_KEY_VCOLOR = 1u << 1,
+    RENDER_KEY_TINT = 1u << 2,
+    RENDER_KEY_UNLIT = 1u << 3,
+    RENDER_KEY_MASK = 1u << 4,
+    RENDER_KEY_BLEND = 1u << 5, /* also: blending on, depth write off */
+    RENDER_KEY_CULL = 1u << 6,  /* back faces culled */
+    RENDER_KEY_COUNT = 1u << 7,
+};
+
+/* One material as drawn: its descriptor set (texture + sampler), push
+ * constant and pipeline key without the tint bit. */
+typedef struct render_material_gpu {
+    VkDescriptorSet set;
+    render_material_push_t push;
+    uint32_t key;
+} render_material_gpu_t;
+
+/* One draw: a run of the index buffer with one material. */
+typedef struct render_draw {
+    uint32_t first, count; /* in indices */
+    uint32_t material;
+} render_draw_t;
+
 /* Uniform block of shaders/mesh.{vert,frag} (std140; only vec4/mat4 members
  * so the C layout matches without padding rules). */
 typedef struct render_ubo {
@@ -134,10 +179,13 @@ struct render {
 
     /* Pipeline (pipeline.c). */
     VkRenderPass render_pass;
-    VkDescriptorSetLayout set_layout;
+    VkDescriptorSetLayout set_layout;      /* set 0: the frame's uniforms */
+    VkDescriptorSetLayout material_layout; /* set 1: the material's texture */
     VkDescriptorPool desc_pool;
     VkPipelineLayout pipeline_layout;
-    VkPipeline pipeline;
+    VkPipeline pipelines[RENDER_KEY_COUNT]; /* made on demand (render__mesh_pipeline), kept until destroy */
+    VkSampler samplers[3 * 3 * 2 * 2];      /* wrap s × wrap t × nearest × mipmaps, made on demand */
+    render_texture_t white;                 /* 1×1 white: the texture of untextured materials */
 
     /* Targets. */
     render_target_t target;
@@ -153,13 +201,36 @@ struct render {
     VkCommandBuffer capture_cmd;
     VkFence capture_fence;
 
-    /* Mesh: GPU index buffer and CPU copies (nv×3 each) that feed the slots. */
-    uint32_t nv, nf;
-    render_buffer_t index_buf;
-    float *positions, *normals, *colors;
-    uint32_t *faces_cpu;       /* nf×3, for the normals */
-    uint64_t vertex_gen, color_gen;
-    VkDeviceSize verts_normal_offset, verts_color_offset;
+    /* Mesh (model.c). Source vertices are the caller's (positions arrive in
+     * their order); drawn vertices are what the GPU sees, each a copy of a
+     * source vertex (a UV seam splits one source into several). */
+    uint32_t nsrc, nv, nf;     /* source vertices, drawn vertices, triangles */
+    uint32_t *src_of;          /* nv: source of each drawn vertex */
+    float *src_pos;            /* nsrc×3: the positions last given */
+    float *draw_pos, *draw_nrm;/* nv×3 each: what the slots copy */
+    float *tint;               /* nv×4 */
+    uint64_t tint_gen;
+    bool tint_on;              /* some tint has a > 0: the TINT variants draw */
+    bool plain;                /* render_set_plain */
+    uint32_t *faces_src;       /* nf×3 in source vertices (normals) */
+    mesh_normal_groups_t groups; /* smoothing groups of the source vertices (owned) */
+    float *group_nrm;          /* groups.count×3 */
+    uint8_t *group_dirty;      /* groups.count: scratch of render_update_positions */
+    uint32_t *dirty_list;      /* groups.count */
+    render_buffer_t index_buf; /* device-local, faces sorted into draws */
+    render_buffer_t static_buf;/* device-local: uv | colour of the drawn vertices (may be absent) */
+    VkDeviceSize uv_offset, color_offset;
+    bool has_uv, has_color;
+    VkDeviceSize verts_normal_offset, verts_tint_offset;
+    render_buffer_t dummy;     /* 64 zero bytes: streams a variant does not read (stride 0) */
+    render_draw_t *draws;      /* opaque and mask first, then blended */
+    uint32_t draw_count;
+    render_material_gpu_t *mats;
+    uint32_t mat_count;
+    render_material_gpu_t plain_mat; /* white, opaque, lit (render_set_plain) */
+    render_texture_t *textures;
+    uint32_t texture_count;
+    VkDescriptorPool mat_pool; /* the materials' sets, made with the mesh */
 
     /* 2D overlay (overlay.c). */
     render_overlay_t overlay;
@@ -204,9 +275,17 @@ int render__buffer_upload(render_t *r, render_buffer_t *dst, const void *data, V
 /* Per-slot buffers and descriptor sets that do not depend on the mesh. */
 int render__slots_create(render_t *r, mt_diag_t *d);
 void render__slots_destroy(render_t *r);
-/* The mesh-sized parts: index buffer and per-slot vertex buffers. */
-int render__mesh_buffers_create(render_t *r, const uint32_t *faces, mt_diag_t *d);
-void render__mesh_buffers_destroy(render_t *r);
+
+/* model.c: the mesh's buffers, textures and materials; the per-frame copy
+ * into a slot and the draw calls. */
+void render__model_release(render_t *r);
+/* After the slot's fence: copies what changed since the slot was last recorded. */
+void render__model_upload(render_t *r, render_slot_t *s);
+/* Inside the render pass: binds and draws every material's range. */
+void render__model_record(render_t *r, render_slot_t *s);
+/* The 1×1 white texture (render_create). */
+int render__white_create(render_t *r, mt_diag_t *d);
+void render__textures_destroy(render_t *r, render_texture_t *t, uint32_t n);
 
 /* offscreen.c */
 int render__image_create(render_t *r, VkExtent2D extent, VkFormat format,
@@ -222,6 +301,11 @@ void render__target_destroy(render_t *r);
 /* pipeline.c */
 int render__pipeline_create(render_t *r, mt_diag_t *d);
 void render__pipeline_destroy(render_t *r);
+/* The mesh pipeline of variant `key` (RENDER_KEY_*), made the first time. */
+int render__mesh_pipeline(render_t *r, uint32_t key, VkPipeline *out, mt_diag_t *d);
+/* The sampler of a material's wrap modes and filters, made the first time. */
+int render__sampler(render_t *r, uint8_t wrap_s, uint8_t wrap_t, bool nearest, bool mipmaps, VkSampler *out,
+                    mt_diag_t *d);
 /* A shader module from embedded SPIR-V (`name` for messages). */
 /* What differs between the renderer's graphics pipelines (mesh, overlay);
  * everything else is shared: triangle lists, no culling, the render pass's
@@ -232,8 +316,10 @@ typedef struct render_pipeline_desc {
     unsigned long vert_size, frag_size;
     const char *vert_name, *frag_name;
     const VkPipelineVertexInputStateCreateInfo *vertex_input;
-    bool depth;                                /* depth test (LESS) and write */
+    bool depth;                                /* depth test (LESS); written unless blending */
     bool blend;                                /* straight-alpha "over" */
+    bool cull;                                 /* back faces culled */
+    const VkSpecializationInfo *spec;          /* both stages; may be NULL */
     VkPipelineLayout layout;
 } render_pipeline_desc_t;
 

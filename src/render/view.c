@@ -62,13 +62,20 @@ void render_view_frame_bbox(render_view_t *v, const float bmin[3], const float b
     v->clear_rgb[2] = 0.21f;
 }
 
+void render_view_default_facing(render_view_t *v, const float bmin[3], const float bmax[3], uint32_t width,
+                                uint32_t height, bool front_pz)
+{
+    /* yaw 0 looks from +z. A front facing -z: 180° is a frontal view and
+     * 135° the three-quarter view from its right (+x); facing +z (glTF),
+     * the same view is at -45°. */
+    float yaw = front_pz ? -45.0f : 135.0f;
+    render_view_frame_bbox(v, bmin, bmax, width, height, yaw * PI_F / 180.0f, 20.0f * PI_F / 180.0f, 0.9f);
+}
+
 void render_view_default(render_view_t *v, const float bmin[3], const float bmax[3],
                          uint32_t width, uint32_t height)
 {
-    /* yaw 0 looks from +z; the front of the model faces -z, so 180° is a
-     * frontal view and 135° the three-quarter view from its right (+x). */
-    render_view_frame_bbox(v, bmin, bmax, width, height, 135.0f * PI_F / 180.0f,
-                           20.0f * PI_F / 180.0f, 0.9f);
+    render_view_default_facing(v, bmin, bmax, width, height, false);
 }
 
 void render_view_inset(render_view_t *v, uint32_t height, float top_px, float bottom_px)

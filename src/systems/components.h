@@ -37,8 +37,9 @@ typedef struct jobs jobs_t;
 
 /* Model placement: model -> world. The global transform a user makes (the
  * widget, orbit, pan, pinch, twist) is kept as parts and composed into
- * `model` = T(translation) · T(c) · R(rotation) · S(scale) · T(−c), with c
- * the rest box centre, by transform_compose (world.h). */
+ * `model` = T(translation) · T(c) · R(rotation) · U · S(scale) · T(−c), with c
+ * the rest box centre and U the model's upright rotation (its up axis to +Y,
+ * mesh_component_t.upright), by transform_compose (world.h). */
 typedef struct transform {
     mat4_t model;
     quat_t rotation;    /* world-space orientation about c */
@@ -55,6 +56,11 @@ typedef struct mesh_component {
     float *current;
     mesh_topology_t topology;
     float bmin[3], bmax[3];     /* rest bounding box */
+    quat_t upright;             /* the file's up axis to +Y (mesh_up_rotation), about the box centre */
+    float view_bmin[3], view_bmax[3]; /* the rest box stood up (world, before the user's transform):
+                                       * what the camera frames */
+    bool front_pz;              /* the model's front faces +Z (glTF's convention; files stood up from Z):
+                                 * the default view looks at it from there (else from -Z, Spot's front) */
     bool positions_dirty;       /* `current` changed since the renderer last saw it */
     uint64_t positions_version; /* bumps whenever `current` changes (consumers other than the renderer) */
     bool uploaded;              /* the renderer holds this mesh's topology */
@@ -121,10 +127,15 @@ typedef struct render_resource {
     bool have_view;
     render_desc_t desc;      /* how `renderer` was made (scene_render_recover makes it again) */
     uint32_t recoveries;     /* renderers made again after a failure */
-    /* Colours shown: part colours (or white) with the bound ROIs highlighted. */
-    float *rgb;              /* vertex_count×3 (owned by the render system) */
-    uint32_t shown_k;        /* part colours shown (0: white) */
+    /* The tint over the model: part colours with the bound ROIs highlighted,
+     * replacing the surface of a plain model and mixed over a textured or
+     * coloured one so that its texture stays readable (render_set_tint). */
+    float *rgba;             /* vertex_count×4 (owned by the render system) */
+    uint32_t shown_k;        /* part colours shown (0: none) */
     uint32_t shown_roi;      /* ROI generation highlighted (0: none) */
+    bool plain;              /* show the plain model: no textures, colours or materials (the Plain
+                              * control; the controls system writes it) */
+    bool shown_plain;        /* `plain` as the tint was made for */
 } render_resource_t;
 
 /* The job threads (long work off the frame loop). */

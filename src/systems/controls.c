@@ -63,6 +63,13 @@ static void apply(ecs_world_t *w, const scene_components_t *sc, control_request_
             notice_post(w, sc, "the parts are still being prepared");
         break;
     }
+    case UI_CONTROL_PLAIN: {
+        /* The plain model: clay, so that the shape (and the parts) read
+         * without the texture; the materials come back when it goes off. */
+        render_resource_t *rr = world_resource(w, sc->render);
+        rr->plain = toggle(rq->value_kind, rr->plain);
+        break;
+    }
     case UI_CONTROL_NEXT: {
         ui_resource_t *ui = world_resource(w, sc->ui);
         ui->next_model_requested = true;

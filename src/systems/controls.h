@@ -10,6 +10,7 @@
  *   Animation, Pin, Reset, the widget  -> the touch system's actions
  *   Volume                             -> deform_t.volume_want (+ the request id for the answer)
  *   Parts (k, the part view)           -> parts_t.k / .show
+ *   Plain (no materials)               -> render_resource_t.plain
  *   Next model                         -> ui_resource_t.next_model_requested (the app acts between frames)
  *   Record, Play, Export, layer-remove,
  *   load-play                          -> taken by the recorder before this phase; with no recorder

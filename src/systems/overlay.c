@@ -154,6 +154,8 @@ static void overlay_system(ecs_world_t *w, void *user, double dt)
     const record_resource_t *rec = world_resource(w, sc->record);
     bool have_rec = rec && (rec->rec.layer_count > 0 || rec->taking);
     ui->enabled[UI_CONTROL_PARTS] = p != NULL;
+    /* Plain shows the clay model: only a model with an appearance has another look. */
+    ui->enabled[UI_CONTROL_PLAIN] = mc && mesh_has_appearance(&mc->rest);
     ui->enabled[UI_CONTROL_NEXT] = ui->model_count > 1;
     ui->enabled[UI_CONTROL_RECORD] = rec != NULL;
     ui->enabled[UI_CONTROL_PLAY] = have_rec;
@@ -195,6 +197,7 @@ static void overlay_system(ecs_world_t *w, void *user, double dt)
         st.on[UI_CONTROL_VOLUME] = df && df->volume_on;
         st.on[UI_CONTROL_PIN] = tr && tr->pin;
         st.on[UI_CONTROL_PARTS] = p && p->show;
+        st.on[UI_CONTROL_PLAIN] = rr->plain;
         st.on[UI_CONTROL_RECORD] = rec && rec->taking;
         st.on[UI_CONTROL_PLAY] = rec && rec->rec.layer_count > 0 &&
                                  (rec->mode == RECORD_PLAYING || rec->mode == RECORD_SEEKING);

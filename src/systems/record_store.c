@@ -123,7 +123,7 @@ void record__unfreeze(ecs_world_t *w, const scene_components_t *sc, record_state
     mesh_component_t *mc;
     transform_t *tf;
     if (world_find_model(w, sc, &e, &mc, &tf)) {
-        transform_compose(tf, mc->bmin, mc->bmax);
+        transform_compose(tf, mc);
         mc->positions_dirty = true;
     }
 }

@@ -2,6 +2,7 @@
 #include "systems/scene.h"
 
 #include "core/log.h"
+#include "mesh/split.h"
 #include "render/render.h"
 #include "systems/deform.h"
 #include "systems/touch.h"
@@ -32,7 +33,7 @@ static void turntable_system(ecs_world_t *w, void *user, double dt)
         tt->angle = fmodf(tt->angle + tt->speed * (float)dt, 6.28318531f);
         float h = 0.5f * tt->angle;
         tr->rotation = (quat_t){0.0f, sinf(h), 0.0f, cosf(h)};
-        transform_compose(tr, mc->bmin, mc->bmax);
+        transform_compose(tr, mc);
     }
 }
 
@@ -51,28 +52,38 @@ static const float ROI_RING_RGB[3] = {0.30f, 0.70f, 1.0f};
 #define ROI_MOVING_MIX 0.45f
 #define ROI_RING_MIX 0.65f
 
-/* Uploads colours when the part view, k, the segmentation or the bound ROIs
- * changed (an event, not every frame). */
-static int update_colors(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, const mesh_component_t *mc,
-                         render_resource_t *rr)
+/* Over a texture or vertex colours, the part colours cover this much of the
+ * surface: the parts read at a glance and the texture still shows through. */
+#define PART_TINT_MIX 0.55f
+
+/* Uploads the tint when the part view, k, the segmentation, the bound ROIs
+ * or the plain view changed (an event, not every frame). A model without an
+ * appearance (white clay) is tinted fully, as before there were materials;
+ * a textured or coloured one is tinted partly, so the texture shows through. */
+static int update_tint(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, const mesh_component_t *mc,
+                       render_resource_t *rr)
 {
     parts_t *p = world_get(w, e, sc->parts);
     const deform_t *df = world_get(w, e, sc->deform);
     uint32_t want_k = p && p->show && p->seg ? p->k : 0;
     uint32_t want_roi = df ? df->roi_generation : 0;
-    if (want_k == rr->shown_k && want_roi == rr->shown_roi)
+    if (want_k == rr->shown_k && want_roi == rr->shown_roi && rr->plain == rr->shown_plain)
         return 0;
+    render_set_plain(rr->renderer, rr->plain);
     uint32_t n = mc->rest.vertex_count;
     if (!want_k && !want_roi) {
-        int err = render_set_colors(rr->renderer, NULL);
-        if (!err)
+        int err = render_set_tint(rr->renderer, NULL);
+        if (!err) {
             rr->shown_k = rr->shown_roi = 0;
+            rr->shown_plain = rr->plain;
+        }
         return err;
     }
-    if (!rr->rgb)
-        rr->rgb = malloc(sizeof(float) * 3 * (n ? n : 1));
-    if (!rr->rgb)
+    if (!rr->rgba)
+        rr->rgba = malloc(sizeof(float) * 4 * (n ? n : 1));
+    if (!rr->rgba)
         return MT_ERR_NOMEM;
+    bool look = !rr->plain && mesh_has_appearance(&mc->rest);
     if (want_k) {
         const partition_result_t *res = segment_result(p->seg, want_k);
         float *part_rgb = malloc(sizeof(float) * 3 * (res->part_count ? res->part_count : 1));
@@ -82,12 +93,16 @@ static int update_colors(ecs_world_t *w, const scene_components_t *sc, ecs_entit
         for (uint32_t i = 0; i < n; i++) {
             uint32_t part = res->part_of_vertex[mc->topology.weld[i]];
             for (int c = 0; c < 3; c++)
-                rr->rgb[3 * i + c] = part == MESH_NONE ? 0.5f : part_rgb[3 * part + c];
+                rr->rgba[4 * i + c] = part == MESH_NONE ? 0.5f : part_rgb[3 * part + c];
+            rr->rgba[4 * i + 3] = look ? PART_TINT_MIX : 1.0f;
         }
         free(part_rgb);
     } else {
-        for (uint32_t i = 0; i < 3 * n; i++)
-            rr->rgb[i] = 1.0f;
+        /* No parts: white, which replaces nothing on clay and nothing on a texture (a = 0). */
+        for (uint32_t i = 0; i < n; i++) {
+            rr->rgba[4 * i] = rr->rgba[4 * i + 1] = rr->rgba[4 * i + 2] = 1.0f;
+            rr->rgba[4 * i + 3] = look ? 0.0f : 1.0f;
+        }
     }
     const uint8_t *mask = want_roi ? df->roi_mask : NULL; /* the deform system's, for its roi_generation */
     if (mask) {
@@ -96,15 +111,66 @@ static int update_colors(ecs_world_t *w, const scene_components_t *sc, ecs_entit
                 continue;
             const float *h = mask[i] == 1 ? ROI_MOVING_RGB : ROI_RING_RGB;
             float a = mask[i] == 1 ? ROI_MOVING_MIX : ROI_RING_MIX;
+            float *t = rr->rgba + 4 * i;
+            if (look && t[3] == 0.0f) {
+                /* Over the texture itself: the highlight colour, partly. */
+                memcpy(t, h, sizeof(float) * 3);
+                t[3] = a;
+                continue;
+            }
             for (int c = 0; c < 3; c++)
-                rr->rgb[3 * i + c] += a * (h[c] - rr->rgb[3 * i + c]);
+                t[c] += a * (h[c] - t[c]);
+            if (look)
+                t[3] = t[3] > a ? t[3] : a;
         }
     }
-    int err = render_set_colors(rr->renderer, rr->rgb);
+    int err = render_set_tint(rr->renderer, rr->rgba);
     if (!err) {
         rr->shown_k = want_k;
         rr->shown_roi = want_roi;
+        rr->shown_plain = rr->plain;
     }
+    return err;
+}
+
+/* Uploads the model as authored: split vertices (UV seams), smoothing
+ * groups, materials and textures; back faces culled when the closed mesh
+ * faces outwards. */
+static int upload_mesh(render_resource_t *rr, const mesh_component_t *mc)
+{
+    const mesh_t *m = &mc->rest;
+    mesh_split_t split = {0};
+    mesh_normal_groups_t groups = {0};
+    int err = mesh_split_build(m, &split);
+    if (!err)
+        err = mesh_normal_groups_build(m, &mc->topology, &groups);
+    if (!err) {
+        const mesh_appearance_t *a = &m->look;
+        render_mesh_desc_t desc = {
+            .positions = mc->current,
+            .source_count = m->vertex_count,
+            .source = split.source,
+            .vertex_count = split.count,
+            .faces = split.faces,
+            .face_count = m->face_count,
+            .uv = split.uv,
+            .color = a->color,
+            .normal_group = groups.of_vertex,
+            .group_count = groups.count,
+            .face_material = a->face_material,
+            .materials = a->materials,
+            .material_count = a->material_count,
+            .images = a->images,
+            .image_count = a->image_count,
+            .outward_closed = mesh_topology_outward_closed(&mc->topology, m->positions),
+        };
+        mt_diag_t d = {{0}};
+        err = render_set_mesh_desc(rr->renderer, &desc, &d);
+        if (err)
+            MT_ERROR("render", "%s", d.msg);
+    }
+    mesh_split_free(&split);
+    mesh_normal_groups_free(&groups);
     return err;
 }
 
@@ -125,23 +191,25 @@ static void render_system(ecs_world_t *w, void *user, double dt)
         const transform_t *tr = it.fields[1];
         int err = 0;
         if (!mc->uploaded) {
-            err = render_set_mesh(rr->renderer, mc->current, mc->rest.faces, mc->rest.vertex_count,
-                                  mc->rest.face_count);
+            err = upload_mesh(rr, mc);
             mc->uploaded = err == 0;
             mc->positions_dirty = false;
+            rr->shown_k = rr->shown_roi = 0;
+            rr->shown_plain = !rr->plain; /* a fresh mesh has no tint: make it */
         } else if (mc->positions_dirty) {
             err = render_update_positions(rr->renderer, mc->current);
             mc->positions_dirty = false;
         }
         if (!err)
-            err = update_colors(w, sc, it.entity, mc, rr);
+            err = update_tint(w, sc, it.entity, mc, rr);
         if (err) {
             render_fail(rr, err, "cannot upload the mesh to the renderer");
             continue;
         }
         uint32_t width, height;
         render_size(rr->renderer, &width, &height);
-        render_view_default(&view, mc->bmin, mc->bmax, width ? width : 1, height ? height : 1);
+        render_view_default_facing(&view, mc->view_bmin, mc->view_bmax, width ? width : 1, height ? height : 1,
+                                   mc->front_pz);
         /* The model is framed in the space above the control bar. */
         const ui_resource_t *ui = world_resource(w, sc->ui);
         if (ui && !ui->hidden && ui->height == height && ui->layout.bar.h > 0.0f)
@@ -199,7 +267,7 @@ int scene_render_recover(ecs_world_t *w, const scene_components_t *sc, mt_diag_t
     return 0;
 }
 
-/* The model goes: its colours and the camera that framed it go too. */
+/* The model goes: its tint and the camera that framed it go too. */
 static void forget_model(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, void *value)
 {
     (void)e;
@@ -207,8 +275,8 @@ static void forget_model(ecs_world_t *w, const scene_components_t *sc, ecs_entit
     render_resource_t *rr = world_resource(w, sc->render);
     if (!rr)
         return;
-    free(rr->rgb);
-    rr->rgb = NULL;
+    free(rr->rgba);
+    rr->rgba = NULL;
     rr->shown_k = rr->shown_roi = 0;
     rr->have_view = false;
 }
@@ -219,8 +287,8 @@ static void release_render(ecs_world_t *w, const scene_components_t *sc, ecs_ent
     (void)sc;
     (void)e;
     render_resource_t *rr = value;
-    free(rr->rgb);
-    rr->rgb = NULL;
+    free(rr->rgba);
+    rr->rgba = NULL;
 }
 
 int scene_register(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d)

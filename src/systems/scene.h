@@ -5,9 +5,11 @@
 #include "systems/components.h"
 
 /* The turntable spins a model with a turntable_t until the touch system
- * says someone touched the table. The render system uploads the shown
- * positions and the colours (part colours for parts_t.k when shown, the
- * deform system's ROI mask blended over them), frames the model above the
+ * says someone touched the table. The render system uploads the model as
+ * authored (materials, textures, split vertices at UV seams), the shown
+ * positions and the tint (part colours for parts_t.k when shown, the deform
+ * system's ROI mask blended over them; over a texture only partly; none
+ * with render_resource_t.plain), frames the model above the
  * control bar, draws, and in headless capture mode writes DIR/frame_NNNN.png;
  * it keeps the frame's camera in render_resource_t.view for picking. */
 int scene_register(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d);

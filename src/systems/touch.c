@@ -380,7 +380,7 @@ static void reset(touch_ctx_t *c)
         if (c->tr->slots[s].role != TOUCH_ROLE_CONTROL)
             c->tr->slots[s].role = TOUCH_ROLE_NONE;
     *c->tf = transform_identity();
-    transform_compose(c->tf, c->mc->bmin, c->mc->bmax);
+    transform_compose(c->tf, c->mc);
     c->tr->touched = true; /* the turntable does not come back */
 }
 
@@ -654,7 +654,7 @@ static void touch_system(ecs_world_t *w, void *user, double dt)
         }
     ease(&c, dt);
     if (c.transform_changed)
-        transform_compose(c.tf, c.mc->bmin, c.mc->bmax);
+        transform_compose(c.tf, c.mc);
 }
 
 /* Latency (phase RENDER, before drawing): a drag is shown in this frame when

@@ -114,13 +114,51 @@ transform_t transform_identity(void)
     return (transform_t){.model = m4_identity(), .rotation = {0.0f, 0.0f, 0.0f, 1.0f}, .scale = 1.0f};
 }
 
-void transform_compose(transform_t *t, const float bmin[3], const float bmax[3])
+void transform_compose(transform_t *t, const mesh_component_t *mc)
 {
+    const float *bmin = mc->bmin, *bmax = mc->bmax;
     vec3_t c = v3(0.5f * (bmin[0] + bmax[0]), 0.5f * (bmin[1] + bmax[1]), 0.5f * (bmin[2] + bmax[2]));
     float s = t->scale > 0.0f && isfinite(t->scale) ? t->scale : 1.0f;
-    mat4_t r = arcball_quat_to_mat4(arcball_quat_normalize(t->rotation));
+    /* The user's rotation after the upright one: the turntable and the
+     * orbit turn the model about the world's vertical, the file's up axis. */
+    quat_t q = arcball_quat_mul(arcball_quat_normalize(t->rotation), mc->upright);
+    mat4_t r = arcball_quat_to_mat4(arcball_quat_normalize(q));
     t->model = m4_mul(m4_translate(v3_add(t->translation, c)),
                       m4_mul(r, m4_mul(m4_scale(s), m4_translate(v3_scale(c, -1)))));
+}
+
+/* The rest box stood up about its centre: exact for the signed permutations of mesh_up_rotation. */
+static void upright_box(mesh_component_t *mc, mesh_up_t up)
+{
+    float r[9], q[4];
+    mesh_up_rotation(up, r, q);
+    mc->upright = (quat_t){q[0], q[1], q[2], q[3]};
+    for (int i = 0; i < 3; i++) {
+        float c = 0.5f * (mc->bmin[i] + mc->bmax[i]), h = 0.0f;
+        /* Row i of r applied to the half extents, in absolute value. */
+        for (int k = 0; k < 3; k++)
+            h += fabsf(r[k * 3 + i]) * 0.5f * (mc->bmax[k] - mc->bmin[k]);
+        mc->view_bmin[i] = c - h;
+        mc->view_bmax[i] = c + h;
+    }
+}
+
+int world_model_set_up(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, mesh_up_t up)
+{
+    mesh_component_t *mc = world_get(w, e, sc->mesh);
+    transform_t *tf = world_get(w, e, sc->transform);
+    if (!mc || !tf || (unsigned)up >= MESH_UP_COUNT)
+        return MT_ERR_INVALID;
+    int err = 0;
+    if (mc->rest.y_up_by_format && up != MESH_UP_POS_Y) {
+        MT_WARN("scene", "the model is glTF, +Y up by its specification: --up %s does not apply", mesh_up_name(up));
+        up = MESH_UP_POS_Y;
+        err = MT_ERR_UNSUPPORTED;
+    }
+    upright_box(mc, up);
+    mc->front_pz = mc->rest.y_up_by_format || up != MESH_UP_POS_Y;
+    transform_compose(tf, mc);
+    return err;
 }
 
 bool world_find_model(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t *e, mesh_component_t **mc,
@@ -154,6 +192,8 @@ ecs_entity_t world_spawn_model(ecs_world_t *w, const scene_components_t *sc, mes
     }
     memcpy(mc.current, m->positions, sizeof(float) * 3 * m->vertex_count);
     mesh_bbox(m->positions, m->vertex_count, mc.bmin, mc.bmax);
+    upright_box(&mc, MESH_UP_POS_Y);
+    mc.front_pz = m->y_up_by_format; /* glTF 2.0 §3.4: the front faces +Z */
     mc.rest = *m;
     memset(m, 0, sizeof *m);
 
@@ -413,6 +453,8 @@ int control_available(ecs_world_t *w, const scene_components_t *sc, const contro
                                            : mt_diag_set(d, MT_ERR_UNSUPPORTED, "%s is not available here", name);
     case UI_CONTROL_PARTS:
         return world_get(w, e, sc->parts) ? 0 : mt_diag_set(d, MT_ERR_UNSUPPORTED, "the model has no parts");
+    case UI_CONTROL_PLAIN:
+        return world_resource(w, sc->render) ? 0 : mt_diag_set(d, MT_ERR_UNSUPPORTED, "nothing is drawn");
     case UI_CONTROL_NEXT:
         return ui && ui->model_count >= 2
                    ? 0

@@ -44,9 +44,10 @@ void world_release(ecs_world_t *w, const scene_components_t *sc);
 
 /* ---- the model ------------------------------------------------------------------------ */
 
-/* The identity placement; t->model recomposed from its parts (box of the rest mesh). */
+/* The identity placement; t->model recomposed from its parts, the model's
+ * rest box and its upright rotation. */
 transform_t transform_identity(void);
-void transform_compose(transform_t *t, const float bmin[3], const float bmax[3]);
+void transform_compose(transform_t *t, const mesh_component_t *mc);
 
 /* Creates the model entity from a loaded mesh (ownership moves into the
  * component; *m is zeroed): transform, mesh, a turntable when speed != 0,
@@ -54,6 +55,14 @@ void transform_compose(transform_t *t, const float bmin[3], const float bmax[3])
  * the entity or ECS_ENTITY_NULL (then `d` says why and *m is freed). */
 ecs_entity_t world_spawn_model(ecs_world_t *w, const scene_components_t *sc, mesh_t *m, float turntable_speed,
                                mt_diag_t *d);
+
+/* Which axis of the model's file points up (--up, the kiosk playlist's
+ * up=): the turntable, the orbit and the framing then use it. A glTF model
+ * is +Y up by its specification: `up` is ignored for it (returns
+ * MT_ERR_UNSUPPORTED when it asked for another axis, after logging it).
+ * Returns 0 or MT_ERR_INVALID (no such model). The model is +Y up until
+ * this is called. */
+int world_model_set_up(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, mesh_up_t up);
 
 /* Removes the model entity: its handles, and everything its components own
  * (remove hooks). The job threads must be idle (they read the mesh). */

@@ -72,6 +72,7 @@ typedef enum ui_control {
     UI_CONTROL_ANIMATION,
     UI_CONTROL_VOLUME,
     UI_CONTROL_PARTS, /* slider, k = 5..9 */
+    UI_CONTROL_PLAIN, /* the plain model: no textures, colours or materials */
     UI_CONTROL_RESET,
     UI_CONTROL_PIN,
     UI_CONTROL_RECORD,
@@ -81,7 +82,7 @@ typedef enum ui_control {
     UI_CONTROL_COUNT,
 } ui_control_t;
 
-/* "animation", "volume", "parts", "reset", "pin", "record", "play", "export", "next-model" (the replay script names);
+/* "animation", "volume", "parts", "plain", "reset", "pin", "record", "play", "export", "next-model" (the replay script names);
  * "unknown" for a value out of range. */
 const char *ui_control_name(ui_control_t c);
 /* Exact (lower-case) names; -1 for an unknown name or NULL. */
@@ -90,7 +91,7 @@ int ui_control_from_name(const char *name);
 /* What the controls show. Note that a zeroed struct shows everything
  * disabled: set `enabled` for the controls that work now. */
 typedef struct ui_controls_state {
-    bool on[UI_CONTROL_COUNT];      /* toggles lit (animation, volume, pin, record, play) */
+    bool on[UI_CONTROL_COUNT];      /* toggles lit (animation, volume, plain, pin, record, play) */
     bool enabled[UI_CONTROL_COUNT]; /* false: drawn greyed, taps ignored */
     uint32_t parts_k;               /* 5..9 */
     bool parts_pending;             /* the parts are still being prepared */
