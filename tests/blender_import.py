@@ -1,5 +1,6 @@
-# Imports a morphtable .glb in headless Blender and checks the shape keys and the action (tests/test_export.c).
-#   blender -b --factory-startup --python-exit-code 3 --python tests/blender_import.py -- FILE.glb SHAPE_KEYS VERTICES
+# Imports a morphtable .glb in headless Blender and checks the shape keys and the action (tests/test_export.c),
+# and with "textured" the appearance: a UV map, a colour attribute, materials with an image texture (tests/test_glb.c).
+#   blender -b --factory-startup --python-exit-code 3 --python tests/blender_import.py -- FILE.glb SHAPE_KEYS VERTICES [textured]
 # Prints one line "blender_import: ok ..." or "blender_import: FAILED ..." and exits 0 or 1.
 import sys
 
@@ -12,10 +13,11 @@ import bpy  # noqa: E402
 
 def main():
     argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
-    if len(argv) != 3:
-        print("blender_import: FAILED usage: -- FILE.glb SHAPE_KEYS VERTICES")
+    if len(argv) not in (3, 4) or (len(argv) == 4 and argv[3] != "textured"):
+        print("blender_import: FAILED usage: -- FILE.glb SHAPE_KEYS VERTICES [textured]")
         return 1
     path, want_keys, want_verts = argv[0], int(argv[1]), int(argv[2])
+    textured = len(argv) == 4
     bpy.ops.wm.read_factory_settings(use_empty=True)
     result = bpy.ops.import_scene.gltf(filepath=path)
     if result != {"FINISHED"}:
@@ -49,6 +51,16 @@ def main():
         checked += 1
     msg += "; %d shape-key curves checked at their key frames, worst |value - 1| %.2g" % (checked, worst)
     ok = ok and checked == len(keys) - 1 and worst < 1e-3
+    if textured:
+        # What a user sees in Blender: the texture on the model, and its colours.
+        colors = getattr(me, "color_attributes", None)
+        ncol = len(colors) if colors is not None else len(me.vertex_colors)
+        images = [n.image for m in me.materials if m and m.use_nodes and m.node_tree
+                  for n in m.node_tree.nodes if n.type == "TEX_IMAGE" and n.image]
+        sizes = [tuple(i.size) for i in images]
+        msg += "; %d UV maps, %d colour attributes, %d materials, images %s" % (
+            len(me.uv_layers), ncol, len(me.materials), sizes)
+        ok = ok and len(me.uv_layers) >= 1 and ncol >= 1 and len(images) >= 1 and all(w > 0 and h > 0 for w, h in sizes)
     print("blender_import: %s %s" % ("ok" if ok else "FAILED", msg))
     return 0 if ok else 1
 

@@ -123,11 +123,60 @@ template <typename T> T *dup(const std::vector<T> &v)
     return p;
 }
 
+void read_appearance(const tinygltf::Model &m, exp_gltf_t *g)
+{
+    std::string used;
+    for (const auto &e : m.extensionsUsed)
+        used += (used.empty() ? "" : ",") + e;
+    std::snprintf(g->extensions_used, sizeof g->extensions_used, "%s", used.c_str());
+    std::vector<exp_material_t> mats;
+    for (const auto &mt : m.materials) {
+        exp_material_t e{};
+        for (int c = 0; c < 4; c++)
+            e.base_color[c] = float(mt.pbrMetallicRoughness.baseColorFactor.at(size_t(c)));
+        e.image = -1;
+        int ti = mt.pbrMetallicRoughness.baseColorTexture.index;
+        if (ti >= 0) {
+            const tinygltf::Texture &t = m.textures.at(size_t(ti));
+            e.image = t.source;
+            if (t.sampler >= 0) {
+                e.wrap_s = m.samplers.at(size_t(t.sampler)).wrapS;
+                e.wrap_t = m.samplers.at(size_t(t.sampler)).wrapT;
+            }
+        }
+        std::snprintf(e.alpha_mode, sizeof e.alpha_mode, "%s", mt.alphaMode.c_str());
+        e.unlit = mt.extensions.count("KHR_materials_unlit") ? 1 : 0;
+        e.double_sided = mt.doubleSided ? 1 : 0;
+        e.metallic = float(mt.pbrMetallicRoughness.metallicFactor);
+        e.roughness = float(mt.pbrMetallicRoughness.roughnessFactor);
+        mats.push_back(e);
+    }
+    g->material_count = uint32_t(mats.size());
+    g->materials = dup(mats);
+    std::vector<exp_image_t> imgs;
+    for (const auto &im : m.images) {
+        exp_image_t e{};
+        std::snprintf(e.mime, sizeof e.mime, "%s", im.mimeType.c_str());
+        if (im.bufferView < 0)
+            throw Bad("an image that is not embedded");
+        const tinygltf::BufferView &bv = m.bufferViews.at(size_t(im.bufferView));
+        const unsigned char *p = view_bytes(m, im.bufferView, 0, bv.byteLength);
+        e.data = static_cast<unsigned char *>(std::malloc(bv.byteLength));
+        if (!e.data)
+            throw std::bad_alloc();
+        std::memcpy(e.data, p, bv.byteLength);
+        e.size = bv.byteLength;
+        imgs.push_back(e);
+    }
+    g->image_count = uint32_t(imgs.size());
+    g->images = dup(imgs);
+}
+
 void read_model(const tinygltf::Model &m, exp_gltf_t *g)
 {
     std::snprintf(g->generator, sizeof g->generator, "%s", m.asset.generator.c_str());
-    if (m.meshes.size() != 1 || m.meshes[0].primitives.size() != 1)
-        throw Bad("expected one mesh with one primitive");
+    if (m.meshes.size() != 1 || m.meshes[0].primitives.empty() || m.meshes[0].primitives.size() > EXP_MAX_PRIMS)
+        throw Bad("expected one mesh with 1..16 primitives");
     const tinygltf::Primitive &pr = m.meshes[0].primitives[0];
     auto pos = pr.attributes.find("POSITION");
     if (pos == pr.attributes.end())
@@ -138,14 +187,33 @@ void read_model(const tinygltf::Model &m, exp_gltf_t *g)
     auto nrm = pr.attributes.find("NORMAL");
     if (nrm != pr.attributes.end())
         g->normals = dup(read_floats(m, nrm->second));
-    const tinygltf::Accessor &ia = m.accessors.at(size_t(pr.indices));
-    std::vector<uint32_t> idx(ia.count);
-    size_t isz = index_size(ia.componentType);
-    const unsigned char *ip = view_bytes(m, ia.bufferView, ia.byteOffset, ia.count * isz);
-    for (size_t i = 0; i < ia.count; i++)
-        idx[i] = read_index(ip + i * isz, ia.componentType);
+    auto uv = pr.attributes.find("TEXCOORD_0");
+    if (uv != pr.attributes.end())
+        g->uv = dup(read_floats(m, uv->second));
+    auto col = pr.attributes.find("COLOR_0");
+    if (col != pr.attributes.end())
+        g->colors = dup(read_floats(m, col->second));
+    std::vector<uint32_t> idx;
+    g->primitive_count = uint32_t(m.meshes[0].primitives.size());
+    for (size_t p = 0; p < m.meshes[0].primitives.size(); p++) {
+        const tinygltf::Primitive &q = m.meshes[0].primitives[p];
+        // One vertex set for the whole mesh: every primitive names the same accessors.
+        if (q.attributes != pr.attributes || q.targets != pr.targets)
+            throw Bad("primitives with different attributes or targets");
+        const tinygltf::Accessor &ia = m.accessors.at(size_t(q.indices));
+        size_t isz = index_size(ia.componentType);
+        const unsigned char *ip = view_bytes(m, ia.bufferView, ia.byteOffset, ia.count * isz);
+        for (size_t i = 0; i < ia.count; i++) {
+            idx.push_back(read_index(ip + i * isz, ia.componentType));
+            if (idx.back() >= g->vertex_count)
+                throw Bad("an index out of range");
+        }
+        g->prim_material[p] = q.material;
+        g->prim_triangles[p] = uint32_t(ia.count / 3);
+    }
     g->indices = dup(idx);
-    g->triangle_count = uint32_t(ia.count / 3);
+    g->triangle_count = uint32_t(idx.size() / 3);
+    read_appearance(m, g);
 
     g->target_count = uint32_t(pr.targets.size());
     std::vector<float> targets;
@@ -237,7 +305,13 @@ extern "C" void exp_gltf_free(exp_gltf_t *g)
         return;
     std::free(g->rest);
     std::free(g->normals);
+    std::free(g->uv);
+    std::free(g->colors);
     std::free(g->indices);
+    std::free(g->materials);
+    for (uint32_t i = 0; g->images && i < g->image_count; i++)
+        std::free(g->images[i].data);
+    std::free(g->images);
     std::free(g->targets);
     std::free(g->sparse_count);
     std::free(g->sparse_has_view);

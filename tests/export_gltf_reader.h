@@ -1,4 +1,4 @@
-/* Test helper (C API over Debian's libtinygltf): reads back what src/anim writes — morph targets, sparse accessors, animation samplers. */
+/* Test helper (C API over Debian's libtinygltf): reads back what src/anim writes — morph targets, sparse accessors, animation samplers, materials and images. */
 #ifndef MT_TESTS_EXPORT_GLTF_READER_H
 #define MT_TESTS_EXPORT_GLTF_READER_H
 
@@ -20,11 +20,38 @@ typedef struct exp_sampler {
     char interpolation[16];
 } exp_sampler_t;
 
+#define EXP_MAX_PRIMS 16
+
+typedef struct exp_material {
+    float base_color[4];
+    int image;                 /* the base colour texture's image, -1 none */
+    int wrap_s, wrap_t;        /* its sampler's (GL enums), 0 without a sampler */
+    char alpha_mode[8];
+    int unlit, double_sided;
+    float metallic, roughness;
+} exp_material_t;
+
+typedef struct exp_image {
+    char mime[16];
+    unsigned char *data;       /* the embedded bytes */
+    size_t size;
+} exp_image_t;
+
 typedef struct exp_gltf {
     uint32_t vertex_count, triangle_count;
     float *rest;               /* vertex_count × 3 */
     float *normals;            /* vertex_count × 3, or NULL */
-    uint32_t *indices;         /* triangle_count × 3 */
+    float *uv;                 /* vertex_count × 2 (TEXCOORD_0), or NULL */
+    float *colors;             /* vertex_count × 4 (COLOR_0), or NULL */
+    uint32_t *indices;         /* triangle_count × 3, the primitives' in order */
+    uint32_t primitive_count;  /* primitives of the mesh; they share every attribute and target */
+    int prim_material[EXP_MAX_PRIMS];
+    uint32_t prim_triangles[EXP_MAX_PRIMS];
+    uint32_t material_count;
+    exp_material_t *materials;
+    uint32_t image_count;
+    exp_image_t *images;
+    char extensions_used[128]; /* comma-separated */
     uint32_t target_count;
     float *targets;            /* target_count × vertex_count × 3, dense (sparse decoded) */
     uint32_t *sparse_count;    /* per target; 0 when the target is not sparse */

@@ -128,6 +128,11 @@ test('export', test_export, suite : 'unit', workdir : meson.project_source_root(
   timeout : 300)
 test('export_cli', test_export, args : ['--cli'], suite : 'render', workdir : meson.project_source_root(),
   env : test_env, depends : morphtable, timeout : 600, is_parallel : false)
+# The .glb's appearance (texture coordinates across seams, colours, materials, images): tinygltf, the
+# validator and Blender when installed.
+test_glb = executable('test_glb', 'test_glb.c', 'export_gltf_reader.cc',
+  include_directories : inc, dependencies : [mt_dep, test_helpers_dep, tinygltf_dep, stb_dep])
+test('glb', test_glb, suite : 'unit', workdir : meson.project_source_root(), env : test_env, timeout : 300)
 
 # Solver mods end to end: the example built out of the tree from an installed header
 # (meson install --destdir), installed plugins, the fallback, the command-line errors.

@@ -3,6 +3,7 @@
 #define MT_ANIM_ANIM_H
 
 #include "core/error.h"
+#include "mesh/mesh.h"
 
 #include <stdbool.h>
 #include <stddef.h>
@@ -140,8 +141,10 @@ double anim_default_tolerance(const anim_store_t *s);
 /* ---------------------------------------------------------------------------
  * glTF 2.0 binary export
  *
- * One node with one mesh: the rest positions, area-weighted normals and the
- * triangles; one morph target per kept key pose that is not the rest pose,
+ * One node with one mesh: the rest positions, area-weighted normals, the
+ * appearance (desc.look: texture coordinates, colours, one primitive per
+ * material with its texture) and the triangles; one morph target per kept key
+ * pose that is not the rest pose,
  * as a SPARSE accessor over the vertices that moved in it (displacement from
  * rest; no bufferView, so every other vertex is zero); an animation with a
  * LINEAR `weights` channel (at key i the weights are the one-hot of key i's
@@ -163,6 +166,13 @@ typedef struct anim_export_desc {
     double fps;             /* 0: 60, the replay's fixed step */
     const char *generator;  /* asset.generator; NULL: "morphtable" */
     const char *name;       /* node and mesh name; NULL: "model" */
+    /* The mesh's appearance (may be NULL): texture coordinates (TEXCOORD_0;
+     * a vertex on a UV seam is written once per coordinate, and every copy
+     * moves with it in the morph targets), vertex colours (COLOR_0), the
+     * materials (one primitive each) and their images, embedded as they were
+     * read (PNG or JPEG). Normals are those the app draws: smooth across a
+     * seam whose authored normals agree. */
+    const mesh_appearance_t *look;
     anim_progress_fn progress; /* may be NULL */
     void *progress_user;
 } anim_export_desc_t;

@@ -1,11 +1,11 @@
-/* The glTF 2.0 binary (.glb) writer: rest mesh, sparse morph targets per key pose, weights + TRS animation (glTF 2.0 §3.7.2.2, §3.6.2.3, §3.11). */
+/* The glTF 2.0 binary (.glb) writer: rest mesh with its appearance, sparse morph targets per key pose, weights + TRS animation (glTF 2.0 §3.7.2.2, §3.6.2.3, §3.11). */
 #include "anim/anim.h"
 #include "anim/anim_internal.h"
+#include "anim/glb_internal.h"
 
 #include "core/atomic_file.h"
 #include "core/json.h"
 #include "mesh/mesh.h"
-#include "mesh/normals.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -35,7 +35,9 @@ typedef struct target {
 } target_t;
 
 typedef struct layout {
-    size_t pos_off, nrm_off, idx_off, idx_len;
+    size_t pos_off, nrm_off, uv_off, col_off, idx_off, idx_len;
+    size_t *prim_at;  /* per primitive: its indices inside the index view */
+    size_t *img_off;  /* per image: its bufferView */
     size_t si_off, si_len, sv_off, sv_len;
     size_t an_off, an_len;
     size_t w_in, w_out, t_in, t_t, t_r, t_s; /* inside the animation view */
@@ -55,7 +57,9 @@ typedef struct exporter {
     uint32_t target_count;
     uint32_t moving;       /* distinct vertices displaced in any target */
     uint32_t sparse_entries;
-    float *normals;
+    uint32_t max_entries;  /* the largest target, in exported vertices */
+    glb_look_t look;       /* exported vertices, primitives, materials, images */
+    uint32_t *copy_split, *copy_entry; /* scratch: a target's extra copies (max_entries) */
     layout_t L;
     /* writing */
     FILE *f;
@@ -100,8 +104,21 @@ static int build_targets(exporter_t *x, mt_diag_t *d)
         }
         if (of_pose[id] < 0) {
             target_t *t = &x->targets[x->target_count];
-            *t = (target_t){.pose = id, .first_frame = x->keys.frame[k], .count = p.count,
-                            .index_size = p.index[p.count - 1] <= 0xFFFFu ? 2 : 4};
+            /* Every exported copy of a moved vertex moves with it (a UV seam
+             * cannot open): the target's entries are the pose's vertices and
+             * their copies, which all lie above the mesh's own vertices. */
+            uint32_t entries = glb__pose_entries(&x->look, p.index, p.count);
+            uint32_t top = p.index[p.count - 1];
+            for (uint32_t i = 0; i < p.count && entries > p.count; i++) {
+                const glb_look_t *L = &x->look;
+                uint32_t v = p.index[i];
+                if (L->copy_off[v + 1] > L->copy_off[v] && L->copies[L->copy_off[v + 1] - 1] > top)
+                    top = L->copies[L->copy_off[v + 1] - 1];
+            }
+            *t = (target_t){.pose = id, .first_frame = x->keys.frame[k], .count = entries,
+                            .index_size = top <= 0xFFFFu ? 2 : 4};
+            if (entries > x->max_entries)
+                x->max_entries = entries;
             for (uint32_t i = 0; i < p.count; i++) {
                 uint32_t v = p.index[i];
                 for (int c = 0; c < 3; c++) {
@@ -114,7 +131,7 @@ static int build_targets(exporter_t *x, mt_diag_t *d)
                     x->moving++;
                 }
             }
-            x->sparse_entries += p.count;
+            x->sparse_entries += entries;
             of_pose[id] = (int32_t)x->target_count++;
         }
         x->key_target[k] = of_pose[id];
@@ -127,13 +144,32 @@ static int build_targets(exporter_t *x, mt_diag_t *d)
 static int compute_layout(exporter_t *x, mt_diag_t *d)
 {
     layout_t *L = &x->L;
-    size_t nv = x->nv, nf = x->nf;
-    L->index_size = nv <= 0xFFFFu ? 2 : 4; /* 65535 is primitive restart in u16 indices: nv-1 stays below */
+    const glb_look_t *lk = &x->look;
+    size_t nd = lk->nd;
+    L->index_size = nd <= 0xFFFFu ? 2 : 4; /* 65535 is primitive restart in u16 indices: nd-1 stays below */
     L->pos_off = 0;
-    L->nrm_off = nv * 12;
-    L->idx_off = 2 * nv * 12;
-    L->idx_len = nf * 3 * L->index_size;
-    L->si_off = L->idx_off + pad4(L->idx_len);
+    L->nrm_off = nd * 12;
+    size_t at = 2 * nd * 12;
+    L->uv_off = at;
+    at += lk->split.uv ? nd * 8 : 0;
+    L->col_off = at;
+    at += lk->col ? nd * 16 : 0;
+    L->idx_off = at;
+    L->prim_at = malloc(sizeof(size_t) * (lk->prim_count ? lk->prim_count : 1));
+    L->img_off = malloc(sizeof(size_t) * (lk->img_count ? lk->img_count : 1));
+    if (!L->prim_at || !L->img_off)
+        return mt_diag_set(d, MT_ERR_NOMEM, "out of memory for the layout");
+    L->idx_len = 0;
+    for (uint32_t p = 0; p < lk->prim_count; p++) {
+        L->prim_at[p] = L->idx_len;
+        L->idx_len += pad4((size_t)lk->prim_faces[p] * 3 * L->index_size);
+    }
+    at = L->idx_off + L->idx_len;
+    for (uint32_t i = 0; i < lk->img_count; i++) {
+        L->img_off[i] = at;
+        at += pad4(lk->img_size[i]);
+    }
+    L->si_off = at;
     L->si_len = 0;
     L->sv_len = 0;
     for (uint32_t t = 0; t < x->target_count; t++) {
@@ -150,7 +186,7 @@ static int compute_layout(exporter_t *x, mt_diag_t *d)
      * target per key): quadratic in the keys, so it is what the limit catches. */
     if (nt && kw > (SIZE_MAX / 8) / nt)
         return mt_diag_set(d, MT_ERR_LIMIT, "%zu keys × %zu targets is too many weights", kw, nt);
-    size_t at = 0;
+    at = 0;
     L->w_in = at;
     at += nt ? kw * 4 : 0;
     L->w_out = at;
@@ -285,36 +321,60 @@ static void write_json(exporter_t *x, FILE *f)
     json_end_object(&w);
     json_end_array(&w);
 
-    /* Accessor numbering: 0 POSITION, 1 NORMAL, 2 indices, 3.. targets, then the animation. */
-    int acc_target0 = 3, acc_w_in = 3 + (int)nt, acc_w_out = acc_w_in + 1;
+    /* Accessor numbering: 0 POSITION, 1 NORMAL, then TEXCOORD_0 and COLOR_0
+     * when there are, one indices accessor per primitive, the targets, then
+     * the animation. bufferViews: positions, normals, [uv], [colours],
+     * indices, one per image, [sparse indices, sparse values], animation. */
+    const glb_look_t *lk = &x->look;
+    bool has_uv = lk->split.uv != NULL, has_col = lk->col != NULL;
+    int acc_uv = has_uv ? 2 : -1, acc_col = has_col ? 2 + has_uv : -1;
+    int acc_idx0 = 2 + has_uv + has_col, np = (int)lk->prim_count;
+    int acc_target0 = acc_idx0 + np, acc_w_in = acc_target0 + (int)nt, acc_w_out = acc_w_in + 1;
     int acc_t_in = nt ? acc_w_out + 1 : acc_w_in, acc_tt = acc_t_in + 1, acc_tr = acc_t_in + 2, acc_ts = acc_t_in + 3;
-    int view_si = 3, view_sv = 4, view_an = nt ? 5 : 3;
+    int view_uv = has_uv ? 2 : -1, view_col = has_col ? 2 + has_uv : -1, view_idx = 2 + has_uv + has_col;
+    int view_img0 = view_idx + 1, view_si = view_img0 + (int)lk->img_count, view_sv = view_si + 1;
+    int view_an = nt ? view_sv + 1 : view_si;
 
+    if (lk->unlit) {
+        json_key(&w, "extensionsUsed");
+        json_begin_array(&w);
+        json_string(&w, "KHR_materials_unlit");
+        json_end_array(&w);
+    }
     json_key(&w, "meshes");
     json_begin_array(&w);
     json_begin_object(&w);
     j_str(&w, "name", name);
     json_key(&w, "primitives");
     json_begin_array(&w);
-    json_begin_object(&w);
-    json_key(&w, "attributes");
-    json_begin_object(&w);
-    j_int(&w, "POSITION", 0);
-    j_int(&w, "NORMAL", 1);
-    json_end_object(&w);
-    j_int(&w, "indices", 2);
-    j_int(&w, "mode", 4);
-    if (nt) {
-        json_key(&w, "targets");
-        json_begin_array(&w);
-        for (uint32_t t = 0; t < nt; t++) {
-            json_begin_object(&w);
-            j_int(&w, "POSITION", acc_target0 + (int)t);
-            json_end_object(&w);
+    for (int p = 0; p < np; p++) {
+        json_begin_object(&w);
+        json_key(&w, "attributes");
+        json_begin_object(&w);
+        j_int(&w, "POSITION", 0);
+        j_int(&w, "NORMAL", 1);
+        if (has_uv)
+            j_int(&w, "TEXCOORD_0", acc_uv);
+        if (has_col)
+            j_int(&w, "COLOR_0", acc_col);
+        json_end_object(&w);
+        j_int(&w, "indices", acc_idx0 + p);
+        if (lk->prim_material[p] != UINT32_MAX)
+            j_int(&w, "material", lk->prim_material[p]);
+        j_int(&w, "mode", 4);
+        if (nt) {
+            /* Every primitive of a mesh has the same targets (glTF 2.0 §3.7.2.2). */
+            json_key(&w, "targets");
+            json_begin_array(&w);
+            for (uint32_t t = 0; t < nt; t++) {
+                json_begin_object(&w);
+                j_int(&w, "POSITION", acc_target0 + (int)t);
+                json_end_object(&w);
+            }
+            json_end_array(&w);
         }
-        json_end_array(&w);
+        json_end_object(&w);
     }
-    json_end_object(&w);
     json_end_array(&w);
     if (nt) {
         json_key(&w, "weights");
@@ -337,22 +397,34 @@ static void write_json(exporter_t *x, FILE *f)
     }
     json_end_object(&w);
     json_end_array(&w);
+    glb__look_json(lk, dsc->look, &w, view_img0);
 
     json_key(&w, "accessors");
     json_begin_array(&w);
     float mn[3], mx[3];
-    mesh_bbox(anim_store_rest(x->s), x->nv, mn, mx);
-    j_accessor_begin(&w, 0, 0, GL_FLOAT, x->nv, "VEC3");
+    mesh_bbox(lk->pos, lk->nd, mn, mx);
+    j_accessor_begin(&w, 0, 0, GL_FLOAT, lk->nd, "VEC3");
     j_minmax(&w, mn, mx, 3);
     json_end_object(&w);
-    j_accessor_begin(&w, 1, 0, GL_FLOAT, x->nv, "VEC3");
+    j_accessor_begin(&w, 1, 0, GL_FLOAT, lk->nd, "VEC3");
     json_end_object(&w);
-    j_accessor_begin(&w, 2, 0, L->index_size == 2 ? GL_UNSIGNED_SHORT : GL_UNSIGNED_INT, (size_t)x->nf * 3, "SCALAR");
-    json_end_object(&w);
+    if (has_uv) {
+        j_accessor_begin(&w, view_uv, 0, GL_FLOAT, lk->nd, "VEC2");
+        json_end_object(&w);
+    }
+    if (has_col) {
+        j_accessor_begin(&w, view_col, 0, GL_FLOAT, lk->nd, "VEC4");
+        json_end_object(&w);
+    }
+    for (int p = 0; p < np; p++) {
+        j_accessor_begin(&w, view_idx, L->prim_at[p], L->index_size == 2 ? GL_UNSIGNED_SHORT : GL_UNSIGNED_INT,
+                         (size_t)lk->prim_faces[p] * 3, "SCALAR");
+        json_end_object(&w);
+    }
     for (uint32_t t = 0; t < nt; t++) {
         const target_t *tg = &x->targets[t];
         /* No bufferView: zeros, with the moved vertices' displacements on top. */
-        j_accessor_begin(&w, -1, 0, GL_FLOAT, x->nv, "VEC3");
+        j_accessor_begin(&w, -1, 0, GL_FLOAT, lk->nd, "VEC3");
         j_minmax(&w, tg->min, tg->max, 3);
         json_key(&w, "sparse");
         json_begin_object(&w);
@@ -393,9 +465,15 @@ static void write_json(exporter_t *x, FILE *f)
 
     json_key(&w, "bufferViews");
     json_begin_array(&w);
-    j_view(&w, L->pos_off, (size_t)x->nv * 12, GL_ARRAY_BUFFER);
-    j_view(&w, L->nrm_off, (size_t)x->nv * 12, GL_ARRAY_BUFFER);
+    j_view(&w, L->pos_off, (size_t)lk->nd * 12, GL_ARRAY_BUFFER);
+    j_view(&w, L->nrm_off, (size_t)lk->nd * 12, GL_ARRAY_BUFFER);
+    if (has_uv)
+        j_view(&w, L->uv_off, (size_t)lk->nd * 8, GL_ARRAY_BUFFER);
+    if (has_col)
+        j_view(&w, L->col_off, (size_t)lk->nd * 16, GL_ARRAY_BUFFER);
     j_view(&w, L->idx_off, L->idx_len, GL_ELEMENT_ARRAY_BUFFER);
+    for (uint32_t i = 0; i < lk->img_count; i++)
+        j_view(&w, L->img_off[i], lk->img_size[i], 0); /* images: no target */
     if (nt) {
         j_view(&w, L->si_off, L->si_len, 0); /* sparse data: no target (glTF 2.0 §3.6.2.4) */
         j_view(&w, L->sv_off, L->sv_len, 0);
@@ -486,29 +564,46 @@ static void put_indices(exporter_t *x, const uint32_t *v, size_t n, uint32_t siz
 static int write_bin(exporter_t *x, size_t base)
 {
     const layout_t *L = &x->L;
+    const glb_look_t *lk = &x->look;
     const float *rest = anim_store_rest(x->s);
     size_t b = base; /* file offset of BIN byte 0 */
-    put(x, rest, (size_t)x->nv * 12);
-    put(x, x->normals, (size_t)x->nv * 12);
-    put_indices(x, x->desc->faces, (size_t)x->nf * 3, L->index_size);
+    put(x, lk->pos, (size_t)lk->nd * 12);
+    put(x, lk->nrm, (size_t)lk->nd * 12);
+    if (lk->split.uv)
+        put(x, lk->split.uv, (size_t)lk->nd * 8);
+    if (lk->col)
+        put(x, lk->col, (size_t)lk->nd * 16);
+    for (uint32_t p = 0; p < lk->prim_count; p++) {
+        put_indices(x, lk->sorted + 3 * (size_t)lk->prim_first[p], (size_t)lk->prim_faces[p] * 3, L->index_size);
+        put_pad(x, b + L->idx_off + L->prim_at[p] + pad4((size_t)lk->prim_faces[p] * 3 * L->index_size), 0);
+    }
+    for (uint32_t i = 0; i < lk->img_count; i++) {
+        put(x, lk->img_data[i], lk->img_size[i]);
+        put_pad(x, b + L->img_off[i] + pad4(lk->img_size[i]), 0);
+    }
     put_pad(x, b + L->si_off, 0);
     progress(x, (double)(x->written - b) / (double)L->bin_len);
     for (uint32_t t = 0; t < x->target_count; t++) {
         const target_t *tg = &x->targets[t];
         anim_pose_t p = anim_store_pose(x->s, tg->pose);
         put_indices(x, p.index, p.count, tg->index_size);
-        put_pad(x, b + L->si_off + tg->index_at + pad4((size_t)p.count * tg->index_size), 0);
+        uint32_t nc = glb__pose_copies(lk, p.index, p.count, x->copy_split, x->copy_entry);
+        put_indices(x, x->copy_split, nc, tg->index_size);
+        put_pad(x, b + L->si_off + tg->index_at + pad4((size_t)tg->count * tg->index_size), 0);
     }
     float buf[3 * 256];
     for (uint32_t t = 0; t < x->target_count; t++) {
         const target_t *tg = &x->targets[t];
         anim_pose_t p = anim_store_pose(x->s, tg->pose);
-        for (uint32_t i = 0; i < p.count;) {
-            uint32_t k = p.count - i < 256 ? p.count - i : 256;
+        /* The pose's entries, then their copies' (the same displacements). */
+        uint32_t nc = glb__pose_copies(lk, p.index, p.count, x->copy_split, x->copy_entry);
+        for (uint32_t i = 0; i < p.count + nc;) {
+            uint32_t k = p.count + nc - i < 256 ? p.count + nc - i : 256;
             for (uint32_t j = 0; j < k; j++) {
-                size_t v = p.index[i + j];
+                uint32_t e = i + j < p.count ? i + j : x->copy_entry[i + j - p.count];
+                size_t v = p.index[e];
                 for (int c = 0; c < 3; c++)
-                    buf[3 * j + c] = p.position[3 * (size_t)(i + j) + c] - rest[3 * v + c];
+                    buf[3 * j + c] = p.position[3 * (size_t)e + c] - rest[3 * v + c];
             }
             put(x, buf, (size_t)k * 12);
             i += k;
@@ -595,7 +690,11 @@ static void exporter_free(exporter_t *x)
     free(x->trs);
     free(x->key_target);
     free(x->targets);
-    free(x->normals);
+    free(x->copy_split);
+    free(x->copy_entry);
+    free(x->L.prim_at);
+    free(x->L.img_off);
+    glb__look_free(&x->look);
 }
 
 int anim_export_glb(const char *path, const anim_export_desc_t *dsc, anim_export_stats_t *stats, mt_diag_t *d)
@@ -626,18 +725,14 @@ int anim_export_glb(const char *path, const anim_export_desc_t *dsc, anim_export
         mt_diag_set(d, err, "reducing the node transform: %s", mt_strerror(err));
         goto out;
     }
-    if ((err = build_targets(&x, d)))
+    if ((err = glb__look_build(&x.look, dsc, d)) || (err = build_targets(&x, d)))
         goto out;
-    x.normals = malloc(sizeof(float) * 3 * (size_t)x.nv);
-    if (!x.normals) {
-        err = mt_diag_set(d, MT_ERR_NOMEM, "out of memory for the normals");
+    uint32_t copies = x.max_entries ? x.max_entries : 1;
+    x.copy_split = malloc(sizeof(uint32_t) * copies);
+    x.copy_entry = malloc(sizeof(uint32_t) * copies);
+    if (!x.copy_split || !x.copy_entry) {
+        err = mt_diag_set(d, MT_ERR_NOMEM, "out of memory for the morph targets");
         goto out;
-    }
-    mesh_vertex_normals(dsc->rest, x.nv, dsc->faces, x.nf, x.normals);
-    for (uint32_t v = 0; v < x.nv; v++) {
-        float *q = x.normals + 3 * (size_t)v;
-        if (q[0] == 0.0f && q[1] == 0.0f && q[2] == 0.0f)
-            q[2] = 1.0f; /* a vertex no triangle uses: any unit vector keeps NORMAL valid */
     }
     if ((err = compute_layout(&x, d)))
         goto out;
@@ -695,7 +790,7 @@ int anim_export_glb(const char *path, const anim_export_desc_t *dsc, anim_export
             .vertices = x.nv,
             .transform_keys = x.tkeys.count,
             .bytes = total,
-            .dense_bytes = total - sparse + (uint64_t)x.target_count * x.nv * 12,
+            .dense_bytes = total - sparse + (uint64_t)x.target_count * x.look.nd * 12,
             .max_error = x.keys.max_error,
             .transform_max_error = x.tkeys.max_error,
             .tolerance = tol,

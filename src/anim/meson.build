@@ -1,2 +1,2 @@
 # src/anim: recordings, keyframe reduction, glTF export (pure: no ECS, no Vulkan).
-mt_sources += files('frames.c', 'glb.c', 'recording.c', 'reduce.c', 'trs.c')
+mt_sources += files('frames.c', 'glb.c', 'glb_look.c', 'recording.c', 'reduce.c', 'trs.c')

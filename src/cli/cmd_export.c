@@ -19,12 +19,14 @@
 #include <unistd.h>
 
 static const char export_usage[] =
-    "usage: morphtable export RECORDING --model MODEL --out FILE.glb [--tolerance T] [--json]\n"
+    "usage: morphtable export RECORDING --model MODEL --out FILE.glb [--tolerance T] [--up AXIS] [--json]\n"
     "  RECORDING      a replay script (docs/replay-format.md), replayed headless at 60 Hz\n"
     "  --model MODEL  the model the recording was made on (assets/spot.obj is the default model)\n"
     "  --out FILE     the .glb to write (all or nothing)\n"
     "  --tolerance T  largest vertex error of the key-pose blend, model units\n"
     "                 (default 1e-3 x the rest bounding-box diagonal; 0: keep every distinct frame)\n"
+    "  --up AXIS      which axis of MODEL points up (x, y, z, -x, -y, -z; as the app's --up):\n"
+    "                 the exported node turns it to glTF's +Y\n"
     "  --json         print the summary as JSON";
 
 /* The recording's frames as the app shows them, and a progress line. */
@@ -164,6 +166,7 @@ int cmd_export(int argc, char **argv)
     const char *recording = NULL, *model = NULL, *out = NULL;
     double tolerance = ANIM_TOLERANCE_DEFAULT;
     bool json = false;
+    mesh_up_t up = MESH_UP_POS_Y;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = NULL;
         int m = 0;
@@ -172,6 +175,12 @@ int cmd_export(int argc, char **argv)
             return MT_EXIT_OK;
         } else if (!strcmp(a, "--json")) {
             json = true;
+        } else if (!strcmp(a, "--up")) {
+            /* Not cli_option: "-z" is a value here, not an option. */
+            if (i + 1 >= argc || mesh_up_parse(argv[i + 1], &up) != 0)
+                return cli_fail(MT_EXIT_USAGE, "export: --up '%s': expected x, y, z, -x, -y or -z",
+                                i + 1 < argc ? argv[i + 1] : "");
+            i++;
         } else if ((m = cli_option(argc, argv, &i, "--model", false, &v)) > 0) {
             model = v;
         } else if (m == 0 && (m = cli_option(argc, argv, &i, "--out", false, &v)) > 0) {
@@ -233,6 +242,7 @@ int cmd_export(int argc, char **argv)
         .on_frame = on_frame,
         .hook_user = &c,
         .quiet = true,
+        .up = up,
     };
     status = app_run(&o);
     if (status != MT_EXIT_OK) {
@@ -251,6 +261,7 @@ int cmd_export(int argc, char **argv)
         .vertex_count = keep.vertex_count,
         .faces = keep.faces,
         .face_count = keep.face_count,
+        .look = &keep.look,
         .frames = c.store,
         .tolerance = tolerance,
         .progress = on_export_progress,

@@ -151,6 +151,7 @@ typedef struct export_job {
     uint32_t gen;
     const float *rest;
     const uint32_t *faces;
+    const mesh_appearance_t *look; /* the model's (read only; the model outlives the job) */
     uint32_t nv, nf;
     double fps;
     char path[4096];
@@ -163,7 +164,7 @@ static int export_run(void *user)
     export_job_t *job = user;
     anim_export_desc_t desc = {.rest = job->rest, .vertex_count = job->nv, .faces = job->faces,
                                .face_count = job->nf, .frames = job->store, .tolerance = ANIM_TOLERANCE_DEFAULT,
-                               .fps = job->fps, .name = "model"};
+                               .fps = job->fps, .name = "model", .look = job->look};
     return anim_export_glb(job->path, &desc, &job->stats, &job->d);
 }
 
@@ -217,7 +218,8 @@ void record__export_submit(ecs_world_t *w, const scene_components_t *sc, record_
     if (!job)
         return;
     *job = (export_job_t){.w = w, .sc = sc, .store = st->store, .times = st->store_t, .gen = st->store_gen,
-                          .rest = mc->rest.positions, .faces = mc->rest.faces, .nv = mc->rest.vertex_count,
+                          .rest = mc->rest.positions, .faces = mc->rest.faces, .look = &mc->rest.look,
+                          .nv = mc->rest.vertex_count,
                           .nf = mc->rest.face_count, .fps = 1.0 / record_seek_dt(r)};
     size_t n = strlen(r->path);
     const char *ext = ".replay";
