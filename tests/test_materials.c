@@ -398,6 +398,15 @@ static void test_materials_image_decode_checks_sizes_first(void **state)
     int r = mesh_image_decode(png, sizeof png, "huge.png", &im, &d);
     assert_true(r == MT_ERR_LIMIT || r == MT_ERR_FORMAT);
     assert_null(im.rgba);
+    /* A JPEG whose Huffman table counts 16 × 255 codes (stb would write past
+     * its 256-entry tables): refused before stb sees it. */
+    unsigned char jpg[64] = {0xff, 0xd8, 0xff, 0xc4, 0x00, 0x13, 0x00};
+    for (int i = 0; i < 16; i++)
+        jpg[7 + i] = 255;
+    jpg[23] = 0xff, jpg[24] = 0xd9;
+    assert_int_equal(mesh_image_decode(jpg, sizeof jpg, "bad.jpg", &im, &d), MT_ERR_FORMAT);
+    assert_non_null(strstr(d.msg, "Huffman"));
+    assert_null(im.rgba);
     /* A real 3×2 PNG decodes to the bytes written. */
     const char *dir = mt_test_tmpdir();
     write_png(dir, "small.png", 3, 2);

@@ -28,6 +28,37 @@ static const char *image_mime(const uint8_t *p, size_t n)
     return NULL;
 }
 
+/* stb_image as Debian 12 ships it (2022-09) builds a JPEG Huffman table from
+ * 16 counts without checking that they sum to at most its 256 symbols, and
+ * writes past its arrays when they do not (found by tests/fuzz/fuzz_image;
+ * upstream checks since 2.28). So every DHT segment is checked here first,
+ * read exactly as stb reads it (past the segment's declared end too, with 0
+ * after the data). Every FF C4 in the file is taken for one: a marker inside
+ * entropy-coded data is impossible (0xFF is stuffed there), and one inside an
+ * APP segment (an EXIF thumbnail) is checked needlessly, which is harmless. */
+static bool jpeg_huffman_tables_ok(const uint8_t *p, size_t n)
+{
+    for (size_t k = 0; k + 4 <= n; k++) {
+        if (p[k] != 0xff || p[k + 1] != 0xc4)
+            continue;
+        long rest = (long)((size_t)p[k + 2] << 8 | p[k + 3]) - 2;
+        size_t j = k + 4;
+        while (rest > 0) {
+            uint8_t q = j < n ? p[j] : 0;
+            if ((q >> 4) > 1 || (q & 15) > 3)
+                break; /* stb stops with an error before building */
+            unsigned sum = 0;
+            for (size_t i = 1; i <= 16; i++)
+                sum += j + i < n ? p[j + i] : 0;
+            if (sum > 256)
+                return false;
+            j += 17 + sum;
+            rest -= 17 + (long)sum;
+        }
+    }
+    return true;
+}
+
 int mesh_image_decode(const void *data, size_t len, const char *name, mesh_image_t *out, mt_diag_t *d)
 {
     memset(out, 0, sizeof *out);
@@ -39,6 +70,8 @@ int mesh_image_decode(const void *data, size_t len, const char *name, mesh_image
         return mt_diag_set(d, MT_ERR_UNSUPPORTED, "%s: not a PNG or JPEG image (only those are supported)", label);
     if (len > (size_t)INT_MAX)
         return mt_diag_set(d, MT_ERR_LIMIT, "%s: %zu bytes, more than the %d an image may have", label, len, INT_MAX);
+    if (!strcmp(mime, "image/jpeg") && !jpeg_huffman_tables_ok(data, len))
+        return mt_diag_set(d, MT_ERR_FORMAT, "%s: corrupt JPEG (a Huffman table with more than 256 codes)", label);
     /* The header first: the size is checked before anything is allocated. */
     int w = 0, h = 0, comp = 0;
     if (!stbi_info_from_memory(data, (int)len, &w, &h, &comp))
