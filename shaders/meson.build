@@ -7,6 +7,8 @@ shader_sources = [
   'mesh.frag',
   'overlay.vert',
   'overlay.frag',
+  'overlay_layer.vert',
+  'overlay_layer.frag',
 ]
 
 foreach src : shader_sources

@@ -44,6 +44,15 @@
  *
  * Latency: for every drag frame, the number of frames until the shown
  * positions change (0 = the frame that consumed the MOVE shows it).
+ *
+ * The figure is textured as a scanned or painted model is (box-projected
+ * coordinates, so its cube edges are UV seams, and a checker image): the
+ * full frame pays for the texture, the split vertices and their normals.
+ *
+ * The floor ("bare"): the same textured mesh drawn alone by the same
+ * renderer at the same size and camera (render_set_model, the app's own
+ * upload path), no UI, no solve, no per-frame upload: one render_frame after
+ * another, timed the same way. What the full frame costs above it is ours.
  */
 
 
@@ -63,6 +72,11 @@
 #define TARGET_VERTICES 20000u
 #define TARGET_HANDLES 4u
 #define TARGET_MEDIAN_MS 16.7
+#define TARGET_FLOOR_RATIO 1.25 /* the full 4-finger frame over the bare mesh (issue 15) */
+#define BARE_WARMUP 10u
+#define CHECKER_SIZE 256u
+#define CHECKER_TILE 32u
+#define UV_TILES_PER_UNIT 4.0f
 
 #define CASES 6u /* volume off/on × 0, 1, 4 fingers */
 static const uint32_t case_handles[3] = {0, 1, 4};
@@ -110,12 +124,21 @@ typedef struct case_result {
     double grab_ms[FRAME_RUNS_MAX];
     uint32_t latency;
     bool unshown;
+    double p99;     /* bare: the pooled p99, kept for the JSON */
 } case_result_t;
+
+#define PIECE_COUNT 6 /* PIECES, below */
+typedef struct piece_runs {
+    double ms[PIECE_COUNT][FRAME_RUNS_MAX];  /* per run: median wall ms per frame */
+    double cpu[PIECE_COUNT][FRAME_RUNS_MAX]; /* per run: median CPU ms per frame */
+} piece_runs_t;
 
 typedef struct size_result {
     uint32_t requested, vertices;
     uint32_t roi_vertices[3], roi_count[3]; /* per case_handles entry */
     case_result_t cases[CASES];
+    case_result_t bare;                     /* the mesh alone (the floor) */
+    piece_runs_t pieces;                    /* the floor and the renderer's share of the full frame */
 } size_result_t;
 
 static double cpu_now(void)
@@ -159,6 +182,203 @@ static int frame_hook(void *user, uint64_t frame, const float *positions, uint32
     c->cpu_exit = cpu_now();
     c->t_exit = mt_now();
     return 0;
+}
+
+/* The figure textured (see the top of the file): coordinates per vertex and
+ * projection axis (the axis its face's normal is closest to), so faces on
+ * one side share them and the figure's cube edges are seams; a checker on
+ * one material. */
+static int texture_figure(mesh_t *m)
+{
+    mesh_appearance_t *a = &m->look;
+    uint32_t nv = m->vertex_count, nf = m->face_count;
+    a->uv = malloc(sizeof(float) * 2 * 3 * (size_t)nv);
+    a->face_uv = malloc(sizeof(uint32_t) * 3 * (size_t)nf);
+    a->materials = malloc(sizeof *a->materials);
+    a->images = calloc(1, sizeof *a->images);
+    uint8_t *px = malloc((size_t)CHECKER_SIZE * CHECKER_SIZE * 4);
+    if (!a->uv || !a->face_uv || !a->materials || !a->images || !px) {
+        free(px);
+        mesh_appearance_free(a);
+        return MT_ERR_NOMEM;
+    }
+    a->uv_count = 3 * nv;
+    for (uint32_t v = 0; v < nv; v++) {
+        const float *p = m->positions + 3 * (size_t)v;
+        float *uv = a->uv + 6 * (size_t)v;
+        uv[0] = p[2] * UV_TILES_PER_UNIT, uv[1] = -p[1] * UV_TILES_PER_UNIT; /* x faces: (z, y) */
+        uv[2] = p[0] * UV_TILES_PER_UNIT, uv[3] = p[2] * UV_TILES_PER_UNIT;  /* y faces: (x, z) */
+        uv[4] = p[0] * UV_TILES_PER_UNIT, uv[5] = -p[1] * UV_TILES_PER_UNIT; /* z faces: (x, y) */
+    }
+    for (uint32_t f = 0; f < nf; f++) {
+        const uint32_t *t = m->faces + 3 * (size_t)f;
+        const float *p0 = m->positions + 3 * (size_t)t[0], *p1 = m->positions + 3 * (size_t)t[1],
+                    *p2 = m->positions + 3 * (size_t)t[2];
+        float e1[3] = {p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]};
+        float e2[3] = {p2[0] - p0[0], p2[1] - p0[1], p2[2] - p0[2]};
+        float n[3] = {fabsf(e1[1] * e2[2] - e1[2] * e2[1]), fabsf(e1[2] * e2[0] - e1[0] * e2[2]),
+                      fabsf(e1[0] * e2[1] - e1[1] * e2[0])};
+        uint32_t axis = n[0] >= n[1] && n[0] >= n[2] ? 0 : n[1] >= n[2] ? 1 : 2;
+        for (int c = 0; c < 3; c++)
+            a->face_uv[3 * (size_t)f + c] = 3 * t[c] + axis;
+    }
+    for (uint32_t y = 0; y < CHECKER_SIZE; y++)
+        for (uint32_t x = 0; x < CHECKER_SIZE; x++) {
+            uint8_t *q = px + 4 * ((size_t)y * CHECKER_SIZE + x);
+            bool dark = ((x / CHECKER_TILE) + (y / CHECKER_TILE)) & 1;
+            q[0] = dark ? 120 : 235, q[1] = dark ? 70 : 210, q[2] = dark ? 40 : 170, q[3] = 255;
+        }
+    a->images[0] = (mesh_image_t){.width = CHECKER_SIZE, .height = CHECKER_SIZE, .rgba = px};
+    snprintf(a->images[0].name, sizeof a->images[0].name, "checker");
+    a->image_count = 1;
+    a->materials[0] = mesh_material_default();
+    a->materials[0].image = 0;
+    snprintf(a->materials[0].name, sizeof a->materials[0].name, "checker");
+    a->material_count = 1;
+    return 0;
+}
+
+/* The app's camera (systems/scene.c, render system): the default view,
+ * framed above the control bar. */
+static void app_camera(const mesh_t *m, uint32_t width, uint32_t height, render_view_t *view)
+{
+    float bmin[3], bmax[3];
+    mesh_bbox(m->positions, m->vertex_count, bmin, bmax);
+    render_view_default(view, bmin, bmax, width, height);
+    ui_layout_t layout;
+    ui_layout_compute(&layout, width, height);
+    if (layout.bar.h > 0.0f)
+        render_view_inset(view, height, 0.0f, (float)height - layout.bar.y);
+}
+
+/* The floor and what the renderer's part of the full frame adds to it, on
+ * one renderer in interleaved blocks (so the machine's load falls on every
+ * piece alike): the mesh alone, then with one piece of the full frame each,
+ * then with all of them. The first frames of a block are not counted (two
+ * frames in flight: a block's first frames still finish the previous one's). */
+enum {
+    PIECE_BARE,        /* the floor */
+    PIECE_BAR,         /* + the control bar, as the app draws it (the cached layer) */
+    PIECE_BAR_DRAWN,   /* + the control bar drawn every frame (before the cache) */
+    PIECE_TINT,        /* + the ROI highlight over the moving vertices */
+    PIECE_MOVE,        /* + those vertices moved every frame (normals, upload) */
+    PIECE_ALL,         /* + bar (cached), tint and moves */
+    PIECES
+};
+static const char *const piece_name[PIECES] = {
+    "bare", "bar", "bar_every_frame", "tint", "moving_vertices", "all",
+};
+static const char *const piece_label[PIECES] = {
+    "the mesh alone (the floor)",
+    "+ control bar (cached layer, as the app draws it)",
+    "+ control bar drawn every frame (no cache)",
+    "+ ROI highlight (tint) on the moving vertices",
+    "+ moving vertices (positions, normals, upload)",
+    "+ bar, tint and moving vertices together",
+};
+#define PIECE_BLOCK 12u /* frames per block */
+#define PIECE_SKIP 4u   /* not counted at the start of a block */
+
+_Static_assert(PIECES == PIECE_COUNT, "piece_runs_t holds every piece");
+
+/* The vertices the fingers move (the limbs: |x| > 0.25 or below the torso)
+ * and the state of the bar (Animation on, the status line a drag shows). */
+static int bare_run(const mesh_t *m, uint32_t width, uint32_t height, uint32_t frames, uint32_t run,
+                    double *bare_frames, piece_runs_t *out, mt_diag_t *d)
+{
+    render_t *r = NULL;
+    mesh_topology_t t = {0};
+    ui_draw_t dl = {0};
+    uint32_t nv = m->vertex_count;
+    float *pos = malloc(sizeof(float) * 3 * nv), *tint = malloc(sizeof(float) * 4 * nv);
+    uint8_t *moves = malloc(nv);
+    double *ms[PIECES] = {0}, *cpu[PIECES] = {0};
+    for (int k = 0; k < PIECES; k++) {
+        ms[k] = malloc(sizeof(double) * (frames + PIECE_BLOCK));
+        cpu[k] = malloc(sizeof(double) * (frames + PIECE_BLOCK));
+    }
+    int err = pos && tint && moves && ui_draw_init(&dl, 0) == 0 ? 0 : MT_ERR_NOMEM;
+    for (int k = 0; k < PIECES && !err; k++)
+        err = ms[k] && cpu[k] ? 0 : MT_ERR_NOMEM;
+    if (err)
+        mt_diag_set(d, err, "out of memory");
+    if (!err)
+        err = render_create(&(render_desc_t){.width = width, .height = height, .headless = true}, &r, d);
+    if (!err && (err = mesh_topology_build(m, &t)) != 0)
+        mt_diag_set(d, err, "topology: %s", mt_strerror(err));
+    if (!err)
+        err = render_set_model(r, m, &t, m->positions, d);
+    ui_font_atlas_t fa = ui_font_atlas();
+    if (!err)
+        err = render_set_overlay_atlas(r, fa.alpha, fa.width, fa.height, d);
+    render_view_t view;
+    app_camera(m, width, height, &view);
+    if (!err) {
+        ui_layout_t layout;
+        ui_layout_compute(&layout, width, height);
+        ui_controls_state_t st = {.parts_k = PARTITION_K_DEFAULT,
+                                  .status = "Animation: touch the model and drag. Double tap the model for the widget."};
+        for (int c = 0; c < UI_CONTROL_COUNT; c++)
+            st.enabled[c] = c != UI_CONTROL_PLAY && c != UI_CONTROL_EXPORT && c != UI_CONTROL_NEXT;
+        st.on[UI_CONTROL_ANIMATION] = true;
+        ui_controls_draw(&dl, &layout, &st);
+        for (uint32_t i = 0; i < nv; i++) {
+            const float *p = m->positions + 3 * (size_t)i;
+            moves[i] = fabsf(p[0]) > 0.25f || p[1] < -0.15f;
+            float *q = tint + 4 * (size_t)i;
+            q[0] = 1.0f, q[1] = 0.62f, q[2] = 0.22f, q[3] = moves[i] ? 0.45f : 0.0f;
+        }
+        memcpy(pos, m->positions, sizeof(float) * 3 * nv);
+    }
+    uint32_t got[PIECES] = {0};
+    for (uint32_t b = 0; !err && got[PIECES - 1] < frames; b++) {
+        int k = (int)(b % PIECES);
+        bool bar = k == PIECE_BAR || k == PIECE_BAR_DRAWN || k == PIECE_ALL;
+        bool tinted = k == PIECE_TINT || k == PIECE_ALL, move = k == PIECE_MOVE || k == PIECE_ALL;
+        if (k == PIECE_BAR_DRAWN)
+            render_set_overlay(r, dl.v, dl.count);
+        else
+            render_set_overlay_split(r, dl.v, bar ? dl.count : 0, 0);
+        render_set_tint(r, tinted ? tint : NULL);
+        for (uint32_t f = 0; f < PIECE_BLOCK && !err; f++) {
+            double t0 = mt_now(), c0 = cpu_now();
+            if (move) {
+                /* As a drag moves them: a little every frame. */
+                float dx = 1e-3f * sinf(0.3f * (float)(b * PIECE_BLOCK + f));
+                for (uint32_t i = 0; i < nv; i++)
+                    if (moves[i])
+                        pos[3 * (size_t)i] = m->positions[3 * (size_t)i] + dx;
+                render_update_positions(r, pos);
+            } else if (f == 0) {
+                render_update_positions(r, m->positions);
+            }
+            if ((err = render_frame(r, &view)) != 0)
+                mt_diag_set(d, err, "a bare frame failed");
+            if (f >= PIECE_SKIP && got[k] < frames && b >= PIECES) { /* the first round warms up */
+                ms[k][got[k]] = 1e3 * (mt_now() - t0);
+                cpu[k][got[k]] = 1e3 * (cpu_now() - c0);
+                got[k]++;
+            }
+        }
+    }
+    if (!err) {
+        memcpy(bare_frames, ms[PIECE_BARE], sizeof(double) * frames);
+        for (int k = 0; k < PIECES; k++) {
+            out->ms[k][run] = cli_median(ms[k], frames);
+            out->cpu[k][run] = cli_median(cpu[k], frames);
+        }
+    }
+    for (int k = 0; k < PIECES; k++) {
+        free(ms[k]);
+        free(cpu[k]);
+    }
+    ui_draw_free(&dl);
+    free(pos);
+    free(tint);
+    free(moves);
+    mesh_topology_free(&t);
+    render_destroy(&r);
+    return err;
 }
 
 /* Projects model point p (identity model matrix) to touch coordinates. */
@@ -249,16 +469,8 @@ static int prepare_size(const mesh_t *m, const uint32_t tips[MESH_FIGURE_LIMBS],
                         touch_point_t touch[4], size_result_t *sr, mt_diag_t *d)
 {
     int err;
-    float bmin[3], bmax[3];
-    mesh_bbox(m->positions, m->vertex_count, bmin, bmax);
-    /* The app's camera (systems/scene.c, render system): the default view,
-     * framed above the control bar. */
     render_view_t view;
-    render_view_default(&view, bmin, bmax, width, height);
-    ui_layout_t layout;
-    ui_layout_compute(&layout, width, height);
-    if (layout.bar.h > 0.0f)
-        render_view_inset(&view, height, 0.0f, (float)height - layout.bar.y);
+    app_camera(m, width, height, &view);
     bvh_t *bvh = NULL;
     if ((err = bvh_build(m->positions, m->vertex_count, m->faces, m->face_count, &bvh, d)))
         return err;
@@ -389,6 +601,8 @@ static int run_size(size_result_t *sr, uint32_t width, uint32_t height, uint32_t
     mesh_t m = {0};
     uint32_t tips[MESH_FIGURE_LIMBS];
     int err = mesh_generate_figure(sr->requested, &m, tips);
+    if (!err)
+        err = texture_figure(&m);
     if (err)
         return cli_fail(MT_EXIT_INPUT, "bench frame: cannot generate a %u-vertex figure: %s", sr->requested,
                         mt_strerror(err));
@@ -419,7 +633,8 @@ static int run_size(size_result_t *sr, uint32_t width, uint32_t height, uint32_t
     ctx.prev = malloc(ctx.bytes);
     for (uint32_t k = 0; k < CASES; k++)
         sr->cases[k].frames = malloc(sizeof(double) * runs * measured);
-    bool ok = ctx.interval_ms && ctx.cpu_ms && ctx.prev;
+    sr->bare.frames = malloc(sizeof(double) * runs * measured);
+    bool ok = ctx.interval_ms && ctx.cpu_ms && ctx.prev && sr->bare.frames;
     for (uint32_t k = 0; k < CASES; k++)
         ok = ok && sr->cases[k].frames;
     if (!ok)
@@ -481,6 +696,18 @@ static int run_size(size_result_t *sr, uint32_t width, uint32_t height, uint32_t
         else if (stats.latency_max_frames > lat_all)
             fprintf(stderr, "morphtable: bench frame: the app counted a latency of %u frames, the frames showed %u\n",
                     stats.latency_max_frames, lat_all);
+        if (status != MT_EXIT_OK)
+            break;
+        /* The floor, right after the app in the same run: the same machine load. */
+        case_result_t *b = &sr->bare;
+        double *dst = b->frames + b->frame_count;
+        if (bare_run(&m, width, height, measured, r, dst, &sr->pieces, &d)) {
+            status = cli_fail(MT_EXIT_INPUT, "bench frame: the bare mesh: %s", d.msg);
+            break;
+        }
+        b->run_median[r] = sr->pieces.ms[PIECE_BARE][r];
+        b->run_cpu_median[r] = sr->pieces.cpu[PIECE_BARE][r];
+        b->frame_count += measured;
     }
     replay_script_free(&script);
     free(ctx.interval_ms);
@@ -584,7 +811,7 @@ int bench_frame(int argc, char **argv)
     for (uint32_t s = 0; s < n_sizes; s++)
         if (res[s].requested == TARGET_VERTICES)
             target_size = (int)s;
-    double target_ms[2] = {NAN, NAN};
+    double target_ms[2] = {NAN, NAN}, target_cpu = NAN, bare_ms = NAN, bare_cpu_ms = NAN;
     json_writer_t w;
     json_init(&w, stdout);
     if (json) {
@@ -602,7 +829,8 @@ int bench_frame(int argc, char **argv)
         json_key(&w, "note");
         json_string(&w, "frame = one whole-app frame (all systems incl. solve, volume, render) during a steady drag, "
                         "every frame a move on every finger; median of run medians, p99 over all runs' frames; "
-                        "cpu_ms = median CPU time of all the process's threads per frame (lavapipe's included); latency = frames until a move is shown; grab_ms = the frame of the touch-down");
+                        "cpu_ms = median CPU time of all the process's threads per frame (lavapipe's included); latency = frames until a move is shown; grab_ms = the frame of the touch-down; "
+                        "bare = the same textured mesh drawn alone (no UI, solve or uploads), the floor; target.ratio = 4 fingers volume off / bare");
         json_key(&w, "cases");
         json_begin_array(&w);
     } else {
@@ -620,8 +848,11 @@ int bench_frame(int argc, char **argv)
             double grab = h ? cli_median(cr->grab_ms, runs) : NAN;
             double p99 = pooled_p99(cr);
             double cpu = cli_median(cr->run_cpu_median, runs);
-            if ((int)s == target_size && h == TARGET_HANDLES)
+            if ((int)s == target_size && h == TARGET_HANDLES) {
                 target_ms[vol] = med;
+                if (!vol)
+                    target_cpu = cpu;
+            }
             if (json) {
                 json_begin_object(&w);
                 json_key(&w, "vertices");
@@ -664,10 +895,68 @@ int bench_frame(int argc, char **argv)
                        vol ? "on" : "off", med, p99, cpu, lat, res[s].roi_count[hi], res[s].roi_vertices[hi], grabs);
             }
         }
+        /* The floor: the mesh alone. */
+        case_result_t *b = &res[s].bare;
+        double bmed = cli_median(b->run_median, runs), bcpu = cli_median(b->run_cpu_median, runs), bp99 = pooled_p99(b);
+        if ((int)s == target_size) {
+            bare_ms = bmed;
+            bare_cpu_ms = bcpu;
+        }
+        b->p99 = bp99; /* for the JSON "bare" array after "cases" */
+        if (!json) {
+            /* The renderer's part of the full frame, piece by piece, over the floor. */
+            piece_runs_t *pr = &res[s].pieces;
+            double floor_cpu = cli_median(pr->cpu[PIECE_BARE], runs), floor_ms = cli_median(pr->ms[PIECE_BARE], runs);
+            printf("%8u breakdown (one renderer, interleaved blocks; median ms / cpu ms per frame, and over the floor):\n",
+                   res[s].vertices);
+            for (int k = 0; k < PIECES; k++) {
+                double km = cli_median(pr->ms[k], runs), kc = cli_median(pr->cpu[k], runs);
+                printf("%8s   %-52s %8.2f %8.2f   %+7.2f cpu ms (%+5.1f%%)\n", "", piece_label[k], km, kc,
+                       kc - floor_cpu, 100.0 * (kc - floor_cpu) / floor_cpu);
+            }
+            (void)floor_ms;
+        }
+        if (!json)
+            printf("%8u %14s | %9.2f %9.2f %7.2f | the same mesh alone: no UI, no solve, no per-frame upload\n",
+                   res[s].vertices, "bare (floor)", bmed, bp99, bcpu);
     }
     bool have_target = target_size >= 0;
     bool met = have_target && target_ms[0] <= TARGET_MEDIAN_MS && target_ms[1] <= TARGET_MEDIAN_MS;
+    double ratio = target_ms[0] / bare_ms, cpu_ratio = target_cpu / bare_cpu_ms;
     if (json) {
+        json_end_array(&w);
+        /* The floor per size: the same textured mesh alone. */
+        json_key(&w, "bare");
+        json_begin_array(&w);
+        for (uint32_t s = 0; s < n_sizes; s++) {
+            case_result_t *b = &res[s].bare;
+            json_begin_object(&w);
+            json_key(&w, "vertices");
+            json_int(&w, res[s].vertices);
+            json_key(&w, "frame_ms");
+            json_begin_object(&w);
+            json_key(&w, "median");
+            json_double(&w, cli_median(b->run_median, runs));
+            json_key(&w, "p99");
+            json_double(&w, b->p99);
+            json_end_object(&w);
+            json_key(&w, "cpu_ms");
+            json_double(&w, cli_median(b->run_cpu_median, runs));
+            /* The renderer's share of the full frame, piece by piece (bench_run's blocks). */
+            json_key(&w, "breakdown");
+            json_begin_object(&w);
+            for (int k = 0; k < PIECES; k++) {
+                json_key(&w, piece_name[k]);
+                json_begin_object(&w);
+                json_key(&w, "frame_ms");
+                json_double(&w, cli_median(res[s].pieces.ms[k], runs));
+                json_key(&w, "cpu_ms");
+                json_double(&w, cli_median(res[s].pieces.cpu[k], runs));
+                json_end_object(&w);
+            }
+            json_end_object(&w);
+            json_end_object(&w);
+        }
         json_end_array(&w);
         json_key(&w, "target");
         json_begin_object(&w);
@@ -693,12 +982,39 @@ int bench_frame(int argc, char **argv)
             json_bool(&w, met);
         else
             json_null(&w);
+        /* The floor: the full 4-finger frame (volume off) over the bare mesh. */
+        json_key(&w, "bare_ms");
+        if (have_target)
+            json_double(&w, bare_ms);
+        else
+            json_null(&w);
+        json_key(&w, "ratio");
+        if (have_target)
+            json_double(&w, ratio);
+        else
+            json_null(&w);
+        json_key(&w, "cpu_ratio");
+        if (have_target)
+            json_double(&w, cpu_ratio);
+        else
+            json_null(&w);
+        json_key(&w, "ratio_max");
+        json_double(&w, TARGET_FLOOR_RATIO);
+        json_key(&w, "ratio_met");
+        if (have_target)
+            json_bool(&w, ratio <= TARGET_FLOOR_RATIO);
+        else
+            json_null(&w);
         json_end_object(&w);
         json_end_object(&w);
         fputc('\n', stdout);
     } else if (have_target) {
         printf("target: %u vertices (asked), %u fingers, median <= %.1f ms: %s (volume off %.2f ms, on %.2f ms)\n",
                TARGET_VERTICES, TARGET_HANDLES, TARGET_MEDIAN_MS, met ? "met" : "MISSED", target_ms[0], target_ms[1]);
+        printf("floor: the full frame (%u fingers, volume off) is %.2fx the bare mesh (%.2f / %.2f ms; cpu %.2fx, "
+               "%.2f / %.2f ms), target <= %.2fx: %s\n",
+               TARGET_HANDLES, ratio, target_ms[0], bare_ms, cpu_ratio, target_cpu, bare_cpu_ms, TARGET_FLOOR_RATIO,
+               ratio <= TARGET_FLOOR_RATIO ? "met" : "MISSED");
     } else {
         printf("target: %u vertices, %u fingers: not measured (add %u to --sizes)\n", TARGET_VERTICES,
                TARGET_HANDLES, TARGET_VERTICES);
@@ -706,9 +1022,11 @@ int bench_frame(int argc, char **argv)
     if (fflush(stdout) != 0)
         status = MT_EXIT_INPUT;
 out:
-    for (uint32_t s = 0; s < n_sizes; s++)
+    for (uint32_t s = 0; s < n_sizes; s++) {
         for (uint32_t k = 0; k < CASES; k++)
             free(res[s].cases[k].frames);
+        free(res[s].bare.frames);
+    }
     free(res);
     return status;
 }

@@ -6,6 +6,7 @@ mt_render_sources += files(
   'model.c',
   'offscreen.c',
   'overlay.c',
+  'overlay_layer.c',
   'pipeline.c',
   'render.c',
   'render_pin.c',

@@ -534,6 +534,44 @@ int render_set_mesh(render_t *r, const float *positions, const uint32_t *faces, 
     return err;
 }
 
+int render_set_model(render_t *r, const mesh_t *m, const mesh_topology_t *t, const float *positions, mt_diag_t *d)
+{
+    if (!r || !m || !t || !positions)
+        return mt_diag_set(d, MT_ERR_INVALID, "render_set_model: NULL argument");
+    mesh_split_t split = {0};
+    mesh_normal_groups_t groups = {0};
+    int err = mesh_split_build(m, &split);
+    if (!err)
+        err = mesh_normal_groups_build(m, t, &groups);
+    if (err) {
+        mt_diag_set(d, err, "render_set_model: %s", mt_strerror(err));
+    } else {
+        const mesh_appearance_t *a = &m->look;
+        render_mesh_desc_t desc = {
+            .positions = positions,
+            .source_count = m->vertex_count,
+            .source = split.source,
+            .vertex_count = split.count,
+            .faces = split.faces,
+            .face_count = m->face_count,
+            .uv = split.uv,
+            .color = a->color,
+            .normal_group = groups.of_vertex,
+            .group_count = groups.count,
+            .face_material = a->face_material,
+            .materials = a->materials,
+            .material_count = a->material_count,
+            .images = a->images,
+            .image_count = a->image_count,
+            .outward_closed = mesh_topology_outward_closed(t, m->positions),
+        };
+        err = render_set_mesh_desc(r, &desc, d);
+    }
+    mesh_split_free(&split);
+    mesh_normal_groups_free(&groups);
+    return err;
+}
+
 /* ---- per frame -------------------------------------------------------------------- */
 
 int render_update_positions(render_t *r, const float *p)

@@ -1,4 +1,4 @@
-/* The 2D overlay: alpha-blended triangles in pixels over the mesh, with an R8 coverage atlas. */
+/* The 2D overlay: alpha-blended triangles in pixels over the mesh, with an R8 coverage atlas (its cached layer: overlay_layer.c). */
 #include "render/render_internal.h"
 
 #include <stdlib.h>
@@ -238,12 +238,13 @@ int render__overlay_create(render_t *r, mt_diag_t *d)
         s->overlay_gen = o->gen;
         s->overlay_count = 0;
     }
-    return 0;
+    return render__layer_create(r, d);
 }
 
 void render__overlay_destroy(render_t *r)
 {
     render_overlay_t *o = &r->overlay;
+    render__layer_destroy(r);
     for (uint32_t i = 0; i < RENDER_FRAMES_IN_FLIGHT; i++) {
         render__buffer_destroy(r, &r->slots[i].overlay);
         r->slots[i].overlay_count = 0;
@@ -303,10 +304,19 @@ int render_set_overlay_atlas(render_t *r, const uint8_t *alpha, uint32_t width, 
 
 int render_set_overlay(render_t *r, const render_overlay_vertex_t *v, uint32_t count)
 {
+    return render_set_overlay_split(r, v, count, count);
+}
+
+int render_set_overlay_split(render_t *r, const render_overlay_vertex_t *v, uint32_t count, uint32_t layer_first)
+{
     if (!r)
         return MT_ERR_INVALID;
     int err = 0;
-    if (count > RENDER_OVERLAY_MAX_VERTICES) {
+    if (layer_first > count || layer_first % 3 != 0) {
+        MT_ERROR("render", "render_set_overlay_split: layer_first %u is not a triangle boundary within %u vertices; "
+                           "the overlay is cleared", layer_first, count);
+        err = MT_ERR_INVALID;
+    } else if (count > RENDER_OVERLAY_MAX_VERTICES) {
         MT_ERROR("render", "render_set_overlay: %u vertices exceed RENDER_OVERLAY_MAX_VERTICES "
                            "(%u); the overlay is cleared",
                  count, RENDER_OVERLAY_MAX_VERTICES);
@@ -317,10 +327,14 @@ int render_set_overlay(render_t *r, const render_overlay_vertex_t *v, uint32_t c
         err = MT_ERR_INVALID;
     }
     /* A rejected overlay draws nothing rather than a stale one. */
-    r->overlay.count = err ? 0 : count;
-    if (r->overlay.count)
-        memcpy(r->overlay.verts, v, (size_t)count * sizeof *v);
-    r->overlay.gen++;
+    render_overlay_t *o = &r->overlay;
+    o->count = err ? 0 : layer_first;
+    if (o->count)
+        memcpy(o->verts, v, (size_t)o->count * sizeof *v);
+    o->layer_count = err ? 0 : count - layer_first;
+    if (o->layer_count)
+        memcpy(o->layer_verts, v + layer_first, (size_t)o->layer_count * sizeof *v);
+    o->gen++;
     return err;
 }
 

@@ -244,7 +244,7 @@ int render__graphics_pipeline(render_t *r, const render_pipeline_desc_t *pd, VkP
     /* One sample count for the subpass's one colour attachment. */
     VkPipelineMultisampleStateCreateInfo ms = {
         .sType = VK_STRUCTURE_TYPE_PIPELINE_MULTISAMPLE_STATE_CREATE_INFO,
-        .rasterizationSamples = r->samples,
+        .rasterizationSamples = pd->samples ? pd->samples : r->samples,
     };
     VkPipelineDepthStencilStateCreateInfo ds = {
         .sType = VK_STRUCTURE_TYPE_PIPELINE_DEPTH_STENCIL_STATE_CREATE_INFO,
@@ -256,7 +256,7 @@ int render__graphics_pipeline(render_t *r, const render_pipeline_desc_t *pd, VkP
      * blends and writes in linear light. */
     VkPipelineColorBlendAttachmentState cba = {
         .blendEnable = pd->blend ? VK_TRUE : VK_FALSE,
-        .srcColorBlendFactor = VK_BLEND_FACTOR_SRC_ALPHA,
+        .srcColorBlendFactor = pd->premultiplied ? VK_BLEND_FACTOR_ONE : VK_BLEND_FACTOR_SRC_ALPHA,
         .dstColorBlendFactor = VK_BLEND_FACTOR_ONE_MINUS_SRC_ALPHA,
         .colorBlendOp = VK_BLEND_OP_ADD,
         .srcAlphaBlendFactor = VK_BLEND_FACTOR_ONE,
@@ -291,7 +291,7 @@ int render__graphics_pipeline(render_t *r, const render_pipeline_desc_t *pd, VkP
         .pColorBlendState = &cb,
         .pDynamicState = &dy,
         .layout = pd->layout,
-        .renderPass = r->render_pass,
+        .renderPass = pd->pass ? pd->pass : r->render_pass,
         .subpass = 0,
     };
     VkResult res = vkCreateGraphicsPipelines(r->device, VK_NULL_HANDLE, 1, &ci, NULL, out);

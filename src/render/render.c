@@ -177,6 +177,9 @@ static int record(render_t *r, render_slot_t *s, VkFramebuffer fb, const render_
     if (res != VK_SUCCESS)
         return render__vk_fail(NULL, "vkBeginCommandBuffer", res, "frame");
 
+    /* The overlay's cached layer, baked (outside the frame's render pass)
+     * only when its triangles changed. */
+    render__layer_prepare(r, s);
     /* Indexed by attachment (pipeline.c): colour first, depth second. */
     VkClearValue clear[3];
     memset(clear, 0, sizeof clear);
@@ -203,6 +206,7 @@ static int record(render_t *r, render_slot_t *s, VkFramebuffer fb, const render_
     /* The overlay (handle circles, widget, UI) after the mesh, in the same
      * render pass and sample count, depth test off, alpha blended. */
     render__overlay_record(r, s);
+    render__layer_record(r, s);
     vkCmdEndRenderPass(cmd);
     res = vkEndCommandBuffer(cmd);
     if (res != VK_SUCCESS)

@@ -119,6 +119,16 @@ typedef struct render_mesh_desc {
  * is drawn from a smaller mip level. */
 int render_set_mesh_desc(render_t *r, const render_mesh_desc_t *desc, mt_diag_t *d);
 
+/* A loaded mesh as the app draws it: its appearance on split vertices
+ * (mesh_split_build), smoothing groups over its topology `t`
+ * (mesh_normal_groups_build), back faces culled when the closed mesh faces
+ * outwards (mesh_topology_outward_closed); `positions` (vertex_count×3) are
+ * the first frame's. Returns what render_set_mesh_desc returns. */
+struct mesh;
+struct mesh_topology;
+int render_set_model(render_t *r, const struct mesh *m, const struct mesh_topology *t, const float *positions,
+                     mt_diag_t *d);
+
 /* render_set_mesh_desc with `nv` positions (nv×3) and `nf` triangles (nf×3,
  * every index < nv), no appearance, no culling. nv = nf = 0 clears. Returns
  * 0, MT_ERR_INVALID (NULL arrays, an index out of range), MT_ERR_LIMIT,
@@ -178,6 +188,14 @@ int render_set_overlay_atlas(render_t *r, const uint8_t *alpha, uint32_t width, 
  * MT_ERR_LIMIT (count > RENDER_OVERLAY_MAX_VERTICES); after an error the
  * overlay is cleared and nothing is drawn. */
 int render_set_overlay(render_t *r, const render_overlay_vertex_t *v, uint32_t count);
+
+/* The same, with the triangles from vertex `layer_first` on (a multiple of
+ * 3, <= count) drawn as a cached layer on top: they are baked into an image
+ * only when they change (byte for byte) and composited with one quad every
+ * frame. For what rarely changes, such as the control bar: on lavapipe every
+ * blended pixel costs, and the bar's overlapping shapes and glyph quads cost
+ * several times one quad over it. Same errors as render_set_overlay. */
+int render_set_overlay_split(render_t *r, const render_overlay_vertex_t *v, uint32_t count, uint32_t layer_first);
 
 /* Records and submits one frame. Windowed: acquires a swapchain image,
  * presents it, and recreates the swapchain on VK_ERROR_OUT_OF_DATE_KHR or

@@ -52,6 +52,7 @@ typedef struct render_slot {
     render_buffer_t overlay;
     uint64_t overlay_gen;   /* r->overlay.gen last copied into overlay */
     uint32_t overlay_count; /* vertices in overlay as of overlay_gen */
+    render_buffer_t layer_vbuf; /* the layer's triangles when this slot bakes it (host-visible) */
 } render_slot_t;
 
 /* Attachments shared by all frames (the render pass dependencies order
@@ -95,6 +96,25 @@ typedef struct render_overlay {
     render_overlay_vertex_t *verts; /* RENDER_OVERLAY_MAX_VERTICES, allocated once */
     uint32_t count;
     uint64_t gen;              /* bumped by every render_set_overlay */
+
+    /* The cached layer (overlay_layer.c): the triangles that rarely change
+     * (the control bar), baked into `layer` when they do and composited with
+     * one quad per frame. */
+    render_overlay_vertex_t *layer_verts; /* RENDER_OVERLAY_MAX_VERTICES: the layer's triangles now */
+    render_overlay_vertex_t *baked_verts; /* RENDER_OVERLAY_MAX_VERTICES: what `layer` holds */
+    uint32_t layer_count, baked_count;
+    bool baked;                /* `layer` holds baked_verts for the current target size */
+    int32_t layer_box[4];      /* x0, y0, x1, y1: pixels the layer covers (x1, y1 exclusive) */
+    render_image_t layer;      /* R16G16B16A16_SFLOAT, premultiplied linear colour */
+    VkExtent2D layer_extent;
+    VkRenderPass layer_pass;
+    VkFramebuffer layer_fb;
+    VkPipeline bake_pipeline;  /* the overlay's shaders into `layer` */
+    VkDescriptorSetLayout layer_set_layout;
+    VkDescriptorPool layer_pool;
+    VkDescriptorSet layer_set;
+    VkPipelineLayout composite_layout;
+    VkPipeline composite_pipeline; /* the layer over the frame */
 } render_overlay_t;
 
 /* A texture of the mesh (model.c): R8G8B8A8_SRGB with its mip chain. */
@@ -318,7 +338,10 @@ typedef struct render_pipeline_desc {
     const VkPipelineVertexInputStateCreateInfo *vertex_input;
     bool depth;                                /* depth test (LESS); written unless blending */
     bool blend;                                /* straight-alpha "over" */
+    bool premultiplied;                        /* with blend: premultiplied "over" (ONE, ONE_MINUS_SRC_ALPHA) */
     bool cull;                                 /* back faces culled */
+    VkRenderPass pass;                         /* VK_NULL_HANDLE: the frame's render pass */
+    VkSampleCountFlagBits samples;             /* 0: the frame's sample count */
     const VkSpecializationInfo *spec;          /* both stages; may be NULL */
     VkPipelineLayout layout;
 } render_pipeline_desc_t;
@@ -338,6 +361,17 @@ void render__overlay_destroy(render_t *r);
  * when it changed since the slot was last recorded (the caller has waited
  * for the slot's fence), then records its draw. */
 void render__overlay_record(render_t *r, render_slot_t *s);
+
+/* overlay_layer.c: the cached layer. Create/destroy mirror each other (after
+ * the overlay's pipeline layout and atlas set exist). */
+int render__layer_create(render_t *r, mt_diag_t *d);
+void render__layer_destroy(render_t *r);
+/* Before the frame's render pass: bakes the layer when its triangles (or the
+ * target size) changed. Returns 0 or MT_ERR_VULKAN / MT_ERR_NOMEM (the layer
+ * is then not drawn). */
+int render__layer_prepare(render_t *r, render_slot_t *s);
+/* Inside the render pass, after the overlay: the layer's quad. */
+void render__layer_record(render_t *r, render_slot_t *s);
 
 /* swapchain.c (windowed; without MT_HAVE_GLFW these report MT_ERR_UNSUPPORTED). */
 /* Instance extensions the window system needs (static array, count in *n). */
@@ -366,5 +400,9 @@ extern const unsigned char mt_shader_overlay_vert[];
 extern const unsigned long mt_shader_overlay_vert_size;
 extern const unsigned char mt_shader_overlay_frag[];
 extern const unsigned long mt_shader_overlay_frag_size;
+extern const unsigned char mt_shader_overlay_layer_vert[];
+extern const unsigned long mt_shader_overlay_layer_vert_size;
+extern const unsigned char mt_shader_overlay_layer_frag[];
+extern const unsigned long mt_shader_overlay_layer_frag_size;
 
 #endif

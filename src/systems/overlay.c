@@ -188,6 +188,7 @@ static void overlay_system(ecs_world_t *w, void *user, double dt)
     }
     if (tr && tr->widget.open)
         draw_widget(&ui->draw, tr, width, height);
+    uint32_t layer_first = ui->draw.count;
     if (!ui->hidden) {
         char buf[256];
         ui_controls_state_t st = {.parts_k = p ? p->k : 7, .parts_pending = p && p->pending,
@@ -201,11 +202,15 @@ static void overlay_system(ecs_world_t *w, void *user, double dt)
         st.on[UI_CONTROL_RECORD] = rec && rec->taking;
         st.on[UI_CONTROL_PLAY] = rec && rec->rec.layer_count > 0 &&
                                  (rec->mode == RECORD_PLAYING || rec->mode == RECORD_SEEKING);
-        ui_controls_draw(&ui->draw, &ui->layout, &st);
+        /* The timeline (its playhead moves every frame) before the bar,
+         * which it does not overlap: the bar then goes last, as the
+         * renderer's cached layer, baked only when it changes. */
         if (have_rec)
             draw_timeline(&ui->draw, rec, &ui->layout, width, height);
+        layer_first = ui->draw.count;
+        ui_controls_draw(&ui->draw, &ui->layout, &st);
     }
-    render_set_overlay(rr->renderer, ui->draw.v, ui->draw.count);
+    render_set_overlay_split(rr->renderer, ui->draw.v, ui->draw.count, layer_first);
 }
 
 static void release_overlay(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, void *value)

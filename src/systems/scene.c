@@ -1,8 +1,7 @@
-/* Scene systems: the turntable and the render system (the model's colours, upload, draw, capture). */
+/* Scene systems: the turntable and the render system (the model's tint, upload, draw, capture). */
 #include "systems/scene.h"
 
 #include "core/log.h"
-#include "mesh/split.h"
 #include "render/render.h"
 #include "systems/deform.h"
 #include "systems/touch.h"
@@ -133,47 +132,6 @@ static int update_tint(ecs_world_t *w, const scene_components_t *sc, ecs_entity_
     return err;
 }
 
-/* Uploads the model as authored: split vertices (UV seams), smoothing
- * groups, materials and textures; back faces culled when the closed mesh
- * faces outwards. */
-static int upload_mesh(render_resource_t *rr, const mesh_component_t *mc)
-{
-    const mesh_t *m = &mc->rest;
-    mesh_split_t split = {0};
-    mesh_normal_groups_t groups = {0};
-    int err = mesh_split_build(m, &split);
-    if (!err)
-        err = mesh_normal_groups_build(m, &mc->topology, &groups);
-    if (!err) {
-        const mesh_appearance_t *a = &m->look;
-        render_mesh_desc_t desc = {
-            .positions = mc->current,
-            .source_count = m->vertex_count,
-            .source = split.source,
-            .vertex_count = split.count,
-            .faces = split.faces,
-            .face_count = m->face_count,
-            .uv = split.uv,
-            .color = a->color,
-            .normal_group = groups.of_vertex,
-            .group_count = groups.count,
-            .face_material = a->face_material,
-            .materials = a->materials,
-            .material_count = a->material_count,
-            .images = a->images,
-            .image_count = a->image_count,
-            .outward_closed = mesh_topology_outward_closed(&mc->topology, m->positions),
-        };
-        mt_diag_t d = {{0}};
-        err = render_set_mesh_desc(rr->renderer, &desc, &d);
-        if (err)
-            MT_ERROR("render", "%s", d.msg);
-    }
-    mesh_split_free(&split);
-    mesh_normal_groups_free(&groups);
-    return err;
-}
-
 /* Render (phase RENDER): uploads changed positions, draws the model, and in
  * headless capture mode writes the frame as DIR/frame_NNNN.png. */
 static void render_system(ecs_world_t *w, void *user, double dt)
@@ -191,7 +149,12 @@ static void render_system(ecs_world_t *w, void *user, double dt)
         const transform_t *tr = it.fields[1];
         int err = 0;
         if (!mc->uploaded) {
-            err = upload_mesh(rr, mc);
+            /* As authored: split vertices at UV seams, smoothing groups,
+             * materials and textures; back faces culled on closed meshes. */
+            mt_diag_t d = {{0}};
+            err = render_set_model(rr->renderer, &mc->rest, &mc->topology, mc->current, &d);
+            if (err)
+                MT_ERROR("render", "%s", d.msg);
             mc->uploaded = err == 0;
             mc->positions_dirty = false;
             rr->shown_k = rr->shown_roi = 0;
