@@ -109,6 +109,7 @@ endforeach
 app_tests = {
   'interaction' : [stb_dep],
   'app' : [], # systems left out (the recorder)
+  'appearance' : [stb_dep],
   'soak' : [],
   'record' : [stb_dep],
 }

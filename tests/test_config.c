@@ -26,6 +26,36 @@ static void write_file(const char *path, const char *text)
     fclose(f);
 }
 
+/* The playlist's per-entry up axis and the `up` key for the others (docs/kiosk.md). */
+static void test_config_playlist_up_axes(void **state)
+{
+    (void)state;
+    kiosk_config_t c = {0};
+    mt_diag_t d;
+    assert_int_equal(parse("[kiosk]\nplaylist = a.obj, scans/my statue.ply up=z, b.stl up=-X\nup = x\n", &c, &d), 0);
+    assert_int_equal(c.playlist_count, 3);
+    assert_string_equal(c.playlist[1], "scans/my statue.ply");
+    assert_string_equal(c.playlist[2], "b.stl");
+    assert_int_equal(c.playlist_up[0], MESH_UP_POS_X); /* from `up`, which came after the playlist */
+    assert_int_equal(c.playlist_up[1], MESH_UP_POS_Z);
+    assert_int_equal(c.playlist_up[2], MESH_UP_NEG_X);
+    kiosk_config_free(&c);
+    /* Without `up`: +y. */
+    assert_int_equal(parse("[kiosk]\nplaylist = a.obj\n", &c, &d), 0);
+    assert_int_equal(c.playlist_up[0], MESH_UP_POS_Y);
+    kiosk_config_free(&c);
+    /* A bad axis names the entry; an up= with no model is an error. */
+    assert_int_equal(parse("[kiosk]\nplaylist = a.obj, b.obj up=w\n", &c, &d), MT_ERR_FORMAT);
+    assert_non_null(strstr(d.msg, "entry 2"));
+    kiosk_config_free(&c);
+    assert_int_equal(parse("[kiosk]\nplaylist = up=z\n", &c, &d), MT_ERR_FORMAT);
+    assert_non_null(strstr(d.msg, "no model"));
+    kiosk_config_free(&c);
+    assert_int_equal(parse("[kiosk]\nup = sideways\n", &c, &d), MT_ERR_FORMAT);
+    assert_non_null(strstr(d.msg, "t.ini:2: up 'sideways'"));
+    kiosk_config_free(&c);
+}
+
 static void test_config_valid_full_file(void **state)
 {
     (void)state;
@@ -615,6 +645,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_config_valid_full_file),
+        cmocka_unit_test(test_config_playlist_up_axes),
         cmocka_unit_test(test_config_example_file_parses),
         cmocka_unit_test(test_config_empty_gives_defaults),
         cmocka_unit_test(test_config_crlf_comments_whitespace),
