@@ -197,3 +197,16 @@ uint64_t mt_test_hash(const void *p, size_t n, uint64_t h)
         h = (h ^ b[i]) * 1099511628211ull;
     return h;
 }
+
+const char *mt_test_tools_dir(void)
+{
+    static char buf[4096];
+    const char *t = getenv("MORPHTABLE_TEST_TOOLS"), *x = getenv("XDG_CACHE_HOME"), *h = getenv("HOME");
+    if (t && *t)
+        snprintf(buf, sizeof buf, "%s", t);
+    else if (x && *x)
+        snprintf(buf, sizeof buf, "%s/morphtable-test-tools", x);
+    else
+        snprintf(buf, sizeof buf, "%s/.cache/morphtable-test-tools", h ? h : "");
+    return buf;
+}

@@ -52,6 +52,11 @@ typedef struct mt_test_run {
     int keep_dir; /* mt_test_run_in: the caller's folder */
 } mt_test_run_t;
 
+/* Where scripts/install-test-tools.sh puts the optional tools (the glTF
+ * validator): $MORPHTABLE_TEST_TOOLS, else $XDG_CACHE_HOME/morphtable-test-tools,
+ * else ~/.cache/morphtable-test-tools (static buffer). */
+const char *mt_test_tools_dir(void);
+
 const char *mt_test_bin(void);
 mt_test_run_t mt_test_run(const char *args);
 /* The same in an existing folder `dir` (fixtures already there; it is not

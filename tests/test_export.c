@@ -641,18 +641,7 @@ static void test_export_glb_failures_leave_no_file(void **state)
 /* ---------------------------------------------------------------------------
  * Khronos glTF Validator (npm gltf-validator), when installed */
 
-static const char *validator_dir(void)
-{
-    static char buf[4096];
-    const char *t = getenv("MORPHTABLE_TEST_TOOLS"), *x = getenv("XDG_CACHE_HOME"), *h = getenv("HOME");
-    if (t && *t)
-        snprintf(buf, sizeof buf, "%s", t);
-    else if (x && *x)
-        snprintf(buf, sizeof buf, "%s/morphtable-test-tools", x);
-    else
-        snprintf(buf, sizeof buf, "%s/.cache/morphtable-test-tools", h ? h : "");
-    return buf;
-}
+static const char *validator_dir(void) { return mt_test_tools_dir(); }
 
 static bool have_validator(void)
 {

@@ -135,18 +135,23 @@ static void export_mesh(const mesh_t *m, const anim_store_t *s, const char *path
         fail_msg("export: %s", d.msg);
 }
 
+/* Exports and reads the file back with tinygltf. */
+static void export_read(const mesh_t *m, const anim_store_t *s, const char *path, exp_gltf_t *g)
+{
+    anim_export_stats_t st;
+    export_mesh(m, s, path, &st);
+    char err[512];
+    if (exp_gltf_read(path, g, err, sizeof err))
+        fail_msg("%s", err);
+}
+
 static void test_glb_appearance_round_trip(void **state)
 {
     (void)state;
     mesh_t m = textured_capsule();
     anim_store_t *s = record_bend(&m, 61);
-    const char *path = tmp_path("look.glb");
-    anim_export_stats_t st;
-    export_mesh(&m, s, path, &st);
     exp_gltf_t g;
-    char err[512];
-    if (exp_gltf_read(path, &g, err, sizeof err))
-        fail_msg("%s", err);
+    export_read(&m, s, tmp_path("look.glb"), &g);
     mesh_split_t split;
     assert_int_equal(mesh_split_build(&m, &split), 0);
     /* A vertex per texture coordinate: the seam's vertices twice. */
@@ -223,13 +228,8 @@ static void test_glb_plain_mesh_is_unchanged(void **state)
     mesh_t m = {0};
     assert_int_equal(mesh_generate_capsule(12, 10, &m), 0);
     anim_store_t *s = record_bend(&m, 30);
-    const char *path = tmp_path("plain.glb");
-    anim_export_stats_t st;
-    export_mesh(&m, s, path, &st);
     exp_gltf_t g;
-    char err[512];
-    if (exp_gltf_read(path, &g, err, sizeof err))
-        fail_msg("%s", err);
+    export_read(&m, s, tmp_path("plain.glb"), &g);
     assert_int_equal(g.vertex_count, m.vertex_count);
     assert_int_equal(g.primitive_count, 1);
     assert_int_equal(g.prim_material[0], -1);
@@ -243,18 +243,7 @@ static void test_glb_plain_mesh_is_unchanged(void **state)
 
 /* ---- the Khronos validator and Blender, when installed ---- */
 
-static const char *validator_dir(void)
-{
-    static char buf[4096];
-    const char *t = getenv("MORPHTABLE_TEST_TOOLS"), *x = getenv("XDG_CACHE_HOME"), *hm = getenv("HOME");
-    if (t && *t)
-        snprintf(buf, sizeof buf, "%s", t);
-    else if (x && *x)
-        snprintf(buf, sizeof buf, "%s/morphtable-test-tools", x);
-    else
-        snprintf(buf, sizeof buf, "%s/.cache/morphtable-test-tools", hm ? hm : "");
-    return buf;
-}
+static const char *validator_dir(void) { return mt_test_tools_dir(); }
 
 static void test_glb_appearance_passes_khronos_validator(void **state)
 {
@@ -299,12 +288,8 @@ static void test_glb_blender_shows_the_texture(void **state)
     mesh_t m = textured_capsule();
     anim_store_t *s = record_bend(&m, 61);
     const char *path = tmp_path("blender_look.glb");
-    anim_export_stats_t st;
-    export_mesh(&m, s, path, &st);
     exp_gltf_t g;
-    char err[512];
-    if (exp_gltf_read(path, &g, err, sizeof err))
-        fail_msg("%s", err);
+    export_read(&m, s, path, &g);
     const char *root = getenv("MORPHTABLE_SOURCE_ROOT");
     char cmd[40000], log[8400];
     snprintf(log, sizeof log, "%s.blender.log", path);

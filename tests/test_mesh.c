@@ -840,6 +840,53 @@ static void test_mesh_topology_large_torus_closed_and_deterministic(void **state
     mesh_free(&m);
 }
 
+/* --up: each axis (and its names) turns into +Y by a proper rotation whose
+ * quaternion is the same rotation; +Z goes up as Blender's glTF exporter
+ * does it, (x, y, z) -> (x, z, -y). */
+static void test_mesh_up_axes_rotate_to_y(void **state)
+{
+    (void)state;
+    static const struct {
+        const char *name;
+        float axis[3];
+    } cases[] = {{"y", {0, 1, 0}}, {"-y", {0, -1, 0}}, {"x", {1, 0, 0}}, {"+X", {1, 0, 0}},
+                 {"-x", {-1, 0, 0}}, {"z", {0, 0, 1}}, {"-Z", {0, 0, -1}}};
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        mesh_up_t up;
+        assert_int_equal(mesh_up_parse(cases[i].name, &up), 0);
+        float r[9], q[4];
+        mesh_up_rotation(up, r, q);
+        const float *a = cases[i].axis;
+        float y[3];
+        for (int k = 0; k < 3; k++)
+            y[k] = r[k] * a[0] + r[3 + k] * a[1] + r[6 + k] * a[2];
+        assert_float_equal(y[0], 0.0f, 1e-6f);
+        assert_float_equal(y[1], 1.0f, 1e-6f);
+        assert_float_equal(y[2], 0.0f, 1e-6f);
+        /* det = +1 (a rotation, not a mirror) */
+        float det = r[0] * (r[4] * r[8] - r[7] * r[5]) - r[3] * (r[1] * r[8] - r[7] * r[2]) +
+                    r[6] * (r[1] * r[5] - r[4] * r[2]);
+        assert_float_equal(det, 1.0f, 1e-6f);
+        /* The quaternion's matrix (Shoemake) is r. */
+        float x = q[0], yy = q[1], z = q[2], w = q[3];
+        float m[9] = {1 - 2 * (yy * yy + z * z), 2 * (x * yy + w * z),     2 * (x * z - w * yy),
+                      2 * (x * yy - w * z),     1 - 2 * (x * x + z * z), 2 * (yy * z + w * x),
+                      2 * (x * z + w * yy),     2 * (yy * z - w * x),     1 - 2 * (x * x + yy * yy)};
+        for (int k = 0; k < 9; k++)
+            assert_float_equal(m[k], r[k], 1e-6f);
+    }
+    float r[9];
+    mesh_up_t up;
+    assert_int_equal(mesh_up_parse("z", &up), 0);
+    mesh_up_rotation(up, r, NULL);
+    /* (x, y, z) = (0, 1, 0), the Z-up file's back, goes to (0, 0, -1); its front -y to +z. */
+    assert_float_equal(r[3 + 2], -1.0f, 0.0f);
+    static const char *const bad[] = {"", "w", "xy", "--x", "+", NULL};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++)
+        assert_int_equal(mesh_up_parse(bad[i], &up), MT_ERR_INVALID);
+    assert_string_equal(mesh_up_name(MESH_UP_NEG_Z), "-z");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -867,6 +914,7 @@ int main(void)
         cmocka_unit_test(test_mesh_topology_grid_edge_counts),
         cmocka_unit_test(test_mesh_topology_vv_sorted_symmetric_shuffled),
         cmocka_unit_test(test_mesh_topology_large_torus_closed_and_deterministic),
+        cmocka_unit_test(test_mesh_up_axes_rotate_to_y),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

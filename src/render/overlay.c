@@ -161,7 +161,8 @@ static int layouts_create(render_t *r, mt_diag_t *d)
     return 0;
 }
 
-static int overlay_pipeline_create(render_t *r, mt_diag_t *d)
+int render__overlay_pipeline(render_t *r, VkRenderPass pass, VkSampleCountFlagBits samples, const char *label,
+                             VkPipeline *out, mt_diag_t *d)
 {
     /* One interleaved stream, exactly render_overlay_vertex_t. */
     VkVertexInputBindingDescription bind = {0, sizeof(render_overlay_vertex_t),
@@ -180,14 +181,16 @@ static int overlay_pipeline_create(render_t *r, mt_diag_t *d)
     };
     /* Drawn over everything: depth neither tested nor written; blended. */
     render_pipeline_desc_t pd = {
-        .label = "overlay",
+        .label = label,
         .vert = mt_shader_overlay_vert, .vert_size = mt_shader_overlay_vert_size, .vert_name = "overlay.vert",
         .frag = mt_shader_overlay_frag, .frag_size = mt_shader_overlay_frag_size, .frag_name = "overlay.frag",
         .vertex_input = &vi,
         .blend = true,
         .layout = r->overlay.layout,
+        .pass = pass,
+        .samples = samples,
     };
-    return render__graphics_pipeline(r, &pd, &r->overlay.pipeline, d);
+    return render__graphics_pipeline(r, &pd, out, d);
 }
 
 /* ---- lifetime ---------------------------------------------------------------- */
@@ -201,7 +204,7 @@ int render__overlay_create(render_t *r, mt_diag_t *d)
         return mt_diag_set(d, MT_ERR_NOMEM, "overlay vertices (%u)", RENDER_OVERLAY_MAX_VERTICES);
     int err = layouts_create(r, d);
     if (!err)
-        err = overlay_pipeline_create(r, d);
+        err = render__overlay_pipeline(r, VK_NULL_HANDLE, 0, "overlay", &o->pipeline, d);
     if (err)
         return err;
 

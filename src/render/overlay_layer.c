@@ -112,30 +112,8 @@ static int layer_pipelines_create(render_t *r, mt_diag_t *d)
      * Straight-alpha "over" from transparent black accumulates
      * premultiplied colour (rgb·a + dst·(1−a)) and the coverage
      * (a + dst·(1−a)), in linear light as the overlay itself blends. */
-    VkVertexInputBindingDescription bind = {0, sizeof(render_overlay_vertex_t), VK_VERTEX_INPUT_RATE_VERTEX};
-    VkVertexInputAttributeDescription attr[3] = {
-        {0, 0, VK_FORMAT_R32G32_SFLOAT, offsetof(render_overlay_vertex_t, x)},
-        {1, 0, VK_FORMAT_R32G32_SFLOAT, offsetof(render_overlay_vertex_t, u)},
-        {2, 0, VK_FORMAT_R8G8B8A8_UNORM, offsetof(render_overlay_vertex_t, rgba)},
-    };
-    VkPipelineVertexInputStateCreateInfo vi = {
-        .sType = VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO,
-        .vertexBindingDescriptionCount = 1,
-        .pVertexBindingDescriptions = &bind,
-        .vertexAttributeDescriptionCount = 3,
-        .pVertexAttributeDescriptions = attr,
-    };
-    render_pipeline_desc_t bake = {
-        .label = "overlay layer bake",
-        .vert = mt_shader_overlay_vert, .vert_size = mt_shader_overlay_vert_size, .vert_name = "overlay.vert",
-        .frag = mt_shader_overlay_frag, .frag_size = mt_shader_overlay_frag_size, .frag_name = "overlay.frag",
-        .vertex_input = &vi,
-        .blend = true,
-        .layout = o->layout,
-        .pass = o->layer_pass,
-        .samples = VK_SAMPLE_COUNT_1_BIT,
-    };
-    int err = render__graphics_pipeline(r, &bake, &o->bake_pipeline, d);
+    int err = render__overlay_pipeline(r, o->layer_pass, VK_SAMPLE_COUNT_1_BIT, "overlay layer bake",
+                                       &o->bake_pipeline, d);
     if (err)
         return err;
     VkPipelineVertexInputStateCreateInfo none = {.sType = VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO};

@@ -362,6 +362,10 @@ void render__overlay_destroy(render_t *r);
  * for the slot's fence), then records its draw. */
 void render__overlay_record(render_t *r, render_slot_t *s);
 
+/* The overlay's pipeline for `pass` (VK_NULL_HANDLE: the frame's) at `samples` (0: the frame's). */
+int render__overlay_pipeline(render_t *r, VkRenderPass pass, VkSampleCountFlagBits samples, const char *label,
+                             VkPipeline *out, mt_diag_t *d);
+
 /* overlay_layer.c: the cached layer. Create/destroy mirror each other (after
  * the overlay's pipeline layout and atlas set exist). */
 int render__layer_create(render_t *r, mt_diag_t *d);
