@@ -659,7 +659,12 @@ static void test_cli_bench_frame_json(void **state)
     assert_int_equal(count_substr(r.out, "\"latency_frames\":0,"), 4);
     assert_int_equal(count_substr(r.out, "\"volume\":true"), 3);
     assert_non_null(strstr(r.out, "\"target\":{\"vertices\":20000,\"handles\":4,\"median_ms_max\":16."));
-    assert_non_null(strstr(r.out, "\"met\":null}"));
+    assert_non_null(strstr(r.out, "\"met\":null,"));
+    /* The floor (issue 15): the bare mesh per size, its breakdown, the ratio (null without 20000). */
+    assert_int_equal(count_substr(r.out, "\"bare_ms\":{\"median\":"), 1);
+    assert_non_null(strstr(r.out, "\"breakdown\":{\"bare\":{\"frame_ms\":"));
+    assert_non_null(strstr(r.out, "\"ratio\":null,"));
+    assert_non_null(strstr(r.out, "\"ratio_max\":1.25,"));
     mt_test_run_free(&r);
     /* Bad sizes: a usage error in one line. */
     r = mt_test_run("bench frame --sizes 5000,12");

@@ -580,7 +580,8 @@ static int build_script(const touch_point_t touch[4], uint32_t width, uint32_t h
 
 /* --save DIR: the figure and the script of this size, so that
  * `morphtable DIR/figure-N.obj --headless --size WxH --replay DIR/frame-N.replay`
- * replays (and a profiler can watch) exactly what was measured. */
+ * replays (and a profiler can watch) what was measured: the geometry and
+ * the touches (the saved OBJ has no texture; the benchmark's figure does). */
 static int save_inputs(const char *dir, const size_result_t *sr, const mesh_t *m, const replay_script_t *script)
 {
     char path[4200];
@@ -933,7 +934,8 @@ int bench_frame(int argc, char **argv)
             json_begin_object(&w);
             json_key(&w, "vertices");
             json_int(&w, res[s].vertices);
-            json_key(&w, "frame_ms");
+            /* "bare_ms", not "frame_ms": the cases' key stays theirs alone. */
+            json_key(&w, "bare_ms");
             json_begin_object(&w);
             json_key(&w, "median");
             json_double(&w, cli_median(b->run_median, runs));
