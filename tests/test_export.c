@@ -4,6 +4,7 @@
 #include "anim/anim.h"
 #include "export_gltf_reader.h"
 #include "mesh/generate.h"
+#include "mesh/io.h"
 #include "mesh/mesh.h"
 
 #include <math.h>
@@ -906,6 +907,51 @@ static void test_export_cli_spot_end_to_end(void **state)
     mt_test_run_free(&r);
 }
 
+/* Export as authored through the binary (issue 15): a textured glTF dragged
+ * and exported keeps, corner by corner, its positions and texture
+ * coordinates, its material and the image's own bytes. */
+static void test_export_cli_textured_model_keeps_its_look(void **state)
+{
+    (void)state;
+    char model[4300], args[8800];
+    snprintf(model, sizeof model, "%s/tests/data/checker_box.gltf", src_root());
+    snprintf(args, sizeof args, "'%s/tests/data/export_drag.replay' --model '%s' --out box.glb --json", src_root(),
+             model);
+    mt_test_run_t r = run_export(args);
+    if (r.status != 0)
+        fail_msg("export: status %d, stderr '%s'", r.status, r.err);
+    mesh_t m;
+    mt_diag_t d = {{0}};
+    if (mesh_load(model, &m, &d))
+        fail_msg("%s", d.msg);
+    assert_non_null(m.look.uv);
+    char glb[4300], err[512];
+    snprintf(glb, sizeof glb, "%s/box.glb", r.dir);
+    exp_gltf_t g;
+    if (exp_gltf_read(glb, &g, err, sizeof err))
+        fail_msg("%s", err);
+    assert_non_null(g.uv);
+    assert_int_equal(g.primitive_count, 1);
+    assert_int_equal(g.triangle_count, m.face_count);
+    for (uint32_t t = 0; t < g.triangle_count; t++)
+        for (uint32_t c = 0; c < 3; c++) {
+            uint32_t e = g.indices[3 * t + c], k = 3 * t + c;
+            assert_memory_equal(g.rest + 3 * e, m.positions + 3 * m.faces[k], sizeof(float) * 3);
+            assert_memory_equal(g.uv + 2 * e, m.look.uv + 2 * m.look.face_uv[k], sizeof(float) * 2);
+        }
+    assert_int_equal(g.material_count, 1);
+    assert_int_equal(g.materials[0].image, 0);
+    assert_int_equal(g.image_count, 1);
+    assert_int_equal(g.images[0].size, m.look.images[0].encoded_size);
+    assert_memory_equal(g.images[0].data, m.look.images[0].encoded, g.images[0].size);
+    assert_true(g.target_count >= 1); /* the drag moved the box */
+    exp_gltf_free(&g);
+    mesh_free(&m);
+    if (have_validator())
+        assert_int_equal(validate(glb), 0);
+    mt_test_run_free(&r);
+}
+
 /* Blender's glTF importer (Debian's blender; skipped when absent). */
 static void test_export_blender_imports_shape_keys(void **state)
 {
@@ -960,6 +1006,7 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_export_cli_bad_recording_names_the_line),
         cmocka_unit_test(test_export_cli_missing_model),
         cmocka_unit_test(test_export_cli_spot_end_to_end),
+        cmocka_unit_test(test_export_cli_textured_model_keeps_its_look),
         cmocka_unit_test(test_export_blender_imports_shape_keys),
     };
     if (argc > 1 && !strcmp(argv[1], "--cli"))
