@@ -191,6 +191,44 @@ static void test_materials_obj_texture_paths_stay_inside(void **state)
     mesh_free(&m);
 }
 
+/* The input rules (core/input_file.h) for the files a model names: a FIFO
+ * is refused at once (the load would hang on it otherwise), a folder is not
+ * a texture, and an MTL named through a FIFO is skipped the same way. */
+static void test_materials_obj_side_files_follow_the_input_rules(void **state)
+{
+    (void)state;
+    const char *dir = mt_test_tmpdir();
+    char path[4300];
+    write_text(dir, "cube.obj", CUBE_OBJ);
+    snprintf(path, sizeof path, "%s/fifo.png", dir);
+    assert_int_equal(mkfifo(path, 0600), 0);
+    snprintf(path, sizeof path, "%s/folder.png", dir);
+    assert_int_equal(mkdir(path, 0777), 0);
+    static const char *const names[] = {"fifo.png", "folder.png"};
+    for (size_t i = 0; i < 2; i++) {
+        char mtl[256];
+        snprintf(mtl, sizeof mtl, "newmtl textured\nmap_Kd %s\n", names[i]);
+        write_text(dir, "cube.mtl", mtl);
+        mesh_t m;
+        mt_diag_t d;
+        assert_int_equal(load(dir, "cube.obj", &m, &d), 0);
+        if (!strstr(m.look.warning, names[i]) || !strstr(m.look.warning, "not a regular file"))
+            fail_msg("%s: warning '%s'", names[i], m.look.warning);
+        assert_int_equal(m.look.image_count, 0);
+        mesh_free(&m);
+    }
+    /* The library itself a FIFO: the model loads without it. */
+    snprintf(path, sizeof path, "%s/cube.mtl", dir);
+    assert_int_equal(unlink(path), 0);
+    assert_int_equal(mkfifo(path, 0600), 0);
+    mesh_t m;
+    mt_diag_t d;
+    assert_int_equal(load(dir, "cube.obj", &m, &d), 0);
+    assert_non_null(strstr(m.look.warning, "not a regular file"));
+    assert_int_equal(m.look.image_count, 0);
+    mesh_free(&m);
+}
+
 static void test_materials_obj_corrupt_texture_is_an_error(void **state)
 {
     (void)state;
@@ -759,6 +797,7 @@ int main(void)
         cmocka_unit_test(test_materials_obj_mtl_texture),
         cmocka_unit_test(test_materials_obj_missing_files_warn),
         cmocka_unit_test(test_materials_obj_texture_paths_stay_inside),
+        cmocka_unit_test(test_materials_obj_side_files_follow_the_input_rules),
         cmocka_unit_test(test_materials_obj_corrupt_texture_is_an_error),
         cmocka_unit_test(test_materials_obj_vertex_colors),
         cmocka_unit_test(test_materials_mtl_statements),

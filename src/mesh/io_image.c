@@ -1,17 +1,14 @@
 /* Texture images: PNG and JPEG decoding with size caps (stb_image), and reading a file named relative to the model. */
 #include "mesh/io.h"
 
+#include "core/input_file.h"
 #include "mesh/io_internal.h"
 
-#include <errno.h>
-#include <fcntl.h>
 #include <limits.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 #include "stb_image.h"
 
@@ -138,55 +135,24 @@ int mesh__read_relative(const char *base_dir, const char *rel, size_t max_bytes,
     char joined[PATH_MAX];
     if ((size_t)snprintf(joined, sizeof joined, "%s/%s", base_dir, rel) >= sizeof joined)
         return mt_diag_set(d, MT_ERR_LIMIT, "'%.200s': path too long", rel);
-    /* Symbolic links must not lead outside either. */
-    char rb[PATH_MAX], rf[PATH_MAX];
-    if (!realpath(base_dir, rb))
-        return mt_diag_set(d, MT_ERR_NOENT, "model folder '%.200s': %s", base_dir, strerror(errno));
-    if (!realpath(joined, rf)) {
-        int e = errno;
-        return mt_diag_set(d, e == ENOENT || e == ENOTDIR ? MT_ERR_NOENT : MT_ERR_IO, "'%.200s': %s", rel,
-                           strerror(e));
-    }
-    size_t rbl = strlen(rb);
-    if (strncmp(rf, rb, rbl) != 0 || (rbl > 1 && rf[rbl] != '/'))
+    /* The input rules (core/input_file.h), as for every file morphtable
+     * reads: inside the model's folder by realpath (a symbolic link cannot
+     * lead out), a regular file within max_bytes, never waiting on a FIFO. */
+    mt_diag_t why = {{0}};
+    int err = mt_path_within(base_dir, joined, false, &why);
+    if (err == MT_ERR_INVALID)
         return mt_diag_set(d, MT_ERR_UNSUPPORTED, "'%.200s' resolves outside the model folder", rel);
-    /* O_NONBLOCK: a FIFO must not hang the load (it is refused below). */
-    int fd = open(rf, O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY);
-    if (fd < 0)
-        return mt_diag_set(d, MT_ERR_IO, "'%.200s': %s", rel, strerror(errno));
-    struct stat st;
-    if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
-        close(fd);
-        return mt_diag_set(d, MT_ERR_INVALID, "'%.200s' is not a regular file", rel);
+    if (err == MT_ERR_NOENT)
+        return mt_diag_set(d, err, "'%.200s' is not in the model folder", rel);
+    if (!err)
+        err = mt_input_read(joined, max_bytes, data, len, &why);
+    if (err)
+        return mt_diag_set(d, err, "'%.200s': %s", rel, why.msg);
+    if (*len == 0) {
+        free(*data);
+        *data = NULL;
+        return mt_diag_set(d, MT_ERR_EMPTY, "'%.200s' is empty", rel);
     }
-    if (st.st_size == 0 || (uint64_t)st.st_size > max_bytes) {
-        close(fd);
-        return mt_diag_set(d, st.st_size ? MT_ERR_LIMIT : MT_ERR_EMPTY, "'%.200s' has %lld bytes (1..%zu allowed)",
-                           rel, (long long)st.st_size, max_bytes);
-    }
-    size_t n = (size_t)st.st_size;
-    char *buf = malloc(n + 1);
-    if (!buf) {
-        close(fd);
-        return mt_diag_set(d, MT_ERR_NOMEM, "'%.200s': out of memory for %zu bytes", rel, n);
-    }
-    size_t got = 0;
-    while (got < n) {
-        ssize_t r = read(fd, buf + got, n - got);
-        if (r < 0 && errno == EINTR)
-            continue;
-        if (r <= 0) {
-            int e = errno;
-            free(buf);
-            close(fd);
-            return mt_diag_set(d, MT_ERR_IO, "'%.200s': %s", rel, r < 0 ? strerror(e) : "file shrank while reading");
-        }
-        got += (size_t)r;
-    }
-    close(fd);
-    buf[n] = 0;
-    *data = buf;
-    *len = n;
     return 0;
 }
 
