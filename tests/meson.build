@@ -51,6 +51,7 @@ unit_tests = {
   'sparse' : [],
   'laplacian' : [],
   'arap' : [],
+  'arap_reach' : [],
   'polar' : [],
   'volume' : [],
   'replay' : [],

@@ -41,8 +41,8 @@ static int unload(void **state)
  * is the fixed boundary, the centre vertex and its 1-ring are handle 0 and,
  * when two handles are asked for, the vertex (2,2) is handle 1. */
 #define N 8
-/* laplacian, laplacian-rot, arap (test_registry_builtins_found checks them). */
-#define BUILTINS 3u
+/* laplacian, laplacian-rot, arap, arap-reach (test_registry_builtins_found checks them). */
+#define BUILTINS 4u
 #define NV ((N + 1) * (N + 1))
 
 typedef struct roi_fixture {
@@ -123,7 +123,7 @@ static void bind_and_solve(const mt_solver_vtable_t *vt, const roi_fixture_t *f,
 
 static void test_registry_builtins_found(void **state)
 {
-    static const char *const names[] = {"laplacian", "laplacian-rot", "arap"};
+    static const char *const names[] = {"laplacian", "laplacian-rot", "arap", "arap-reach"};
     assert_int_equal(solver_count(), BUILTINS);
     for (uint32_t i = 0; i < BUILTINS; i++) {
         const mt_solver_vtable_t *vt = solver_find(names[i]);
@@ -153,7 +153,7 @@ static void test_registry_list_names_every_solver(void **state)
 {
     char buf[256];
     size_t n = solver_list(buf, sizeof buf);
-    assert_string_equal(buf, "laplacian, laplacian-rot, arap");
+    assert_string_equal(buf, "laplacian, laplacian-rot, arap, arap-reach");
     assert_int_equal(n, strlen(buf));
     /* Too small: cut and marked, still terminated, full length reported. */
     char small[12];

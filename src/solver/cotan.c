@@ -232,6 +232,12 @@ static int check_pinned(const lap_system_t *s, uint32_t *queue, uint8_t *seen, m
 
 int lap_system_bind(lap_system_t *s, const mt_solver_roi_t *roi, uint32_t weights, mt_diag_t *d)
 {
+    return lap_system_bind_with(s, roi, weights, NULL, d);
+}
+
+int lap_system_bind_with(lap_system_t *s, const mt_solver_roi_t *roi, uint32_t weights,
+                         const sparse_options_t *sparse, mt_diag_t *d)
+{
     memset(s, 0, sizeof *s);
     if (!roi)
         return mt_diag_set(d, MT_ERR_INVALID, "roi is NULL");
@@ -314,6 +320,8 @@ int lap_system_bind(lap_system_t *s, const mt_solver_roi_t *roi, uint32_t weight
     cotan_weights(roi, weights, s->w, &s->weight_info);
 
     rc = sparse_ctx_create(&s->ctx, d);
+    if (!rc && sparse)
+        rc = sparse_ctx_set_options(s->ctx, sparse, d);
     if (rc) {
         lap_system_free(s);
         return rc;

@@ -3,6 +3,7 @@
 #include "solver/registry_private.h"
 
 #include "solver/arap.h"
+#include "solver/arap_reach.h"
 #include "solver/laplacian.h"
 #include "solver/laplacian_rot.h"
 
@@ -17,7 +18,7 @@
  * pointers, so the table is constant data and needs no registration step:
  * solver_find works from any thread at any time for them. */
 typedef const mt_solver_vtable_t *(*builtin_fn)(void);
-static const builtin_fn builtins[] = {solver_laplacian, solver_laplacian_rot, solver_arap};
+static const builtin_fn builtins[] = {solver_laplacian, solver_laplacian_rot, solver_arap, solver_arap_reach};
 #define BUILTIN_COUNT ((uint32_t)(sizeof builtins / sizeof builtins[0]))
 
 typedef struct plugin {

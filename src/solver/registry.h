@@ -11,8 +11,10 @@
 
 /* Built-in solvers, in this order: "laplacian" (Sorkine et al. 2004, the
  * thesis' solver; the default), "laplacian-rot" (rotation fix-up passes,
- * DESIGN §3.4) and "arap" (Sorkine & Alexa 2007). Plugins come after them, in
- * load order, and may not reuse any of their names.
+ * DESIGN §3.4), "arap" (Sorkine & Alexa 2007, hard constraints) and
+ * "arap-reach" (ARAP with soft, reach-limited handles and a volume term,
+ * docs/deformation.md). Plugins come after them, in load order, and may not
+ * reuse any of their names.
  *
  * Threads: the built-in table is constant. Plugins are registered at start-up
  * on the main thread (solver_load_plugin, solver_load_plugins_from_args,

@@ -1,0 +1,626 @@
+/* The "arap-reach" solver: ARAP iterations, soft reach-limited handles by Woodbury on one prebound factor. */
+#include "solver/arap_reach.h"
+
+#include "core/clock.h"
+#include "solver/arap_reach_internal.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* The math is in arap_reach.h and docs/deformation.md. Layout: vectors over
+ * the n_u unknowns are column-major n_u×3 (the CHOLMOD solve's), rotations
+ * column-major 3×3, one per cluster. */
+
+
+static int fail(char *err, size_t err_len, int rc, const char *fmt, ...) __attribute__((format(printf, 4, 5)));
+static int fail(char *err, size_t err_len, int rc, const char *fmt, ...)
+{
+    if (err && err_len) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(err, err_len, fmt, ap);
+        va_end(ap);
+    }
+    return rc;
+}
+
+static void resolve_params(arap_reach_params_t *p)
+{
+    if (!p->cluster_size)
+        p->cluster_size = ARAP_REACH_DEFAULT_CLUSTER_SIZE;
+    if (!(p->stretch > 0))
+        p->stretch = ARAP_REACH_DEFAULT_STRETCH;
+    if (!(p->stiffness > 0))
+        p->stiffness = ARAP_REACH_DEFAULT_STIFFNESS;
+    if (p->max_strain == 0)
+        p->max_strain = ARAP_REACH_DEFAULT_MAX_STRAIN;
+    if (!(p->volume_band > 0))
+        p->volume_band = ARAP_REACH_DEFAULT_VOLUME_BAND;
+    if (!(p->reach_slack > 0))
+        p->reach_slack = ARAP_REACH_DEFAULT_SLACK;
+    if (p->tolerance == 0)
+        p->tolerance = ARAP_REACH_DEFAULT_TOLERANCE;
+}
+
+/* ---- handles ------------------------------------------------------------------- */
+
+static void free_handles(reach_state_t *st)
+{
+    free(st->hoff), free(st->hrow), free(st->hw), free(st->hrest), free(st->htarget), free(st->hpos);
+    free(st->W), free(st->S), free(st->M), free(st->force), free(st->r0), free(st->reach), free(st->invw);
+    free(st->hd), free(st->radius), free(st->hfinger);
+    st->radius = st->hfinger = NULL;
+    st->hoff = st->hrow = NULL;
+    st->hw = st->hrest = st->htarget = st->hpos = st->W = st->S = st->M = NULL;
+    st->force = st->r0 = st->reach = st->invw = st->hd = NULL;
+    st->h = 0;
+}
+
+/* The new handle set: centroid weights, W = L⁻¹ C (3 columns per back
+ * substitution, the width of every other solve, so CHOLMOD's workspace is
+ * never reallocated), S = CᵀW and each pull's scales. Keeps the warm start. */
+static int set_handles_impl(reach_state_t *st, const uint32_t *handle_of, uint32_t hc, char *err,
+                            size_t err_len)
+{
+    double t0 = mt_now();
+    const lap_system_t *s = &st->sys;
+    uint32_t n = st->n, nu = st->nu;
+    if (hc > ARAP_REACH_MAX_HANDLES)
+        return fail(err, err_len, MT_ERR_LIMIT, "arap-reach: %u handles in one ROI, the most is %u", hc,
+                    ARAP_REACH_MAX_HANDLES);
+    if (hc && !handle_of)
+        return fail(err, err_len, MT_ERR_INVALID, "arap-reach: handle_of is NULL with %u handles", hc);
+    uint32_t *count = calloc(hc ? hc : 1, sizeof(uint32_t));
+    if (!count)
+        return fail(err, err_len, MT_ERR_NOMEM, "arap-reach: out of memory");
+    for (uint32_t i = 0; hc && i < n; i++) {
+        uint32_t g = handle_of[i];
+        if (g == REACH_NONE)
+            continue;
+        if (g >= hc) {
+            free(count);
+            return fail(err, err_len, MT_ERR_INVALID,
+                        "arap-reach: handle_of[%u] = %u is not a handle id (handle_count %u)", i, g, hc);
+        }
+        if (s->role[i] == MT_SOLVER_BOUNDARY) {
+            free(count);
+            return fail(err, err_len, MT_ERR_INVALID,
+                        "arap-reach: vertex %u is BOUNDARY and cannot be in handle %u", i, g);
+        }
+        count[g]++;
+    }
+    for (uint32_t g = 0; g < hc; g++)
+        if (!count[g]) {
+            free(count);
+            return fail(err, err_len, MT_ERR_INVALID, "arap-reach: handle %u has no vertex", g);
+        }
+    free_handles(st);
+    st->h = hc;
+    size_t hv = 0;
+    for (uint32_t g = 0; g < hc; g++)
+        hv += count[g];
+    st->hoff = calloc((size_t)hc + 1, sizeof(uint32_t));
+    st->hrow = malloc(sizeof(uint32_t) * (hv ? hv : 1));
+    st->hw = malloc(sizeof(double) * (hv ? hv : 1));
+    size_t h1 = hc ? hc : 1;
+    st->hrest = calloc(3 * h1, sizeof(double));
+    st->htarget = calloc(3 * h1, sizeof(double));
+    st->hpos = calloc(3 * h1, sizeof(double));
+    st->hd = calloc(3 * h1, sizeof(double));
+    st->W = malloc(sizeof(double) * (size_t)nu * h1);
+    st->S = calloc(h1 * h1, sizeof(double));
+    st->M = calloc(h1 * h1, sizeof(double));
+    st->force = calloc(h1, sizeof(double));
+    st->r0 = calloc(h1, sizeof(double));
+    st->reach = calloc(h1, sizeof(double));
+    st->invw = calloc(h1, sizeof(double));
+    st->hfinger = calloc(3 * h1, sizeof(double));
+    st->radius = calloc(h1 * (st->mp.loops ? st->mp.loops : 1), sizeof(double));
+    if (!st->hfinger || !st->radius || !st->hoff || !st->hrow || !st->hw || !st->hrest || !st->htarget ||
+        !st->hpos || !st->hd || !st->W ||
+        !st->S || !st->M || !st->force || !st->r0 || !st->reach || !st->invw) {
+        free(count);
+        free_handles(st);
+        return fail(err, err_len, MT_ERR_NOMEM, "arap-reach: out of memory for %u handles", hc);
+    }
+    for (uint32_t g = 0; g < hc; g++)
+        st->hoff[g + 1] = st->hoff[g] + count[g];
+    memset(count, 0, sizeof(uint32_t) * (hc ? hc : 1));
+    for (uint32_t i = 0; hc && i < n; i++) {
+        uint32_t g = handle_of[i];
+        if (g == REACH_NONE)
+            continue;
+        uint32_t e = st->hoff[g] + count[g]++;
+        st->hrow[e] = s->free_index[i];
+        st->hw[e] = st->mp.area[i];
+    }
+    free(count);
+    for (uint32_t i = 0; i < n; i++)
+        st->handle_of[i] = hc ? handle_of[i] : REACH_NONE;
+    /* Area weights: the disc's centre of mass, independent of how finely it
+     * is tessellated; a disc of zero area (no triangles) gets equal weights. */
+    for (uint32_t g = 0; g < hc; g++) {
+        double sum = 0.0;
+        for (uint32_t e = st->hoff[g]; e < st->hoff[g + 1]; e++)
+            sum += st->hw[e];
+        uint32_t cnt = st->hoff[g + 1] - st->hoff[g];
+        for (uint32_t e = st->hoff[g]; e < st->hoff[g + 1]; e++)
+            st->hw[e] = sum > 0 ? st->hw[e] / sum : 1.0 / cnt;
+        for (uint32_t e = st->hoff[g]; e < st->hoff[g + 1]; e++) {
+            uint32_t v = s->free_vertex[st->hrow[e]];
+            for (int q = 0; q < 3; q++)
+                st->hrest[3 * g + q] += st->hw[e] * s->rest[3 * (size_t)v + q];
+        }
+    }
+    mt_diag_t d = {{0}};
+    for (uint32_t g0 = 0; g0 < hc; g0 += 3) {
+        memset(st->b, 0, sizeof(double) * 3 * nu);
+        for (uint32_t q = 0; q < 3 && g0 + q < hc; q++)
+            for (uint32_t e = st->hoff[g0 + q]; e < st->hoff[g0 + q + 1]; e++)
+                st->b[(size_t)q * nu + st->hrow[e]] = st->hw[e];
+        int rc = sparse_factor_solve(st->sys.ctx, st->sys.factor, st->b, st->b, 3, &d);
+        if (rc) {
+            free_handles(st);
+            return fail(err, err_len, rc, "arap-reach: handle response: %s", d.msg);
+        }
+        for (uint32_t q = 0; q < 3 && g0 + q < hc; q++)
+            memcpy(st->W + (size_t)(g0 + q) * nu, st->b + (size_t)q * nu, sizeof(double) * nu);
+    }
+    for (uint32_t g = 0; g < hc; g++)
+        for (uint32_t k = 0; k < hc; k++) {
+            double v = 0.0;
+            for (uint32_t e = st->hoff[g]; e < st->hoff[g + 1]; e++)
+                v += st->hw[e] * st->W[(size_t)k * nu + st->hrow[e]];
+            st->S[(size_t)k * hc + g] = v;
+        }
+    /* The pull's scales (arap_reach.h): ℓ the handle's distance to the ring
+     * along the surface (at least a mean edge), a = S_gg its compliance. */
+    for (uint32_t g = 0; g < hc; g++) {
+        double l = 0.0;
+        for (uint32_t e = st->hoff[g]; e < st->hoff[g + 1]; e++)
+            l += st->hw[e] * st->mp.ring_dist[s->free_vertex[st->hrow[e]]];
+        if (!(l >= st->mp.edge_mean))
+            l = st->mp.edge_mean > 0 ? st->mp.edge_mean : 1.0;
+        double a = st->S[(size_t)g * hc + g];
+        st->reach[g] = l;
+        st->force[g] = st->par.stretch * l / a;
+        st->r0[g] = st->par.stretch * l / st->par.stiffness;
+        memcpy(st->htarget + 3 * g, st->hrest + 3 * g, sizeof(double) * 3);
+        memcpy(st->hfinger + 3 * g, st->hrest + 3 * g, sizeof(double) * 3);
+        /* Reach radii: the larger of the straight distance from the loop's
+         * centre and (a little less than) the distance along the surface,
+         * which a bent or curled part may straighten out to; then the slack. */
+        for (uint32_t k = 0; k < st->mp.loops; k++) {
+            const double *p = st->mp.loop_centre + 3 * k, *c = st->hrest + 3 * g;
+            double e = sqrt((c[0] - p[0]) * (c[0] - p[0]) + (c[1] - p[1]) * (c[1] - p[1]) +
+                            (c[2] - p[2]) * (c[2] - p[2]));
+            double geo = 0.0;
+            for (uint32_t q = st->hoff[g]; q < st->hoff[g + 1]; q++)
+                geo += st->hw[q] * st->mp.loop_dist[(size_t)k * n + s->free_vertex[st->hrow[q]]];
+            double r = fmax(e, isfinite(geo) ? ARAP_REACH_GEODESIC_SHARE * geo : 0.0);
+            st->radius[(size_t)g * st->mp.loops + k] = (1.0 + st->par.reach_slack) * r;
+        }
+    }
+    reach_centroids(st, st->x, st->hpos);
+    if (hc && reach_aa_alloc(st)) {
+        free_handles(st);
+        return fail(err, err_len, MT_ERR_NOMEM, "arap-reach: out of memory for the acceleration of %u unknowns", nu);
+    }
+    reach_aa_reset(st);
+    st->info.handles = hc;
+    st->info.seconds_handles = mt_now() - t0;
+    st->stats.seconds_response = st->info.seconds_handles;
+    return 0;
+}
+
+static int reach_set_handles(void *state, const uint32_t *handle_of, uint32_t handle_count, char *err,
+                             size_t err_len)
+{
+    if (!state)
+        return fail(err, err_len, MT_ERR_INVALID, "arap-reach set_handles: state is NULL");
+    return set_handles_impl(state, handle_of, handle_count, err, err_len);
+}
+
+/* ---- state ----------------------------------------------------------------------- */
+
+void arap_reach_reset(void *state)
+{
+    reach_state_t *st = state;
+    if (!st)
+        return;
+    static const double eye[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    static const double one[4] = {1, 0, 0, 0};
+    for (uint32_t c = 0; c < st->mp.m; c++) {
+        memcpy(st->rot + 9 * (size_t)c, eye, sizeof eye);
+        memcpy(st->quat + 4 * (size_t)c, one, sizeof one);
+    }
+    reach_aa_reset(st);
+    for (uint32_t r = 0; r < st->nu; r++) {
+        uint32_t v = st->sys.free_vertex[r];
+        for (int q = 0; q < 3; q++)
+            st->x[(size_t)q * st->nu + r] = st->sys.rest[3 * (size_t)v + q];
+    }
+    if (st->h)
+        reach_centroids(st, st->x, st->hpos);
+}
+
+static void reach_release(void *state)
+{
+    reach_state_t *st = state;
+    if (!st)
+        return;
+    free_handles(st);
+    reach_maps_free(&st->mp);
+    lap_system_free(&st->sys);
+    reach_aa_free(st);
+    reach_volume_free(st);
+    free(st->x), free(st->xi), free(st->b), free(st->rot), free(st->quat), free(st->handle_of), free(st->inv_len2);
+    free(st);
+}
+
+/* The constant parts of the energy (reach_energy): Σ_i Σ_j w |p_i − p_j|²
+ * and the undirected sum over edges between two fixed vertices. */
+static void rest_energies(reach_state_t *st)
+{
+    const lap_system_t *s = &st->sys;
+    double all = 0.0, fixed = 0.0;
+    for (uint32_t i = 0; i < s->n; i++)
+        for (uint32_t k = s->nbr_offset[i]; k < s->nbr_offset[i + 1]; k++) {
+            uint32_t j = s->nbr[k];
+            const double *pi = s->rest + 3 * (size_t)i, *pj = s->rest + 3 * (size_t)j;
+            double d0 = pi[0] - pj[0], d1 = pi[1] - pj[1], d2 = pi[2] - pj[2];
+            double e = s->w[k] * (d0 * d0 + d1 * d1 + d2 * d2);
+            all += e;
+            if (j > i && s->free_index[i] == UINT32_MAX && s->free_index[j] == UINT32_MAX)
+                fixed += e;
+        }
+    st->rest_energy = all;
+    st->fixed_energy = fixed;
+}
+
+/* 1/|e|² of every edge long enough to judge the strain by (a sliver's
+ * tiny edge would set the limit off on its own). */
+static int strain_edges(reach_state_t *st)
+{
+    const lap_system_t *s = &st->sys;
+    uint32_t nnz = s->nbr_offset[s->n];
+    st->inv_len2 = malloc(sizeof(double) * (nnz ? nnz : 1));
+    if (!st->inv_len2)
+        return MT_ERR_NOMEM;
+    double cut = ARAP_REACH_STRAIN_MIN_EDGE * st->mp.edge_mean;
+    for (uint32_t i = 0; i < s->n; i++)
+        for (uint32_t k = s->nbr_offset[i]; k < s->nbr_offset[i + 1]; k++) {
+            const double *pi = s->rest + 3 * (size_t)i, *pj = s->rest + 3 * (size_t)s->nbr[k];
+            double d0 = pi[0] - pj[0], d1 = pi[1] - pj[1], d2 = pi[2] - pj[2], l2 = d0 * d0 + d1 * d1 + d2 * d2;
+            st->inv_len2[k] = l2 > cut * cut ? 1.0 / l2 : 0.0;
+        }
+    return 0;
+}
+
+/* Work of one iteration in flops, for the automatic iteration count: the
+ * 3-column back substitution (2 × 2 flops per factor entry and column), the
+ * two sparse maps (9 multiply-adds per entry) and the polar decompositions
+ * (a few hundred flops each, polar.h), with one handle. */
+static double iteration_flops(const reach_state_t *st)
+{
+    const reach_maps_t *mp = &st->mp;
+    return 12.0 * (double)st->sys.factor_nonzeros + 18.0 * ((double)mp->cov_off[mp->m] + mp->rhs_off[st->nu]) +
+           300.0 * mp->m + 12.0 * st->nu;
+}
+
+int arap_reach_bind(const mt_solver_roi_t *roi, const mt_solver_options_t *opt, const arap_reach_params_t *params,
+                    void **state, char *err, size_t err_len)
+{
+    if (!state)
+        return fail(err, err_len, MT_ERR_INVALID, "arap-reach bind: state is NULL");
+    *state = NULL;
+    if (!roi)
+        return fail(err, err_len, MT_ERR_INVALID, "arap-reach bind: roi is NULL");
+    if (!roi->role || !roi->handle_of || !roi->rest)
+        return fail(err, err_len, MT_ERR_INVALID, "arap-reach bind: roi.%s is NULL",
+                    !roi->role ? "role" : !roi->handle_of ? "handle_of" : "rest");
+    mt_solver_options_t o = {0};
+    if (opt)
+        o = *opt;
+    arap_reach_params_t par = {0};
+    if (params)
+        par = *params;
+    if (!(par.stretch >= 0) || !(par.stiffness >= 0) || !isfinite(par.stretch) || !isfinite(par.stiffness) ||
+        !isfinite(par.tolerance))
+        return fail(err, err_len, MT_ERR_RANGE, "arap-reach bind: stretch, stiffness and tolerance must be finite "
+                                                "and not negative");
+    resolve_params(&par);
+    uint32_t iterations = par.iterations ? par.iterations : o.iterations;
+    if (iterations > ARAP_REACH_MAX_ITERATIONS)
+        return fail(err, err_len, MT_ERR_RANGE, "arap-reach bind: %u iterations per solve is over the limit of %u",
+                    iterations, ARAP_REACH_MAX_ITERATIONS);
+    uint32_t n = roi->n, boundary = 0;
+    for (uint32_t i = 0; i < n; i++) {
+        if (roi->role[i] > MT_SOLVER_HANDLE)
+            return fail(err, err_len, MT_ERR_INVALID, "arap-reach bind: roi.role[%u] = %u is not a role", i,
+                        roi->role[i]);
+        boundary += roi->role[i] == MT_SOLVER_BOUNDARY;
+        if ((roi->role[i] == MT_SOLVER_HANDLE) != (roi->handle_of[i] != REACH_NONE))
+            return fail(err, err_len, MT_ERR_INVALID,
+                        "arap-reach bind: vertex %u has role %u but handle_of %u (HANDLE vertices, and only "
+                        "they, name a handle)", i, roi->role[i], roi->handle_of[i]);
+    }
+    if (n && !boundary)
+        return fail(err, err_len, MT_ERR_INVALID,
+                    "arap-reach bind: the ROI has no BOUNDARY vertex (its handles are soft: a fixed ring must "
+                    "hold the part)");
+    reach_state_t *st = calloc(1, sizeof *st);
+    uint8_t *role = n ? malloc(n) : NULL;
+    uint32_t *none = n ? malloc(sizeof(uint32_t) * n) : NULL;
+    if (!st || (n && (!role || !none))) {
+        free(st), free(role), free(none);
+        return fail(err, err_len, MT_ERR_NOMEM, "arap-reach bind: out of memory");
+    }
+    /* L over every non-boundary vertex: handles are added by Woodbury, so the
+     * factor never depends on them. */
+    for (uint32_t i = 0; i < n; i++) {
+        role[i] = roi->role[i] == MT_SOLVER_BOUNDARY ? MT_SOLVER_BOUNDARY : MT_SOLVER_FREE;
+        none[i] = REACH_NONE;
+    }
+    mt_solver_roi_t view = *roi;
+    view.role = role;
+    view.handle_of = none;
+    view.handle_count = 0;
+    mt_diag_t d = {{0}};
+    /* Simplicial: the supernodal solve spends most of a 3-column back
+     * substitution in per-supernode BLAS calls (measured on this 2-core
+     * machine at 10k unknowns: 2.1-2.5 ms simplicial, 6.0-6.6 ms supernodal,
+     * CPU time under load; at 40k the simplicial factorization is faster too,
+     * 204 vs 308 ms), and this factor is solved every iteration. */
+    static const sparse_options_t simplicial = {.kind = SPARSE_KIND_SIMPLICIAL};
+    int rc = lap_system_bind_with(&st->sys, &view, MT_SOLVER_WEIGHTS_COTAN, &simplicial, &d);
+    free(role), free(none);
+    if (rc) {
+        free(st);
+        return fail(err, err_len, rc, "arap-reach bind: %s", d.msg);
+    }
+    st->par = par;
+    st->n = n;
+    st->nu = st->sys.n_free;
+    double t0 = mt_now();
+    if ((rc = reach_maps_build(&st->mp, &st->sys, roi, par.cluster_size, &d))) {
+        reach_release(st);
+        return fail(err, err_len, rc, "arap-reach bind: %s", d.msg);
+    }
+    size_t nu1 = st->nu ? st->nu : 1;
+    st->x = malloc(sizeof(double) * 3 * nu1);
+    st->xi = malloc(sizeof(double) * 3 * nu1);
+    st->b = malloc(sizeof(double) * 3 * nu1);
+    st->rot = malloc(sizeof(double) * 9 * (st->mp.m ? st->mp.m : 1));
+    st->quat = malloc(sizeof(double) * 4 * (st->mp.m ? st->mp.m : 1));
+    st->handle_of = malloc(sizeof(uint32_t) * (n ? n : 1));
+    if (!st->x || !st->xi || !st->b || !st->rot || !st->quat || !st->handle_of) {
+        reach_release(st);
+        return fail(err, err_len, MT_ERR_NOMEM, "arap-reach bind: out of memory for a ROI of %u vertices", n);
+    }
+    for (uint32_t i = 0; i < n; i++)
+        st->handle_of[i] = REACH_NONE;
+    rest_energies(st);
+    if (strain_edges(st)) {
+        reach_release(st);
+        return fail(err, err_len, MT_ERR_NOMEM, "arap-reach bind: out of memory for a ROI of %u vertices", n);
+    }
+    st->pull_scale = 1.0;
+    arap_reach_reset(st);
+    if ((rc = reach_volume_bind(st, roi, &d))) {
+        reach_release(st);
+        return fail(err, err_len, rc, "arap-reach bind: %s", d.msg);
+    }
+    st->info.volume = st->vol.active;
+    st->info.seconds_clusters = mt_now() - t0;
+    if ((rc = set_handles_impl(st, roi->handle_of, roi->handle_count, err, err_len))) {
+        reach_release(st);
+        return rc;
+    }
+    st->info.flops_per_iteration = iteration_flops(st);
+    if (!iterations) {
+        double k = floor(ARAP_REACH_FRAME_FLOPS / st->info.flops_per_iteration);
+        iterations = k < 1 ? 1u : k > ARAP_REACH_MAX_AUTO ? ARAP_REACH_MAX_AUTO : (uint32_t)k;
+    }
+    st->iterations = iterations;
+    st->tolerance = par.tolerance;
+    st->stats.seconds_assemble = st->sys.seconds_assemble + st->info.seconds_clusters;
+    st->stats.seconds_analyze = st->sys.seconds_analyze;
+    st->stats.seconds_factorize = st->sys.seconds_factorize;
+    st->stats.factor_nonzeros = st->sys.factor_nonzeros;
+    st->info.n = n;
+    st->info.unknowns = st->nu;
+    st->info.clusters = st->mp.m;
+    st->info.iterations = iterations;
+    st->info.diagonal = st->sys.diagonal;
+    st->info.weights = st->sys.weight_info;
+    *state = st;
+    return 0;
+}
+
+static int reach_bind(const mt_solver_roi_t *roi, const mt_solver_options_t *opt, void **state, char *err,
+                      size_t err_len)
+{
+    return arap_reach_bind(roi, opt, NULL, state, err, err_len);
+}
+
+/* The reach limit: the target of handle g moved into the intersection of the
+ * balls around the ring loops' centres (alternating projections, which
+ * stop inside the intersection; it holds the rest centroid, so it is never
+ * empty). A target inside is left alone, bit for bit. */
+static void limit_reach(const reach_state_t *st, uint32_t g, const double *want, double *out)
+{
+    memcpy(out, want, sizeof(double) * 3);
+    /* Only a part held by one joint swings about it; a part held at several
+     * (a body between its limbs) is limited by the pull's force alone. */
+    uint32_t L = st->mp.loops;
+    if (st->par.no_reach || !L || st->mp.loops_total != 1)
+        return;
+    for (int pass = 0; pass < 32; pass++) {
+        int moved = 0;
+        for (uint32_t k = 0; k < L; k++) {
+            const double *p = st->mp.loop_centre + 3 * k;
+            double r = st->radius[(size_t)g * L + k];
+            double d[3] = {out[0] - p[0], out[1] - p[1], out[2] - p[2]};
+            double l = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+            if (l > r * (1.0 + 1e-9)) {
+                for (int q = 0; q < 3; q++)
+                    out[q] = p[q] + d[q] * (r / l);
+                moved = 1;
+            }
+        }
+        if (!moved)
+            break;
+    }
+}
+
+static int reach_solve(void *state, const float *t, float *out, char *err, size_t err_len)
+{
+    reach_state_t *st = state;
+    if (!st || !out || (!t && st->h))
+        return fail(err, err_len, MT_ERR_INVALID, "arap-reach solve: %s is NULL", !st ? "state" : !out ? "out" : "t");
+    int moved = 0;
+    for (uint32_t g = 0; g < st->h; g++) {
+        const float *tg = t + 3 * (size_t)g;
+        if (!isfinite(tg[0]) || !isfinite(tg[1]) || !isfinite(tg[2]))
+            return fail(err, err_len, MT_ERR_INVALID, "arap-reach solve: the translation of handle %u is not finite",
+                        g);
+        double want[3], lim[3];
+        for (int q = 0; q < 3; q++)
+            want[q] = st->hrest[3 * g + q] + (double)tg[q];
+        limit_reach(st, g, want, lim);
+        for (int q = 0; q < 3; q++) {
+            moved |= lim[q] != st->htarget[3 * g + q];
+            st->htarget[3 * g + q] = lim[q];
+            st->hfinger[3 * g + q] = want[q];
+        }
+    }
+    /* New targets are a new fixed-point map: the acceleration's history
+     * (and its energy baseline) belongs to the old one. */
+    if (moved)
+        reach_aa_reset(st);
+    double t_local = 0.0, t_global = 0.0, step = 0.0;
+    uint32_t it = 0;
+    mt_diag_t d = {{0}};
+    const double *shown = st->x;
+    while (st->nu && it < st->iterations) {
+        int rc = reach_iterate(st, it == 0, &step, &t_local, &t_global, &d);
+        if (rc)
+            return fail(err, err_len, rc, "arap-reach solve: %s", d.msg);
+        shown = st->b; /* G of the last iterate: a global solution, not an extrapolation */
+        it++;
+        if (st->tolerance >= 0 && step <= st->tolerance * st->sys.diagonal)
+            break;
+    }
+    if (st->h)
+        reach_centroids(st, shown, st->hpos);
+    st->info.iterations_run = it;
+    st->info.last_step = step;
+    st->info.seconds_local = t_local;
+    st->info.seconds_global = t_global;
+    st->info.polar_fallbacks = st->polar_fallbacks;
+    st->info.aa_rejected = st->aa_rejected;
+    st->info.volume_skipped = st->vol.skipped;
+    st->info.pull_scale = st->pull_scale;
+    st->info.strain = st->strain;
+    st->info.pull_limited = st->pull_limited;
+    st->stats.iterations_run = it;
+    const lap_system_t *s = &st->sys;
+    for (uint32_t i = 0; i < st->n; i++) {
+        float *o = out + 3 * (size_t)i;
+        uint32_t r = s->free_index[i];
+        if (r == UINT32_MAX) {
+            memcpy(o, s->rest_f + 3 * (size_t)i, sizeof(float) * 3);
+            continue;
+        }
+        for (int q = 0; q < 3; q++) {
+            double v = shown[(size_t)q * st->nu + r];
+            if (!isfinite(v))
+                return fail(err, err_len, MT_ERR_RANGE, "arap-reach solve: vertex %u is not finite (internal error)",
+                            i);
+            o[q] = (float)v;
+        }
+    }
+    return 0;
+}
+
+static void reach_stats(const void *state, mt_solver_stats_t *out)
+{
+    const reach_state_t *st = state;
+    if (!out)
+        return;
+    if (!st) {
+        memset(out, 0, sizeof *out);
+        return;
+    }
+    *out = st->stats;
+}
+
+void arap_reach_set_iterations(void *state, uint32_t iterations, double tolerance)
+{
+    reach_state_t *st = state;
+    if (!st)
+        return;
+    if (iterations)
+        st->iterations = iterations > ARAP_REACH_MAX_ITERATIONS ? ARAP_REACH_MAX_ITERATIONS : iterations;
+    st->tolerance = isfinite(tolerance) ? tolerance : -1.0;
+    st->info.iterations = st->iterations;
+}
+
+double arap_reach_energy(const void *state)
+{
+    /* reach_energy only writes scratch (the centroids): safe on a shared read. */
+    return state ? reach_energy((reach_state_t *)state) : 0.0;
+}
+
+void arap_reach_get_info(const void *state, arap_reach_info_t *out)
+{
+    const reach_state_t *st = state;
+    if (!out)
+        return;
+    if (!st) {
+        memset(out, 0, sizeof *out);
+        return;
+    }
+    *out = st->info;
+}
+
+int arap_reach_get_handle(const void *state, uint32_t h, arap_reach_handle_info_t *out)
+{
+    const reach_state_t *st = state;
+    if (!st || !out || h >= st->h)
+        return MT_ERR_RANGE;
+    memcpy(out->centroid, st->hpos + 3 * h, sizeof out->centroid);
+    memcpy(out->target, st->hfinger + 3 * h, sizeof out->target);
+    memcpy(out->limited, st->htarget + 3 * h, sizeof out->limited);
+    out->reach_length = st->reach[h];
+    out->force = st->force[h];
+    out->compliance = st->S[(size_t)h * st->h + h];
+    return 0;
+}
+
+const uint32_t *arap_reach_clusters(const void *state)
+{
+    const reach_state_t *st = state;
+    return st ? st->mp.cluster_of : NULL;
+}
+
+static const mt_solver_vtable_t arap_reach_vtable = {
+    .abi_version = MT_SOLVER_ABI_VERSION,
+    .name = "arap-reach",
+    .description = "as-rigid-as-possible with rotation clusters and soft, reach-limited handles, warm-started "
+                   "(the default)",
+    .bind = reach_bind,
+    .solve = reach_solve,
+    .set_handles = reach_set_handles,
+    .stats = reach_stats,
+    .release = reach_release,
+};
+
+const mt_solver_vtable_t *solver_arap_reach(void)
+{
+    return &arap_reach_vtable;
+}

@@ -1,0 +1,487 @@
+/* arap-reach at bind: rotation clusters, the sparse covariance and right-hand-side maps, areas, ring distances. */
+#include "solver/arap_reach_internal.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Tie-break for clusters whose cells do not determine a rotation (a strip of
+ * ring vertices, a collinear fan): as in arap.c, τ_c R_c^prev is added to the
+ * covariance, which picks the maximiser nearest the previous rotation and
+ * leaves every non-degenerate fixed point in place. */
+#define REACH_TIE_BREAK 1e-7
+
+void reach_maps_free(reach_maps_t *mp)
+{
+    if (!mp)
+        return;
+    free(mp->cluster_of);
+    free(mp->cov_off);
+    free(mp->cov_row);
+    free(mp->cov_q);
+    free(mp->cov0);
+    free(mp->tie);
+    free(mp->rhs_off);
+    free(mp->rhs_cl);
+    free(mp->rhs_u);
+    free(mp->b0);
+    free(mp->area);
+    free(mp->ring_dist);
+    free(mp->loop_dist);
+    memset(mp, 0, sizeof *mp);
+}
+
+/* ---- multi-source Dijkstra ------------------------------------------------- */
+
+typedef struct heap_item {
+    double key;
+    uint32_t v;
+} heap_item_t;
+
+static void heap_push(heap_item_t *h, uint32_t *count, double key, uint32_t v)
+{
+    uint32_t i = (*count)++;
+    while (i > 0) {
+        uint32_t p = (i - 1) / 2;
+        if (h[p].key <= key)
+            break;
+        h[i] = h[p];
+        i = p;
+    }
+    h[i] = (heap_item_t){key, v};
+}
+
+static heap_item_t heap_pop(heap_item_t *h, uint32_t *count)
+{
+    heap_item_t top = h[0], last = h[--*count];
+    uint32_t i = 0, n = *count;
+    for (;;) {
+        uint32_t c = 2 * i + 1;
+        if (c >= n)
+            break;
+        if (c + 1 < n && h[c + 1].key < h[c].key)
+            c++;
+        if (last.key <= h[c].key)
+            break;
+        h[i] = h[c];
+        i = c;
+    }
+    if (n)
+        h[i] = last;
+    return top;
+}
+
+int reach_dijkstra(uint32_t n, const uint32_t *off, const uint32_t *nbr, const double *pos,
+                   const uint8_t *src, const uint32_t *owner_seed, double *dist, uint32_t *owner)
+{
+    /* Lazy deletion: every relaxation pushes, so at most n + nnz items. */
+    size_t cap = (size_t)n + off[n] + 1;
+    heap_item_t *h = malloc(sizeof *h * cap);
+    if (!h)
+        return MT_ERR_NOMEM;
+    uint32_t count = 0;
+    for (uint32_t i = 0; i < n; i++) {
+        dist[i] = INFINITY;
+        if (owner)
+            owner[i] = REACH_NONE;
+        if (src[i]) {
+            dist[i] = 0.0;
+            if (owner)
+                owner[i] = owner_seed ? owner_seed[i] : i;
+            heap_push(h, &count, 0.0, i);
+        }
+    }
+    while (count) {
+        heap_item_t it = heap_pop(h, &count);
+        if (it.key > dist[it.v])
+            continue;
+        const double *pi = pos + 3 * (size_t)it.v;
+        for (uint32_t k = off[it.v]; k < off[it.v + 1]; k++) {
+            uint32_t j = nbr[k];
+            const double *pj = pos + 3 * (size_t)j;
+            double dx = pi[0] - pj[0], dy = pi[1] - pj[1], dz = pi[2] - pj[2];
+            double nd = it.key + sqrt(dx * dx + dy * dy + dz * dz);
+            if (nd < dist[j]) {
+                dist[j] = nd;
+                if (owner)
+                    owner[j] = owner[it.v];
+                heap_push(h, &count, nd, j);
+            }
+        }
+    }
+    free(h);
+    return 0;
+}
+
+/* ---- clusters ---------------------------------------------------------------- */
+
+/* Greedy breadth-first tiles of `size` vertices in local order, then the
+ * geodesic Voronoi cells of the tiles' centres (the member nearest each
+ * tile's centroid): connected, compact clusters of about `size` vertices in
+ * O(n log n), deterministic. Tiles smaller than half the size (the leftovers
+ * between full ones) seed nothing; their vertices join the nearest cell. A
+ * vertex no seed reaches (a piece of the ROI made only of leftovers) keeps
+ * its tile. */
+static int build_clusters(reach_maps_t *mp, const lap_system_t *s, uint32_t size)
+{
+    uint32_t n = s->n;
+    mp->cluster_of = malloc(sizeof(uint32_t) * n);
+    if (!mp->cluster_of)
+        return MT_ERR_NOMEM;
+    if (size <= 1) {
+        for (uint32_t i = 0; i < n; i++)
+            mp->cluster_of[i] = i;
+        mp->m = n;
+        return 0;
+    }
+    uint32_t *tile = malloc(sizeof(uint32_t) * n), *queue = malloc(sizeof(uint32_t) * n);
+    uint32_t *tile_size = malloc(sizeof(uint32_t) * n), *owner = malloc(sizeof(uint32_t) * n);
+    uint32_t *centre = malloc(sizeof(uint32_t) * n);
+    double *sum = calloc(3 * (size_t)n, sizeof(double)), *best = malloc(sizeof(double) * n);
+    double *dist = malloc(sizeof(double) * n);
+    uint8_t *src = calloc(n, 1);
+    int rc = MT_ERR_NOMEM;
+    if (!tile || !queue || !tile_size || !owner || !centre || !sum || !best || !dist || !src)
+        goto out;
+    for (uint32_t i = 0; i < n; i++)
+        tile[i] = REACH_NONE;
+    uint32_t tiles = 0;
+    for (uint32_t v = 0; v < n; v++) {
+        if (tile[v] != REACH_NONE)
+            continue;
+        uint32_t c = tiles++, head = 0, tail = 0;
+        tile[v] = c;
+        queue[tail++] = v;
+        while (head < tail && tail < size) {
+            uint32_t i = queue[head++];
+            for (uint32_t k = s->nbr_offset[i]; k < s->nbr_offset[i + 1] && tail < size; k++) {
+                uint32_t j = s->nbr[k];
+                if (tile[j] == REACH_NONE) {
+                    tile[j] = c;
+                    queue[tail++] = j;
+                }
+            }
+        }
+        tile_size[c] = tail;
+    }
+    for (uint32_t i = 0; i < n; i++)
+        for (int q = 0; q < 3; q++)
+            sum[3 * (size_t)tile[i] + q] += s->rest[3 * (size_t)i + q];
+    for (uint32_t c = 0; c < tiles; c++)
+        best[c] = INFINITY, centre[c] = REACH_NONE;
+    for (uint32_t i = 0; i < n; i++) {
+        uint32_t c = tile[i];
+        double d2 = 0.0;
+        for (int q = 0; q < 3; q++) {
+            double e = s->rest[3 * (size_t)i + q] - sum[3 * (size_t)c + q] / tile_size[c];
+            d2 += e * e;
+        }
+        if (d2 < best[c])
+            best[c] = d2, centre[c] = i;
+    }
+    uint32_t min_seed = size / 2 ? size / 2 : 1;
+    for (uint32_t c = 0; c < tiles; c++)
+        if (tile_size[c] >= min_seed)
+            src[centre[c]] = 1;
+    /* owner_seed: the seed's own tile id. */
+    if ((rc = reach_dijkstra(n, s->nbr_offset, s->nbr, s->rest, src, tile, dist, owner)))
+        goto out;
+    /* Compact numbering in order of first appearance. */
+    for (uint32_t c = 0; c < tiles; c++)
+        tile_size[c] = REACH_NONE; /* reused: new id of each old id */
+    uint32_t m = 0;
+    for (uint32_t i = 0; i < n; i++) {
+        uint32_t c = owner[i] != REACH_NONE ? owner[i] : tile[i];
+        if (tile_size[c] == REACH_NONE)
+            tile_size[c] = m++;
+        mp->cluster_of[i] = tile_size[c];
+    }
+    mp->m = m;
+    rc = 0;
+out:
+    free(tile), free(queue), free(tile_size), free(owner), free(centre);
+    free(sum), free(best), free(dist), free(src);
+    return rc;
+}
+
+/* ---- maps -------------------------------------------------------------------- */
+
+/* Cluster c's covariance M_c = Σ_{i∈c} Σ_j w_ij (x_i − x_j) e_ijᵀ, e_ij = p_i − p_j,
+ * collects q_k = Σ ±w e for every vertex k it touches (its members and their
+ * neighbours): unknown k give CSR entries, fixed k the constant cov0. */
+static int build_cov(reach_maps_t *mp, const lap_system_t *s)
+{
+    uint32_t n = s->n, m = mp->m, nnz = s->nbr_offset[n];
+    size_t cap = (size_t)n + nnz;
+    uint32_t *member_off = calloc((size_t)m + 1, sizeof(uint32_t)), *member = malloc(sizeof(uint32_t) * n);
+    uint32_t *fill = calloc(m ? m : 1, sizeof(uint32_t)), *stamp = malloc(sizeof(uint32_t) * n);
+    uint32_t *touched = malloc(sizeof(uint32_t) * n);
+    double *acc = malloc(sizeof(double) * 3 * n);
+    mp->cov_off = malloc(sizeof(uint32_t) * ((size_t)m + 1));
+    mp->cov_row = malloc(sizeof(uint32_t) * cap);
+    mp->cov_q = malloc(sizeof(double) * 3 * cap);
+    mp->cov0 = calloc(9 * (size_t)m, sizeof(double));
+    mp->tie = calloc(m ? m : 1, sizeof(double));
+    int rc = MT_ERR_NOMEM;
+    if (!member_off || !member || !fill || !stamp || !touched || !acc || !mp->cov_off || !mp->cov_row ||
+        !mp->cov_q || !mp->cov0 || !mp->tie)
+        goto out;
+    for (uint32_t i = 0; i < n; i++)
+        member_off[mp->cluster_of[i] + 1]++;
+    for (uint32_t c = 0; c < m; c++)
+        member_off[c + 1] += member_off[c];
+    for (uint32_t i = 0; i < n; i++) {
+        uint32_t c = mp->cluster_of[i];
+        member[member_off[c] + fill[c]++] = i;
+    }
+    for (uint32_t i = 0; i < n; i++)
+        stamp[i] = REACH_NONE;
+    size_t at = 0;
+    for (uint32_t c = 0; c < m; c++) {
+        uint32_t nt = 0;
+        double tau = 0.0;
+        mp->cov_off[c] = (uint32_t)at;
+        for (uint32_t a = member_off[c]; a < member_off[c + 1]; a++) {
+            uint32_t i = member[a];
+            const double *pi = s->rest + 3 * (size_t)i;
+            for (uint32_t k = s->nbr_offset[i]; k < s->nbr_offset[i + 1]; k++) {
+                uint32_t j = s->nbr[k];
+                const double *pj = s->rest + 3 * (size_t)j;
+                double w = s->w[k], e[3] = {pi[0] - pj[0], pi[1] - pj[1], pi[2] - pj[2]};
+                tau += w * (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+                uint32_t ends[2] = {i, j};
+                for (int side = 0; side < 2; side++) {
+                    uint32_t v = ends[side];
+                    double sg = side ? -w : w;
+                    if (stamp[v] != c) {
+                        stamp[v] = c;
+                        touched[nt++] = v;
+                        acc[3 * (size_t)v] = acc[3 * (size_t)v + 1] = acc[3 * (size_t)v + 2] = 0.0;
+                    }
+                    for (int q = 0; q < 3; q++)
+                        acc[3 * (size_t)v + q] += sg * e[q];
+                }
+            }
+        }
+        mp->tie[c] = REACH_TIE_BREAK * tau;
+        double *c0 = mp->cov0 + 9 * (size_t)c;
+        for (uint32_t t = 0; t < nt; t++) {
+            uint32_t v = touched[t];
+            const double *q = acc + 3 * (size_t)v;
+            uint32_t row = s->free_index[v];
+            if (row == UINT32_MAX) {
+                const double *pv = s->rest + 3 * (size_t)v;
+                for (int col = 0; col < 3; col++)
+                    for (int r = 0; r < 3; r++)
+                        c0[3 * col + r] += pv[r] * q[col];
+            } else {
+                mp->cov_row[at] = row;
+                memcpy(mp->cov_q + 3 * at, q, sizeof(double) * 3);
+                at++;
+            }
+        }
+    }
+    mp->cov_off[m] = (uint32_t)at;
+    rc = 0;
+out:
+    free(member_off), free(member), free(fill), free(stamp), free(touched), free(acc);
+    return rc;
+}
+
+/* b_k = Σ_j w_kj/2 (R_c(k) + R_c(j)) e_kj = Σ_c R_c u_{k,c} with
+ * u_{k,c(k)} ∋ ½ Σ_j w_kj e_kj and u_{k,c(j)} ∋ ½ w_kj e_kj; the boundary
+ * neighbours' Σ w_kj p_j goes to the constant b0. */
+static int build_rhs(reach_maps_t *mp, const lap_system_t *s)
+{
+    uint32_t n = s->n, nu = s->n_free, nnz = s->nbr_offset[n];
+    size_t cap = (size_t)nu + nnz;
+    mp->rhs_off = malloc(sizeof(uint32_t) * ((size_t)nu + 1));
+    mp->rhs_cl = malloc(sizeof(uint32_t) * (cap ? cap : 1));
+    mp->rhs_u = malloc(sizeof(double) * 3 * (cap ? cap : 1));
+    mp->b0 = calloc(3 * (size_t)(nu ? nu : 1), sizeof(double));
+    if (!mp->rhs_off || !mp->rhs_cl || !mp->rhs_u || !mp->b0)
+        return MT_ERR_NOMEM;
+    size_t at = 0;
+    for (uint32_t r = 0; r < nu; r++) {
+        uint32_t k = s->free_vertex[r];
+        const double *pk = s->rest + 3 * (size_t)k;
+        size_t first = at;
+        mp->rhs_off[r] = (uint32_t)at;
+        /* Own cluster first: entry `first`. */
+        mp->rhs_cl[at] = mp->cluster_of[k];
+        mp->rhs_u[3 * at] = mp->rhs_u[3 * at + 1] = mp->rhs_u[3 * at + 2] = 0.0;
+        at++;
+        for (uint32_t e = s->nbr_offset[k]; e < s->nbr_offset[k + 1]; e++) {
+            uint32_t j = s->nbr[e];
+            const double *pj = s->rest + 3 * (size_t)j;
+            double w = s->w[e], h[3] = {0.5 * w * (pk[0] - pj[0]), 0.5 * w * (pk[1] - pj[1]),
+                                        0.5 * w * (pk[2] - pj[2])};
+            for (int q = 0; q < 3; q++)
+                mp->rhs_u[3 * first + q] += h[q];
+            uint32_t cj = mp->cluster_of[j];
+            size_t slot = first;
+            while (slot < at && mp->rhs_cl[slot] != cj)
+                slot++;
+            if (slot == at) {
+                mp->rhs_cl[at] = cj;
+                mp->rhs_u[3 * at] = mp->rhs_u[3 * at + 1] = mp->rhs_u[3 * at + 2] = 0.0;
+                at++;
+            }
+            for (int q = 0; q < 3; q++)
+                mp->rhs_u[3 * slot + q] += h[q];
+            if (s->role[j] == MT_SOLVER_BOUNDARY)
+                for (int q = 0; q < 3; q++)
+                    mp->b0[(size_t)q * nu + r] += w * pj[q];
+        }
+    }
+    mp->rhs_off[nu] = (uint32_t)at;
+    return 0;
+}
+
+/* Barycentric areas (a third of each ROI triangle to each corner) and the
+ * mean edge length; degenerate or out-of-range triangles add nothing. */
+static int build_areas(reach_maps_t *mp, const lap_system_t *s, const mt_solver_roi_t *roi)
+{
+    uint32_t n = s->n;
+    mp->area = calloc(n, sizeof(double));
+    if (!mp->area)
+        return MT_ERR_NOMEM;
+    for (uint32_t f = 0; f < roi->face_count; f++) {
+        const uint32_t *c = roi->faces + 3 * (size_t)f;
+        if (c[0] >= n || c[1] >= n || c[2] >= n || c[0] == c[1] || c[1] == c[2] || c[0] == c[2])
+            continue;
+        const double *a = s->rest + 3 * (size_t)c[0], *b = s->rest + 3 * (size_t)c[1],
+                     *d = s->rest + 3 * (size_t)c[2];
+        double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, v[3] = {d[0] - a[0], d[1] - a[1], d[2] - a[2]};
+        double x = u[1] * v[2] - u[2] * v[1], y = u[2] * v[0] - u[0] * v[2], z = u[0] * v[1] - u[1] * v[0];
+        double third = sqrt(x * x + y * y + z * z) / 6.0;
+        if (!isfinite(third))
+            continue;
+        for (int k = 0; k < 3; k++)
+            mp->area[c[k]] += third;
+    }
+    double len = 0.0;
+    uint32_t nnz = s->nbr_offset[n];
+    for (uint32_t i = 0; i < n; i++)
+        for (uint32_t k = s->nbr_offset[i]; k < s->nbr_offset[i + 1]; k++) {
+            const double *pi = s->rest + 3 * (size_t)i, *pj = s->rest + 3 * (size_t)s->nbr[k];
+            double dx = pi[0] - pj[0], dy = pi[1] - pj[1], dz = pi[2] - pj[2];
+            len += sqrt(dx * dx + dy * dy + dz * dz);
+        }
+    mp->edge_mean = nnz ? len / nnz : 0.0;
+    return 0;
+}
+
+static int build_ring_distance(reach_maps_t *mp, const lap_system_t *s)
+{
+    uint32_t n = s->n;
+    uint8_t *src = malloc(n);
+    mp->ring_dist = malloc(sizeof(double) * n);
+    if (!src || !mp->ring_dist) {
+        free(src);
+        return MT_ERR_NOMEM;
+    }
+    for (uint32_t i = 0; i < n; i++)
+        src[i] = s->role[i] == MT_SOLVER_BOUNDARY;
+    int rc = reach_dijkstra(n, s->nbr_offset, s->nbr, s->rest, src, NULL, mp->ring_dist, NULL);
+    free(src);
+    return rc;
+}
+
+/* Loops of the ring: components of the BOUNDARY vertices through edges
+ * between two of them (the host's ring around a part is a closed loop at
+ * each joint). The REACH_MAX_LOOPS largest get a centre and a distance
+ * field (one Dijkstra each). */
+static int build_loops(reach_maps_t *mp, const lap_system_t *s)
+{
+    uint32_t n = s->n;
+    uint32_t *comp = malloc(sizeof(uint32_t) * n), *queue = malloc(sizeof(uint32_t) * n);
+    uint32_t *size = calloc(n ? n : 1, sizeof(uint32_t));
+    uint8_t *src = malloc(n ? n : 1);
+    double *dist = malloc(sizeof(double) * (n ? n : 1));
+    int rc = MT_ERR_NOMEM;
+    if (!comp || !queue || !size || !src || !dist)
+        goto out;
+    uint32_t comps = 0;
+    for (uint32_t i = 0; i < n; i++)
+        comp[i] = REACH_NONE;
+    for (uint32_t v = 0; v < n; v++) {
+        if (s->role[v] != MT_SOLVER_BOUNDARY || comp[v] != REACH_NONE)
+            continue;
+        uint32_t head = 0, tail = 0, c = comps++;
+        comp[v] = c;
+        queue[tail++] = v;
+        while (head < tail) {
+            uint32_t i = queue[head++];
+            for (uint32_t k = s->nbr_offset[i]; k < s->nbr_offset[i + 1]; k++) {
+                uint32_t j = s->nbr[k];
+                if (s->role[j] == MT_SOLVER_BOUNDARY && comp[j] == REACH_NONE) {
+                    comp[j] = c;
+                    queue[tail++] = j;
+                }
+            }
+        }
+        size[c] = tail;
+    }
+    /* The largest loops, ties by first appearance (deterministic). */
+    uint32_t pick[REACH_MAX_LOOPS], L = 0;
+    for (uint32_t k = 0; k < REACH_MAX_LOOPS; k++) {
+        uint32_t best = REACH_NONE;
+        for (uint32_t c = 0; c < comps; c++)
+            if (size[c] && (best == REACH_NONE || size[c] > size[best]))
+                best = c;
+        if (best == REACH_NONE)
+            break;
+        pick[L++] = best;
+        size[best] = 0;
+    }
+    mp->loops = L;
+    mp->loops_total = comps;
+    mp->loop_dist = malloc(sizeof(float) * (size_t)n * (L ? L : 1));
+    if (!mp->loop_dist)
+        goto out;
+    for (uint32_t k = 0; k < L; k++) {
+        double c[3] = {0, 0, 0};
+        uint32_t cnt = 0;
+        for (uint32_t i = 0; i < n; i++) {
+            src[i] = comp[i] == pick[k];
+            if (src[i]) {
+                for (int q = 0; q < 3; q++)
+                    c[q] += s->rest[3 * (size_t)i + q];
+                cnt++;
+            }
+        }
+        for (int q = 0; q < 3; q++)
+            mp->loop_centre[3 * k + q] = c[q] / cnt;
+        if ((rc = reach_dijkstra(n, s->nbr_offset, s->nbr, s->rest, src, NULL, dist, NULL)))
+            goto out;
+        for (uint32_t i = 0; i < n; i++)
+            mp->loop_dist[(size_t)k * n + i] = (float)dist[i];
+    }
+    rc = 0;
+out:
+    free(comp), free(queue), free(size), free(src), free(dist);
+    return rc;
+}
+
+int reach_maps_build(reach_maps_t *mp, const lap_system_t *s, const mt_solver_roi_t *roi,
+                     uint32_t cluster_size, mt_diag_t *d)
+{
+    memset(mp, 0, sizeof *mp);
+    int rc = build_clusters(mp, s, cluster_size);
+    if (!rc)
+        rc = build_cov(mp, s);
+    if (!rc)
+        rc = build_rhs(mp, s);
+    if (!rc)
+        rc = build_areas(mp, s, roi);
+    if (!rc)
+        rc = build_ring_distance(mp, s);
+    if (!rc)
+        rc = build_loops(mp, s);
+    if (rc) {
+        reach_maps_free(mp);
+        return mt_diag_set(d, rc, "out of memory for the rotation clusters of a ROI of %u vertices", s->n);
+    }
+    return 0;
+}

@@ -1,0 +1,582 @@
+/* arap-reach per iteration: warm-started rotations, the Woodbury global step, the energy and Anderson acceleration. */
+#include "solver/arap_reach_internal.h"
+
+#include "core/clock.h"
+#include "solver/polar.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Newton steps per local step (below), at most, and the step (radians)
+ * after which the rotation counts as converged: the convergence is
+ * quadratic, so the error left after a step of 1e-5 is about 1e-10. */
+#define REACH_ROT_MAX_INNER 8
+#define REACH_ROT_TOL 1e-5
+
+/* ---- rotations ------------------------------------------------------------------ */
+
+void reach_matrix_from_quat(const double q[4], double r[9])
+{
+    double w = q[0], x = q[1], y = q[2], z = q[3];
+    r[0] = 1 - 2 * (y * y + z * z), r[1] = 2 * (x * y + w * z), r[2] = 2 * (x * z - w * y);
+    r[3] = 2 * (x * y - w * z), r[4] = 1 - 2 * (x * x + z * z), r[5] = 2 * (y * z + w * x);
+    r[6] = 2 * (x * z + w * y), r[7] = 2 * (y * z - w * x), r[8] = 1 - 2 * (x * x + y * y);
+}
+
+void reach_quat_from_matrix(const double r[9], double q[4])
+{
+    /* R(i, j) = r[3j + i]. */
+    double r00 = r[0], r11 = r[4], r22 = r[8], tr = r00 + r11 + r22, s;
+    if (tr > 0) {
+        s = 2 * sqrt(tr + 1);
+        q[0] = s / 4, q[1] = (r[5] - r[7]) / s, q[2] = (r[6] - r[2]) / s, q[3] = (r[1] - r[3]) / s;
+    } else if (r00 > r11 && r00 > r22) {
+        s = 2 * sqrt(1 + r00 - r11 - r22);
+        q[0] = (r[5] - r[7]) / s, q[1] = s / 4, q[2] = (r[3] + r[1]) / s, q[3] = (r[6] + r[2]) / s;
+    } else if (r11 > r22) {
+        s = 2 * sqrt(1 + r11 - r00 - r22);
+        q[0] = (r[6] - r[2]) / s, q[1] = (r[3] + r[1]) / s, q[2] = s / 4, q[3] = (r[7] + r[5]) / s;
+    } else {
+        s = 2 * sqrt(1 + r22 - r00 - r11);
+        q[0] = (r[1] - r[3]) / s, q[1] = (r[6] + r[2]) / s, q[2] = (r[7] + r[5]) / s, q[3] = s / 4;
+    }
+    double l = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    for (int k = 0; k < 4; k++)
+        q[k] /= l;
+}
+
+/* tr(Rᵀ M) and its gradient on SO(3), g = Σ_c r_c × m_c (columns): moving R
+ * to exp([δ]×) R changes the trace by δ·g to first order. */
+static double trace_and_gradient(const double r[9], const double m[9], double g[3])
+{
+    g[0] = g[1] = g[2] = 0.0;
+    double t = 0.0;
+    for (int c = 0; c < 3; c++) {
+        const double *a = r + 3 * c, *b = m + 3 * c;
+        g[0] += a[1] * b[2] - a[2] * b[1];
+        g[1] += a[2] * b[0] - a[0] * b[2];
+        g[2] += a[0] * b[1] - a[1] * b[0];
+        t += a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    }
+    return t;
+}
+
+/* One Newton step of f(R) = tr(RᵀM) on SO(3), in the body frame: with
+ * S = RᵀM, f(R exp([δ]×)) = tr S + g·δ − ½ δᵀHδ + O(|δ|³) for
+ * g = (S21 − S12, S02 − S20, S10 − S01) and H = tr(S) I − sym(S), so
+ * δ = H⁻¹ g. Where H is not positive definite (far from the maximum, a
+ * reflection) the gradient step δ = g / tr(S) of Müller et al. 2016 is taken
+ * instead; tr(S) <= 0 gives up (returns -1). The rotation is then
+ * q ⊗ (1, δ/2), normalised (no trigonometry: the angle is 2 atan(|δ|/2),
+ * exact to third order). Returns |δ|. */
+static double newton_step(double r[9], double q[4], const double m[9])
+{
+    double S[3][3];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            S[i][j] = r[3 * i] * m[3 * j] + r[3 * i + 1] * m[3 * j + 1] + r[3 * i + 2] * m[3 * j + 2];
+    double tr = S[0][0] + S[1][1] + S[2][2];
+    if (!(tr > 0))
+        return -1.0;
+    double g[3] = {S[2][1] - S[1][2], S[0][2] - S[2][0], S[1][0] - S[0][1]};
+    /* H = tr I − sym(S), Cholesky by hand. */
+    double h00 = tr - S[0][0], h11 = tr - S[1][1], h22 = tr - S[2][2];
+    double h01 = -0.5 * (S[0][1] + S[1][0]), h02 = -0.5 * (S[0][2] + S[2][0]), h12 = -0.5 * (S[1][2] + S[2][1]);
+    double d[3];
+    double l00 = h00 > 0 ? sqrt(h00) : 0, l10 = 0, l20 = 0, l11 = 0, l21 = 0, l22 = 0, p11, p22;
+    int pd = h00 > 1e-12 * tr;
+    if (pd) {
+        l10 = h01 / l00, l20 = h02 / l00;
+        p11 = h11 - l10 * l10;
+        pd = p11 > 1e-12 * tr;
+        if (pd) {
+            l11 = sqrt(p11);
+            l21 = (h12 - l20 * l10) / l11;
+            p22 = h22 - l20 * l20 - l21 * l21;
+            pd = p22 > 1e-12 * tr;
+            if (pd)
+                l22 = sqrt(p22);
+        }
+    }
+    if (pd) {
+        double y0 = g[0] / l00, y1 = (g[1] - l10 * y0) / l11, y2 = (g[2] - l20 * y0 - l21 * y1) / l22;
+        d[2] = y2 / l22, d[1] = (y1 - l21 * d[2]) / l11, d[0] = (y0 - l10 * d[1] - l20 * d[2]) / l00;
+    } else {
+        d[0] = g[0] / tr, d[1] = g[1] / tr, d[2] = g[2] / tr;
+    }
+    double hx = 0.5 * d[0], hy = 0.5 * d[1], hz = 0.5 * d[2];
+    double w = q[0], x = q[1], y = q[2], z = q[3];
+    /* (w, v) ⊗ (1, h) */
+    double nq[4] = {w - (x * hx + y * hy + z * hz), x + w * hx + (y * hz - z * hy), y + w * hy + (z * hx - x * hz),
+                    z + w * hz + (x * hy - y * hx)};
+    double l = sqrt(nq[0] * nq[0] + nq[1] * nq[1] + nq[2] * nq[2] + nq[3] * nq[3]);
+    for (int k = 0; k < 4; k++)
+        q[k] = nq[k] / l;
+    reach_matrix_from_quat(q, r);
+    return sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+}
+
+/* Moves the cluster's rotation to the one closest to M, warm-started from
+ * the last: Newton steps on SO(3) (newton_step), which from the previous
+ * iteration's rotation converge quadratically -- two usually reach the
+ * maximiser to rounding, so that the fixed-point map of the iteration is a
+ * function of the positions alone, which Anderson acceleration needs
+ * (with inexact rotations it gained 1.4× instead of 7× in
+ * tests/test_arap_reach.c's setting). A start where that fails (near the
+ * antipode, a reflection) takes the exact polar decomposition of polar.h
+ * with the tie-break of arap.c. Returns tr(RᵀM). */
+static double update_rotation(reach_state_t *st, uint32_t c, const double m[9])
+{
+    double *r = st->rot + 9 * (size_t)c, *q = st->quat + 4 * (size_t)c, g[3];
+    for (int it = 0; it < REACH_ROT_MAX_INNER; it++) {
+        double step = newton_step(r, q, m);
+        if (step < 0)
+            break;
+        if (step <= REACH_ROT_TOL)
+            return trace_and_gradient(r, m, g);
+    }
+    double mt[9], tau = st->mp.tie[c];
+    for (int k = 0; k < 9; k++)
+        mt[k] = m[k] + tau * r[k];
+    polar3_rotation(mt, r, NULL);
+    reach_quat_from_matrix(r, q);
+    reach_matrix_from_quat(q, r);
+    st->polar_fallbacks++;
+    return trace_and_gradient(r, m, g);
+}
+
+/* Local step: every cluster's covariance from the current positions and its
+ * rotation. Returns Σ_c tr(R_cᵀ M_c), the part of the energy that depends on R. */
+/* st->xi ← st->x interleaved, so that each gather of the local step and of
+ * the edge pass touches one cache line. */
+static void interleave(reach_state_t *st)
+{
+    uint32_t nu = st->nu;
+    double *xi = st->xi;
+    for (uint32_t r = 0; r < nu; r++) {
+        xi[3 * (size_t)r] = st->x[r];
+        xi[3 * (size_t)r + 1] = st->x[nu + r];
+        xi[3 * (size_t)r + 2] = st->x[2 * (size_t)nu + r];
+    }
+}
+
+static double local_step(reach_state_t *st)
+{
+    const reach_maps_t *mp = &st->mp;
+    interleave(st);
+    const double *xi = st->xi;
+    double trsum = 0.0;
+    for (uint32_t c = 0; c < mp->m; c++) {
+        double m[9];
+        memcpy(m, mp->cov0 + 9 * (size_t)c, sizeof m);
+        for (uint32_t e = mp->cov_off[c]; e < mp->cov_off[c + 1]; e++) {
+            const double *q = mp->cov_q + 3 * (size_t)e, *xr = xi + 3 * (size_t)mp->cov_row[e];
+            double x0 = xr[0], x1 = xr[1], x2 = xr[2];
+            for (int col = 0; col < 3; col++) {
+                m[3 * col] += x0 * q[col];
+                m[3 * col + 1] += x1 * q[col];
+                m[3 * col + 2] += x2 * q[col];
+            }
+        }
+        trsum += update_rotation(st, c, m);
+    }
+    return trsum;
+}
+
+/* b = b0 + Σ R_c u (the global step's right-hand side for the current rotations). */
+static void assemble_rhs(reach_state_t *st)
+{
+    const reach_maps_t *mp = &st->mp;
+    uint32_t nu = st->nu;
+    double *b = st->b;
+    for (uint32_t r = 0; r < nu; r++) {
+        double bx = mp->b0[r], by = mp->b0[nu + r], bz = mp->b0[2 * (size_t)nu + r];
+        for (uint32_t e = mp->rhs_off[r]; e < mp->rhs_off[r + 1]; e++) {
+            const double *R = st->rot + 9 * (size_t)mp->rhs_cl[e], *u = mp->rhs_u + 3 * (size_t)e;
+            bx += R[0] * u[0] + R[3] * u[1] + R[6] * u[2];
+            by += R[1] * u[0] + R[4] * u[1] + R[7] * u[2];
+            bz += R[2] * u[0] + R[5] * u[1] + R[8] * u[2];
+        }
+        b[r] = bx, b[nu + r] = by, b[2 * (size_t)nu + r] = bz;
+    }
+}
+
+void reach_centroids(const reach_state_t *st, const double *v, double *out)
+{
+    uint32_t nu = st->nu;
+    for (uint32_t g = 0; g < st->h; g++) {
+        double s0 = 0, s1 = 0, s2 = 0;
+        for (uint32_t e = st->hoff[g]; e < st->hoff[g + 1]; e++) {
+            uint32_t r = st->hrow[e];
+            double w = st->hw[e];
+            s0 += w * v[r], s1 += w * v[nu + r], s2 += w * v[2 * (size_t)nu + r];
+        }
+        out[3 * g] = s0, out[3 * g + 1] = s1, out[3 * g + 2] = s2;
+    }
+}
+
+/* Centroids of x, the pulls' energy Σ ρ_h, and the IRLS weights there:
+ * ω = ρ'(r)/r = F / √(r² + r0²), stored as 1/ω (0 for hard handles). */
+static double handle_weights(reach_state_t *st)
+{
+    reach_centroids(st, st->x, st->hpos);
+    double e = 0.0;
+    for (uint32_t g = 0; g < st->h; g++) {
+        double d0 = st->hpos[3 * g] - st->htarget[3 * g], d1 = st->hpos[3 * g + 1] - st->htarget[3 * g + 1],
+               d2 = st->hpos[3 * g + 2] - st->htarget[3 * g + 2];
+        double s = sqrt(d0 * d0 + d1 * d1 + d2 * d2 + st->r0[g] * st->r0[g]);
+        double f = st->force[g] * st->pull_scale;
+        st->invw[g] = st->par.hard ? 0.0 : s / f;
+        e += st->par.hard ? 0.0 : f * (s - st->r0[g]);
+    }
+    return e;
+}
+
+/* ---- dense h×h Cholesky (the Woodbury and Anderson systems) ------------------- */
+
+static int small_cholesky(double *a, uint32_t k)
+{
+    for (uint32_t j = 0; j < k; j++) {
+        double s = a[(size_t)j * k + j];
+        for (uint32_t p = 0; p < j; p++)
+            s -= a[(size_t)p * k + j] * a[(size_t)p * k + j];
+        if (!(s > 0))
+            return -1;
+        double l = sqrt(s);
+        a[(size_t)j * k + j] = l;
+        for (uint32_t i = j + 1; i < k; i++) {
+            double v = a[(size_t)j * k + i];
+            for (uint32_t p = 0; p < j; p++)
+                v -= a[(size_t)p * k + i] * a[(size_t)p * k + j];
+            a[(size_t)j * k + i] = v / l;
+        }
+    }
+    return 0;
+}
+
+/* x (k entries, stride `stride`) ← (L Lᵀ)⁻¹ x. */
+static void small_cholesky_solve(const double *l, uint32_t k, double *x, uint32_t stride)
+{
+    for (uint32_t i = 0; i < k; i++) {
+        double v = x[(size_t)i * stride];
+        for (uint32_t p = 0; p < i; p++)
+            v -= l[(size_t)p * k + i] * x[(size_t)p * stride];
+        x[(size_t)i * stride] = v / l[(size_t)i * k + i];
+    }
+    for (uint32_t i = k; i-- > 0;) {
+        double v = x[(size_t)i * stride];
+        for (uint32_t p = i + 1; p < k; p++)
+            v -= l[(size_t)i * k + p] * x[(size_t)p * stride];
+        x[(size_t)i * stride] = v / l[(size_t)i * k + i];
+    }
+}
+
+/* y ← y + W M⁻¹ (G − Cᵀy), M = S + Ω⁻¹: the exact solution of
+ * (L + C Ω Cᵀ) x = b + C Ω G from y = L⁻¹ b (Woodbury). */
+static int woodbury(reach_state_t *st, double *y)
+{
+    uint32_t h = st->h, nu = st->nu;
+    if (!h)
+        return 0;
+    for (uint32_t i = 0; i < h; i++)
+        for (uint32_t j = 0; j < h; j++)
+            st->M[(size_t)j * h + i] = st->S[(size_t)j * h + i] + (i == j ? st->invw[i] : 0.0);
+    if (small_cholesky(st->M, h))
+        return MT_ERR_RANGE;
+    reach_centroids(st, y, st->hd);
+    for (uint32_t k = 0; k < 3 * h; k++)
+        st->hd[k] = st->htarget[k] - st->hd[k];
+    for (int q = 0; q < 3; q++)
+        small_cholesky_solve(st->M, h, st->hd + q, 3);
+    for (uint32_t g = 0; g < h; g++) {
+        const double *wc = st->W + (size_t)g * nu, *u = st->hd + 3 * g;
+        for (uint32_t r = 0; r < nu; r++) {
+            y[r] += wc[r] * u[0];
+            y[nu + r] += wc[r] * u[1];
+            y[2 * (size_t)nu + r] += wc[r] * u[2];
+        }
+    }
+    return 0;
+}
+
+void reach_woodbury_direction(reach_state_t *st, double *u)
+{
+    uint32_t h = st->h, nu = st->nu;
+    if (!h)
+        return;
+    reach_centroids(st, u, st->hd);
+    for (int q = 0; q < 3; q++)
+        small_cholesky_solve(st->M, h, st->hd + q, 3);
+    for (uint32_t g = 0; g < h; g++) {
+        const double *wc = st->W + (size_t)g * nu, *z = st->hd + 3 * g;
+        for (uint32_t r = 0; r < nu; r++) {
+            u[r] -= wc[r] * z[0];
+            u[nu + r] -= wc[r] * z[1];
+            u[2 * (size_t)nu + r] -= wc[r] * z[2];
+        }
+    }
+}
+
+/* ---- energy ----------------------------------------------------------------------- */
+
+/* Σ over edges with an unknown end of w |x_i − x_j|², each edge once; on
+ * the way, the largest |log l'/l| of the judged edges into st->strain. */
+static double edge_term(reach_state_t *st)
+{
+    double r2max = 1.0, r2min = 1.0;
+    const lap_system_t *s = &st->sys;
+    const double *x = st->xi; /* interleaved by the local step just before */
+    uint32_t nu = st->nu;
+    double e = 0.0;
+    for (uint32_t r = 0; r < nu; r++) {
+        uint32_t i = s->free_vertex[r];
+        const double *xi = x + 3 * (size_t)r;
+        for (uint32_t k = s->nbr_offset[i]; k < s->nbr_offset[i + 1]; k++) {
+            uint32_t j = s->nbr[k], rj = s->free_index[j];
+            const double *pj = s->rest + 3 * (size_t)j;
+            double xj[3];
+            if (rj == UINT32_MAX) {
+                xj[0] = pj[0], xj[1] = pj[1], xj[2] = pj[2];
+            } else {
+                if (j < i)
+                    continue; /* counted from j */
+                xj[0] = x[3 * (size_t)rj], xj[1] = x[3 * (size_t)rj + 1], xj[2] = x[3 * (size_t)rj + 2];
+            }
+            double d0 = xi[0] - xj[0], d1 = xi[1] - xj[1], d2 = xi[2] - xj[2], l2 = d0 * d0 + d1 * d1 + d2 * d2;
+            e += s->w[k] * l2;
+            double il = st->inv_len2[k];
+            if (il > 0) {
+                double r2 = l2 * il;
+                r2max = r2 > r2max ? r2 : r2max;
+                r2min = r2 < r2min ? r2 : r2min;
+            }
+        }
+    }
+    double a = 0.5 * log(r2max), b = r2min > 0 ? -0.5 * log(r2min) : INFINITY;
+    st->strain = a > b ? a : b;
+    return e;
+}
+
+/* E(x, R) = ¼ Σ_i Σ_j w |e'_ij − R e_ij|² + Σ ρ_h, expanded as
+ * ¼ (Σ w|e'|² + Σ w|e|² − 2 Σ_c tr(R_cᵀ M_c)) with Σ w|e'|² twice the
+ * undirected edge sum. */
+static double energy_of(reach_state_t *st, double trsum, double pulls)
+{
+    double quad = 2.0 * (edge_term(st) + st->fixed_energy) + st->rest_energy - 2.0 * trsum;
+    return 0.25 * (quad > 0 ? quad : 0.0) + pulls;
+}
+
+double reach_energy(reach_state_t *st)
+{
+    /* The rotations as they are (no local step): E(x, R). */
+    interleave(st);
+    const reach_maps_t *mp = &st->mp;
+    const double *x = st->x;
+    uint32_t nu = st->nu;
+    double trsum = 0.0;
+    for (uint32_t c = 0; c < mp->m; c++) {
+        double m[9], g[3];
+        memcpy(m, mp->cov0 + 9 * (size_t)c, sizeof m);
+        for (uint32_t e = mp->cov_off[c]; e < mp->cov_off[c + 1]; e++) {
+            uint32_t row = mp->cov_row[e];
+            const double *q = mp->cov_q + 3 * (size_t)e;
+            for (int col = 0; col < 3; col++) {
+                m[3 * col] += x[row] * q[col];
+                m[3 * col + 1] += x[nu + row] * q[col];
+                m[3 * col + 2] += x[2 * (size_t)nu + row] * q[col];
+            }
+        }
+        trsum += trace_and_gradient(st->rot + 9 * (size_t)c, m, g);
+    }
+    double pulls = 0.0;
+    double *saved = st->invw; /* handle_weights writes the IRLS weights: keep them */
+    double tmp[ARAP_REACH_MAX_HANDLES];
+    st->invw = tmp;
+    pulls = handle_weights(st);
+    st->invw = saved;
+    return energy_of(st, trsum, pulls);
+}
+
+/* ---- Anderson acceleration --------------------------------------------------------- */
+
+void reach_aa_free(reach_state_t *st)
+{
+    free(st->aa.dF), free(st->aa.dG), free(st->aa.f_prev), free(st->aa.g_prev);
+    memset(&st->aa, 0, sizeof st->aa);
+}
+
+int reach_aa_alloc(reach_state_t *st)
+{
+    if (st->aa.dF)
+        return 0;
+    size_t n3 = 3 * (size_t)(st->nu ? st->nu : 1);
+    st->aa.dF = malloc(sizeof(double) * n3 * REACH_AA_DEPTH);
+    st->aa.dG = malloc(sizeof(double) * n3 * REACH_AA_DEPTH);
+    st->aa.f_prev = malloc(sizeof(double) * n3);
+    st->aa.g_prev = malloc(sizeof(double) * n3);
+    if (!st->aa.dF || !st->aa.dG || !st->aa.f_prev || !st->aa.g_prev) {
+        reach_aa_free(st);
+        return MT_ERR_NOMEM;
+    }
+    reach_aa_reset(st);
+    return 0;
+}
+
+void reach_aa_reset(reach_state_t *st)
+{
+    st->aa.len = st->aa.head = 0;
+    st->aa.have_prev = 0;
+    st->aa.extrapolated = 0;
+    st->aa.energy_prev = INFINITY;
+}
+
+static double dot(const double *a, const double *b, size_t n)
+{
+    double s = 0.0;
+    for (size_t i = 0; i < n; i++)
+        s += a[i] * b[i];
+    return s;
+}
+
+/* Given g = G(x) in st->b, sets the next x: Anderson's extrapolation
+ * x⁺ = g − ΔG θ, θ = argmin |f − ΔF θ| (normal equations, lightly
+ * regularised), or plain x⁺ = g without a history or acceleration. */
+static void aa_step(reach_state_t *st)
+{
+    reach_aa_t *aa = &st->aa;
+    size_t n3 = 3 * (size_t)st->nu;
+    double *x = st->x;
+    const double *g = st->b;
+    if (!aa->dF || st->par.no_acceleration) {
+        memcpy(x, g, sizeof(double) * n3);
+        return;
+    }
+    uint32_t col = aa->head;
+    double *df = aa->dF + col * n3, *dg = aa->dG + col * n3;
+    for (size_t i = 0; i < n3; i++) {
+        double f = g[i] - x[i];
+        if (aa->have_prev) {
+            df[i] = f - aa->f_prev[i];
+            dg[i] = g[i] - aa->g_prev[i];
+        }
+        aa->f_prev[i] = f;
+        aa->g_prev[i] = g[i];
+    }
+    if (aa->have_prev) {
+        if (aa->len < REACH_AA_DEPTH)
+            aa->len++;
+        aa->head = (aa->head + 1) % REACH_AA_DEPTH;
+        for (uint32_t j = 0; j < aa->len; j++) {
+            double v = dot(df, aa->dF + j * n3, n3);
+            aa->gram[col * REACH_AA_DEPTH + j] = aa->gram[j * REACH_AA_DEPTH + col] = v;
+        }
+    }
+    aa->have_prev = 1;
+    memcpy(x, g, sizeof(double) * n3);
+    aa->extrapolated = 0;
+    uint32_t k = aa->len;
+    if (!k)
+        return;
+    double a[REACH_AA_DEPTH * REACH_AA_DEPTH], th[REACH_AA_DEPTH], dmax = 0.0;
+    for (uint32_t i = 0; i < k; i++)
+        dmax = fmax(dmax, aa->gram[i * REACH_AA_DEPTH + i]);
+    if (!(dmax > 0))
+        return;
+    for (uint32_t i = 0; i < k; i++) {
+        for (uint32_t j = 0; j < k; j++)
+            a[j * k + i] = aa->gram[j * REACH_AA_DEPTH + i] + (i == j ? 1e-10 * dmax : 0.0);
+        th[i] = dot(aa->dF + i * n3, aa->f_prev, n3);
+    }
+    if (small_cholesky(a, k))
+        return;
+    small_cholesky_solve(a, k, th, 1);
+    for (uint32_t j = 0; j < k; j++) {
+        const double *dgj = aa->dG + j * n3;
+        double t = th[j];
+        for (size_t i = 0; i < n3; i++)
+            x[i] -= t * dgj[i];
+    }
+    aa->extrapolated = 1;
+}
+
+/* ---- the iteration ---------------------------------------------------------------- */
+
+/* The strain limit, a controller on the pulls' scale: where some edge is
+ * stretched or squeezed by more than par.max_strain, the scale is lowered
+ * in proportion (at most halved); where the largest strain is below 80% of
+ * the limit, it is raised in proportion (at most by a quarter) back towards
+ * full force; in between it stays, so it settles. Strain follows the pull
+ * only once the iterations have caught up, and every change of the scale is
+ * a new fixed-point map (the acceleration starts again), so it acts once
+ * every REACH_STRAIN_PERIOD iterations -- in the app, once a frame. Returns
+ * 1 when the scale changed. */
+#define REACH_STRAIN_PERIOD 16u
+static int strain_control(reach_state_t *st, int first)
+{
+    double lim = st->par.max_strain, old = st->pull_scale;
+    if (!st->h || st->par.hard || !(lim > 0))
+        return 0;
+    if (!first && ++st->strain_clock < REACH_STRAIN_PERIOD)
+        return 0;
+    st->strain_clock = 0;
+    if (st->strain > lim) {
+        double f = lim / st->strain;
+        st->pull_scale *= f < 0.5 ? 0.5 : f;
+        st->pull_limited++;
+    } else if (st->strain < 0.8 * lim && st->pull_scale < 1.0) {
+        double f = st->strain > 0 ? 0.9 * lim / st->strain : 1.25;
+        st->pull_scale = fmin(1.0, st->pull_scale * (f > 1.25 ? 1.25 : f));
+    }
+    return st->pull_scale != old;
+}
+
+int reach_iterate(reach_state_t *st, int first, double *step, double *t_local, double *t_global, mt_diag_t *d)
+{
+    double t0 = mt_now();
+    double trsum = local_step(st), pulls = handle_weights(st);
+    double e = st->h ? energy_of(st, trsum, pulls) : 0.0;
+    if (st->aa.extrapolated) {
+        /* The safeguard of Peng et al. 2018: an extrapolated iterate whose
+         * energy is above the last accepted one is replaced by the plain
+         * iterate G(x_prev), and the history starts again. */
+        double slack = 1e-10 * fabs(st->aa.energy_prev) + 1e-14 * st->rest_energy;
+        if (e > st->aa.energy_prev + slack) {
+            memcpy(st->x, st->aa.g_prev, sizeof(double) * 3 * st->nu);
+            reach_aa_reset(st);
+            st->aa_rejected++;
+            trsum = local_step(st);
+            pulls = handle_weights(st);
+            e = energy_of(st, trsum, pulls);
+        }
+    }
+    if (strain_control(st, first)) {
+        /* Another pull is another energy: the history is of the old one. */
+        reach_aa_reset(st);
+        double p2 = handle_weights(st);
+        e += p2 - pulls;
+    }
+    st->aa.energy_prev = e;
+    assemble_rhs(st);
+    double t1 = mt_now();
+    int rc = sparse_factor_solve(st->sys.ctx, st->sys.factor, st->b, st->b, 3, d);
+    if (rc)
+        return rc;
+    if (woodbury(st, st->b))
+        return mt_diag_set(d, MT_ERR_RANGE, "the handle system is singular (internal error)");
+    reach_volume_project(st, st->b);
+    uint32_t nu = st->nu;
+    double s2 = 0.0;
+    for (uint32_t r = 0; r < nu; r++) {
+        double dx = st->b[r] - st->x[r], dy = st->b[nu + r] - st->x[nu + r],
+               dz = st->b[2 * (size_t)nu + r] - st->x[2 * (size_t)nu + r];
+        double q = dx * dx + dy * dy + dz * dz;
+        if (q > s2)
+            s2 = q;
+    }
+    *step = sqrt(s2);
+    aa_step(st);
+    *t_local += t1 - t0;
+    *t_global += mt_now() - t1;
+    return 0;
+}
