@@ -359,9 +359,10 @@ static void test_arap_reach_long_drag_swings_and_keeps_length(void **state)
     fixture_free(&f);
 }
 
-/* The strain limit: however far a stub is pulled, no edge ends up more than
- * max_strain (in |log l'/l|, plus what the last iterations leave) stretched;
- * without the limit (and without the reach limit) it would be. */
+/* The strain limit: however far the arm is pulled along itself, no edge
+ * ends up stretched by more than max_strain (log l'/l, plus what the last
+ * iterations leave); without the limit (and without the reach limit) it
+ * would be. */
 static void test_arap_reach_strain_limit(void **state)
 {
     (void)state;

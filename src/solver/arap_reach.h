@@ -30,9 +30,9 @@
  *     g_h is the finger moved into the ball around the loop's centre of
  *     radius (1 + s) × max(rest distance, 0.9 × distance along the surface):
  *     past reach the part swings to point at the finger and keeps its length;
- *   - strain: while some edge is stretched or squeezed by more than
- *     max_strain (|log l'/l|), every pull of the ROI is weakened (a
- *     controller acting once per solve; arap_reach_solve.c);
+ *   - strain: while some edge is stretched by more than max_strain
+ *     (log l'/l), every pull of the ROI is weakened (a controller acting
+ *     once per solve; arap_reach_solve.c);
  *   - volume: when the ROI's moving region is closed against its ring, every
  *     global step is projected back into V0 ± band × (the part's volume)
  *     along an ARAP-smooth field (arap_reach_volume.c).
@@ -90,7 +90,7 @@ typedef struct arap_reach_params {
     int no_reach;          /* 1: targets are not limited to the reach (tests compare) */
     int no_volume;         /* 1: no volume term (tests compare) */
     double volume_band;    /* the part's volume may change by ± this share before the term acts */
-    double max_strain;     /* |log l'/l| an edge may reach before the pull weakens; < 0 = no limit */
+    double max_strain;     /* stretch log(l'/l) an edge may reach before the pulls weaken; < 0 = none */
 } arap_reach_params_t;
 
 #define ARAP_REACH_DEFAULT_CLUSTER_SIZE 1u
@@ -99,7 +99,7 @@ typedef struct arap_reach_params {
 #define ARAP_REACH_DEFAULT_TOLERANCE 1e-6
 #define ARAP_REACH_DEFAULT_SLACK 0.10
 #define ARAP_REACH_DEFAULT_VOLUME_BAND 0.08
-#define ARAP_REACH_DEFAULT_MAX_STRAIN 0.7
+#define ARAP_REACH_DEFAULT_MAX_STRAIN 1.2
 /* Edges shorter than this share of the mean are not judged by the strain limit. */
 #define ARAP_REACH_STRAIN_MIN_EDGE 0.25
 /* The share of the graph distance along the surface that counts as reach
@@ -145,7 +145,7 @@ typedef struct arap_reach_info {
     int volume;                               /* 1: the volume term is on (the moving region is closed) */
     uint32_t volume_skipped;                  /* projections without an admissible root (since bind) */
     double pull_scale;                        /* the strain limit's scale of the pulls (1 = full) */
-    double strain;                            /* max |log l'/l| of the judged edges, last iteration */
+    double strain;                            /* max log(l'/l) of the judged edges, last iteration */
     uint32_t pull_limited;                    /* iterations that lowered the pull (since bind) */
     cotan_weight_info_t weights;
 } arap_reach_info_t;

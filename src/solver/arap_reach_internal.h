@@ -81,10 +81,9 @@ typedef struct reach_volume {
     double centre[3];    /* origin of the triple products */
     double rest;         /* V0 of those faces about centre */
     double part;         /* the part's volume (the patch closed at its ring), the band's scale */
-    double *U;           /* n_u×3: L⁻¹ ∇V(rest) */
-    double *u;           /* n_u×3: this iteration's direction */
+    double *u;           /* n_u×3: this iteration's direction A⁻¹∇V */
     double lambda;       /* last projection's λ */
-    uint32_t skipped;    /* projections skipped (no admissible root), since bind */
+    uint32_t skipped;    /* projections skipped or shortened (no admissible root), since bind */
 } reach_volume_t;
 
 typedef struct reach_state {
@@ -120,11 +119,11 @@ typedef struct reach_state {
     double *hd;          /* 3h: G − Cᵀy, then M⁻¹ (G − Cᵀy) */
 
     /* Strain limit of the pull (arap_reach_solve.c): every handle's force is
-     * scaled by pull_scale, lowered while some edge is stretched or squeezed
-     * by more than par.max_strain (|log l'/l|), raised back below it. */
+     * scaled by pull_scale, lowered while some edge is stretched by more
+     * than par.max_strain (log l'/l), raised back below it. */
     double *inv_len2;    /* per CSR entry: 1/|p_i − p_j|², 0 for edges too short to judge */
     double pull_scale;
-    double strain;       /* max |log l'/l| over the judged edges at the last local step */
+    double strain;       /* max log(l'/l) over the judged edges at the last local step */
     uint32_t pull_limited; /* iterations that lowered the pull (info) */
     uint32_t strain_clock; /* iterations since the controller last acted */
 

@@ -321,10 +321,12 @@ void reach_woodbury_direction(reach_state_t *st, double *u)
 /* ---- energy ----------------------------------------------------------------------- */
 
 /* Σ over edges with an unknown end of w |x_i − x_j|², each edge once; on
- * the way, the largest |log l'/l| of the judged edges into st->strain. */
+ * the way, the largest stretch log(l'/l) of the judged edges into
+ * st->strain. Stretch only: what a pull tears is stretched; a squeeze is the
+ * inside of a bend, which ARAP makes at every joint that turns. */
 static double edge_term(reach_state_t *st)
 {
-    double r2max = 1.0, r2min = 1.0;
+    double r2max = 1.0;
     const lap_system_t *s = &st->sys;
     const double *x = st->xi; /* interleaved by the local step just before */
     uint32_t nu = st->nu;
@@ -349,12 +351,10 @@ static double edge_term(reach_state_t *st)
             if (il > 0) {
                 double r2 = l2 * il;
                 r2max = r2 > r2max ? r2 : r2max;
-                r2min = r2 < r2min ? r2 : r2min;
             }
         }
     }
-    double a = 0.5 * log(r2max), b = r2min > 0 ? -0.5 * log(r2min) : INFINITY;
-    st->strain = a > b ? a : b;
+    st->strain = 0.5 * log(r2max);
     return e;
 }
 
@@ -503,15 +503,16 @@ static void aa_step(reach_state_t *st)
 /* ---- the iteration ---------------------------------------------------------------- */
 
 /* The strain limit, a controller on the pulls' scale: where some edge is
- * stretched or squeezed by more than par.max_strain, the scale is lowered
- * in proportion (at most halved); where the largest strain is below 80% of
- * the limit, it is raised in proportion (at most by a quarter) back towards
- * full force; in between it stays, so it settles. Strain follows the pull
- * only once the iterations have caught up, and every change of the scale is
- * a new fixed-point map (the acceleration starts again), so it acts once
- * every REACH_STRAIN_PERIOD iterations -- in the app, once a frame. Returns
- * 1 when the scale changed. */
-#define REACH_STRAIN_PERIOD 16u
+ * stretched by more than par.max_strain (log l'/l), the scale is lowered
+ * in proportion (by at most 30% at a time: right after a jump of the finger
+ * the strain overshoots before the rotations catch up); where the largest
+ * strain is below 80% of the limit, it is raised in proportion (by at most
+ * half) back towards full force; in between it stays, so it settles. Every
+ * change of the scale is a new fixed-point map (the acceleration starts
+ * again), so it acts once every REACH_STRAIN_PERIOD iterations and at the
+ * first of every solve -- in the app, once a frame. Returns 1 when the scale
+ * changed. */
+#define REACH_STRAIN_PERIOD 8u
 static int strain_control(reach_state_t *st, int first)
 {
     double lim = st->par.max_strain, old = st->pull_scale;
@@ -522,11 +523,11 @@ static int strain_control(reach_state_t *st, int first)
     st->strain_clock = 0;
     if (st->strain > lim) {
         double f = lim / st->strain;
-        st->pull_scale *= f < 0.5 ? 0.5 : f;
+        st->pull_scale *= f < 0.7 ? 0.7 : f;
         st->pull_limited++;
     } else if (st->strain < 0.8 * lim && st->pull_scale < 1.0) {
-        double f = st->strain > 0 ? 0.9 * lim / st->strain : 1.25;
-        st->pull_scale = fmin(1.0, st->pull_scale * (f > 1.25 ? 1.25 : f));
+        double f = st->strain > 0 ? 0.9 * lim / st->strain : 1.5;
+        st->pull_scale = fmin(1.0, st->pull_scale * (f > 1.5 ? 1.5 : f));
     }
     return st->pull_scale != old;
 }

@@ -8,9 +8,9 @@
 #include <string.h>
 
 /*
- * Why inside the solver. The closed organic meshes lose or gain up to 20% of
+ * Why inside the solver. The closed organic meshes lose or gain up to 30% of
  * their volume under ARAP on 30-50% drags (hard constraints and ours alike:
- * bending compresses the inner side). The volume of what the ROI moves is
+ * bending squeezes the inner side). The volume of what the ROI moves is
  *     V(x) = 1/6 Σ_{ROI faces} x_a · (x_b × x_c)
  * up to a constant: every face that touches a moving vertex has all its
  * corners in the ROI or its ring, and the ring is fixed, so the change of
@@ -20,27 +20,33 @@
  * reach_volume_bind checks (else no volume term: an open patch sweeps no
  * defined volume).
  *
- * The constrained minimiser of E subject to V(x) = V0 has A x = b − μ ∇V(x)
- * (μ the multiplier, A the global step's matrix), i.e. it moves along
- * A⁻¹∇V. That needs a back substitution per iteration; instead the field
- * is precomputed at the rest shape, U = L⁻¹ ∇V(p) (one 3-column solve at
- * bind), and carried along by the current rotations, u_i = R_c(i) U_i:
- * exact for a region that turned rigidly (L is the same for x, y and z, so
- * it commutes with a rotation), first-order right where the rotations vary
- * smoothly. The handle term's Woodbury correction makes it A⁻¹ rather than
- * L⁻¹ (u ← u − W M⁻¹ Cᵀu). After every global step y the positions become
- * y − λu with λ the real root of smallest |λ| of the cubic V(y − λu) = V0
- * (the exact expansion of the triple products; volume.h's
- * cubic_smallest_real_root), so every shown pose has the rest volume to
- * rounding. A λ that would move a vertex by more than the ROI's diagonal,
- * or no real root, skips the projection for that iteration (counted).
+ * A band, not an equality: restoring every percent costs distortion
+ * (measured on Spot, a 30% drag that loses 21%: restoring all of it raised
+ * the 95th-percentile edge strain to 1.12× ARAP's, restoring to −8% kept it
+ * at 0.99×), and a visitor does not see a few percent. So nothing happens
+ * while V stays within V0 ± band × V_part (V_part: the part's own volume,
+ * the patch closed by cones from the centre of its ring); the app's Volume
+ * control (volume.h, von Funck et al. 2008) still restores V0 exactly.
+ *
+ * Outside the band, the constrained minimiser of E has A x = b − μ ∇V(x)
+ * (A the global step's matrix, μ the multiplier): it moves along A⁻¹∇V. So
+ * after a global step y that leaves the band, u = A⁻¹ ∇V(y) (one more
+ * 3-column back substitution through L, and the handles' Woodbury
+ * correction u ← u − W M⁻¹ Cᵀu), and the positions become y − λu with λ the
+ * real root of smallest |λ| of the cubic V(y − λu) = the band's nearer edge
+ * (the exact expansion of the triple products, volume.h's
+ * cubic_smallest_real_root). A precomputed field carried by the rotations
+ * was tried first and is not enough: where the rotations are far from
+ * uniform it pushed the wrong vertices and the iteration ran away (Venus,
+ * a 50% drag: edge strain 18× ARAP's). No real root, or a λ that would move
+ * a vertex by more than a tenth of the ROI's diagonal in one iteration,
+ * skips or shortens the step (counted); the next iterations go on.
  */
 
 void reach_volume_free(reach_state_t *st)
 {
     free(st->vol.faces);
     free(st->vol.rows);
-    free(st->vol.U);
     free(st->vol.u);
     memset(&st->vol, 0, sizeof st->vol);
 }
@@ -171,13 +177,11 @@ int reach_volume_bind(reach_state_t *st, const mt_solver_roi_t *roi, mt_diag_t *
         for (int q = 0; q < 3; q++)
             c[q] += st->sys.rest[3 * (size_t)i + q] / n;
     memcpy(st->vol.centre, c, sizeof c);
-    st->vol.U = calloc(3 * (size_t)nu, sizeof(double));
     st->vol.u = malloc(sizeof(double) * 3 * nu);
-    if (!st->vol.U || !st->vol.u) {
+    if (!st->vol.u) {
         reach_volume_free(st);
         return mt_diag_set(d, MT_ERR_NOMEM, "out of memory for the volume term");
     }
-    /* ∇V at rest: ∂/∂x_a of x_a·(x_b × x_c) / 6 is (x_b × x_c) / 6. */
     double v0 = 0.0;
     for (uint32_t f = 0; f < nf; f++) {
         const uint32_t *t = faces + 3 * (size_t)f;
@@ -185,15 +189,6 @@ int reach_volume_bind(reach_state_t *st, const mt_solver_roi_t *roi, mt_diag_t *
         for (int k = 0; k < 3; k++)
             corner(st, NULL, t[k], p[k]);
         v0 += triple(p[0], p[1], p[2]) / 6.0;
-        for (int k = 0; k < 3; k++) {
-            uint32_t r = st->sys.free_index[t[k]];
-            if (r == UINT32_MAX)
-                continue;
-            const double *b = p[(k + 1) % 3], *e = p[(k + 2) % 3];
-            double g[3] = {b[1] * e[2] - b[2] * e[1], b[2] * e[0] - b[0] * e[2], b[0] * e[1] - b[1] * e[0]};
-            for (int q = 0; q < 3; q++)
-                st->vol.U[(size_t)q * nu + r] += g[q] / 6.0;
-        }
     }
     st->vol.rest = v0;
     /* The part's own volume, the scale of the band: the patch closed by cones
@@ -216,11 +211,6 @@ int reach_volume_bind(reach_state_t *st, const mt_solver_roi_t *roi, mt_diag_t *
         vp += triple(p[0], p[1], p[2]) / 6.0;
     }
     st->vol.part = fabs(vp);
-    rc = sparse_factor_solve(st->sys.ctx, st->sys.factor, st->vol.U, st->vol.U, 3, d);
-    if (rc) {
-        reach_volume_free(st);
-        return rc;
-    }
     st->vol.active = 1;
     return 0;
 }
@@ -263,13 +253,27 @@ int reach_volume_project(reach_state_t *st, double *y)
     uint32_t nu = st->nu;
     const lap_system_t *s = &st->sys;
     double *u = st->vol.u;
-    /* u_i = R_c(i) U_i */
-    for (uint32_t r = 0; r < nu; r++) {
-        const double *R = st->rot + 9 * (size_t)st->mp.cluster_of[s->free_vertex[r]];
-        double a = st->vol.U[r], b = st->vol.U[nu + r], c = st->vol.U[2 * (size_t)nu + r];
-        u[r] = R[0] * a + R[3] * b + R[6] * c;
-        u[nu + r] = R[1] * a + R[4] * b + R[7] * c;
-        u[2 * (size_t)nu + r] = R[2] * a + R[5] * b + R[8] * c;
+    /* u = L⁻¹ ∇V(y): ∂/∂x_a of x_a·(x_b × x_c) / 6 is (x_b × x_c) / 6. */
+    memset(u, 0, sizeof(double) * 3 * nu);
+    for (uint32_t f = 0; f < st->vol.face_count; f++) {
+        const uint32_t *t = st->vol.faces + 3 * (size_t)f, *rw = st->vol.rows + 3 * (size_t)f;
+        double p[3][3];
+        for (int k = 0; k < 3; k++)
+            corner(st, y, t[k], p[k]);
+        for (int k = 0; k < 3; k++) {
+            uint32_t r = rw[k];
+            if (r == REACH_NONE)
+                continue;
+            const double *b = p[(k + 1) % 3], *e = p[(k + 2) % 3];
+            u[r] += (b[1] * e[2] - b[2] * e[1]) / 6.0;
+            u[nu + r] += (b[2] * e[0] - b[0] * e[2]) / 6.0;
+            u[2 * (size_t)nu + r] += (b[0] * e[1] - b[1] * e[0]) / 6.0;
+        }
+    }
+    mt_diag_t d;
+    if (sparse_factor_solve(st->sys.ctx, st->sys.factor, u, u, 3, &d)) {
+        st->vol.skipped++;
+        return 0;
     }
     reach_woodbury_direction(st, u);
     /* V(y − λu) = V0 as c0 λ³ + c1 λ² + c2 λ + c3 (each ×6). */
@@ -299,9 +303,14 @@ int reach_volume_project(reach_state_t *st, double *y)
         double m2 = u[r] * u[r] + u[nu + r] * u[nu + r] + u[2 * (size_t)nu + r] * u[2 * (size_t)nu + r];
         umax = fmax(umax, m2);
     }
-    if (!(fabs(lambda) * sqrt(umax) <= s->diagonal)) {
+    double reach = fabs(lambda) * sqrt(umax), cap = 0.1 * s->diagonal;
+    if (!isfinite(reach)) {
         st->vol.skipped++;
         return 0;
+    }
+    if (reach > cap) {
+        lambda *= cap / reach;
+        st->vol.skipped++;
     }
     for (size_t i = 0; i < 3 * (size_t)nu; i++)
         y[i] -= lambda * u[i];
