@@ -118,7 +118,7 @@ static int set_handles_impl(reach_state_t *st, const uint32_t *handle_of, uint32
     st->reach = calloc(h1, sizeof(double));
     st->invw = calloc(h1, sizeof(double));
     st->hfinger = calloc(3 * h1, sizeof(double));
-    st->radius = calloc(h1 * (st->mp.loops ? st->mp.loops : 1), sizeof(double));
+    st->radius = calloc(h1, sizeof(double));
     if (!st->hfinger || !st->radius || !st->hoff || !st->hrow || !st->hw || !st->hrest || !st->htarget ||
         !st->hpos || !st->hd || !st->W ||
         !st->S || !st->M || !st->force || !st->r0 || !st->reach || !st->invw) {
@@ -190,18 +190,15 @@ static int set_handles_impl(reach_state_t *st, const uint32_t *handle_of, uint32
         st->r0[g] = st->par.stretch * l / st->par.stiffness;
         memcpy(st->htarget + 3 * g, st->hrest + 3 * g, sizeof(double) * 3);
         memcpy(st->hfinger + 3 * g, st->hrest + 3 * g, sizeof(double) * 3);
-        /* Reach radii: the larger of the straight distance from the loop's
+        /* Reach radius: the larger of the straight distance from the loop's
          * centre and (a little less than) the distance along the surface,
          * which a bent or curled part may straighten out to; then the slack. */
-        for (uint32_t k = 0; k < st->mp.loops; k++) {
-            const double *p = st->mp.loop_centre + 3 * k, *c = st->hrest + 3 * g;
+        if (st->mp.loops == 1) {
+            const double *p = st->mp.loop_centre, *c = st->hrest + 3 * g;
             double e = sqrt((c[0] - p[0]) * (c[0] - p[0]) + (c[1] - p[1]) * (c[1] - p[1]) +
                             (c[2] - p[2]) * (c[2] - p[2]));
-            double geo = 0.0;
-            for (uint32_t q = st->hoff[g]; q < st->hoff[g + 1]; q++)
-                geo += st->hw[q] * st->mp.loop_dist[(size_t)k * n + s->free_vertex[st->hrow[q]]];
-            double r = fmax(e, isfinite(geo) ? ARAP_REACH_GEODESIC_SHARE * geo : 0.0);
-            st->radius[(size_t)g * st->mp.loops + k] = (1.0 + st->par.reach_slack) * r;
+            double r = fmax(e, isfinite(l) ? ARAP_REACH_GEODESIC_SHARE * l : 0.0);
+            st->radius[g] = (1.0 + st->par.reach_slack) * r;
         }
     }
     reach_centroids(st, st->x, st->hpos);
@@ -447,34 +444,22 @@ static int reach_bind(const mt_solver_roi_t *roi, const mt_solver_options_t *opt
     return arap_reach_bind(roi, opt, NULL, state, err, err_len);
 }
 
-/* The reach limit: the target of handle g moved into the intersection of the
- * balls around the ring loops' centres (alternating projections, which
- * stop inside the intersection; it holds the rest centroid, so it is never
- * empty). A target inside is left alone, bit for bit. */
+/* The reach limit: the target of handle g moved into the ball around the
+ * ring loop's centre (radially, along the line from the centre: the part
+ * points at the finger). A target inside is left alone, bit for bit. */
 static void limit_reach(const reach_state_t *st, uint32_t g, const double *want, double *out)
 {
     memcpy(out, want, sizeof(double) * 3);
     /* Only a part held by one joint swings about it; a part held at several
-     * (a body between its limbs) is limited by the pull's force alone. */
-    uint32_t L = st->mp.loops;
-    if (st->par.no_reach || !L || st->mp.loops_total != 1)
+     * (a body between its limbs) is limited by the strain limit alone. */
+    if (st->par.no_reach || st->mp.loops != 1)
         return;
-    for (int pass = 0; pass < 32; pass++) {
-        int moved = 0;
-        for (uint32_t k = 0; k < L; k++) {
-            const double *p = st->mp.loop_centre + 3 * k;
-            double r = st->radius[(size_t)g * L + k];
-            double d[3] = {out[0] - p[0], out[1] - p[1], out[2] - p[2]};
-            double l = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-            if (l > r * (1.0 + 1e-9)) {
-                for (int q = 0; q < 3; q++)
-                    out[q] = p[q] + d[q] * (r / l);
-                moved = 1;
-            }
-        }
-        if (!moved)
-            break;
-    }
+    const double *p = st->mp.loop_centre;
+    double r = st->radius[g], d[3] = {want[0] - p[0], want[1] - p[1], want[2] - p[2]};
+    double l = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    if (l > r)
+        for (int q = 0; q < 3; q++)
+            out[q] = p[q] + d[q] * (r / l);
 }
 
 static int reach_solve(void *state, const float *t, float *out, char *err, size_t err_len)
@@ -568,6 +553,15 @@ void arap_reach_set_iterations(void *state, uint32_t iterations, double toleranc
         st->iterations = iterations > ARAP_REACH_MAX_ITERATIONS ? ARAP_REACH_MAX_ITERATIONS : iterations;
     st->tolerance = isfinite(tolerance) ? tolerance : -1.0;
     st->info.iterations = st->iterations;
+}
+
+int arap_reach_set_volume_scale(void *state, double volume)
+{
+    reach_state_t *st = state;
+    if (!st || !(volume >= 0) || !isfinite(volume))
+        return MT_ERR_INVALID;
+    st->vol.scale = volume > 0 ? volume : st->vol.part;
+    return 0;
 }
 
 double arap_reach_energy(const void *state)

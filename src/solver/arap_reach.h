@@ -98,7 +98,9 @@ typedef struct arap_reach_params {
 #define ARAP_REACH_DEFAULT_STIFFNESS 100.0
 #define ARAP_REACH_DEFAULT_TOLERANCE 1e-6
 #define ARAP_REACH_DEFAULT_SLACK 0.10
-#define ARAP_REACH_DEFAULT_VOLUME_BAND 0.08
+/* With the part's volume as the scale the mesh changes by less (the part is
+ * inside it); with the mesh's, 0.09 keeps it under the 10% of issue 13. */
+#define ARAP_REACH_DEFAULT_VOLUME_BAND 0.09
 #define ARAP_REACH_DEFAULT_MAX_STRAIN 1.2
 /* Edges shorter than this share of the mean are not judged by the strain limit. */
 #define ARAP_REACH_STRAIN_MIN_EDGE 0.25
@@ -127,6 +129,14 @@ void arap_reach_set_iterations(void *state, uint32_t iterations, double toleranc
 
 /* Forget the warm start: rest positions, identity rotations. */
 void arap_reach_reset(void *state);
+
+/* The volume the band is a share of (arap_reach_params_t.volume_band): by
+ * default the part's own (the ROI closed at its ring), which a host that
+ * knows the whole closed mesh may replace by the mesh's volume (V0 > 0), so
+ * that the band bounds the mesh's change as the host measures it (the app
+ * and `deform` do). 0 restores the default. Returns 0 or MT_ERR_INVALID (a
+ * negative or non-finite volume). */
+int arap_reach_set_volume_scale(void *state, double volume);
 
 /* E(x, R) of the current positions and rotations. */
 double arap_reach_energy(const void *state);

@@ -27,7 +27,6 @@ void reach_maps_free(reach_maps_t *mp)
     free(mp->b0);
     free(mp->area);
     free(mp->ring_dist);
-    free(mp->loop_dist);
     memset(mp, 0, sizeof *mp);
 }
 
@@ -390,78 +389,45 @@ static int build_ring_distance(reach_maps_t *mp, const lap_system_t *s)
 
 /* Loops of the ring: components of the BOUNDARY vertices through edges
  * between two of them (the host's ring around a part is a closed loop at
- * each joint). The REACH_MAX_LOOPS largest get a centre and a distance
- * field (one Dijkstra each). */
+ * each joint). The reach limit (arap_reach.c) uses a ring of one loop: its
+ * centre here; its distance field is ring_dist. */
 static int build_loops(reach_maps_t *mp, const lap_system_t *s)
 {
     uint32_t n = s->n;
-    uint32_t *comp = malloc(sizeof(uint32_t) * n), *queue = malloc(sizeof(uint32_t) * n);
-    uint32_t *size = calloc(n ? n : 1, sizeof(uint32_t));
-    uint8_t *src = malloc(n ? n : 1);
-    double *dist = malloc(sizeof(double) * (n ? n : 1));
-    int rc = MT_ERR_NOMEM;
-    if (!comp || !queue || !size || !src || !dist)
-        goto out;
+    uint32_t *comp = malloc(sizeof(uint32_t) * (n ? n : 1)), *queue = malloc(sizeof(uint32_t) * (n ? n : 1));
+    if (!comp || !queue) {
+        free(comp), free(queue);
+        return MT_ERR_NOMEM;
+    }
     uint32_t comps = 0;
+    double c[3] = {0, 0, 0};
     for (uint32_t i = 0; i < n; i++)
         comp[i] = REACH_NONE;
     for (uint32_t v = 0; v < n; v++) {
         if (s->role[v] != MT_SOLVER_BOUNDARY || comp[v] != REACH_NONE)
             continue;
-        uint32_t head = 0, tail = 0, c = comps++;
-        comp[v] = c;
+        uint32_t head = 0, tail = 0, id = comps++;
+        comp[v] = id;
         queue[tail++] = v;
         while (head < tail) {
             uint32_t i = queue[head++];
+            for (int q = 0; q < 3; q++)
+                c[q] += s->rest[3 * (size_t)i + q];
             for (uint32_t k = s->nbr_offset[i]; k < s->nbr_offset[i + 1]; k++) {
                 uint32_t j = s->nbr[k];
                 if (s->role[j] == MT_SOLVER_BOUNDARY && comp[j] == REACH_NONE) {
-                    comp[j] = c;
+                    comp[j] = id;
                     queue[tail++] = j;
                 }
             }
         }
-        size[c] = tail;
+        if (id == 0)
+            for (int q = 0; q < 3; q++)
+                mp->loop_centre[q] = c[q] / tail;
     }
-    /* The largest loops, ties by first appearance (deterministic). */
-    uint32_t pick[REACH_MAX_LOOPS], L = 0;
-    for (uint32_t k = 0; k < REACH_MAX_LOOPS; k++) {
-        uint32_t best = REACH_NONE;
-        for (uint32_t c = 0; c < comps; c++)
-            if (size[c] && (best == REACH_NONE || size[c] > size[best]))
-                best = c;
-        if (best == REACH_NONE)
-            break;
-        pick[L++] = best;
-        size[best] = 0;
-    }
-    mp->loops = L;
-    mp->loops_total = comps;
-    mp->loop_dist = malloc(sizeof(float) * (size_t)n * (L ? L : 1));
-    if (!mp->loop_dist)
-        goto out;
-    for (uint32_t k = 0; k < L; k++) {
-        double c[3] = {0, 0, 0};
-        uint32_t cnt = 0;
-        for (uint32_t i = 0; i < n; i++) {
-            src[i] = comp[i] == pick[k];
-            if (src[i]) {
-                for (int q = 0; q < 3; q++)
-                    c[q] += s->rest[3 * (size_t)i + q];
-                cnt++;
-            }
-        }
-        for (int q = 0; q < 3; q++)
-            mp->loop_centre[3 * k + q] = c[q] / cnt;
-        if ((rc = reach_dijkstra(n, s->nbr_offset, s->nbr, s->rest, src, NULL, dist, NULL)))
-            goto out;
-        for (uint32_t i = 0; i < n; i++)
-            mp->loop_dist[(size_t)k * n + i] = (float)dist[i];
-    }
-    rc = 0;
-out:
-    free(comp), free(queue), free(size), free(src), free(dist);
-    return rc;
+    mp->loops = comps;
+    free(comp), free(queue);
+    return 0;
 }
 
 int reach_maps_build(reach_maps_t *mp, const lap_system_t *s, const mt_solver_roi_t *roi,

@@ -9,8 +9,6 @@
 #include <stdint.h>
 
 #define REACH_NONE UINT32_MAX
-/* Ring loops used by the reach limit (arap_reach.h); smaller loops beyond are ignored. */
-#define REACH_MAX_LOOPS 8u
 
 /* The per-iteration data, all built at bind from the rest shape (see
  * arap_reach_build.c). Vectors over the unknowns are column-major n_u×3
@@ -34,11 +32,9 @@ typedef struct reach_maps {
     double *ring_dist;    /* n: geodesic distance to the nearest BOUNDARY vertex through ROI edges */
     double edge_mean;     /* mean rest edge length */
     /* The fixed ring as loops (edge-connected sets of BOUNDARY vertices), the
-     * joints a part swings about: at most REACH_MAX_LOOPS, the largest. */
-    uint32_t loops;       /* loops kept (<= REACH_MAX_LOOPS) */
-    uint32_t loops_total; /* all loops of the ring */
-    double loop_centre[3 * REACH_MAX_LOOPS]; /* centroid of each loop's rest vertices */
-    float *loop_dist;     /* n × loops: geodesic distance from loop k, INFINITY if unreachable */
+     * joints a part swings about; the reach limit uses a ring of one loop. */
+    uint32_t loops;
+    double loop_centre[3]; /* centroid of the first loop's rest vertices */
 } reach_maps_t;
 
 /* Builds the clusters (greedy breadth-first tiles of `cluster_size`
@@ -80,7 +76,8 @@ typedef struct reach_volume {
     uint32_t *rows;      /* face_count×3: the corners' unknown rows, REACH_NONE for fixed ones */
     double centre[3];    /* origin of the triple products */
     double rest;         /* V0 of those faces about centre */
-    double part;         /* the part's volume (the patch closed at its ring), the band's scale */
+    double part;         /* the part's volume (the patch closed at its ring), the band's default scale */
+    double scale;        /* the band's scale in use: part, or the host's (arap_reach_set_volume_scale) */
     double *u;           /* n_u×3: this iteration's direction A⁻¹∇V */
     double lambda;       /* last projection's λ */
     uint32_t skipped;    /* projections skipped or shortened (no admissible root), since bind */
@@ -114,7 +111,7 @@ typedef struct reach_state {
     double *S;           /* h×h: Cᵀ L⁻¹ C */
     double *M;           /* h×h: S + Ω⁻¹, factored in place per iteration */
     double *force, *r0, *reach, *invw; /* h each */
-    double *radius;      /* h × loops: how far each handle's centroid may go from each loop's centre */
+    double *radius;      /* h: how far each handle's centroid may go from the loop's centre (one loop) */
     double *hfinger;     /* 3h: the targets asked for (rest centroid + t), before the reach limit */
     double *hd;          /* 3h: G − Cᵀy, then M⁻¹ (G − Cᵀy) */
 

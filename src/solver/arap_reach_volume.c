@@ -51,48 +51,48 @@ void reach_volume_free(reach_state_t *st)
     memset(&st->vol, 0, sizeof st->vol);
 }
 
-typedef struct edge_key {
-    uint64_t key; /* (min << 32) | max */
-    int dir;      /* +1 when the face walks min → max, −1 otherwise */
-} edge_key_t;
-
-static int cmp_edge(const void *a, const void *b)
+/* Position of `j` in the sorted CSR row of `i`, or REACH_NONE. */
+static uint32_t row_find(const lap_system_t *s, uint32_t i, uint32_t j)
 {
-    const edge_key_t *x = a, *y = b;
-    if (x->key != y->key)
-        return x->key < y->key ? -1 : 1;
-    return x->dir - y->dir;
+    uint32_t lo = s->nbr_offset[i], hi = s->nbr_offset[i + 1];
+    while (lo < hi) {
+        uint32_t mid = lo + (hi - lo) / 2;
+        if (s->nbr[mid] < j)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    return lo < s->nbr_offset[i + 1] && s->nbr[lo] == j ? lo : REACH_NONE;
 }
 
 /* Is the moving region closed against the ring? Every edge of the ROI's
- * faces with a moving end must be used by exactly two faces in opposite
- * directions (a consistently oriented manifold there). */
+ * faces with a moving end must be walked exactly once in each direction (a
+ * consistently oriented manifold there): one count per directed CSR entry. */
 static int moving_region_closed(const reach_state_t *st, const uint32_t *faces, uint32_t nf, int *closed)
 {
-    edge_key_t *e = malloc(sizeof *e * 3 * (size_t)(nf ? nf : 1));
-    if (!e)
+    const lap_system_t *s = &st->sys;
+    uint32_t nnz = s->nbr_offset[s->n];
+    uint8_t *walked = calloc(nnz ? nnz : 1, 1);
+    if (!walked)
         return MT_ERR_NOMEM;
-    size_t ne = 0;
-    for (uint32_t f = 0; f < nf; f++)
-        for (int k = 0; k < 3; k++) {
-            uint32_t a = faces[3 * f + k], b = faces[3 * f + (k + 1) % 3];
-            if (st->sys.free_index[a] == UINT32_MAX && st->sys.free_index[b] == UINT32_MAX)
-                continue; /* ring-ring edges never move */
-            uint32_t lo = a < b ? a : b, hi = a < b ? b : a;
-            e[ne++] = (edge_key_t){((uint64_t)lo << 32) | hi, a < b ? 1 : -1};
-        }
-    qsort(e, ne, sizeof *e, cmp_edge);
     *closed = 1;
-    for (size_t i = 0; i < ne && *closed;) {
-        size_t j = i;
-        while (j < ne && e[j].key == e[i].key)
-            j++;
-        if (j - i != 2 || e[i].dir == e[i + 1].dir)
-            *closed = 0;
-        i = j;
-    }
-    /* A vertex no face uses (a point set) cannot be closed either. */
-    free(e);
+    for (uint32_t f = 0; f < nf && *closed; f++)
+        for (int k = 0; k < 3; k++) {
+            uint32_t a = faces[3 * f + k], b = faces[3 * f + (k + 1) % 3], e = row_find(s, a, b);
+            if (e == REACH_NONE || walked[e]++) /* an edge the CSR lacks, or walked twice one way */
+                *closed = 0;
+        }
+    for (uint32_t i = 0; i < s->n && *closed; i++)
+        for (uint32_t e = s->nbr_offset[i]; e < s->nbr_offset[i + 1]; e++) {
+            uint32_t j = s->nbr[e];
+            if (s->free_index[i] == UINT32_MAX && s->free_index[j] == UINT32_MAX)
+                continue; /* ring-ring edges never move */
+            if (walked[e] != 1) {
+                *closed = 0;
+                break;
+            }
+        }
+    free(walked);
     return 0;
 }
 
@@ -104,8 +104,8 @@ static double triple(const double *a, const double *b, const double *c)
 }
 
 /* Position of ROI vertex i in v (n_u×3 column-major over the unknowns; fixed
- * vertices at rest; v NULL: the rest shape), about the ROI's centre (the triple products cancel less
- * far from the origin). */
+ * vertices at rest; v NULL: the rest shape), about the ROI's centre (the
+ * triple products cancel less far from the origin). */
 static void corner(const reach_state_t *st, const double *v, uint32_t i, double p[3])
 {
     uint32_t r = st->sys.free_index[i];
@@ -211,6 +211,7 @@ int reach_volume_bind(reach_state_t *st, const mt_solver_roi_t *roi, mt_diag_t *
         vp += triple(p[0], p[1], p[2]) / 6.0;
     }
     st->vol.part = fabs(vp);
+    st->vol.scale = st->vol.part;
     st->vol.active = 1;
     return 0;
 }
@@ -243,7 +244,7 @@ int reach_volume_project(reach_state_t *st, double *y)
     if (!st->vol.active)
         return 0;
     /* Inside the band nothing is done (the usual case: one pass over the faces). */
-    double band = st->par.volume_band * st->vol.part, v = reach_volume_of(st, y), goal;
+    double band = st->par.volume_band * st->vol.scale, v = reach_volume_of(st, y), goal;
     if (v > st->vol.rest + band)
         goal = st->vol.rest + band;
     else if (v < st->vol.rest - band)
