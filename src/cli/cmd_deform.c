@@ -7,6 +7,7 @@
 #include "core/sort.h"
 #include "mesh/io.h"
 #include "mesh/segment.h"
+#include "solver/drive.h"
 #include "solver/registry.h"
 #include "solver/roi.h"
 #include "solver/volume.h"
@@ -245,10 +246,14 @@ static int correct_volume(const volume_mesh_t *vm, const roi_set_t *rs, const pa
     return err;
 }
 
-/* Binds and solves every ROI; positions (the file's order) receive the result. */
+/* Binds and solves every ROI; positions (the file's order) receive the result.
+ * An iterative solver is driven as a finger would (solver_drive: the drag
+ * in 10 solves, then until the pose settles), so the file holds the pose the
+ * app shows once the finger has stopped. mesh_volume: the closed mesh's
+ * volume for a solver that keeps volume (0: open). */
 static int solve_rois(const mt_solver_vtable_t *vt, const roi_set_t *rs, const float *t_request,
                       const mesh_topology_t *t, const volume_mesh_t *vm, const partition_result_t *parts,
-                      float *positions, deform_result_t *res, mt_diag_t *d)
+                      double mesh_volume, float *positions, deform_result_t *res, mt_diag_t *d)
 {
     float **solved = calloc(rs->count ? rs->count : 1, sizeof(float *));
     float *t_local = malloc(sizeof(float) * 3 * (rs->handle_count ? rs->handle_count : 1));
@@ -271,8 +276,10 @@ static int solve_rois(const mt_solver_vtable_t *vt, const roi_set_t *rs, const f
         res->seconds_bind += t1 - t0;
         if (!err) {
             roi_gather_translations(roi, t_request, t_local);
+            if (mesh_volume > 0)
+                solver_set_volume_scale(vt, state, mesh_volume);
             t0 = mt_now();
-            err = solver_solve_checked(vt, state, roi->n, t_local, solved[r], d);
+            err = solver_drive(vt, state, &roi->view, t_local, NULL, solved[r], NULL, NULL, d);
             res->seconds_solve += mt_now() - t0;
             vt->release(state);
         }
@@ -358,7 +365,8 @@ static int deform(const char *path, const deform_handle_t *handles, uint32_t han
     }
     res.seconds_roi = mt_now() - t1;
     memcpy(positions, m.positions, sizeof(float) * 3 * m.vertex_count);
-    if (solve_rois(vt, &rs, t_request, &t, vm, segment_result(&s, k), positions, &res, &d)) {
+    double mesh_volume = mesh_topology_closed(&t) ? fabs(mesh_signed_volume(m.positions, m.faces, m.face_count)) : 0.0;
+    if (solve_rois(vt, &rs, t_request, &t, vm, segment_result(&s, k), mesh_volume, positions, &res, &d)) {
         status = cli_fail(MT_EXIT_INPUT, "%s: %s", path, d.msg);
         goto out;
     }

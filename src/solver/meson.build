@@ -16,6 +16,7 @@ mt_sources += files(
   'arap_reach_build.c',
   'arap_reach_solve.c',
   'arap_reach_volume.c',
+  'drive.c',
   'laplacian_rot.c',
   'volume.c',
   'volume_bind.c',
