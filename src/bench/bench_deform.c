@@ -4,6 +4,8 @@
 
 #include "core/clock.h"
 #include "core/json.h"
+#include "core/sort.h"
+#include "mesh/generate.h"
 #include "mesh/io.h"
 #include "mesh/mesh.h"
 #include "solver/registry.h"
@@ -29,17 +31,39 @@
 typedef struct deform_case {
     const char *mesh;     /* short name in the output */
     const char *path;
+    bool subdivide;       /* one midpoint subdivision after loading (mesh_subdivide_midpoint) */
     uint32_t roi_target;  /* ball size (FREE + HANDLE vertices) */
+    const char *solvers;  /* NULL: every solver; else the comma-separated ones run on this case */
 } deform_case_t;
 
-/* The largest ball is 90% of feline (49,864 vertices, closed, one component):
- * no closed mesh of the shared assets has the 60k+ vertices a true 50k ball
- * with room around it needs (maneki-neko has 62k but 7 components and holes). */
+/* The 45k ball is 90% of feline (49,864 vertices, closed, one component): no
+ * closed mesh of the shared assets has the 60k+ vertices a true 50k ball with
+ * room around it needs (maneki-neko has 62k but 7 components and holes). The
+ * 100k ball, DESIGN §10's largest peer ROI, is on armadillo subdivided once
+ * (173k vertices, like the peers' 164k mesh). */
 static const deform_case_t deform_cases[] = {
-    {"armadillo", "../shared/assets/scale/armadillo.obj", 1000},
-    {"armadillo", "../shared/assets/scale/armadillo.obj", 10000},
-    {"feline", "../shared/assets/scale/feline.off", 45000},
+    {"armadillo", "../shared/assets/scale/armadillo.obj", false, 1000, NULL},
+    {"armadillo", "../shared/assets/scale/armadillo.obj", false, 10000, NULL},
+    {"feline", "../shared/assets/scale/feline.off", false, 45000, NULL},
+    /* The 3n×3n factors of laplacian and laplacian-rot take tens of seconds
+     * and gigabytes here (DESIGN §10: 14.8 s for SciPy's at 100k): the
+     * per-coordinate solvers only. */
+    {"armadillo-x4", "../shared/assets/scale/armadillo.obj", true, 100000, "arap,arap-reach"},
 };
+
+/* Is `name` one of the comma-separated `list`? */
+static bool listed(const char *list, const char *name)
+{
+    size_t n = strlen(name);
+    for (const char *p = list; p && *p;) {
+        const char *e = strchr(p, ',');
+        size_t len = e ? (size_t)(e - p) : strlen(p);
+        if (len == n && !strncmp(p, name, n))
+            return true;
+        p = e ? e + 1 : NULL;
+    }
+    return false;
+}
 static const uint32_t deform_handle_counts[] = {1, 4};
 
 #define DRAG_COUNT 3
@@ -53,19 +77,34 @@ static const uint32_t deform_handle_counts[] = {1, 4};
 #define DRAG_UNIT_MAX 0.25
 static const char *const drag_names[DRAG_COUNT] = {"pull", "slide", "pull_far"};
 
-/* Targets of issue 4 (seconds); 0 = none. arap's is CGAL 5.5's time per
- * iteration at ROI 10k on the reference machine (DESIGN §10). */
+/* Targets (seconds); 0 = none. Issue 4: laplacian's bind and frame, arap's
+ * time per iteration against CGAL 5.5's at ROI 10k (DESIGN §10). Issue 13,
+ * the default arap-reach against CGAL 5.5's ARAP on the same ROIs (DESIGN
+ * §10, 1k / 10k / 100k): bind within CGAL's preprocess (2.6 ms / 41 ms /
+ * 1.41 s), the converged pose within CGAL's time for 10 iterations (6.8 /
+ * 108 / 1660 ms), and at 10k a frame within 4 ms of CPU. */
 typedef struct deform_target {
     const char *solver;
     uint32_t roi_target;
-    double bind, frame, per_iteration;
+    double bind, frame, per_iteration, frame_cpu, converge_cpu;
 } deform_target_t;
 
 static const deform_target_t deform_targets[] = {
-    {"laplacian", 1000, 0.015, 0.05e-3, 0},
-    {"laplacian", 10000, 0.300, 0.5e-3, 0},
-    {"arap", 10000, 0, 0, 10.8e-3},
+    {"laplacian", 1000, 0.015, 0.05e-3, 0, 0, 0},
+    {"laplacian", 10000, 0.300, 0.5e-3, 0, 0, 0},
+    {"arap", 10000, 0, 0, 10.8e-3, 0, 0},
+    {"arap-reach", 1000, 2.6e-3, 0, 0, 0, 6.8e-3},
+    {"arap-reach", 10000, 41e-3, 0, 0, 4e-3, 108e-3},
+    {"arap-reach", 100000, 1.41, 0, 0, 0, 1.66},
 };
+
+/* "Converged": every vertex within this share of the mesh's diagonal of the
+ * pose the solver reaches when it is run until nothing moves (a pixel of a
+ * model 1000 pixels across). */
+#define CONVERGED_TOL 1e-3
+/* Caps of the convergence measurement (solves). */
+#define CONVERGE_REF_SOLVES 1500
+#define CONVERGE_MAX_SOLVES 600
 
 /* One ROI: roi.h's geodesic ball of about roi_target vertices around a
  * fixed vertex (its 1-ring outside fixed), and what the drags need. */
@@ -250,6 +289,7 @@ static void frame_targets(uint32_t f, uint32_t handles, double R, float *t)
 
 typedef struct drag_result {
     double edge_change, volume_change, handle_error;
+    double strain_p95; /* 95th percentile of |log(l'/l)| over edges with a moving end (issue 13's distortion) */
 } drag_result_t;
 
 typedef struct deform_result {
@@ -259,20 +299,25 @@ typedef struct deform_result {
     bool have_stats;
     size_t factor_nonzeros;
     double frame_median, frame_min, frame_max, iterations, per_iteration;
+    double frame_cpu;       /* median CPU time of a frame's solve (every thread of the process) */
+    double converge_cpu;    /* CPU time from a fresh bind's first solve to the converged pose (NAN: not reached) */
+    uint32_t converge_solves;
     uint32_t frames;
     drag_result_t drag[DRAG_COUNT];
 } deform_result_t;
 
-/* Mean relative edge-length change over edges with a ball end, the relative
- * volume change of the whole mesh (NAN when it is not closed) and the largest
- * distance of a handle vertex from its target. */
+/* Mean relative edge-length change and the 95th percentile of |log(l'/l)|
+ * over edges with a ball end, the relative volume change of the whole mesh
+ * (NAN when it is not closed) and the largest distance of a handle vertex
+ * from its target. strain: scratch of one slot per CSR entry. */
+
 static drag_result_t measure_drag(const bench_roi_t *r, const mesh_t *m, const mesh_topology_t *t, bool closed,
-                                  double v0, const float *out, const float *tr, float *scratch)
+                                  double v0, const float *out, const float *tr, float *scratch, double *strain)
 {
     const roi_t *b = &r->roi;
     drag_result_t d = {0};
     double sum = 0;
-    size_t edges = 0;
+    size_t edges = 0, cap = b->nbr_offset[b->n]; /* strain: one slot per CSR entry */
     for (uint32_t i = 0; i < b->n; i++) {
         if (b->role[i] == MT_SOLVER_BOUNDARY)
             continue;
@@ -283,11 +328,16 @@ static drag_result_t measure_drag(const bench_roi_t *r, const mesh_t *m, const m
             double l0 = dist3(b->rest + 3 * i, b->rest + 3 * j), l1 = dist3(out + 3 * i, out + 3 * j);
             if (l0 > 0) {
                 sum += fabs(l1 - l0) / l0;
+                if (edges < cap)
+                    strain[edges] = fabs(log(l1 / l0));
                 edges++;
             }
         }
     }
     d.edge_change = edges ? sum / (double)edges : 0;
+    size_t ns = edges < cap ? edges : cap;
+    qsort(strain, ns, sizeof(double), sort_cmp_double);
+    d.strain_p95 = ns ? strain[(size_t)floor(0.95 * (double)(ns - 1))] : 0.0;
     for (uint32_t i = 0; i < b->n; i++)
         if (b->role[i] == MT_SOLVER_HANDLE)
             for (int c = 0; c < 3; c++)
@@ -307,6 +357,61 @@ static drag_result_t measure_drag(const bench_roi_t *r, const mesh_t *m, const m
     return d;
 }
 
+static double max_distance(const float *a, const float *b, uint32_t n)
+{
+    double m = 0.0;
+    for (uint32_t i = 0; i < n; i++)
+        m = fmax(m, dist3(a + 3 * i, b + 3 * i));
+    return m;
+}
+
+/* Convergence, as CGAL's "10 iterations" are a converged pose: from a fresh
+ * bind (not timed), the drag `t` set at once, solves until every vertex is
+ * within CONVERGED_TOL × diagonal of the pose the solver settles to (found
+ * first, on another fresh state, by solving until nothing moves). CPU time
+ * of the solves only; NAN when not reached within the caps. */
+static void measure_converge(const mt_solver_vtable_t *vt, const bench_roi_t *r, const mt_solver_options_t *opt,
+                             const float *t, double diag, float *out, deform_result_t *res)
+{
+    res->converge_cpu = NAN;
+    res->converge_solves = 0;
+    float *ref = malloc(sizeof(float) * 3 * r->roi.n);
+    void *s = NULL;
+    char err[512] = "";
+    if (!ref || vt->bind(&r->roi.view, opt, &s, err, sizeof err)) {
+        free(ref);
+        vt->release(s);
+        return;
+    }
+    int settled = 0;
+    for (uint32_t k = 0; k < CONVERGE_REF_SOLVES && !settled; k++) {
+        memcpy(ref, out, sizeof(float) * 3 * r->roi.n);
+        if (vt->solve(s, t, out, err, sizeof err))
+            break;
+        settled = k > 0 && max_distance(ref, out, r->roi.n) <= 1e-7 * diag;
+    }
+    vt->release(s);
+    s = NULL;
+    memcpy(ref, out, sizeof(float) * 3 * r->roi.n);
+    if (settled && !vt->bind(&r->roi.view, opt, &s, err, sizeof err)) {
+        double spent = 0.0;
+        for (uint32_t k = 0; k < CONVERGE_MAX_SOLVES; k++) {
+            double c0 = mt_cpu_now();
+            int rc = vt->solve(s, t, out, err, sizeof err);
+            spent += mt_cpu_now() - c0;
+            if (rc)
+                break;
+            if (max_distance(ref, out, r->roi.n) <= CONVERGED_TOL * diag) {
+                res->converge_cpu = spent;
+                res->converge_solves = k + 1;
+                break;
+            }
+        }
+    }
+    vt->release(s);
+    free(ref);
+}
+
 static void stats_of(const mt_solver_vtable_t *vt, const void *state, mt_solver_stats_t *s)
 {
     *s = (mt_solver_stats_t){0};
@@ -322,10 +427,11 @@ static void bench_one_solver(const mt_solver_vtable_t *vt, const bench_roi_t *r,
 {
     *res = (deform_result_t){0};
     mt_solver_options_t opt = {.threads = threads};
-    double bind_s[64], asm_s[64], ana_s[64], fac_s[64], resp_s[64], frame_s[FRAME_MAX];
+    double bind_s[64], asm_s[64], ana_s[64], fac_s[64], resp_s[64], frame_s[FRAME_MAX], cpu_s[FRAME_MAX];
     float *out = malloc(sizeof(float) * 3 * r->roi.n), *scratch = malloc(sizeof(float) * 3 * m->vertex_count);
+    double *strain = malloc(sizeof(double) * (r->roi.nbr_offset[r->roi.n] + 1));
     void *state = NULL;
-    if (!out || !scratch) {
+    if (!out || !scratch || !strain) {
         snprintf(res->error, sizeof res->error, "out of memory");
         goto done;
     }
@@ -371,9 +477,12 @@ static void bench_one_solver(const mt_solver_vtable_t *vt, const bench_roi_t *r,
                 goto done;
             }
         }
-        res->drag[dgi] = measure_drag(r, m, t, closed, v0, out, tr, scratch);
+        res->drag[dgi] = measure_drag(r, m, t, closed, v0, out, tr, scratch, strain);
         memcpy(prev, tr, sizeof prev);
     }
+    float tr_far[12];
+    for (uint32_t h = 0; h < 4; h++)
+        memcpy(tr_far + 3 * h, drags[DRAG_COUNT - 1][h], sizeof(float) * 3);
 
     /* Frames: moving targets, warm-up excluded, within a time budget. */
     fprintf(stderr, "bench deform: %s: frames\n", label);
@@ -381,9 +490,9 @@ static void bench_one_solver(const mt_solver_vtable_t *vt, const bench_roi_t *r,
     uint32_t f = 0;
     for (uint32_t w = 0; w < FRAME_WARMUP + FRAME_MAX; w++) {
         frame_targets(w, r->roi.handle_count, r->drag_unit, tr);
-        double t0 = mt_now();
+        double t0 = mt_now(), c0 = mt_cpu_now();
         int rc = vt->solve(state, tr, out, err, sizeof err);
-        double dt = mt_now() - t0;
+        double dt = mt_now() - t0, dc = mt_cpu_now() - c0;
         if (rc) {
             snprintf(res->error, sizeof res->error, "solve: %s", err[0] ? err : "failed");
             goto done;
@@ -393,6 +502,7 @@ static void bench_one_solver(const mt_solver_vtable_t *vt, const bench_roi_t *r,
         mt_solver_stats_t st;
         stats_of(vt, state, &st);
         iters += st.iterations_run;
+        cpu_s[f] = dc;
         frame_s[f++] = dt;
         spent += dt;
         if (f >= FRAME_MIN && spent > FRAME_BUDGET_S)
@@ -403,12 +513,18 @@ static void bench_one_solver(const mt_solver_vtable_t *vt, const bench_roi_t *r,
     res->frame_median = cli_median(frame_s, f);
     res->frame_min = frame_s[0], res->frame_max = frame_s[f - 1]; /* sorted by cli_median() */
     res->per_iteration = res->iterations > 0 ? res->frame_median / res->iterations : NAN;
+    res->frame_cpu = cli_median(cpu_s, f);
+    vt->release(state);
+    state = NULL;
+    fprintf(stderr, "bench deform: %s: convergence\n", label);
+    measure_converge(vt, r, &opt, tr_far, mesh_bbox_diagonal(m->positions, m->vertex_count), out, res);
     res->ok = true;
 done:
     if (state)
         vt->release(state);
     free(out);
     free(scratch);
+    free(strain);
 }
 
 static void json_seconds_or_null(json_writer_t *w, const char *key, bool have, double v)
@@ -435,10 +551,10 @@ static bool deform_targets_json(json_writer_t *w, const char *solver, uint32_t r
         const deform_target_t *tg = &deform_targets[i];
         if (strcmp(tg->solver, solver) || tg->roi_target != roi_target)
             continue;
-        const char *names[3] = {"bind", "frame", "per_iteration"};
-        double limits[3] = {tg->bind, tg->frame, tg->per_iteration};
-        double values[3] = {res->bind, res->frame_median, res->per_iteration};
-        for (int k = 0; k < 3; k++) {
+        const char *names[5] = {"bind", "frame", "per_iteration", "frame_cpu", "converge_cpu"};
+        double limits[5] = {tg->bind, tg->frame, tg->per_iteration, tg->frame_cpu, tg->converge_cpu};
+        double values[5] = {res->bind, res->frame_median, res->per_iteration, res->frame_cpu, res->converge_cpu};
+        for (int k = 0; k < 5; k++) {
             if (limits[k] <= 0)
                 continue;
             bool met = res->ok && values[k] <= limits[k];
@@ -502,6 +618,15 @@ static void deform_result_json(json_writer_t *w, const deform_result_t *res)
     json_double(w, res->ok ? res->iterations : NAN);
     json_key(w, "per_iteration");
     json_double(w, res->ok ? res->per_iteration : NAN);
+    json_key(w, "cpu");
+    json_double(w, res->ok ? res->frame_cpu : NAN);
+    json_end_object(w);
+    json_key(w, "converge");
+    json_begin_object(w);
+    json_key(w, "cpu");
+    json_double(w, res->ok ? res->converge_cpu : NAN);
+    json_key(w, "solves");
+    json_int(w, res->converge_solves);
     json_end_object(w);
     json_key(w, "distortion");
     json_begin_array(w);
@@ -511,6 +636,8 @@ static void deform_result_json(json_writer_t *w, const deform_result_t *res)
         json_string(w, drag_names[k]);
         json_key(w, "edge_length_change");
         json_double(w, res->drag[k].edge_change);
+        json_key(w, "edge_strain_p95");
+        json_double(w, res->drag[k].strain_p95);
         json_key(w, "volume_change");
         json_double(w, res->drag[k].volume_change);
         json_key(w, "max_handle_error");
@@ -541,35 +668,46 @@ int bench_deform(bool json, uint32_t runs, const char *only_solver)
         json_int(&w, threads);
         json_key(&w, "note");
         json_string(&w, "seconds; bind = median over runs of the whole bind call (parts from the solver's stats, "
-                        "null without them); frame = median solve with moving targets; per_iteration = frame / "
-                        "iterations (iterative solvers); distortion: mean relative edge-length change over ROI "
-                        "edges and relative volume change of the whole mesh (null when open) after each drag "
-                        "(pull = 0.25 L along the patch normal, slide = 0.25 L tangential, pull_far = 0.5 L "
-                        "normal; L = drag_unit = Euclidean ball radius, at most 0.25 of the mesh diagonal), each "
-                        "reached in 10 frames from the previous; frame targets loop with amplitude 0.2 L");
+                        "null without them); frame = median solve with moving targets (cpu: CPU time of every "
+                        "thread of the process); per_iteration = frame / iterations (iterative solvers); "
+                        "converge = CPU time of the solves from a fresh bind, pull_far set at once, until every "
+                        "vertex is within 1e-3 of the mesh diagonal of the pose the solver settles to (null: not "
+                        "within 600 solves); distortion: mean relative edge-length change and the 95th "
+                        "percentile of |log(l'/l)| over ROI edges, and relative volume change of the whole mesh "
+                        "(null when open) after each drag (pull = 0.25 L along the patch normal, slide = 0.25 L "
+                        "tangential, pull_far = 0.5 L normal; L = drag_unit = Euclidean ball radius, at most 0.25 "
+                        "of the mesh diagonal), each reached in 10 frames from the previous; frame targets loop "
+                        "with amplitude 0.2 L");
         json_key(&w, "results");
         json_begin_array(&w);
     } else {
-        printf("%-11s %6s %2s %-16s | %-38s | %-19s | %-20s | %-9s | %s\n", "mesh", "roi", "h", "solver",
-               "bind ms (asm / ana / fac / resp)", "frame ms (it, /it)", "edge chg pull/sl/far", "vol far",
-               "targets");
+        printf("%-12s %6s %2s %-14s | %-38s | %-19s | %-7s | %-16s | %-17s | %-9s | %s\n", "mesh", "roi", "h",
+               "solver", "bind ms (asm / ana / fac / resp)", "frame ms (it, /it)", "cpu ms", "converge ms (n)",
+               "p95 strain p/s/f", "vol far", "targets");
     }
     bool all_met = true;
     mesh_t m = {0};
     mesh_topology_t t = {0};
     const char *loaded = NULL;
-    bool closed = false;
+    bool loaded_subdivided = false, closed = false;
     double v0 = 0;
     for (size_t ci = 0; ci < sizeof deform_cases / sizeof deform_cases[0]; ci++) {
         const deform_case_t *dc = &deform_cases[ci];
         const char *name = dc->mesh, *path = dc->path;
-        if (!loaded || strcmp(loaded, path)) {
+        if (!loaded || strcmp(loaded, path) || loaded_subdivided != dc->subdivide) {
             mesh_topology_free(&t);
             mesh_free(&m);
             loaded = NULL;
             mt_diag_t d = {{0}};
             fprintf(stderr, "bench deform: loading %s\n", path);
             int err = mesh_load(path, &m, &d);
+            if (!err && dc->subdivide) {
+                mesh_t fine;
+                if ((err = mesh_subdivide_midpoint(&m, &fine)))
+                    mt_diag_set(&d, err, "%s: subdividing: %s", path, mt_strerror(err));
+                mesh_free(&m);
+                m = fine;
+            }
             if (!err && (err = mesh_topology_build(&m, &t)))
                 mt_diag_set(&d, err, "%s: topology: %s", path, mt_strerror(err));
             if (err) {
@@ -578,6 +716,7 @@ int bench_deform(bool json, uint32_t runs, const char *only_solver)
                 continue;
             }
             loaded = path;
+            loaded_subdivided = dc->subdivide;
             closed = mesh_topology_closed(&t);
             v0 = mesh_signed_volume(m.positions, m.faces, m.face_count);
         }
@@ -597,7 +736,7 @@ int bench_deform(bool json, uint32_t runs, const char *only_solver)
             }
             for (uint32_t si = 0; si < solver_count(); si++) {
                 const mt_solver_vtable_t *vt = solver_at(si);
-                if (only_solver && strcmp(vt->name, only_solver))
+                if ((only_solver && strcmp(vt->name, only_solver)) || (dc->solvers && !listed(dc->solvers, vt->name)))
                     continue;
                 char label[160];
                 snprintf(label, sizeof label, "%s ROI %u, %u handle%s, %s", name, r.roi.vertex_count, hc, hc > 1 ? "s" : "",
@@ -640,7 +779,7 @@ int bench_deform(bool json, uint32_t runs, const char *only_solver)
                 } else {
                     met = deform_targets_json(NULL, vt->name, dc->roi_target, &res, tgt, sizeof tgt);
                     if (res.ok) {
-                        char bind[64] = "", frame[32], edge[32], vol[16];
+                        char bind[64] = "", frame[32], edge[32], vol[16], conv[32];
                         if (res.have_stats)
                             snprintf(bind, sizeof bind, "%8.2f (%.1f / %.1f / %.1f / %.1f)", res.bind * 1e3,
                                      res.assemble * 1e3, res.analyze * 1e3, res.factorize * 1e3, res.response * 1e3);
@@ -651,11 +790,15 @@ int bench_deform(bool json, uint32_t runs, const char *only_solver)
                                      res.iterations, res.per_iteration * 1e3);
                         else
                             snprintf(frame, sizeof frame, "%.4f", res.frame_median * 1e3);
-                        snprintf(edge, sizeof edge, "%.4f/%.4f/%.4f", res.drag[0].edge_change,
-                                 res.drag[1].edge_change, res.drag[2].edge_change);
+                        snprintf(edge, sizeof edge, "%.3f/%.3f/%.3f", res.drag[0].strain_p95,
+                                 res.drag[1].strain_p95, res.drag[2].strain_p95);
                         snprintf(vol, sizeof vol, "%+.2e", res.drag[2].volume_change);
-                        printf("%-11s %6u %2u %-16s | %-38s | %-19s | %-20s | %-9s | %s\n", name, r.roi.vertex_count, hc,
-                               vt->name, bind, frame, edge, vol, tgt);
+                        if (isfinite(res.converge_cpu))
+                            snprintf(conv, sizeof conv, "%.2f (%u)", res.converge_cpu * 1e3, res.converge_solves);
+                        else
+                            snprintf(conv, sizeof conv, "not reached");
+                        printf("%-12s %6u %2u %-14s | %-38s | %-19s | %7.3f | %-16s | %-17s | %-9s | %s\n", name,
+                               r.roi.vertex_count, hc, vt->name, bind, frame, res.frame_cpu * 1e3, conv, edge, vol, tgt);
                     } else {
                         printf("%-11s %6u %2u %-16s | failed: %s\n", name, r.roi.vertex_count, hc, vt->name, res.error);
                     }

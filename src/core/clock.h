@@ -11,4 +11,13 @@ static inline double mt_now(void)
     return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
 }
 
+/* CPU time of every thread of the process, in seconds (benchmarks on a
+ * shared machine: robust where wall time is not). */
+static inline double mt_cpu_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
+}
+
 #endif

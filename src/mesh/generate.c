@@ -274,3 +274,79 @@ int mesh_generate_figure(uint32_t target_vertices, mesh_t *out, uint32_t tips[ME
     }
     return 0;
 }
+
+/* ---- midpoint subdivision ------------------------------------------------------ */
+
+static int cmp_u64(const void *a, const void *b)
+{
+    uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
+    return (x > y) - (x < y);
+}
+
+/* The midpoint of edge (a, b): its index among the sorted unique edge keys. */
+static uint32_t edge_index(const uint64_t *keys, uint32_t count, uint32_t a, uint32_t b)
+{
+    uint64_t k = a < b ? ((uint64_t)a << 32) | b : ((uint64_t)b << 32) | a;
+    uint32_t lo = 0, hi = count;
+    while (lo < hi) {
+        uint32_t mid = lo + (hi - lo) / 2;
+        if (keys[mid] < k)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    return lo;
+}
+
+int mesh_subdivide_midpoint(const mesh_t *in, mesh_t *out)
+{
+    memset(out, 0, sizeof *out);
+    if (!in || !in->positions || !in->faces)
+        return MT_ERR_INVALID;
+    size_t nf = in->face_count;
+    if (nf * 4 > UINT32_MAX || nf * 3 > UINT32_MAX)
+        return MT_ERR_LIMIT;
+    uint64_t *keys = malloc(sizeof(uint64_t) * 3 * (nf ? nf : 1));
+    if (!keys)
+        return MT_ERR_NOMEM;
+    for (size_t f = 0; f < nf; f++)
+        for (int k = 0; k < 3; k++) {
+            uint32_t a = in->faces[3 * f + k], b = in->faces[3 * f + (k + 1) % 3];
+            keys[3 * f + k] = a < b ? ((uint64_t)a << 32) | b : ((uint64_t)b << 32) | a;
+        }
+    qsort(keys, 3 * nf, sizeof *keys, cmp_u64);
+    uint32_t ne = 0;
+    for (size_t i = 0; i < 3 * nf; i++)
+        if (i == 0 || keys[i] != keys[i - 1])
+            keys[ne++] = keys[i];
+    if ((uint64_t)in->vertex_count + ne > UINT32_MAX) {
+        free(keys);
+        return MT_ERR_LIMIT;
+    }
+    int err = mesh_alloc(out, in->vertex_count + ne, (uint32_t)(4 * nf));
+    if (err) {
+        free(keys);
+        return err;
+    }
+    memcpy(out->positions, in->positions, sizeof(float) * 3 * in->vertex_count);
+    for (uint32_t e = 0; e < ne; e++) {
+        uint32_t a = (uint32_t)(keys[e] >> 32), b = (uint32_t)keys[e];
+        for (int q = 0; q < 3; q++)
+            out->positions[3 * ((size_t)in->vertex_count + e) + q] =
+                0.5f * (in->positions[3 * (size_t)a + q] + in->positions[3 * (size_t)b + q]);
+    }
+    for (size_t f = 0; f < nf; f++) {
+        const uint32_t *c = in->faces + 3 * f;
+        uint32_t m[3];
+        for (int k = 0; k < 3; k++)
+            m[k] = in->vertex_count + edge_index(keys, ne, c[k], c[(k + 1) % 3]);
+        uint32_t *o = out->faces + 12 * f;
+        /* corner triangles keep the orientation; the middle one too */
+        o[0] = c[0], o[1] = m[0], o[2] = m[2];
+        o[3] = m[0], o[4] = c[1], o[5] = m[1];
+        o[6] = m[2], o[7] = m[1], o[8] = c[2];
+        o[9] = m[0], o[10] = m[1], o[11] = m[2];
+    }
+    free(keys);
+    return 0;
+}

@@ -41,4 +41,12 @@ typedef enum mesh_figure_limb {
 
 int mesh_generate_figure(uint32_t target_vertices, mesh_t *out, uint32_t tips[MESH_FIGURE_LIMBS]);
 
+/* One 1-to-4 midpoint subdivision of `in` (each triangle split at its edge
+ * midpoints, the shape unchanged): the input's vertices first, in order,
+ * then one vertex per edge; a closed manifold stays closed and consistently
+ * oriented. For benchmarks at sizes no shared file has (a 43k-vertex
+ * armadillo becomes 173k). Returns 0, MT_ERR_INVALID (NULL), MT_ERR_LIMIT
+ * or MT_ERR_NOMEM; on failure *out is empty. */
+int mesh_subdivide_midpoint(const mesh_t *in, mesh_t *out);
+
 #endif
