@@ -6,6 +6,8 @@
 #include "core/clock.h"
 #include "core/log.h"
 #include "ecs/jobs.h"
+#include "mesh/mesh.h"
+#include "solver/drive.h"
 #include "solver/registry.h"
 #include "solver/roi.h"
 #include "solver/volume.h"
@@ -33,7 +35,19 @@ struct deform_binding {
     volume_set_t *vset;
     float **corrected;        /* rois.count arrays of n×3: v'' (never fed back to the solver) */
     bool fresh;               /* `solved` holds this frame's solve; the volume system shows it */
+    uint32_t settle_left;     /* frames an iterative solver may still solve after the last move */
+    bool scaled;              /* the states know the closed mesh's volume (solver_set_volume_scale) */
+    float **previous;         /* rois.count arrays of n×3: the last solve, to tell a repeat (settling) */
 };
+
+/* An iterative, warm-started solver (arap-reach, arap) answers each solve
+ * with a frame's worth of iterations from where it stood, so after the
+ * finger stops it is solved again every frame until its pose settles: a
+ * solve that ran at most one iteration (it stopped at its tolerance at once)
+ * is settled. A direct solver reports no iterations and is solved once. At
+ * most this many frames after the last move (a solver that never reports
+ * convergence stops costing CPU). */
+#define SETTLE_MAX_FRAMES 120u
 
 /* Prebinding (DESIGN §3.3, issue 4 item 6): after load every part of the
  * current k is bound on the job thread with only its boundary ring fixed
@@ -116,6 +130,8 @@ static void binding_free(deform_binding_t *b)
             free(b->solved[r]);
         if (b->t_local)
             free(b->t_local[r]);
+        if (b->previous)
+            free(b->previous[r]);
         if (b->prebound)
             roi_set_free(&b->prebound[r]);
     }
@@ -132,6 +148,7 @@ static void binding_free(deform_binding_t *b)
     free(b->states);
     free(b->solved);
     free(b->t_local);
+    free(b->previous);
     free(b->t_request);
     free(b->handle_of);
     free(b->moves_seen);
@@ -169,17 +186,20 @@ static int binding_alloc(deform_binding_t *b, const ecs_entity_t *handles)
     b->solved = calloc(nr ? nr : 1, sizeof *b->solved);
     b->t_local = calloc(nr ? nr : 1, sizeof *b->t_local);
     b->prebound = calloc(nr ? nr : 1, sizeof *b->prebound);
+    b->previous = calloc(nr ? nr : 1, sizeof *b->previous);
     b->t_request = calloc(3 * (size_t)b->handle_count, sizeof *b->t_request);
     b->handle_of = malloc(sizeof(ecs_entity_t) * (b->handle_count ? b->handle_count : 1));
     b->moves_seen = calloc(b->handle_count ? b->handle_count : 1, sizeof(uint32_t));
-    if (!b->states || !b->solved || !b->t_local || !b->prebound || !b->t_request || !b->handle_of || !b->moves_seen)
+    if (!b->states || !b->solved || !b->t_local || !b->prebound || !b->previous || !b->t_request || !b->handle_of ||
+        !b->moves_seen)
         return MT_ERR_NOMEM;
     memcpy(b->handle_of, handles, sizeof(ecs_entity_t) * b->handle_count);
     for (uint32_t r = 0; r < nr; r++) {
         const roi_t *roi = &b->rois.rois[r];
         b->solved[r] = malloc(sizeof(float) * solver_result_floats(roi->n)); /* + guard: solver_solve_checked */
         b->t_local[r] = calloc(3 * (size_t)(roi->view.handle_count ? roi->view.handle_count : 1), sizeof(float));
-        if (!b->solved[r] || !b->t_local[r])
+        b->previous[r] = malloc(sizeof(float) * 3 * (size_t)(roi->n ? roi->n : 1));
+        if (!b->solved[r] || !b->t_local[r] || !b->previous[r])
             return MT_ERR_NOMEM;
     }
     return 0;
@@ -770,7 +790,8 @@ static void solve_system(ecs_world_t *w, void *user, double dt)
             const handle_t *hh = world_get(w, b->handle_of[h], sc->handle);
             moved = (hh ? hh->moves : 0) != b->moves_seen[h];
         }
-        if (!df->dirty && !moved)
+        bool settling = bound && b->settle_left > 0;
+        if (!df->dirty && !moved && !settling)
             continue;
         df->dirty = false;
         if (!bound) {
@@ -790,18 +811,48 @@ static void solve_system(ecs_world_t *w, void *user, double dt)
                 b->t_request[3 * h + c] = hh ? hh->t[c] : 0.0f;
             b->moves_seen[h] = hh ? hh->moves : 0;
         }
-        bool ok = true;
+        if (!b->scaled) {
+            /* A solver that keeps volume itself (arap-reach) bounds the whole
+             * closed mesh's change: it needs the mesh's volume, once per model. */
+            if (!df->closed_volume_known) {
+                df->closed_volume = mesh_topology_closed(&mc->topology)
+                                        ? fabs(mesh_signed_volume(mc->rest.positions, mc->rest.faces,
+                                                                  mc->rest.face_count))
+                                        : 0.0;
+                df->closed_volume_known = true;
+            }
+            for (uint32_t r = 0; r < b->rois.count && df->closed_volume > 0; r++)
+                solver_set_volume_scale(b->vt, b->states[r], df->closed_volume);
+            b->scaled = true;
+        }
+        bool ok = true, repeat = true;
         for (uint32_t r = 0; r < b->rois.count && ok; r++) {
             mt_diag_t sd = {{0}};
+            size_t n3 = 3 * (size_t)b->rois.rois[r].n;
+            if (settling)
+                memcpy(b->previous[r], b->solved[r], sizeof(float) * n3);
             roi_gather_translations(&b->rois.rois[r], b->t_request, b->t_local[r]);
             if (solver_solve_checked(b->vt, b->states[r], b->rois.rois[r].n, b->t_local[r], b->solved[r], &sd)) {
                 if (!solver_fallback(w, sc, df, b->vt, sd.msg))
                     MT_WARN("deform", "ROI %u: %s", r, sd.msg);
                 ok = false; /* the last result stays on screen */
+            } else if (settling && repeat) {
+                repeat = !memcmp(b->previous[r], b->solved[r], sizeof(float) * n3);
             }
         }
-        if (!ok)
+        if (!ok) {
+            b->settle_left = 0;
             continue;
+        }
+        /* A solve that repeats the last pose bit for bit (a direct solver
+         * with fix-up passes) has nothing more to give either. */
+        bool more = false;
+        for (uint32_t r = 0; r < b->rois.count && b->vt->stats && !more && !(settling && repeat); r++) {
+            mt_solver_stats_t st = {0};
+            b->vt->stats(b->states[r], &st);
+            more = st.iterations_run > 1;
+        }
+        b->settle_left = !more ? 0 : moved || !settling ? SETTLE_MAX_FRAMES : b->settle_left - 1;
         if (df->volume_on && b->vset)
             b->fresh = true; /* the volume system corrects and shows it */
         else

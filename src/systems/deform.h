@@ -72,6 +72,8 @@ typedef struct deform {
     prebind_cache_t *prebind;     /* single parts factored in the background */
     void *volume_mesh;            /* volume_mesh_t, made when first switched on */
     uint8_t *welded_mark;         /* topology.welded_count scratch for roi_mask */
+    double closed_volume;         /* |V| of the rest mesh when closed, 0 when open; valid with closed_volume_known */
+    bool closed_volume_known;
 } deform_t;
 
 /* Registers the deform component and the systems roi_bind and prebind
