@@ -52,6 +52,7 @@ unit_tests = {
   'laplacian' : [],
   'arap' : [],
   'arap_reach' : [],
+  'posing' : [],
   'polar' : [],
   'volume' : [],
   'replay' : [],
@@ -77,6 +78,13 @@ foreach name, deps : unit_tests
   test(name, t, suite : 'unit', workdir : meson.project_source_root(), env : test_env,
     depends : unit_test_depends.get(name, []), timeout : 300)
 endforeach
+
+# The default solver over every closed organic mesh with more drags (tests/test_posing.c --all): the
+# `slow` suite, which scripts/test.sh leaves out (`meson test -C build --suite slow` runs it).
+test_posing_all = executable('test_posing_all', 'test_posing.c', include_directories : inc,
+  dependencies : [mt_dep, test_helpers_dep])
+test('posing_all', test_posing_all, args : ['--all'], suite : 'slow', workdir : meson.project_source_root(),
+  env : test_env, timeout : 3600)
 
 foreach name, deps : render_tests
   t = executable('test_' + name, 'test_' + name + '.c',

@@ -567,7 +567,7 @@ static void test_config_solver_plugin(void **state)
                      MT_ERR_INVALID);
     char want[9000];
     snprintf(want, sizeof want,
-             "%s:2: solver: unknown solver 'cholesky' (available: laplacian, laplacian-rot, arap, test-translate; ", p);
+             "%s:2: solver: unknown solver 'cholesky' (available: laplacian, laplacian-rot, arap, arap-reach, test-translate; ", p);
     if (strncmp(d.msg, want, strlen(want)))
         fail_msg("got '%s'", d.msg);
     assert_null(vt);
@@ -581,7 +581,7 @@ static void test_config_solver_plugin(void **state)
     snprintf(want, sizeof want, "%s:3: solver_plugin: solver plugin %s was built for solver ABI 2, this morphtable speaks 1",
              p, plugin);
     assert_non_null(strstr(d.msg, want));
-    assert_int_equal(solver_count(), 3);
+    assert_int_equal(solver_count(), 4); /* the built-ins only */
     /* An installed plugin by name, without solver_plugin. */
     snprintf(installed, sizeof installed, "%s/morphtable", data);
     assert_int_equal(mkdir(installed, 0755), 0);

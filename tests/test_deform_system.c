@@ -44,6 +44,21 @@ static int setup(void **state)
     return 0;
 }
 
+/* The same with the thesis' solver (laplacian): the tests of hard handle
+ * constraints, of its Schur-complement prebinding and of a direct solver's
+ * exact repeatability. */
+static int setup_laplacian(void **state)
+{
+    if (setup(state))
+        return -1;
+    fixture_t *f = *state;
+    deform_t *df = ecs_get(f->w, f->model, f->sc.deform);
+    if (!df)
+        return -1;
+    snprintf(df->solver_want, sizeof df->solver_want, "%s", "laplacian");
+    return 0;
+}
+
 static int teardown(void **state)
 {
     fixture_t *f = *state;
@@ -203,6 +218,7 @@ static void test_deform_system_two_far_handles_every_solver(void **state)
                 b = vertex_in_part(f, pb, NULL);
             }
     assert_int_not_equal(b, MESH_NONE);
+    /* The hard-constraint solvers (the default's handles are soft: see below). */
     const char *solvers[] = {"laplacian", "laplacian-rot", "arap"};
     for (int s = 0; s < 3; s++) {
         deform_t *want = deform_of(f);
@@ -353,6 +369,56 @@ static void test_deform_system_big_prebound_grab_goes_to_the_job_thread(void **s
     settle(f);
 }
 
+/* The default (arap-reach, soft handles, warm-started): a grab on a prebound
+ * part bends it in the frame that consumed the touch, and once the finger
+ * stops the frames that follow bring the pose to rest (nothing shown changes
+ * any more) with the grabbed vertex on the finger: a small drag that the
+ * part follows without stretch. */
+static void test_deform_system_default_grab_settles_on_the_finger(void **state)
+{
+    fixture_t *f = *state;
+    settle(f);
+    const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
+    const partition_result_t *r = segment_result(p->seg, 7);
+    const deform_t *df = prebind_all(f, r);
+    /* The largest part (the body): a small drag it follows without stretch. */
+    uint32_t best = MESH_NONE, best_size = 0;
+    for (uint32_t part = 0; part < r->part_count; part++) {
+        uint32_t size;
+        vertex_in_part(f, part, &size);
+        if (size > best_size)
+            best = part, best_size = size;
+    }
+    uint32_t v = vertex_in_part(f, best, NULL);
+    const float t[3] = {0.0f, 0.02f, 0.01f};
+    ecs_entity_t h = grab(f, 4, v);
+    assert_int_equal(handle_move(f->w, &f->sc, h, t), 0);
+    assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    df = deform_of(f);
+    const mt_solver_vtable_t *in_use = df->solver ? df->solver : solver_find(SOLVER_DEFAULT_NAME);
+    assert_string_equal(in_use->name, "arap-reach");
+    assert_true(df->last_bind_prebound);
+    const mesh_component_t *mc = mesh_of(f);
+    assert_memory_not_equal(mc->current + 3 * v, mc->rest.positions + 3 * v, 12); /* the same frame */
+    uint32_t frames = 0, version = mc->positions_version;
+    for (; frames < 200; frames++) {
+        assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+        mc = mesh_of(f);
+        if (mc->positions_version == version)
+            break;
+        version = mc->positions_version;
+    }
+    assert_true(frames < 200); /* it comes to rest (SETTLE_MAX_FRAMES bounds it) */
+    double e2 = 0, t2 = 0;
+    for (int c = 0; c < 3; c++) {
+        double e = mc->current[3 * v + c] - (mc->rest.positions[3 * v + c] + t[c]);
+        e2 += e * e, t2 += (double)t[c] * t[c];
+    }
+    print_message("  settled %u frames after the finger stopped; the grabbed vertex %.1f%% of the drag off\n",
+                  frames, 100.0 * sqrt(e2 / t2));
+    assert_true(sqrt(e2) <= 0.10 * sqrt(t2));
+}
+
 static double volume_of(const mesh_component_t *mc)
 {
     return mesh_signed_volume(mc->current, mc->rest.faces, mc->rest.face_count);
@@ -443,12 +509,15 @@ static void test_deform_system_volume_refused_on_open_mesh(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test_setup_teardown(test_deform_system_grab_drag_release, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_deform_system_grab_drag_release, setup_laplacian, teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_bad_calls, setup, teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_two_far_handles_every_solver, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_deform_system_prebound_grab_answers_in_the_same_frame, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_deform_system_big_prebound_grab_goes_to_the_job_thread, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_deform_system_volume_toggle, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_deform_system_prebound_grab_answers_in_the_same_frame, setup_laplacian,
+                                        teardown),
+        cmocka_unit_test_setup_teardown(test_deform_system_big_prebound_grab_goes_to_the_job_thread, setup_laplacian,
+                                        teardown),
+        cmocka_unit_test_setup_teardown(test_deform_system_default_grab_settles_on_the_finger, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_deform_system_volume_toggle, setup_laplacian, teardown),
         cmocka_unit_test(test_deform_system_volume_refused_on_open_mesh),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -235,7 +235,7 @@ static void test_registry_biharmonic_plugin_loads(void **state)
     assert_ptr_equal(solver_at(BUILTINS), vt);
     char list[256];
     solver_list(list, sizeof list);
-    assert_string_equal(list, "laplacian, laplacian-rot, arap, biharmonic");
+    assert_string_equal(list, "laplacian, laplacian-rot, arap, arap-reach, biharmonic");
     /* Its own code: nothing of the built-ins (it links only libc and libm). */
     for (uint32_t i = 0; i < BUILTINS; i++)
         assert_ptr_not_equal(vt->bind, solver_at(i)->bind);
@@ -689,7 +689,7 @@ static void test_registry_resolve_finds_installed_plugin_by_name(void **state)
     /* An unknown name lists the built-ins and what is installed. */
     assert_int_equal(solver_resolve("tests-translate", &vt, &d), MT_ERR_NOENT);
     assert_null(vt);
-    assert_non_null(strstr(d.msg, "unknown solver 'tests-translate' (available: laplacian, laplacian-rot, arap; "
+    assert_non_null(strstr(d.msg, "unknown solver 'tests-translate' (available: laplacian, laplacian-rot, arap, arap-reach; "
                                   "installed: test-translate; a plugin is installed as tests-translate.so in "));
     assert_non_null(strstr(d.msg, dir));
     assert_int_equal(solver_resolve("../test-translate", &vt, &d), MT_ERR_USAGE);

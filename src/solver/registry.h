@@ -10,10 +10,10 @@
 #include <stdint.h>
 
 /* Built-in solvers, in this order: "laplacian" (Sorkine et al. 2004, the
- * thesis' solver; the default), "laplacian-rot" (rotation fix-up passes,
+ * thesis' solver), "laplacian-rot" (rotation fix-up passes,
  * DESIGN §3.4), "arap" (Sorkine & Alexa 2007, hard constraints) and
  * "arap-reach" (ARAP with soft, reach-limited handles and a volume term,
- * docs/deformation.md). Plugins come after them, in load order, and may not
+ * docs/deformation.md; the default). Plugins come after them, in load order, and may not
  * reuse any of their names.
  *
  * Threads: the built-in table is constant. Plugins are registered at start-up
@@ -25,7 +25,9 @@
  * and the checked calls only read and are safe from any thread. None of the
  * registering functions is thread-safe. */
 
-#define SOLVER_DEFAULT_NAME "laplacian"
+/* The default (issue 13): ARAP with soft, reach-limited handles and a volume
+ * term, docs/deformation.md. tests/test_posing.c fails if it changes. */
+#define SOLVER_DEFAULT_NAME "arap-reach"
 /* At most this many plugins at once (a fixed table: loading allocates nothing). */
 #define SOLVER_MAX_PLUGINS 16u
 /* A solver name: 1..SOLVER_NAME_MAX characters of [A-Za-z0-9._-]. */

@@ -1,0 +1,417 @@
+/* The default solver on the app's regions of every closed organic mesh, against hard-constraint ARAP (issue 13). */
+#include "helpers.h"
+
+#include "core/error.h"
+#include "mesh/io.h"
+#include "mesh/mesh.h"
+#include "mesh/segment.h"
+#include "solver/arap.h"
+#include "solver/arap_reach.h"
+#include "solver/drive.h"
+#include "solver/registry.h"
+#include "solver/roi.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/*
+ * Random drags (fixed seed) of 10%, 30% and 50% of the bounding-box diagonal
+ * on every closed mesh of ../shared/assets/organic, each on the region the
+ * app and `deform` use for it (the part of k = 7 under a handle of 2% of the
+ * diagonal, roi_set_build), driven as `deform` drives it (solver_drive: the
+ * drag in 10 solves, then until the pose settles). The reference is the
+ * `arap` solver (Sorkine & Alexa 2007, hard constraints: ring and handle
+ * vertices fixed; an implementation independent of arap-reach) on the same
+ * ROI, the drag in 10 steps of 20 iterations and then to a step of 1e-5 of
+ * the diagonal. Conditions (issue 13, item 1, for every drag):
+ *   - no vertex moves more than 2 × the drag + 2% of the diagonal;
+ *   - the whole mesh's volume stays within 10% of rest;
+ *   - the 95th percentile of |log(l'/l)| over the ROI edges with a moving end
+ *     is at most 1.10 × ARAP's;
+ *   - where the part can follow without much stretch (FOLLOW_P95 and
+ *     FOLLOW_MAX_STRAIN below, on ARAP's pose) the handle's centroid ends
+ *     within 5% of the drag of the finger.
+ * And item 2: over the 50% drags, the median of the distortion ratio to ARAP
+ * is at most 0.8.
+ *
+ * Run with --all (the `slow` suite) for DRAGS_ALL drags per size and mesh;
+ * the unit suite takes one per size and mesh, and under AddressSanitizer
+ * only the meshes of at most ASAN_MAX_VERTICES (the big ones are covered by
+ * the plain build).
+ */
+
+static const char *const organic_closed[] = {
+    "blub_fish_control_mesh.obj", "blub_fish_low_resolution.obj", "camel.off", "cow1.off",
+    "elk.off", "horse.off", "koala_low_resolution.obj", "mannequin.off", "octopus.off",
+    "penguin.obj", "pig.off", "plane.obj", "spot_low_resolution.obj", "venus.off",
+};
+
+#define DRAGS_ALL 4u
+#define ASAN_MAX_VERTICES 4000u
+/* "The part can follow without much stretch": ARAP's own pose changes the
+ * length of 95% of the region's edges by at most ~10% (|log l'/l| <= 0.10)
+ * and no edge past the default's strain limit (ARAP_REACH_DEFAULT_MAX_STRAIN,
+ * 1.2). */
+#define FOLLOW_P95 0.10
+#define FOLLOW_MAX_STRAIN ARAP_REACH_DEFAULT_MAX_STRAIN
+#define ARAP_REF_ITERATIONS 3000u
+#define UNIT_MAX_ROI 1200u
+#define UNIT_DRAWS 32u
+/* The unit suite measures the pose after the ramp and this many more solves:
+ * what the app shows once its settling frames after the finger stopped are
+ * spent (SETTLE_MAX_FRAMES, src/systems/deform.c); --all drives to the
+ * settled pose as `deform` does. */
+#define UNIT_SETTLE_SOLVES 120u
+
+static int run_all;
+
+typedef struct sweep {
+    uint32_t drags, followable, fails;
+    double ratio50[64 * DRAGS_ALL];
+    uint32_t n50;
+    double worst_ratio, worst_volume, worst_disp;
+} sweep_t;
+
+/* splitmix64: a fixed sequence on every platform. */
+static uint64_t rng_state;
+static double urand(void)
+{
+    uint64_t z = (rng_state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    z ^= z >> 31;
+    return (double)(z >> 11) / 9007199254740992.0;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+typedef struct metrics {
+    double p95, max_strain, max_disp, volume, handle_error;
+} metrics_t;
+
+static metrics_t measure(const roi_set_t *rs, const roi_t *roi, const mesh_t *m, const mesh_topology_t *t,
+                         double v0, const float *out, const float *tr)
+{
+    metrics_t r = {0};
+    uint32_t n = roi->n;
+    double *s = malloc(sizeof(double) * (roi->nbr_offset[n] + 1));
+    float *pos = malloc(sizeof(float) * 3 * m->vertex_count);
+    assert_true(s && pos);
+    uint32_t ns = 0;
+    for (uint32_t i = 0; i < n; i++)
+        for (uint32_t k = roi->nbr_offset[i]; k < roi->nbr_offset[i + 1]; k++) {
+            uint32_t j = roi->nbr[k];
+            if (j < i || (roi->role[i] == MT_SOLVER_BOUNDARY && roi->role[j] == MT_SOLVER_BOUNDARY))
+                continue;
+            double l0 = 0, l1 = 0;
+            for (int q = 0; q < 3; q++) {
+                double a = roi->rest[3 * i + q] - roi->rest[3 * j + q], b = out[3 * i + q] - out[3 * j + q];
+                l0 += a * a, l1 += b * b;
+            }
+            if (l0 > 0)
+                s[ns++] = fabs(0.5 * log(l1 / l0));
+        }
+    qsort(s, ns, sizeof *s, cmp_double);
+    r.p95 = ns ? s[(size_t)floor(0.95 * (ns - 1))] : 0.0;
+    r.max_strain = ns ? s[ns - 1] : 0.0;
+    double c[3] = {0, 0, 0}, c0[3] = {0, 0, 0};
+    uint32_t hv = 0;
+    for (uint32_t i = 0; i < n; i++) {
+        double d2 = 0;
+        for (int q = 0; q < 3; q++)
+            d2 += (out[3 * i + q] - roi->rest[3 * i + q]) * (out[3 * i + q] - roi->rest[3 * i + q]);
+        r.max_disp = fmax(r.max_disp, sqrt(d2));
+        if (roi->role[i] == MT_SOLVER_HANDLE) {
+            for (int q = 0; q < 3; q++)
+                c[q] += out[3 * i + q], c0[q] += roi->rest[3 * i + q];
+            hv++;
+        }
+    }
+    double e2 = 0;
+    for (int q = 0; q < 3; q++) {
+        double e = c[q] / hv - (c0[q] / hv + tr[q]);
+        e2 += e * e;
+    }
+    r.handle_error = sqrt(e2);
+    memcpy(pos, m->positions, sizeof(float) * 3 * m->vertex_count);
+    const float *solved[1] = {out};
+    assert_int_equal(roi_set_apply(rs, t, solved, pos), 0);
+    r.volume = mesh_signed_volume(pos, m->faces, m->face_count) / v0 - 1.0;
+    free(s), free(pos);
+    return r;
+}
+
+/* The reference: hard-constraint ARAP to convergence. */
+static void arap_reference(const roi_t *roi, const float *t, float *out)
+{
+    void *st = NULL;
+    char err[256] = "";
+    if (solver_arap()->bind(&roi->view, NULL, &st, err, sizeof err))
+        fail_msg("arap bind: %s", err);
+    arap_set_iterations(st, 20, 0);
+    for (int s = 1; s <= 10; s++) {
+        float ts[3] = {t[0] * s / 10.0f, t[1] * s / 10.0f, t[2] * s / 10.0f};
+        assert_int_equal(solver_arap()->solve(st, ts, out, err, sizeof err), 0);
+    }
+    arap_set_iterations(st, ARAP_REF_ITERATIONS, 1e-5);
+    assert_int_equal(solver_arap()->solve(st, t, out, err, sizeof err), 0);
+    solver_arap()->release(st);
+}
+
+static void sweep_mesh(const char *name, uint32_t drags, sweep_t *sw)
+{
+    char rel[160];
+    snprintf(rel, sizeof rel, "assets/organic/%s", name);
+    if (!mt_test_have_shared(rel))
+        return;
+    mesh_t m = {0};
+    mesh_topology_t t = {0};
+    segmentation_t seg = {0};
+    mt_diag_t d = {{0}};
+    if (mesh_load(mt_test_shared(rel), &m, &d))
+        fail_msg("%s", d.msg);
+#if defined(__SANITIZE_ADDRESS__)
+    if (!run_all && m.vertex_count > ASAN_MAX_VERTICES) {
+        print_message("  %-28s skipped under AddressSanitizer (%u vertices; the plain build covers it)\n", name,
+                      m.vertex_count);
+        mesh_free(&m);
+        return;
+    }
+#endif
+    assert_int_equal(mesh_topology_build(&m, &t), 0);
+    assert_true(mesh_topology_closed(&t));
+    segment_desc_t sd = {.cache_dir = mt_test_tmpdir()};
+    if (segment_mesh(&m, &t, &sd, &seg, &d))
+        fail_msg("%s: %s", name, d.msg);
+    double diag = mesh_bbox_diagonal(m.positions, m.vertex_count);
+    double v0 = mesh_signed_volume(m.positions, m.faces, m.face_count);
+    const mt_solver_vtable_t *vt = solver_find(SOLVER_DEFAULT_NAME);
+    assert_non_null(vt);
+    /* One sequence per mesh, from its name: adding a mesh changes no other's drags. */
+    rng_state = 1469598103934665603ull;
+    for (const char *p = name; *p; p++)
+        rng_state = (rng_state ^ (unsigned char)*p) * 1099511628211ull;
+    static const double sizes[3] = {0.1, 0.3, 0.5};
+    for (int si = 0; si < 3; si++)
+        for (uint32_t k = 0; k < drags; k++) {
+            /* The unit suite keeps to parts of at most UNIT_MAX_ROI vertices
+             * (another vertex is drawn, at most UNIT_DRAWS times): the CI's
+             * time; --all takes every part. */
+            uint32_t v = 0, best_v = 0, best_n = 0;
+            roi_set_t rs = {0};
+            for (uint32_t draw = 0; draw < UNIT_DRAWS; draw++) {
+                do
+                    v = (uint32_t)(urand() * t.welded_count);
+                while (t.component[v] == MESH_NONE);
+                roi_handle_t h = {.vertex = v};
+                roi_desc_t rd = {.topology = &t, .positions = m.positions, .parts = segment_result(&seg, 7),
+                                 .handles = &h, .handle_count = 1};
+                roi_set_free(&rs);
+                if (roi_set_build(&rd, &rs, &d))
+                    fail_msg("%s: vertex %u: %s", name, v, d.msg);
+                if (run_all || rs.rois[0].n <= UNIT_MAX_ROI)
+                    break;
+                if (!best_n || rs.rois[0].n < best_n)
+                    best_n = rs.rois[0].n, best_v = v;
+                if (draw + 1 == UNIT_DRAWS) {
+                    /* every part drawn is big (a body): the smallest of them */
+                    v = best_v;
+                    h.vertex = v;
+                    roi_set_free(&rs);
+                    if (roi_set_build(&rd, &rs, &d))
+                        fail_msg("%s: vertex %u: %s", name, v, d.msg);
+                }
+            }
+            double dir[3], l2;
+            do {
+                l2 = 0;
+                for (int q = 0; q < 3; q++) {
+                    dir[q] = 2 * urand() - 1;
+                    l2 += dir[q] * dir[q];
+                }
+            } while (l2 > 1 || l2 < 1e-3);
+            double drag = sizes[si] * diag;
+            float tr[3];
+            for (int q = 0; q < 3; q++)
+                tr[q] = (float)(drag * dir[q] / sqrt(l2));
+            const roi_t *roi = &rs.rois[0];
+            float *ours = malloc(sizeof(float) * 3 * roi->n), *ref = malloc(sizeof(float) * 3 * roi->n);
+            assert_true(ours && ref);
+            void *st = NULL;
+            char err[256] = "";
+            if (vt->bind(&roi->view, NULL, &st, err, sizeof err))
+                fail_msg("%s: %s bind: %s", name, vt->name, err);
+            assert_int_equal(solver_set_volume_scale(vt, st, fabs(v0)), 0);
+            uint32_t solves = 0;
+            solver_drive_desc_t dd = {.max_solves = run_all ? 0 : UNIT_SETTLE_SOLVES};
+            if (solver_drive(vt, st, &roi->view, tr, &dd, ours, &solves, NULL, &d))
+                fail_msg("%s: %s: %s", name, vt->name, d.msg);
+            vt->release(st);
+            arap_reference(roi, tr, ref);
+            metrics_t a = measure(&rs, roi, &m, &t, v0, ours, tr), b = measure(&rs, roi, &m, &t, v0, ref, tr);
+            double ratio = (a.p95 + 1e-4) / (b.p95 + 1e-4);
+            int follow = b.p95 <= FOLLOW_P95 && b.max_strain <= FOLLOW_MAX_STRAIN;
+            const char *why = NULL;
+            if (a.max_disp > 2 * drag + 0.02 * diag)
+                why = "a vertex moved more than 2x the drag + 2% of the diagonal";
+            else if (fabs(a.volume) > 0.10)
+                why = "the volume changed by more than 10%";
+            else if (ratio > 1.10)
+                why = "distortion above 1.10x ARAP's";
+            else if (follow && a.handle_error > 0.05 * drag)
+                why = "the handle is off the finger by more than 5% of the drag where ARAP follows";
+            print_message("  %-28s %.1f v%-6u ROI %5u | ARAP p95 %.4f max %.3f | p95 %.4f (x%.2f) volume %+6.3f "
+                          "move %.2f handle %.3f (ARAP volume %+6.3f)%s%s%s\n",
+                          name, sizes[si], v, roi->n, b.p95, b.max_strain, a.p95, ratio, a.volume,
+                          a.max_disp / drag, a.handle_error / drag, b.volume, follow ? " (followable)" : "",
+                          why ? "  FAIL: " : "", why ? why : "");
+            sw->drags++;
+            sw->followable += follow;
+            sw->fails += why != NULL;
+            sw->worst_ratio = fmax(sw->worst_ratio, ratio);
+            sw->worst_volume = fmax(sw->worst_volume, fabs(a.volume));
+            sw->worst_disp = fmax(sw->worst_disp, (a.max_disp - 0.02 * diag) / drag);
+            if (si == 2 && sw->n50 < sizeof sw->ratio50 / sizeof sw->ratio50[0])
+                sw->ratio50[sw->n50++] = ratio;
+            free(ours), free(ref);
+            roi_set_free(&rs);
+        }
+    segmentation_free(&seg);
+    mesh_topology_free(&t);
+    mesh_free(&m);
+}
+
+/* Issue 13, items 1 and 2, on every closed organic mesh. */
+static void test_posing_organic_drags(void **state)
+{
+    (void)state;
+    MT_REQUIRE_SHARED("assets/organic");
+    sweep_t sw = {0};
+    for (size_t k = 0; k < sizeof organic_closed / sizeof organic_closed[0]; k++)
+        sweep_mesh(organic_closed[k], run_all ? DRAGS_ALL : 1, &sw);
+    assert_true(sw.drags > 0);
+    qsort(sw.ratio50, sw.n50, sizeof(double), cmp_double);
+    double median50 = sw.n50 ? sw.ratio50[sw.n50 / 2] : 0.0;
+    print_message("  %u drags (%u followable), %u failed; worst: distortion x%.2f, volume %.3f, move %.2f x the "
+                  "drag; 50%% drags: median distortion x%.2f of ARAP's\n",
+                  sw.drags, sw.followable, sw.fails, sw.worst_ratio, sw.worst_volume, sw.worst_disp, median50);
+    assert_int_equal(sw.fails, 0);
+    assert_true(sw.followable > 0); /* the fourth condition was tested */
+    assert_true(median50 <= 0.8);
+}
+
+/* Issue 13, item 2, on a real limb: Spot's lowest vertex (a hoof) pulled
+ * sideways by twice its leg's length. The leg swings to point at the finger
+ * and keeps its length within 15%, where hard-constraint ARAP stretches it
+ * into a string. Length and direction are measured from the centre of the
+ * leg's ring (the joint it hangs from). */
+static void test_posing_long_drag_on_a_leg(void **state)
+{
+    (void)state;
+    MT_REQUIRE_SHARED("assets/organic/spot_low_resolution.obj");
+    mesh_t m = {0};
+    mesh_topology_t t = {0};
+    segmentation_t seg = {0};
+    mt_diag_t d = {{0}};
+    if (mesh_load(mt_test_shared("assets/organic/spot_low_resolution.obj"), &m, &d))
+        fail_msg("%s", d.msg);
+    assert_int_equal(mesh_topology_build(&m, &t), 0);
+    segment_desc_t sd = {.cache_dir = mt_test_tmpdir()};
+    assert_int_equal(segment_mesh(&m, &t, &sd, &seg, &d), 0);
+    uint32_t low = 0;
+    for (uint32_t w = 0; w < t.welded_count; w++)
+        if (m.positions[3 * t.welded_rep[w] + 1] < m.positions[3 * t.welded_rep[low] + 1])
+            low = w;
+    roi_handle_t h = {.vertex = low};
+    roi_desc_t rd = {.topology = &t, .positions = m.positions, .parts = segment_result(&seg, 7), .handles = &h,
+                     .handle_count = 1};
+    roi_set_t rs = {0};
+    assert_int_equal(roi_set_build(&rd, &rs, &d), 0);
+    const roi_t *roi = &rs.rois[0];
+    double ring[3] = {0, 0, 0}, c0[3] = {0, 0, 0};
+    uint32_t rn = 0, hv = 0;
+    for (uint32_t i = 0; i < roi->n; i++) {
+        double *acc = roi->role[i] == MT_SOLVER_BOUNDARY ? ring : roi->role[i] == MT_SOLVER_HANDLE ? c0 : NULL;
+        if (!acc)
+            continue;
+        for (int q = 0; q < 3; q++)
+            acc[q] += roi->rest[3 * i + q];
+        rn += acc == ring;
+        hv += acc == c0;
+    }
+    for (int q = 0; q < 3; q++)
+        ring[q] /= rn, c0[q] /= hv;
+    double len = 0;
+    for (int q = 0; q < 3; q++)
+        len += (c0[q] - ring[q]) * (c0[q] - ring[q]);
+    len = sqrt(len);
+    /* Sideways (along x) and a little forward: far past what the leg reaches. */
+    float tr[3] = {(float)(2.0 * len), 0.0f, (float)(0.5 * len)};
+    double finger[3] = {c0[0] + tr[0], c0[1] + tr[1], c0[2] + tr[2]};
+    const mt_solver_vtable_t *vt = solver_find(SOLVER_DEFAULT_NAME);
+    float *out = malloc(sizeof(float) * 3 * roi->n), *ref = malloc(sizeof(float) * 3 * roi->n);
+    assert_true(out && ref);
+    void *st = NULL;
+    char err[256];
+    assert_int_equal(vt->bind(&roi->view, NULL, &st, err, sizeof err), 0);
+    solver_drive_desc_t dd = {.steps = 30};
+    assert_int_equal(solver_drive(vt, st, &roi->view, tr, &dd, out, NULL, NULL, &d), 0);
+    vt->release(st);
+    arap_reference(roi, tr, ref);
+    double lengths[2], angle = 0;
+    for (int which = 0; which < 2; which++) {
+        const float *p = which ? ref : out;
+        double c[3] = {0, 0, 0};
+        for (uint32_t i = 0; i < roi->n; i++)
+            if (roi->role[i] == MT_SOLVER_HANDLE)
+                for (int q = 0; q < 3; q++)
+                    c[q] += p[3 * i + q] / hv;
+        double l = 0, lf = 0, dotp = 0;
+        for (int q = 0; q < 3; q++) {
+            l += (c[q] - ring[q]) * (c[q] - ring[q]);
+            lf += (finger[q] - ring[q]) * (finger[q] - ring[q]);
+            dotp += (c[q] - ring[q]) * (finger[q] - ring[q]);
+        }
+        lengths[which] = sqrt(l);
+        if (!which)
+            angle = acos(fmin(1.0, dotp / sqrt(l * lf))) * 180.0 / M_PI;
+    }
+    print_message("  Spot's leg (ROI %u, %u ring vertices): length %.3f -> %.3f (hard ARAP %.3f), %.1f° off the "
+                  "finger\n",
+                  roi->n, rn, len, lengths[0], lengths[1], angle);
+    assert_true(fabs(lengths[0] / len - 1.0) <= 0.15);
+    assert_true(angle <= 20.0);
+    assert_true(lengths[1] >= 1.5 * len);
+    free(out), free(ref);
+    roi_set_free(&rs);
+    segmentation_free(&seg);
+    mesh_topology_free(&t);
+    mesh_free(&m);
+}
+
+/* The default is not the thesis' linearised solver again (issue 13: it
+ * balloons parts on long drags), and it is the one these tests measure. */
+static void test_posing_default_is_arap_reach(void **state)
+{
+    (void)state;
+    assert_string_equal(SOLVER_DEFAULT_NAME, "arap-reach");
+    assert_ptr_equal(solver_find(SOLVER_DEFAULT_NAME), solver_arap_reach());
+    assert_true(strcmp(SOLVER_DEFAULT_NAME, "laplacian") != 0);
+}
+
+int main(int argc, char **argv)
+{
+    run_all = argc > 1 && !strcmp(argv[1], "--all");
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_posing_default_is_arap_reach),
+        cmocka_unit_test(test_posing_long_drag_on_a_leg),
+        cmocka_unit_test(test_posing_organic_drags),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
