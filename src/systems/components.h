@@ -109,7 +109,11 @@ typedef struct handle {
     uint32_t moves;      /* bumped by every write of `t` (handle_move): the deform system solves again */
     handle_state_t state;
     uint32_t slot;       /* HELD: the touch slot holding it */
-    float t0[3];         /* EASING: `t` when the easing began */
+    float t0[3];         /* EASING: where the easing began (`reached` when known, else `t`) */
+    float reached[3];    /* the grabbed vertex's displacement in the solver's last pose (written by the deform
+                            system's solve): `t` with hard constraints, short of it where a soft handle
+                            could not follow (the default solver past reach) */
+    bool have_reached;   /* `reached` was written since the grab */
     double elapsed;      /* EASING: seconds of easing so far */
 } handle_t;
 

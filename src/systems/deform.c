@@ -770,6 +770,36 @@ static void show(deform_t *df, mesh_component_t *mc, const deform_binding_t *b, 
     mc->positions_version++;
 }
 
+/* Writes each handle's `reached` (components.h): its grabbed vertex in the
+ * solver's pose (before any volume correction) less rest. */
+static void publish_reached(ecs_world_t *w, const scene_components_t *sc, const deform_binding_t *b,
+                            const mesh_component_t *mc)
+{
+    for (uint32_t h = 0; h < b->handle_count; h++) {
+        handle_t *hh = world_get(w, b->handle_of[h], sc->handle);
+        if (!hh || hh->vertex >= mc->rest.vertex_count)
+            continue;
+        uint32_t wv = mc->topology.weld[hh->vertex];
+        for (uint32_t r = 0; r < b->rois.count; r++) {
+            const roi_t *roi = &b->rois.rois[r];
+            uint32_t lo = 0, hi = roi->n;
+            while (lo < hi) { /* welded ids are ascending */
+                uint32_t mid = lo + (hi - lo) / 2;
+                if (roi->welded[mid] < wv)
+                    lo = mid + 1;
+                else
+                    hi = mid;
+            }
+            if (lo < roi->n && roi->welded[lo] == wv) {
+                for (int c = 0; c < 3; c++)
+                    hh->reached[c] = b->solved[r][3 * (size_t)lo + c] - roi->rest[3 * (size_t)lo + c];
+                hh->have_reached = true;
+                break;
+            }
+        }
+    }
+}
+
 /* Solve (phase SOLVE): evaluates the bound solvers when a handle moved (or
  * the binding is new) and shows the result, unless the volume system
  * corrects it first. Per frame: no allocation (the binding holds every
@@ -844,6 +874,7 @@ static void solve_system(ecs_world_t *w, void *user, double dt)
             b->settle_left = 0;
             continue;
         }
+        publish_reached(w, sc, b, mc);
         /* A solve that repeats the last pose bit for bit (a direct solver
          * with fix-up passes) has nothing more to give either. */
         bool more = false;

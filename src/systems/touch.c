@@ -167,6 +167,23 @@ static void drag_handle(touch_ctx_t *c, uint32_t slot, float x, float y)
 }
 
 /* The finger lets go: the handle eases back to rest (or stays, pinned). */
+/* The easing of `h` starts where its part is (handle_t.reached) when that
+ * is short of t0 by more than rounding: a soft handle left behind the
+ * finger. With hard constraints (reached = t0 up to float rounding) t0 is
+ * kept bit for bit. */
+static void ease_from_reached(handle_t *h)
+{
+    if (!h->have_reached)
+        return;
+    double d2 = 0, t2 = 0;
+    for (int q = 0; q < 3; q++) {
+        double e = (double)h->reached[q] - h->t0[q];
+        d2 += e * e, t2 += (double)h->t0[q] * h->t0[q];
+    }
+    if (d2 > 1e-8 * (t2 + 1e-12))
+        memcpy(h->t0, h->reached, sizeof h->t0);
+}
+
 static void let_go(touch_ctx_t *c, uint32_t slot, bool ease)
 {
     touch_slot_t *ts = &c->tr->slots[slot];
@@ -181,6 +198,10 @@ static void let_go(touch_ctx_t *c, uint32_t slot, bool ease)
         h->t0[0] = ts->target.x - r[0];
         h->t0[1] = ts->target.y - r[1];
         h->t0[2] = ts->target.z - r[2];
+        /* A soft handle the part could not follow eases back from where the
+         * part is, not from the finger: it starts moving at once. */
+        if (h->state == HANDLE_EASING)
+            ease_from_reached(h);
     } else {
         handle_release(c->w, c->sc, ts->handle);
     }
@@ -350,6 +371,7 @@ static void set_pin(touch_ctx_t *c, bool on)
         if (h->state == HANDLE_PINNED) {
             h->state = HANDLE_EASING;
             h->elapsed = 0.0;
+            ease_from_reached(h);
         }
 }
 
