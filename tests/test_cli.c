@@ -230,7 +230,9 @@ static void test_cli_replay_grab_drag_report(void **state)
     (void)state;
     /* A finger on the middle of the cow in Animation mode (framed above the
      * control bar, which takes half of this small view), dragged right and up. */
-    const char *args = "--headless --replay s.replay --capture shots --report r.json";
+    /* The thesis' solver, whose hard constraints put the grabbed vertex on
+     * the drag's target exactly: what this test checks is the drag math. */
+    const char *args = "--headless --replay s.replay --capture shots --report r.json --solver laplacian";
     char script[] = "morphtable-replay 1\n0 size 320 240\n0 ui animation on\n100 down 0 0.5 0.28\n"
                     "116 move 0 0.53 0.28\n200 move 0 0.56 0.25\n300 capture pose1.png\n";
     const char *dir = mt_test_tmpdir();
@@ -436,7 +438,7 @@ static void test_cli_deform_keeps_order_and_outside(void **state)
     size_t len = 0;
     char *json = mt_test_read_file(p, &len);
     assert_non_null(json);
-    assert_non_null(strstr(json, "{\"solver\":\"laplacian\","));
+    assert_non_null(strstr(json, "{\"solver\":\"arap-reach\",")); /* the default (issue 13) */
     assert_non_null(strstr(json, "\"rois\":[{\"vertices\":["));
     assert_non_null(strstr(json, "\"boundary\":["));
     assert_non_null(strstr(json, "\"handles\":["));
@@ -444,8 +446,9 @@ static void test_cli_deform_keeps_order_and_outside(void **state)
     assert_non_null(strstr(json, "\"solve\":"));
     const char *e = strstr(json, "\"max_handle_error\":");
     assert_non_null(e);
-    /* Hard handle constraints: the handle sits on its target (float precision). */
-    assert_true(strtod(e + strlen("\"max_handle_error\":"), NULL) < 1e-5);
+    /* The default's handles are soft: on a drag the part follows without
+     * stretch, the handle ends within 5% of the drag of its target. */
+    assert_true(strtod(e + strlen("\"max_handle_error\":"), NULL) < 0.05 * 0.05);
     bool *moved = calloc(nin, 1), *fixed = calloc(nin, 1), *handle = calloc(nin, 1);
     assert_non_null(moved);
     assert_non_null(fixed);
@@ -455,9 +458,9 @@ static void test_cli_deform_keeps_order_and_outside(void **state)
     assert_true(json_mark_ids(json, "handles", handle, nin) >= 1);
     assert_true(handle[100]);
     assert_true(moved[100]);
-    /* The handle moved by its displacement. */
-    assert_float_equal(out[3 * 100 + 1], in[3 * 100 + 1] + 0.05f, 1e-5f);
-    assert_float_equal(out[3 * 100], in[3 * 100], 1e-6f);
+    /* The handle moved by its displacement (within 5% of it: soft handles). */
+    assert_float_equal(out[3 * 100 + 1], in[3 * 100 + 1] + 0.05f, 0.05f * 0.05f);
+    assert_float_equal(out[3 * 100], in[3 * 100], 0.05f * 0.05f);
     for (uint32_t i = 0; i < nin; i++) {
         assert_false(moved[i] && fixed[i]);
         assert_true(!handle[i] || moved[i]);

@@ -108,6 +108,9 @@ static void run_free(run_t *r)
 
 /* Runs `script` (text) or the file `path` on the default model in `dir`
  * (captures and recordings go there). */
+/* The solver run_app uses (NULL: the default). */
+static const char *run_app_solver;
+
 static run_t *run_app(const char *script, const char *path, const char *dir)
 {
     char sp[4300], rp[4300];
@@ -126,7 +129,7 @@ static run_t *run_app(const char *script, const char *path, const char *dir)
     if (replay_read(path, &s, &d))
         fail_msg("%s", d.msg);
     app_options_t o = {.headless = true, .script = &s, .report_path = rp, .quiet = true, .capture_dir = dir,
-                       .width = W, .height = H, .on_frame = on_frame, .hook_user = r};
+                       .width = W, .height = H, .on_frame = on_frame, .hook_user = r, .solver = run_app_solver};
     assert_int_equal(app_run(&o), 0);
     replay_script_free(&s);
     size_t len;
@@ -515,7 +518,13 @@ static void test_record_scrub_shows_the_played_frame(void **state)
              "%s1100 ui play\n%.3f capture played.png\n2400 capture end.png\n2500 down 3 %.5f %.5f\n2550 up 3\n"
              "2600 capture scrubbed.png\n",
              take, 107 * 1000.0 / 60.0 - 1.0, x / (float)W, y / (float)H);
+    /* The thesis' solver: it stretches the grabbed muzzle well out of the
+     * head's silhouette, so the played frame is told apart from the end by
+     * silhouettes alone (the default keeps the muzzle's length: hardly a
+     * pixel of silhouette changes). What is tested is the recorder. */
+    run_app_solver = "laplacian";
     run_t *r = run_app(script, NULL, dir);
+    run_app_solver = NULL;
     assert_string_equal(str(r, "mode"), "paused");
     assert_true(fabs(num(r, "length_s") - len) < 1e-9);
     assert_true(fabs(num(r, "time_s") - at) < 0.25 / 60.0);

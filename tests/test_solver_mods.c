@@ -144,7 +144,8 @@ static void copy_example(const char *dir)
     assert_int_equal(sh("mkdir -p '%s/src' && cp src/solver/plugin/biharmonic.c '%s/src/'", dir, dir), 0);
 }
 
-/* The grabbed leg bends: the handle is on its target, away from rest; vertices
+/* The grabbed leg bends: the handle is on its target (the default: nearer
+ * to it than to rest), away from rest; vertices
  * of the ROI moved, none outside it; the solver in use is `solver`. */
 static void check_leg_bent(const char *report_path, const char *solver)
 {
@@ -162,14 +163,18 @@ static void check_leg_bent(const char *report_path, const char *solver)
     json_vec3(h, "\"target\":[", target);
     json_vec3(h, "\"position\":[", position);
     obj_vertex("assets/spot.obj", vertex, rest);
-    double moved = 0.0, off = 0.0;
+    double moved = 0.0, off = 0.0, drag = 0.0;
     for (int i = 0; i < 3; i++) {
         moved += (position[i] - rest[i]) * (position[i] - rest[i]);
         off += (position[i] - target[i]) * (position[i] - target[i]);
+        drag += (target[i] - rest[i]) * (target[i] - rest[i]);
     }
     double diag = json_number(json, "\"rest_diagonal\":");
     assert_true(sqrt(moved) > 0.02 * diag); /* the handle moved ... */
-    assert_true(sqrt(off) < 1e-4 * diag);   /* ... to where the finger took it */
+    if (strcmp(solver, "arap-reach"))
+        assert_true(sqrt(off) < 1e-4 * diag); /* ... to where the finger took it (hard constraints) */
+    else
+        assert_true(sqrt(off) < 0.5 * sqrt(drag)); /* ... towards the finger (the default's soft, reach-limited handle) */
     double roi = json_number(json, "\"roi_vertices\":"), n = json_number(json, "\"moved_vertices\":");
     assert_true(roi >= 10 && roi < SPOT_VERTICES / 4); /* a part, not the whole cow */
     assert_true(n >= 0.9 * roi);                       /* the part bends, not only the handle */
@@ -288,8 +293,10 @@ static void test_solver_mods_installed_plugins_listed_and_found(void **state)
     assert_non_null(strstr(r.out, want));
     snprintf(want, sizeof want, "\"error\":\"solver plugin %s/crashy.so: crashed while loading (signal 6", solvers);
     assert_non_null(strstr(r.out, want));
-    assert_non_null(strstr(r.out, "{\"name\":\"laplacian\",\"kind\":\"built-in\",\"source\":\"built-in\",\"path\":null,"
+    assert_non_null(strstr(r.out, "{\"name\":\"arap-reach\",\"kind\":\"built-in\",\"source\":\"built-in\",\"path\":null,"
                                   "\"abi_version\":1,\"loaded\":true,\"available\":true,\"default\":true,"));
+    assert_non_null(strstr(r.out, "{\"name\":\"laplacian\",\"kind\":\"built-in\",\"source\":\"built-in\",\"path\":null,"
+                                  "\"abi_version\":1,\"loaded\":true,\"available\":true,\"default\":false,"));
     snprintf(want, sizeof want, "\"search_path\":[{\"path\":\"%s\",\"source\":\"user\",\"exists\":true,", solvers);
     assert_non_null(strstr(r.out, want));
     mt_test_run_free(&r);
@@ -316,7 +323,7 @@ static void test_solver_mods_installed_plugins_listed_and_found(void **state)
                         ">'%s/out.txt' 2>'%s/err.txt'",
                         mt_test_bin(), script, dir, report, dir, dir),
                      0);
-    check_leg_bent(report, "laplacian");
+    check_leg_bent(report, "arap-reach");
     /* Named, it is refused in one line (bad input: status 1). */
     snprintf(want, sizeof want, "--headless --replay '%s' --solver stray", script);
     r = mt_test_run(want);
@@ -351,10 +358,10 @@ static void test_solver_mods_failing_plugin_falls_back_to_default(void **state)
                     mt_test_bin(), script, dir, report, plugin, dir, err_path);
         size_t len;
         char *err = mt_test_read_file(err_path, &len);
-        if (rc != 0 || !strstr(err, "dropping solver 'test-translate' for this session, 'laplacian' takes over"))
+        if (rc != 0 || !strstr(err, "dropping solver 'test-translate' for this session, 'arap-reach' takes over"))
             fail_msg("%s: status %d, stderr: %s", variants[i], rc, err);
         free(err);
-        check_leg_bent(report, "laplacian");
+        check_leg_bent(report, "arap-reach");
     }
     sh("rm -rf '%s'", dir);
     free((void *)dir);
