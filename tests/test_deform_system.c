@@ -419,6 +419,48 @@ static void test_deform_system_default_grab_settles_on_the_finger(void **state)
     assert_true(sqrt(e2) <= 0.10 * sqrt(t2));
 }
 
+/* Ten fingers on the largest part with the default: one pull per finger on
+ * its per-coordinate factor (ten back substitutions), cheap enough for the
+ * frame that consumed the touches (the thesis' solver sends the same grab
+ * to the job thread: the test above). */
+static void test_deform_system_default_ten_fingers_in_the_same_frame(void **state)
+{
+    fixture_t *f = *state;
+    settle(f);
+    const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
+    const partition_result_t *r = segment_result(p->seg, 7);
+    const deform_t *df = prebind_all(f, r);
+    uint32_t best = MESH_NONE, best_size = 0;
+    for (uint32_t part = 0; part < r->part_count; part++) {
+        uint32_t size;
+        vertex_in_part(f, part, &size);
+        if (size > best_size)
+            best = part, best_size = size;
+    }
+    assert_true(best_size >= 300);
+    const mesh_component_t *mc = mesh_of(f);
+    uint32_t grabbed[10], n = 0, seen = 0;
+    ecs_entity_t held[10];
+    for (uint32_t i = 0; i < mc->rest.vertex_count && n < 10; i++)
+        if (r->part_of_vertex[mc->topology.weld[i]] == best && seen++ % (best_size / 10) == 0) {
+            held[n] = grab(f, n, i);
+            grabbed[n++] = i;
+        }
+    assert_int_equal(n, 10);
+    for (uint32_t k = 0; k < n; k++)
+        assert_int_equal(handle_move(f->w, &f->sc, held[k], (float[3]){0.0f, 0.03f, 0.0f}), 0);
+    assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    df = deform_of(f);
+    assert_true(df->last_bind_prebound);
+    assert_false(df->bind_pending);
+    assert_int_equal(df->roi_count, 1);
+    mc = mesh_of(f);
+    uint32_t moved = 0;
+    for (uint32_t k = 0; k < n; k++)
+        moved += memcmp(mc->current + 3 * grabbed[k], mc->rest.positions + 3 * grabbed[k], 12) != 0;
+    assert_int_equal(moved, n); /* bent in this frame */
+}
+
 static double volume_of(const mesh_component_t *mc)
 {
     return mesh_signed_volume(mc->current, mc->rest.faces, mc->rest.face_count);
@@ -517,6 +559,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_deform_system_big_prebound_grab_goes_to_the_job_thread, setup_laplacian,
                                         teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_default_grab_settles_on_the_finger, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_deform_system_default_ten_fingers_in_the_same_frame, setup, teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_volume_toggle, setup_laplacian, teardown),
         cmocka_unit_test(test_deform_system_volume_refused_on_open_mesh),
     };

@@ -7,6 +7,7 @@
 #include "core/log.h"
 #include "ecs/jobs.h"
 #include "mesh/mesh.h"
+#include "solver/arap_reach.h"
 #include "solver/drive.h"
 #include "solver/registry.h"
 #include "solver/roi.h"
@@ -713,7 +714,13 @@ static double prebound_cost(const deform_binding_t *b)
             b->vt->stats(b->states[r], &st);
         double nnz = st.factor_nonzeros ? (double)st.factor_nonzeros : 1.3 * pow((double)roi->n, 1.9);
         double m = roi->handle_vertex_count, h = roi->view.handle_count;
-        c += 12.0 * (m + h) * nnz + 9.0 * m * m * m;
+        if (b->vt == solver_arap_reach())
+            /* One pull per handle (its disc's centroid) on a per-coordinate
+             * factor: a back substitution per handle (W = L⁻¹C) and the h×h
+             * Woodbury matrix (arap_reach.h). */
+            c += 4.0 * h * nnz + 2.0 * h * h * roi->n;
+        else
+            c += 12.0 * (m + h) * nnz + 9.0 * m * m * m;
     }
     return c;
 }
