@@ -66,6 +66,10 @@
  * next case starts with no handle left and binds once. */
 #define RELEASE_GAP ((uint32_t)(TOUCH_EASE_SECONDS * 60.0 + 0.5) + 20u)
 #define IDLE_SETTLE 10u     /* frames before measuring a case without fingers */
+/* Frames the fingers stay down without moving after the drag: an iterative
+ * solver's pose settles in them (settle_frames: frames after the last move
+ * until nothing shown changes; issue 13 asks for at most 10). */
+#define HOLD_STEPS 60u
 #define DRAG_RADIUS 0.04f   /* circle each finger draws, in fractions of the view height */
 #define DRAG_PERIOD 60.0    /* steps per circle */
 #define PICK_RADIUS 0.1f    /* model units around a limb end (limbs are 0.1 wide) */
@@ -96,6 +100,7 @@ typedef struct case_window {
     uint64_t down;                  /* grab step (handles > 0) */
     uint64_t move_first, move_last; /* steps with a MOVE on every finger */
     uint64_t meas_first, meas_last; /* measured steps */
+    uint64_t hold_last;             /* the fingers rest, down, until this step; then they lift */
 } case_window_t;
 
 /* What the frame hook records during one app run. */
@@ -113,6 +118,7 @@ typedef struct run_ctx {
     uint32_t latency[CASES];
     bool unshown[CASES];     /* a drag never showed before the case ended */
     bool moved[CASES][4];    /* the finger's vertex left its rest position: it was grabbed */
+    uint64_t last_change[CASES]; /* last step of the hold whose shown positions changed (0: none) */
 } run_ctx_t;
 
 /* Results of one case over all runs. */
@@ -122,6 +128,7 @@ typedef struct case_result {
     double run_median[FRAME_RUNS_MAX];
     double run_cpu_median[FRAME_RUNS_MAX];
     double grab_ms[FRAME_RUNS_MAX];
+    double settle_frames[FRAME_RUNS_MAX]; /* frames after the last move until the pose is still */
     uint32_t latency;
     bool unshown;
     double p99;     /* bare: the pooled p99, kept for the JSON */
@@ -177,6 +184,11 @@ static int frame_hook(void *user, uint64_t frame, const float *positions, uint32
             }
             if (frame == w->move_last + 1 && c->pending[k] != UINT64_MAX)
                 c->unshown[k] = true;
+        }
+        for (uint32_t k = 0; k < CASES; k++) {
+            const case_window_t *w = &c->win[k];
+            if (w->handles && changed && frame > w->move_last + 1 && frame <= w->hold_last)
+                c->last_change[k] = frame;
         }
     }
     c->cpu_exit = cpu_now();
@@ -568,11 +580,12 @@ static int build_script(const touch_point_t touch[4], uint32_t width, uint32_t h
                 c->y = clamp01(touch[f].y + ry * (float)sin(a));
             }
         }
+        w->hold_last = w->move_last + HOLD_STEPS;
         for (uint32_t f = 0; f < w->handles; f++) {
-            c = push(s, w->move_last + 1, REPLAY_UP);
+            c = push(s, w->hold_last + 1, REPLAY_UP);
             c->slot = f;
         }
-        step = w->move_last + 1 + RELEASE_GAP;
+        step = w->hold_last + 1 + RELEASE_GAP;
     }
     push(s, step, REPLAY_WAIT);
     return 0;
@@ -628,7 +641,7 @@ static int run_size(size_result_t *sr, uint32_t width, uint32_t height, uint32_t
         mesh_free(&m);
         return MT_EXIT_INPUT;
     }
-    ctx.steps = win[CASES - 1].meas_last + RELEASE_GAP + 8;
+    ctx.steps = win[CASES - 1].hold_last + RELEASE_GAP + 8;
     ctx.interval_ms = malloc(sizeof(double) * ctx.steps);
     ctx.cpu_ms = malloc(sizeof(double) * ctx.steps);
     ctx.prev = malloc(ctx.bytes);
@@ -648,7 +661,7 @@ static int run_size(size_result_t *sr, uint32_t width, uint32_t height, uint32_t
         if (mesh_copy(&copy, &m))
             goto fail_nomem;
         for (uint32_t k = 0; k < CASES; k++)
-            ctx.pending[k] = UINT64_MAX, ctx.latency[k] = 0, ctx.unshown[k] = false;
+            ctx.pending[k] = UINT64_MAX, ctx.latency[k] = 0, ctx.unshown[k] = false, ctx.last_change[k] = 0;
         memset(ctx.moved, 0, sizeof ctx.moved);
         for (uint64_t i = 0; i < ctx.steps; i++)
             ctx.interval_ms[i] = NAN;
@@ -678,6 +691,11 @@ static int run_size(size_result_t *sr, uint32_t width, uint32_t height, uint32_t
             free(tmp);
             cr->frame_count += measured;
             cr->grab_ms[r] = w->handles ? ctx.interval_ms[w->down] : NAN;
+            /* The frame of the last move shows it (latency 0); settled frames later nothing changes. */
+            cr->settle_frames[r] = !w->handles                    ? NAN
+                                   : ctx.last_change[k] == 0       ? 0.0
+                                   : ctx.last_change[k] >= w->hold_last ? INFINITY
+                                                                   : (double)(ctx.last_change[k] - w->move_last);
             if (ctx.latency[k] > cr->latency)
                 cr->latency = ctx.latency[k];
             cr->unshown = cr->unshown || ctx.unshown[k];
@@ -831,14 +849,15 @@ int bench_frame(int argc, char **argv)
         json_string(&w, "frame = one whole-app frame (all systems incl. solve, volume, render) during a steady drag, "
                         "every frame a move on every finger; median of run medians, p99 over all runs' frames; "
                         "cpu_ms = median CPU time of all the process's threads per frame (lavapipe's included); latency = frames until a move is shown; grab_ms = the frame of the touch-down; "
+                        "settle_frames = median over runs of the frames after the last move (the fingers held still, down) until the shown pose stops changing (null: still moving 60 frames later); "
                         "bare = the same textured mesh drawn alone (no UI, solve or uploads), the floor; target.ratio = 4 fingers volume off / bare");
         json_key(&w, "cases");
         json_begin_array(&w);
     } else {
         printf("bench frame: %ux%u on %s; %u run%s x %u drag frames per case (median of run medians, p99 of all)\n",
                width, height, device, runs, runs == 1 ? "" : "s", measured);
-        printf("%8s %7s %6s | %9s %9s %7s | %7s | %4s %9s | %7s\n", "vertices", "handles", "volume", "median ms",
-               "p99 ms", "cpu ms", "latency", "ROIs", "ROI verts", "grab ms");
+        printf("%8s %7s %6s | %9s %9s %7s | %7s | %4s %9s | %7s | %6s\n", "vertices", "handles", "volume", "median ms",
+               "p99 ms", "cpu ms", "latency", "ROIs", "ROI verts", "grab ms", "settle");
     }
     for (uint32_t s = 0; s < n_sizes; s++) {
         for (uint32_t k = 0; k < CASES; k++) {
@@ -847,6 +866,7 @@ int bench_frame(int argc, char **argv)
             bool vol = k >= 3;
             double med = cli_median(cr->run_median, runs);
             double grab = h ? cli_median(cr->grab_ms, runs) : NAN;
+            double settle = h ? cli_median(cr->settle_frames, runs) : NAN;
             double p99 = pooled_p99(cr);
             double cpu = cli_median(cr->run_cpu_median, runs);
             if ((int)s == target_size && h == TARGET_HANDLES) {
@@ -885,15 +905,23 @@ int bench_frame(int argc, char **argv)
                     json_double(&w, grab);
                 else
                     json_null(&w);
+                json_key(&w, "settle_frames");
+                if (h && isfinite(settle))
+                    json_double(&w, settle);
+                else
+                    json_null(&w);
                 json_end_object(&w);
             } else {
-                char lat[16] = "-", grabs[16] = "-";
+                char lat[16] = "-", grabs[16] = "-", settles[16] = "-";
                 if (h)
                     snprintf(lat, sizeof lat, cr->unshown ? "never" : "%u", cr->latency);
                 if (h)
                     snprintf(grabs, sizeof grabs, "%.1f", grab);
-                printf("%8u %7u %6s | %9.2f %9.2f %7.2f | %7s | %4u %9u | %7s\n", res[s].vertices, h,
-                       vol ? "on" : "off", med, p99, cpu, lat, res[s].roi_count[hi], res[s].roi_vertices[hi], grabs);
+                if (h)
+                    snprintf(settles, sizeof settles, isfinite(settle) ? "%.0f" : ">60", settle);
+                printf("%8u %7u %6s | %9.2f %9.2f %7.2f | %7s | %4u %9u | %7s | %6s\n", res[s].vertices, h,
+                       vol ? "on" : "off", med, p99, cpu, lat, res[s].roi_count[hi], res[s].roi_vertices[hi], grabs,
+                       settles);
             }
         }
         /* The floor: the mesh alone. */
