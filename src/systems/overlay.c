@@ -96,6 +96,21 @@ static void draw_handle(ui_draw_t *dl, const render_resource_t *rr, const mesh_c
     ui_handle_draw(dl, x * (float)width, y * (float)height, 0.028f * (float)height, pinned);
 }
 
+/* A held handle: the ring at the finger's target and a line to where the
+ * part's grabbed vertex is (they coincide with hard constraints). */
+static void draw_held(ui_draw_t *dl, const render_resource_t *rr, const mesh_component_t *mc, const transform_t *tf,
+                      const touch_slot_t *ts, uint32_t width, uint32_t height)
+{
+    const float *p = mc->current + 3 * ts->vertex;
+    float x, y, fx, fy;
+    if (pick_project(&rr->view.view, &rr->view.proj, m4_transform_point(tf->model, v3(p[0], p[1], p[2])), &x, &y))
+        return;
+    if (pick_project(&rr->view.view, &rr->view.proj, m4_transform_point(tf->model, ts->target), &fx, &fy))
+        fx = x, fy = y;
+    ui_handle_pull_draw(dl, fx * (float)width, fy * (float)height, x * (float)width, y * (float)height,
+                        0.028f * (float)height);
+}
+
 static void draw_timeline(ui_draw_t *dl, const record_resource_t *rec, const ui_layout_t *bar, uint32_t width,
                           uint32_t height)
 {
@@ -184,7 +199,7 @@ static void overlay_system(ecs_world_t *w, void *user, double dt)
         }
         for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++)
             if (tr->slots[s].grabbed)
-                draw_handle(&ui->draw, rr, mc, tf, tr->slots[s].vertex, false, width, height);
+                draw_held(&ui->draw, rr, mc, tf, &tr->slots[s], width, height);
     }
     if (tr && tr->widget.open)
         draw_widget(&ui->draw, tr, width, height);

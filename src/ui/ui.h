@@ -179,5 +179,10 @@ void ui_widget_draw(ui_draw_t *d, const arcball_t *w, uint32_t width, uint32_t h
 /* A handle: a ring of `radius` pixels with a centre dot at pixel (x, y);
  * pinned handles are a rounded square in another colour. */
 void ui_handle_draw(ui_draw_t *d, float x, float y, float radius, bool pinned);
+/* A held handle whose part lags its finger (a soft handle past reach): the
+ * ring at the finger (fx, fy) and, when the part's grabbed point (px, py) is
+ * outside it, a thin line from the ring to a dot there, so the visitor sees
+ * the pull (issue 13). Pixels. */
+void ui_handle_pull_draw(ui_draw_t *d, float fx, float fy, float px, float py, float radius);
 
 #endif

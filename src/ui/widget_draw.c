@@ -165,3 +165,21 @@ void ui_handle_draw(ui_draw_t *d, float x, float y, float radius, bool pinned)
                  UI__HALO);
     ui_rect_fill(d, (ui_rect_t){x - c, y - c, 2.0f * c, 2.0f * c}, UI__PINNED);
 }
+
+void ui_handle_pull_draw(ui_draw_t *d, float fx, float fy, float px, float py, float radius)
+{
+    if (!d || !isfinite(fx) || !isfinite(fy) || !isfinite(px) || !isfinite(py) || !isfinite(radius) ||
+        !(radius > 0.0f))
+        return;
+    float dx = px - fx, dy = py - fy, l = sqrtf(dx * dx + dy * dy);
+    if (l > radius) {
+        /* From the ring's edge to the part: the pull the finger makes. */
+        float sx = fx + dx * (radius / l), sy = fy + dy * (radius / l);
+        float t = fmaxf(0.06f * radius, 1.5f);
+        ui_line(d, sx, sy, px, py, t + 2.0f, UI__HALO);
+        ui_line(d, sx, sy, px, py, t, ui__alpha(UI__HANDLE, 200));
+        ui_disc(d, px, py, 1.5f * t + 1.5f, UI__HALO);
+        ui_disc(d, px, py, 1.5f * t, UI__HANDLE);
+    }
+    ui_handle_draw(d, fx, fy, radius, false);
+}
