@@ -321,6 +321,27 @@ static void test_deform_system_prebound_grab_answers_in_the_same_frame(void **st
     settle(f);
 }
 
+/* Ten fingers spread over the largest part (of at least 300 vertices). */
+static void grab_ten_on_largest(fixture_t *f, const partition_result_t *r, uint32_t grabbed[10], ecs_entity_t held[10])
+{
+    uint32_t best = MESH_NONE, best_size = 0;
+    for (uint32_t part = 0; part < r->part_count; part++) {
+        uint32_t size;
+        vertex_in_part(f, part, &size);
+        if (size > best_size)
+            best = part, best_size = size;
+    }
+    assert_true(best_size >= 300);
+    const mesh_component_t *mc = mesh_of(f);
+    uint32_t n = 0, seen = 0;
+    for (uint32_t i = 0; i < mc->rest.vertex_count && n < 10; i++)
+        if (r->part_of_vertex[mc->topology.weld[i]] == best && seen++ % (best_size / 10) == 0) {
+            held[n] = grab(f, n, i);
+            grabbed[n++] = i;
+        }
+    assert_int_equal(n, 10);
+}
+
 /* Ten fingers on the largest part: adding them to the prebound factor costs
  * tens of milliseconds (3 solves per handle vertex with an 800-vertex part's
  * coupled factor), so it goes to the job thread and the frame does not
@@ -333,23 +354,10 @@ static void test_deform_system_big_prebound_grab_goes_to_the_job_thread(void **s
     const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
     const partition_result_t *r = segment_result(p->seg, 7);
     const deform_t *df = prebind_all(f, r);
-    uint32_t best = MESH_NONE, best_size = 0;
-    for (uint32_t part = 0; part < r->part_count; part++) {
-        uint32_t size;
-        vertex_in_part(f, part, &size);
-        if (size > best_size)
-            best = part, best_size = size;
-    }
-    assert_true(best_size >= 300);
     const mesh_component_t *mc = mesh_of(f);
-    uint32_t grabbed[10], n = 0, seen = 0;
+    uint32_t grabbed[10], n = 10;
     ecs_entity_t held[10];
-    for (uint32_t i = 0; i < mc->rest.vertex_count && n < 10; i++)
-        if (r->part_of_vertex[mc->topology.weld[i]] == best && seen++ % (best_size / 10) == 0) {
-            held[n] = grab(f, n, i);
-            grabbed[n++] = i;
-        }
-    assert_int_equal(n, 10);
+    grab_ten_on_largest(f, r, grabbed, held);
     const float t[3] = {0.0f, 0.03f, 0.0f};
     for (uint32_t k = 0; k < n; k++)
         assert_int_equal(handle_move(f->w, &f->sc, held[k], t), 0);
@@ -430,23 +438,10 @@ static void test_deform_system_default_ten_fingers_in_the_same_frame(void **stat
     const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
     const partition_result_t *r = segment_result(p->seg, 7);
     const deform_t *df = prebind_all(f, r);
-    uint32_t best = MESH_NONE, best_size = 0;
-    for (uint32_t part = 0; part < r->part_count; part++) {
-        uint32_t size;
-        vertex_in_part(f, part, &size);
-        if (size > best_size)
-            best = part, best_size = size;
-    }
-    assert_true(best_size >= 300);
     const mesh_component_t *mc = mesh_of(f);
-    uint32_t grabbed[10], n = 0, seen = 0;
+    uint32_t grabbed[10], n = 10;
     ecs_entity_t held[10];
-    for (uint32_t i = 0; i < mc->rest.vertex_count && n < 10; i++)
-        if (r->part_of_vertex[mc->topology.weld[i]] == best && seen++ % (best_size / 10) == 0) {
-            held[n] = grab(f, n, i);
-            grabbed[n++] = i;
-        }
-    assert_int_equal(n, 10);
+    grab_ten_on_largest(f, r, grabbed, held);
     for (uint32_t k = 0; k < n; k++)
         assert_int_equal(handle_move(f->w, &f->sc, held[k], (float[3]){0.0f, 0.03f, 0.0f}), 0);
     assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
