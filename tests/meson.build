@@ -80,11 +80,14 @@ foreach name, deps : unit_tests
 endforeach
 
 # The default solver over every closed organic mesh with more drags (tests/test_posing.c --all): the
-# `slow` suite, which scripts/test.sh leaves out (`meson test -C build --suite slow` runs it).
+# `slow` suite, left out of a plain `meson test` (and so of scripts/test.sh) by the default test setup;
+# `meson test -C build --setup full --suite slow` runs it.
 test_posing_all = executable('test_posing_all', 'test_posing.c', include_directories : inc,
   dependencies : [mt_dep, test_helpers_dep])
 test('posing_all', test_posing_all, args : ['--all'], suite : 'slow', workdir : meson.project_source_root(),
   env : test_env, timeout : 3600)
+add_test_setup('quick', exclude_suites : ['slow'], is_default : true)
+add_test_setup('full')
 
 foreach name, deps : render_tests
   t = executable('test_' + name, 'test_' + name + '.c',
