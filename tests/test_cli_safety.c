@@ -323,11 +323,24 @@ static void test_cli_safety_lifted_finger_is_released_after_a_burst(void **state
     mt_test_run_free(&r);
 }
 
-/* Item 7: a displacement too large for the volume computation gets a message, not an empty line. */
+/* Item 7: a displacement too large for the volume computation gets a message,
+ * not an empty line (the thesis' solver: its hard constraint puts the handle
+ * at 1e20). The default's force-limited pull keeps the shape finite instead:
+ * the part leans towards the finger and the volume is kept. */
 static void test_cli_safety_huge_displacement_says_why(void **state)
 {
     (void)state;
-    mt_test_run_t r = run("deform spot.obj --handle 10:1e20,0,0 --volume");
+    mt_test_run_t d = run("deform spot.obj --handle 10:1e20,0,0 --volume --out huge.obj");
+    assert_int_equal(d.status, 0);
+    assert_non_null(strstr(d.out, "corrected"));
+    size_t len = 0;
+    char *obj = mt_test_read_file(at("huge.obj"), &len);
+    assert_non_null(obj);
+    assert_null(strstr(obj, "nan"));
+    assert_null(strstr(obj, "inf"));
+    free(obj);
+    mt_test_run_free(&d);
+    mt_test_run_t r = run("deform spot.obj --handle 10:1e20,0,0 --volume --solver laplacian");
     assert_int_equal(r.status, 1);
     assert_int_equal(mt_test_count_lines(r.err), 1);
     const char *after = strstr(r.err, "spot.obj: ");
