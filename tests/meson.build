@@ -42,6 +42,7 @@ unit_tests = {
   'materials' : [stb_dep],
   'partition' : [],
   'segment' : [],
+  'maxflow' : [],
   'curvature' : [],
   'geodesic' : [],
   'dijkstra' : [],

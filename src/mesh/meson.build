@@ -7,6 +7,7 @@ mt_sources += files(
   'dijkstra.c',
   'geodesic.c',
   'partition.c',
+  'maxflow.c',
   'partition_cache.c',
   'segment.c',
   'merge.c',
