@@ -1,4 +1,4 @@
-/* Minimum s-t cuts of small undirected graphs (Dinic's max-flow), for graph-cut boundary refinement. */
+/* Minimum s-t cuts of undirected graphs (Boykov–Kolmogorov max-flow), for graph-cut boundary refinement. */
 #ifndef MT_MESH_MAXFLOW_H
 #define MT_MESH_MAXFLOW_H
 
@@ -14,8 +14,9 @@ enum {
 /* The minimum cut separating every SOURCE node from every SINK node in an
  * undirected graph of `node_count` nodes and `edge_count` edges (edges: 2×edge_count
  * node ids; cap: edge_count capacities >= 0, each usable in both directions).
- * Dinic 1970: BFS levels, then blocking flows by DFS with per-node arc cursors;
- * O(V² E) in the worst case, far less on the near-planar band graphs of a mesh.
+ * Boykov & Kolmogorov 2004: two search trees kept between augmentations; no
+ * polynomial bound better than O(V E² |C|) is known, but on the near-planar
+ * band graphs of a mesh it is several times faster than Dinic's BFS phases.
  *
  * side_out (node_count) receives 1 for the nodes on the source side of the
  * minimum cut (those still reachable from a source in the residual graph) and 0
