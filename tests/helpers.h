@@ -81,4 +81,13 @@ uint32_t mt_test_grid(uint32_t nx, uint32_t ny, float sx, float sy, float ox, fl
 uint64_t mt_test_hash(const void *p, size_t n, uint64_t h);
 
 
+/* A dumbbell: the surface of revolution about y of two unit spheres centred at
+ * y = ±1.3, joined by a neck of radius 0.3 that meets each sphere in a
+ * concave crease at |y| = MT_TEST_DUMBBELL_Y0 = 1.3 − sqrt(1 − 0.3²); rings ×
+ * segments vertices between the poles plus the two poles, outward faces (flip:
+ * inward), moved by dx along x, appended to *m (which may be empty). */
+#define MT_TEST_DUMBBELL_Y0 (1.3 - 0.953939201416946)
+struct mesh;
+void mt_test_dumbbell(uint32_t rings, uint32_t segments, double dx, int flip, struct mesh *m);
+
 #endif

@@ -1,6 +1,6 @@
 # Tests: cmocka executables registered in a loop, by suite. They run from the
 # project root so that ../shared/assets/... resolves.
-test_helpers = static_library('mt_test_helpers', 'helpers.c',
+test_helpers = static_library('mt_test_helpers', 'helpers.c', 'shapes.c',
   include_directories : inc, dependencies : [cmocka_dep])
 test_helpers_dep = declare_dependency(link_with : test_helpers,
   include_directories : include_directories('.'), dependencies : [cmocka_dep])
@@ -43,6 +43,8 @@ unit_tests = {
   'partition' : [],
   'segment' : [],
   'maxflow' : [],
+  'partition_salient' : [],
+  'partition_edit' : [],
   'curvature' : [],
   'geodesic' : [],
   'dijkstra' : [],

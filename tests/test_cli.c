@@ -170,6 +170,67 @@ static void test_cli_partition_json_and_png(void **state)
     mt_test_run_free(&r);
 }
 
+/* The first `"key":` value of an integer key after `from`. */
+static long json_int_after(const char *from, const char *key)
+{
+    char pat[64];
+    snprintf(pat, sizeof pat, "\"%s\":", key);
+    const char *p = strstr(from, pat);
+    assert_non_null(p);
+    return strtol(p + strlen(pat), NULL, 10);
+}
+
+static void test_cli_partition_auto_and_method(void **state)
+{
+    (void)state;
+    const char *root = getenv("MORPHTABLE_SOURCE_ROOT");
+    char args[4200], p[4300];
+    /* --k auto: one result, marked auto, whose k is the part count it chose. */
+    snprintf(args, sizeof args, "partition '%s/assets/spot.obj' --k auto --json p.json --no-cache", root);
+    mt_test_run_t r = mt_test_run(args);
+    assert_int_equal(r.status, 0);
+    assert_non_null(strstr(r.out, "k=auto:"));
+    snprintf(p, sizeof p, "%s/p.json", r.dir);
+    size_t len = 0;
+    char *json = mt_test_read_file(p, &len);
+    assert_non_null(json);
+    assert_non_null(strstr(json, "\"method\":\"salient\""));
+    const char *res = strstr(json, "\"results\":[");
+    assert_non_null(res);
+    long k = json_int_after(res, "k"), parts = json_int_after(res, "parts");
+    assert_true(parts >= 2);
+    assert_int_equal(k, parts);
+    assert_int_equal(json_int_after(json, "auto_k"), parts);
+    assert_non_null(strstr(res, "\"auto\":true"));
+    int results = 0;
+    for (const char *q = strstr(json, "{\"k\":"); q; q = strstr(q + 1, "{\"k\":"))
+        results++;
+    assert_int_equal(results, 1);
+    free(json);
+    mt_test_run_free(&r);
+    /* --method thesis answers in the same shape. */
+    snprintf(args, sizeof args, "partition '%s/assets/spot.obj' --method thesis --k 7 --json p.json --no-cache", root);
+    r = mt_test_run(args);
+    assert_int_equal(r.status, 0);
+    snprintf(p, sizeof p, "%s/p.json", r.dir);
+    json = mt_test_read_file(p, &len);
+    assert_non_null(json);
+    assert_non_null(strstr(json, "\"method\":\"thesis\""));
+    assert_non_null(strstr(json, "{\"k\":7,\"parts\":7,"));
+    free(json);
+    mt_test_run_free(&r);
+    /* Wrong usage: exit 2. */
+    snprintf(args, sizeof args, "partition '%s/assets/spot.obj' --method nope", root);
+    r = mt_test_run(args);
+    assert_int_equal(r.status, 2);
+    assert_non_null(strstr(r.err, "--method"));
+    mt_test_run_free(&r);
+    snprintf(args, sizeof args, "partition '%s/assets/spot.obj' --k auto --all", root);
+    r = mt_test_run(args);
+    assert_int_equal(r.status, 2);
+    mt_test_run_free(&r);
+}
+
 static void test_cli_partition_bad_input(void **state)
 {
     (void)state;
@@ -690,6 +751,7 @@ int main(void)
         cmocka_unit_test(test_cli_unknown_device_fails_cleanly),
         cmocka_unit_test(test_cli_partition_json_and_png),
         cmocka_unit_test(test_cli_partition_bad_input),
+        cmocka_unit_test(test_cli_partition_auto_and_method),
         cmocka_unit_test(test_cli_headless_part_view),
         cmocka_unit_test(test_cli_deform_keeps_order_and_outside),
         cmocka_unit_test(test_cli_deform_bad_input),

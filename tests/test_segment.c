@@ -109,7 +109,7 @@ static void test_segment_cache_round_trip(void **state)
 static void damage(fixture_t *f, long offset, unsigned char xor_mask, long len_keep)
 {
     char path[4200];
-    uint64_t key = partition_cache_key(&f->mesh, 0);
+    uint64_t key = partition_cache_key(&f->mesh, SEGMENT_SALIENT, PARTITION_SALIENT_VERSION, 0);
     assert_int_equal(partition_cache_path(path, sizeof path, f->dir, key), 0);
     size_t len = 0;
     unsigned char *buf = (unsigned char *)mt_test_read_file(path, &len);
@@ -154,7 +154,7 @@ static void test_segment_corrupt_cache_is_recomputed(void **state)
 
     damage(f, 200, 0x01, 0); /* a part id deep in the data: caught by the range checks */
     expect_recomputed(f, &ref, "cache not used");
-    damage(f, -12, 0x01, 0); /* a byte of a part area: only the checksum sees it */
+    damage(f, -13, 0x01, 0); /* a byte of the last part area (before the edit count and the checksum): only the checksum sees it */
     expect_recomputed(f, &ref, "checksum");
     damage(f, 0, 0xff, 0); /* magic */
     expect_recomputed(f, &ref, "magic");
@@ -182,6 +182,212 @@ static void test_segment_part_colors_differ_between_neighbours(void **state)
         free(rgb);
     }
     segmentation_free(&s);
+}
+
+/* FNV-1a 64 over bytes (as in the partition cache). */
+static uint64_t fnv1a(const void *data, size_t len)
+{
+    const unsigned char *p = data;
+    uint64_t h = 0xcbf29ce484222325ull;
+    for (size_t i = 0; i < len; i++) {
+        h ^= p[i];
+        h *= 0x100000001b3ull;
+    }
+    return h;
+}
+
+typedef struct thesis_ref {
+    uint32_t parts, nodes;
+    uint64_t part_hash, adjacency_hash;
+} thesis_ref_t;
+
+static void assert_thesis_matches(const mesh_t *m, const thesis_ref_t ref[PARTITION_K_COUNT])
+{
+    mesh_topology_t t = {0};
+    assert_int_equal(mesh_topology_build(m, &t), 0);
+    segmentation_t s;
+    segment_desc_t desc = {.method = SEGMENT_THESIS, .no_cache = true};
+    assert_int_equal(segment_mesh(m, &t, &desc, &s, NULL), 0);
+    assert_int_equal(s.method, SEGMENT_THESIS);
+    for (int i = 0; i < PARTITION_K_COUNT; i++) {
+        const partition_result_t *r = &s.results[i];
+        assert_int_equal(r->part_count, ref[i].parts);
+        assert_int_equal(r->node_count, ref[i].nodes);
+        assert_int_equal(fnv1a(r->part_of_vertex, sizeof(uint32_t) * t.welded_count), ref[i].part_hash);
+        assert_int_equal(fnv1a(r->adjacency, sizeof(uint32_t) * 2 * r->adjacency_count), ref[i].adjacency_hash);
+    }
+    /* The thesis method has no automatic level: auto is its default k. */
+    const partition_result_t *a = segment_result(&s, PARTITION_K_AUTO);
+    assert_int_equal(a->part_count, ref[PARTITION_K_DEFAULT - PARTITION_K_MIN].parts);
+    segmentation_free(&s);
+    mesh_topology_free(&t);
+}
+
+static void test_segment_thesis_method_reproduces_the_old_parts(void **state)
+{
+    (void)state;
+    /* `--method thesis` must give what the partitioner gave before the salient
+     * method existed. The references below were produced by the binary of
+     * main at 2e13bcc (the last commit with only the thesis method): a small
+     * program linked against its libmt ran segment_mesh (no cache) and hashed
+     * part_of_vertex (welded order) and the adjacency pairs of every k with
+     * this FNV-1a. Spot is small enough for exact geodesic sums; the figure
+     * (7,042 welded vertices) takes the approximate path (128 sources). */
+    static const thesis_ref_t spot[PARTITION_K_COUNT] = {
+        {9, 17, 0x66edc472908252d6ull, 0x552b0c6b40d043adull},
+        {7, 18, 0x6c56e0d0414c6fa7ull, 0xb7395b6991b7e092ull},
+        {7, 22, 0x9a249e5f90aa9617ull, 0xb7395b6991b7e092ull},
+        {10, 30, 0x83902514c6738d9aull, 0x1ddd0f6d77081a34ull},
+        {11, 34, 0x053a27f90beb6492ull, 0xd80723428c43c65eull},
+    };
+    static const thesis_ref_t figure[PARTITION_K_COUNT] = {
+        {6, 19, 0x5ac9858e90044d57ull, 0x6e9bc0f4c2637334ull},
+        {6, 24, 0x1a63ec6ad6178617ull, 0x6e9bc0f4c2637334ull},
+        {6, 27, 0xba54870c739482a4ull, 0x6e9bc0f4c2637334ull},
+        {6, 31, 0x175531363d6f67f5ull, 0x6e9bc0f4c2637334ull},
+        {6, 33, 0x60239b44a93939f1ull, 0x6e9bc0f4c2637334ull},
+    };
+    mesh_t m = {0};
+    assert_int_equal(mesh_load("assets/spot.obj", &m, NULL), 0);
+    assert_thesis_matches(&m, spot);
+    mesh_free(&m);
+    assert_int_equal(mesh_generate_figure(6000, &m, NULL), 0);
+    assert_thesis_matches(&m, figure);
+    mesh_free(&m);
+}
+
+/* A stroke across the largest part of `r`: from its vertex farthest (in edges)
+ * from its lowest vertex to the vertex farthest from that one. */
+static void stroke_across_largest(const mesh_topology_t *t, const partition_result_t *r, uint32_t stroke[2])
+{
+    uint32_t big = 0, n = t->welded_count;
+    for (uint32_t q = 1; q < r->part_count; q++)
+        if (r->part_area[q] > r->part_area[big])
+            big = q;
+    uint32_t *queue = malloc(sizeof(uint32_t) * n), *seen = calloc(n, sizeof(uint32_t));
+    assert_true(queue && seen);
+    uint32_t from = 0;
+    while (r->part_of_vertex[from] != big)
+        from++;
+    for (int pass = 0; pass < 2; pass++) {
+        uint32_t qh = 0, qt = 0, last = from;
+        memset(seen, 0, sizeof(uint32_t) * n);
+        seen[from] = 1;
+        queue[qt++] = from;
+        while (qh < qt) {
+            uint32_t u = queue[qh++];
+            last = u;
+            for (uint32_t e = t->vv_offset[u]; e < t->vv_offset[u + 1]; e++) {
+                uint32_t v = t->vv[e];
+                if (!seen[v] && r->part_of_vertex[v] == big)
+                    seen[v] = 1, queue[qt++] = v;
+            }
+        }
+        stroke[pass] = last;
+        from = last;
+    }
+    free(queue);
+    free(seen);
+}
+
+static void test_segment_edits_persist_and_reset(void **state)
+{
+    fixture_t *f = *state;
+    segment_desc_t desc = {.cache_dir = f->dir};
+    segmentation_t s;
+    assert_int_equal(segment_mesh(&f->mesh, &f->topo, &desc, &s, NULL), 0);
+    const partition_result_t *base = segment_result(&s, PARTITION_K_AUTO);
+    uint32_t parts0 = base->part_count, n = f->topo.welded_count;
+    partition_edit_t e = {.kind = PARTITION_EDIT_SPLIT, .k = PARTITION_K_AUTO, .count = 2};
+    stroke_across_largest(&f->topo, base, e.v);
+    mt_diag_t d = {{0}};
+    assert_int_equal(segment_edit(&s, &f->mesh, &f->topo, &e, &d), 0);
+    const partition_result_t *edited = segment_result(&s, PARTITION_K_AUTO);
+    assert_int_equal(edited->part_count, parts0 + 1);
+    assert_int_equal(segment_base_result(&s, PARTITION_K_AUTO)->part_count, parts0);
+    uint32_t *want = malloc(sizeof(uint32_t) * n);
+    assert_non_null(want);
+    memcpy(want, edited->part_of_vertex, sizeof(uint32_t) * n);
+    /* Other levels keep their parts. */
+    assert_ptr_equal(segment_result(&s, 7), segment_base_result(&s, 7));
+    segmentation_free(&s);
+
+    /* A restart: the file has the edit, and replaying it gives the same parts. */
+    assert_int_equal(segment_mesh(&f->mesh, &f->topo, &desc, &s, NULL), 0);
+    assert_true(s.from_cache);
+    assert_int_equal(s.edits.count, 1);
+    assert_int_equal(s.edits.e[0].kind, PARTITION_EDIT_SPLIT);
+    assert_memory_equal(segment_result(&s, PARTITION_K_AUTO)->part_of_vertex, want, sizeof(uint32_t) * n);
+    /* A merge of the two pieces, then Reset parts: back to the computed parts,
+     * also after another restart. */
+    partition_edit_t m = {.kind = PARTITION_EDIT_MERGE, .k = PARTITION_K_AUTO, .count = 2, .v = {e.v[0], e.v[1]}};
+    assert_int_equal(segment_edit(&s, &f->mesh, &f->topo, &m, NULL), 0);
+    assert_int_equal(segment_result(&s, PARTITION_K_AUTO)->part_count, parts0);
+    assert_int_equal(s.edits.count, 2);
+    assert_int_equal(segment_reset_edits(&s, PARTITION_EDIT_ALL_K, NULL), 0);
+    assert_int_equal(s.edits.count, 0);
+    assert_ptr_equal(segment_result(&s, PARTITION_K_AUTO), segment_base_result(&s, PARTITION_K_AUTO));
+    segmentation_free(&s);
+    assert_int_equal(segment_mesh(&f->mesh, &f->topo, &desc, &s, NULL), 0);
+    assert_true(s.from_cache);
+    assert_int_equal(s.edits.count, 0);
+    assert_int_equal(segment_result(&s, PARTITION_K_AUTO)->part_count, parts0);
+    /* An edit that does nothing is refused and not recorded. */
+    partition_edit_t same = {.kind = PARTITION_EDIT_MERGE, .k = 7, .count = 2, .v = {e.v[0], e.v[0]}};
+    assert_int_equal(segment_edit(&s, &f->mesh, &f->topo, &same, NULL), MT_ERR_EMPTY);
+    assert_int_equal(s.edits.count, 0);
+    partition_edit_t bad = same;
+    bad.v[1] = n;
+    assert_int_equal(segment_edit(&s, &f->mesh, &f->topo, &bad, NULL), MT_ERR_INVALID);
+    segmentation_free(&s);
+    free(want);
+}
+
+static void test_segment_invalid_edit_in_cache_is_recomputed(void **state)
+{
+    fixture_t *f = *state;
+    segment_desc_t desc = {.cache_dir = f->dir};
+    segmentation_t s;
+    assert_int_equal(segment_mesh(&f->mesh, &f->topo, &desc, &s, NULL), 0);
+    /* Rewrite the file with an edit naming a vertex the mesh does not have
+     * (its checksum is right: only the validation can catch it). */
+    partition_edits_t l = {0};
+    partition_edit_t e = {.kind = PARTITION_EDIT_MERGE, .k = 7, .count = 2, .v = {0, f->topo.welded_count}};
+    assert_int_equal(partition_edits_push(&l, &e), 0);
+    partition_result_t r[PARTITION_CACHE_RESULTS];
+    memcpy(r, s.results, sizeof s.results);
+    r[PARTITION_K_COUNT] = s.auto_result;
+    assert_int_equal(partition_cache_save(s.cache_path, s.cache_key, SEGMENT_SALIENT, PARTITION_SALIENT_VERSION,
+                                          s.welded_count, r, &l, NULL),
+                     0);
+    partition_edits_free(&l);
+    expect_recomputed(f, &s, "edit 0");
+    segmentation_free(&s);
+}
+
+static void test_segment_methods_do_not_share_caches(void **state)
+{
+    fixture_t *f = *state;
+    segment_desc_t thesis = {.method = SEGMENT_THESIS, .cache_dir = f->dir}, salient = {.cache_dir = f->dir};
+    segmentation_t a, b, c;
+    assert_int_equal(segment_mesh(&f->mesh, &f->topo, &thesis, &a, NULL), 0);
+    assert_false(a.from_cache);
+    /* The salient method does not take the thesis' file for its own ... */
+    assert_int_equal(segment_mesh(&f->mesh, &f->topo, &salient, &b, NULL), 0);
+    assert_false(b.from_cache);
+    assert_int_equal(b.method, SEGMENT_SALIENT);
+    /* ... and both files now answer their own method. */
+    assert_int_equal(segment_mesh(&f->mesh, &f->topo, &thesis, &c, NULL), 0);
+    assert_true(c.from_cache);
+    assert_int_equal(c.method, SEGMENT_THESIS);
+    assert_same_parts(&a, &c);
+    segmentation_free(&c);
+    assert_int_equal(segment_mesh(&f->mesh, &f->topo, &salient, &c, NULL), 0);
+    assert_true(c.from_cache);
+    assert_same_parts(&b, &c);
+    segmentation_free(&a);
+    segmentation_free(&b);
+    segmentation_free(&c);
 }
 
 static void test_segment_parts_in_input_vertex_order(void **state)
@@ -219,6 +425,10 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_segment_corrupt_cache_is_recomputed, setup, teardown),
         cmocka_unit_test_setup_teardown(test_segment_part_colors_differ_between_neighbours, setup, teardown),
         cmocka_unit_test(test_segment_parts_in_input_vertex_order),
+        cmocka_unit_test(test_segment_thesis_method_reproduces_the_old_parts),
+        cmocka_unit_test_setup_teardown(test_segment_edits_persist_and_reset, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_segment_invalid_edit_in_cache_is_recomputed, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_segment_methods_do_not_share_caches, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

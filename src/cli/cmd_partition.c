@@ -1,4 +1,4 @@
-/* `morphtable partition MODEL [--k K | --all] [--json FILE] [--png FILE]`: salient parts of a mesh for k = 5..9. */
+/* `morphtable partition MODEL [--k K|auto | --all] [--json FILE] [--png FILE] [--method M]`: salient parts of a mesh. */
 #include "cli/cli.h"
 
 #include "core/atomic_file.h"
@@ -14,17 +14,18 @@
 #include <unistd.h>
 
 static const char partition_usage[] =
-    "usage: morphtable partition MODEL [--k K | --all] [--json FILE] [--png FILE]\n"
-    "                                  [--exact | --approx] [--sources M] [--no-cache] [--size WxH] [--up AXIS]";
+    "usage: morphtable partition MODEL [--k K|auto | --all] [--json FILE] [--png FILE]\n"
+    "                                  [--method salient|thesis] [--exact | --approx] [--sources M]\n"
+    "                                  [--no-cache] [--size WxH] [--up AXIS]";
 
 /* Progress on a terminal only, so logs and pipes stay clean. */
-static void progress(void *user, double fraction)
+static void progress(void *user, const char *stage, double fraction)
 {
     int *last = user;
     int pct = (int)(fraction * 100.0);
     if (pct != *last) {
         *last = pct;
-        fprintf(stderr, "\rpartition: geodesic sums %3d%%", pct);
+        fprintf(stderr, "\rpartition: %3d%% (%s)%-12s", pct, stage, "");
         if (pct >= 100)
             fputc('\n', stderr);
     }
@@ -33,13 +34,16 @@ static void progress(void *user, double fraction)
 static void write_result_json(json_writer_t *w, const mesh_topology_t *t, const partition_result_t *r,
                               uint32_t *scratch)
 {
+    bool is_auto = r->k == PARTITION_K_AUTO;
     json_begin_object(w);
     json_key(w, "k");
-    json_int(w, r->k);
+    json_int(w, is_auto ? r->part_count : r->k); /* auto: the k it chose (= its part count) */
     json_key(w, "parts");
     json_int(w, r->part_count);
     json_key(w, "nodes");
     json_int(w, r->node_count);
+    json_key(w, "auto");
+    json_bool(w, is_auto);
     json_key(w, "part_of_vertex");
     segment_part_of_input_vertex(t, r, scratch);
     json_begin_array(w);
@@ -58,8 +62,8 @@ static void write_result_json(json_writer_t *w, const mesh_topology_t *t, const 
     json_end_object(w);
 }
 
-static int write_json(const char *path, const mesh_topology_t *t, const segmentation_t *s, uint32_t k_lo,
-                      uint32_t k_hi, mt_diag_t *d)
+static int write_json(const char *path, const mesh_topology_t *t, const segmentation_t *s, const uint32_t *ks,
+                      uint32_t nk, mt_diag_t *d)
 {
     uint32_t *scratch = malloc(sizeof(uint32_t) * (t->vertex_count ? t->vertex_count : 1));
     if (!scratch)
@@ -81,10 +85,16 @@ static int write_json(const char *path, const mesh_topology_t *t, const segmenta
     json_string(&w, s->from_cache ? "cached" : s->geodesic.used == GEODESIC_APPROX ? "approximate" : "exact");
     json_key(&w, "from_cache");
     json_bool(&w, s->from_cache);
+    json_key(&w, "method");
+    json_string(&w, segment_method_name(s->method));
+    json_key(&w, "auto_k"); /* the number of parts the automatic level chose */
+    json_int(&w, segment_result(s, PARTITION_K_AUTO)->part_count);
+    json_key(&w, "edits"); /* part edits made by hand (touch), applied to the results */
+    json_int(&w, s->edits.count);
     json_key(&w, "results");
     json_begin_array(&w);
-    for (uint32_t k = k_lo; k <= k_hi; k++)
-        write_result_json(&w, t, segment_result(s, k), scratch);
+    for (uint32_t i = 0; i < nk; i++)
+        write_result_json(&w, t, segment_result(s, ks[i]), scratch);
     json_end_array(&w);
     json_key(&w, "seconds");
     json_begin_object(&w);
@@ -96,6 +106,17 @@ static int write_json(const char *path, const mesh_topology_t *t, const segmenta
     json_double(&w, s->seconds_merge);
     json_key(&w, "total");
     json_double(&w, s->seconds_total);
+    if (s->method == SEGMENT_SALIENT) {
+        /* The salient method's stages inside "merge" (0 when read from the cache). */
+        json_key(&w, "features");
+        json_double(&w, s->salient.seconds_features);
+        json_key(&w, "regions");
+        json_double(&w, s->salient.seconds_patches);
+        json_key(&w, "hierarchy");
+        json_double(&w, s->salient.seconds_hierarchy);
+        json_key(&w, "levels");
+        json_double(&w, s->salient.seconds_refine);
+    }
     json_end_object(&w);
     json_end_object(&w);
     fputc('\n', af.f);
@@ -166,7 +187,7 @@ int cmd_partition(int argc, char **argv)
 {
     const char *path = NULL, *json_path = NULL, *png_path = NULL;
     uint32_t k = 0, width = 800, height = 600;
-    bool all = false;
+    bool all = false, k_auto = false;
     segment_desc_t desc = {0};
     mesh_up_t up = MESH_UP_POS_Y;
     for (int i = 1; i < argc; i++) {
@@ -174,6 +195,12 @@ int cmd_partition(int argc, char **argv)
         bool has_value = i + 1 < argc;
         if (!strcmp(a, "--all")) {
             all = true;
+        } else if (!strcmp(a, "--method") && has_value) {
+            if (segment_method_parse(argv[++i], &desc.method))
+                return cli_fail(MT_EXIT_USAGE, "partition: --method '%s': expected salient or thesis", argv[i]);
+        } else if (!strcmp(a, "--k") && has_value && !strcmp(argv[i + 1], "auto")) {
+            i++;
+            k_auto = true;
         } else if (!strcmp(a, "--k") && has_value) {
             if (!cli_parse_u32(argv[++i], PARTITION_K_MIN, PARTITION_K_MAX, &k))
                 return cli_fail(MT_EXIT_USAGE, "partition: --k '%s': expected %d..%d", argv[i],
@@ -210,7 +237,17 @@ int cmd_partition(int argc, char **argv)
         return cli_fail(MT_EXIT_USAGE, "partition: missing MODEL (%s)", partition_usage);
     if (all && k)
         return cli_fail(MT_EXIT_USAGE, "partition: give --k K or --all, not both");
-    uint32_t k_lo = all || !k ? PARTITION_K_MIN : k, k_hi = all || !k ? PARTITION_K_MAX : k;
+    if ((all || k) && k_auto)
+        return cli_fail(MT_EXIT_USAGE, "partition: give one of --k K, --k auto and --all");
+    /* The k to report: one (--k K / --k auto) or all five (--all, or no --k). */
+    uint32_t ks[PARTITION_K_COUNT], nk = 0;
+    if (k_auto)
+        ks[nk++] = PARTITION_K_AUTO;
+    else if (k)
+        ks[nk++] = k;
+    else
+        for (uint32_t kk = PARTITION_K_MIN; kk <= PARTITION_K_MAX; kk++)
+            ks[nk++] = kk;
 
     mesh_t m = {0};
     mt_diag_t d = {{0}};
@@ -226,8 +263,8 @@ int cmd_partition(int argc, char **argv)
     }
     int last = -1;
     if (isatty(STDERR_FILENO)) {
-        desc.geodesic.progress = progress;
-        desc.geodesic.user = &last;
+        desc.progress = progress;
+        desc.user = &last;
     }
     segmentation_t s;
     int status = MT_EXIT_OK;
@@ -237,24 +274,33 @@ int cmd_partition(int argc, char **argv)
     }
     if (s.cache_note[0])
         cli_note("%s", s.cache_note);
-    if (json_path && write_json(json_path, &t, &s, k_lo, k_hi, &d)) {
+    if (json_path && write_json(json_path, &t, &s, ks, nk, &d)) {
         status = cli_fail(MT_EXIT_INPUT, "%s", d.msg);
         goto out_seg;
     }
-    if (png_path && write_png(png_path, &m, &t, segment_result(&s, k ? k : PARTITION_K_DEFAULT), width,
+    if (png_path && write_png(png_path, &m, &t, segment_result(&s, k ? k : PARTITION_K_AUTO), width,
                               height, up, &d)) {
         status = cli_fail(MT_EXIT_INPUT, "%s", d.msg);
         goto out_seg;
     }
     char safe[4 * 4096 + 1];
-    printf("%s: %u vertices, geodesics %s\n", cli_safe(path, safe, sizeof safe), m.vertex_count,
-           s.from_cache ? "from the cache" : s.geodesic.used == GEODESIC_APPROX ? "approximate" : "exact");
-    for (uint32_t kk = k_lo; kk <= k_hi; kk++) {
-        const partition_result_t *r = segment_result(&s, kk);
-        printf("  k=%u: %u parts (from %u nodes)\n", kk, r->part_count, r->node_count);
+    printf("%s: %u vertices, method %s, geodesics %s%s\n", cli_safe(path, safe, sizeof safe), m.vertex_count,
+           segment_method_name(s.method),
+           s.from_cache ? "from the cache" : s.geodesic.used == GEODESIC_APPROX ? "approximate" : "exact",
+           s.edits.count ? ", with part edits" : "");
+    for (uint32_t i = 0; i < nk; i++) {
+        const partition_result_t *r = segment_result(&s, ks[i]);
+        if (ks[i] == PARTITION_K_AUTO)
+            printf("  k=auto: %u parts (from %u nodes)\n", r->part_count, r->node_count);
+        else
+            printf("  k=%u: %u parts (from %u nodes)\n", ks[i], r->part_count, r->node_count);
     }
     printf("  seconds: geodesic %.4f, curvature %.4f, merge %.4f, total %.4f\n", s.seconds_geodesic,
            s.seconds_curvature, s.seconds_merge, s.seconds_total);
+    if (s.method == SEGMENT_SALIENT && !s.from_cache)
+        printf("  salient: %u regions; features %.4f, regions %.4f, hierarchy %.4f, levels %.4f s\n",
+               s.salient.patch_count, s.salient.seconds_features, s.salient.seconds_patches,
+               s.salient.seconds_hierarchy, s.salient.seconds_refine);
 out_seg:
     segmentation_free(&s);
 out:

@@ -31,6 +31,9 @@
 #define PARTITION_K_COUNT (PARTITION_K_MAX - PARTITION_K_MIN + 1)
 /* The building blocks accept any k in 1..PARTITION_K_LIMIT (tests use small k). */
 #define PARTITION_K_LIMIT 1024u
+/* "Choose k from the shape" (the salient method's automatic level; the thesis
+ * method has none and answers with PARTITION_K_DEFAULT). Never a valid k. */
+#define PARTITION_K_AUTO 0u
 
 /* A graph of nodes (before merging) or of parts (after merging). */
 typedef struct partition_graph {

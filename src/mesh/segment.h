@@ -6,12 +6,35 @@
 #include "mesh/geodesic.h"
 #include "mesh/mesh.h"
 #include "mesh/partition.h"
+#include "mesh/partition_cache.h"
+#include "mesh/partition_edit.h"
+#include "mesh/partition_salient.h"
 
 #include <stdbool.h>
 
+/* Which partitioner. The default goes beyond the thesis (docs/segmentation.md);
+ * the thesis' own method (Antini et al. 2005, DESIGN §2) stays available and
+ * reproduces its results bit for bit. */
+typedef enum segment_method {
+    SEGMENT_SALIENT = 0, /* concavity-aware patches, minima-rule merging, auto k, graph-cut borders */
+    SEGMENT_THESIS,      /* geodesic-sum intervals + Taubin curvature merge rules (thesis §3.2.2) */
+    SEGMENT_METHOD_COUNT
+} segment_method_t;
+
+/* "salient" / "thesis"; NULL for a value out of range. */
+const char *segment_method_name(segment_method_t m);
+/* Parses a method name; returns 0 or MT_ERR_INVALID. */
+int segment_method_parse(const char *name, segment_method_t *out);
+
 /* Zero-initialise: every zero means "default". */
 typedef struct segment_desc {
-    geodesic_desc_t geodesic;  /* method, sources, threads, progress, cancel */
+    segment_method_t method;
+    geodesic_desc_t geodesic;  /* method, sources, threads, cancel (also stops the later stages);
+                                * its progress is superseded by `progress` below when that is set */
+    /* Optional: called from the calling thread with the stage running and the
+     * fraction of the whole pipeline done (0..1, non-decreasing). */
+    void (*progress)(void *user, const char *stage, double fraction);
+    void *user;
     bool no_cache;             /* true: neither read nor write the cache */
     const char *cache_dir;     /* NULL: the XDG cache folder (partition_cache_path) */
 } segment_desc_t;
@@ -20,12 +43,25 @@ typedef struct segment_desc {
  * are per welded vertex in `results`; use segment_part_of_input_vertex for
  * the file's vertex order. */
 typedef struct segmentation {
+    segment_method_t method;
     uint32_t welded_count;
     partition_result_t results[PARTITION_K_COUNT];
+    /* The automatic choice (salient method: its own level, any part count;
+     * thesis method: a copy of k = PARTITION_K_DEFAULT). Its .k is PARTITION_K_AUTO. */
+    partition_result_t auto_result;
     geodesic_info_t geodesic;      /* zero when read from the cache */
+    salient_info_t salient;        /* salient method's stage timings; zero when read from the cache */
     double seconds_geodesic, seconds_curvature, seconds_merge, seconds_total;
     bool from_cache;
     char cache_note[640];          /* why the cache was not used, when it wasn't ("" otherwise) */
+    /* Part edits (issue 14): the model's edit list, oldest first, saved with
+     * its cache entry; per level with edits, base + edits (part_of_vertex NULL
+     * otherwise; slots 0..4 = k 5..9, 5 = auto). */
+    partition_edits_t edits;
+    partition_result_t edited[PARTITION_CACHE_RESULTS];
+    partition_editor_t *editor;    /* made at the first edit (or when a cache has edits) */
+    uint64_t cache_key;
+    char cache_path[4096];         /* "" when the cache is off or has no folder */
 } segmentation_t;
 
 /* Runs the pipeline on `m` with topology `t` (of m). Reads the cache first
@@ -38,8 +74,24 @@ int segment_mesh(const mesh_t *m, const mesh_topology_t *t, const segment_desc_t
                  segmentation_t *out, mt_diag_t *d);
 void segmentation_free(segmentation_t *s);
 
-/* The result for one k (NULL when k is outside 5..9). */
+/* The result for one k: PARTITION_K_AUTO or 5..9 (NULL otherwise), with the
+ * model's edits of that level applied. */
 const partition_result_t *segment_result(const segmentation_t *s, uint32_t k);
+/* The same without the edits (what the method computed). */
+const partition_result_t *segment_base_result(const segmentation_t *s, uint32_t k);
+
+/* Applies one part edit (split or merge, for level e->k) to the current parts
+ * of that level, records it and rewrites the cache file with it, so it
+ * survives a restart. m, t: the mesh and topology the segmentation was made
+ * from. Returns 0; MT_ERR_EMPTY when the edit changes nothing (d says why;
+ * nothing recorded); MT_ERR_INVALID (bad edit, another mesh); MT_ERR_LIMIT;
+ * MT_ERR_NOMEM. A failed save is a cache_note, not an error. Not thread-safe
+ * for one segmentation. */
+int segment_edit(segmentation_t *s, const mesh_t *m, const mesh_topology_t *t, const partition_edit_t *e,
+                 mt_diag_t *d);
+/* Drops the edits of level k (PARTITION_EDIT_ALL_K: all) and saves. Returns 0,
+ * MT_ERR_INVALID or MT_ERR_IO (not saved; the edits are dropped in memory). */
+int segment_reset_edits(segmentation_t *s, uint32_t k, mt_diag_t *d);
 
 /* Maps the welded part ids of `r` to the input vertex order: out[i] =
  * r->part_of_vertex[t->weld[i]] for each of t->vertex_count vertices. */

@@ -1,0 +1,369 @@
+/* Graph-cut refinement of part borders (Katz & Tal 2003's fuzzy-region cut on a band) and one connected piece per part. */
+#include "core/error.h"
+#include "mesh/maxflow.h"
+#include "mesh/salient_internal.h"
+
+#include <math.h>
+#include <stdbool.h>
+#include <stdlib.h>
+#include <string.h>
+
+/*
+ * Katz & Tal 2003 ("Hierarchical mesh decomposition using fuzzy clustering and
+ * cuts", §4) find the exact border between two parts as the minimum cut of the
+ * "fuzzy region" between them, with capacities 1 / (1 + Ang / avg(Ang)) on the
+ * dual graph so that the cut prefers concave edges (Ang = 1 − cos of the
+ * dihedral angle, times η < 1 for convex ones). Here the graph is the vertex
+ * graph, the fuzzy region is a band of geodesic half-width h around the current
+ * border (h from the smaller part's size, and at most half of that part's depth
+ * so that both sides keep a core), the band's outer rims are the terminals, and
+ * a cut edge costs its dual length (so the cut is short) divided by
+ * 1 + refine_concavity · ang / avg(ang), with ang the concave bend (or a fifth
+ * of the convex bend).
+ */
+
+
+typedef struct pair_key {
+    uint32_t a, b;
+} pair_key_t;
+
+static int cmp_pair_key(const void *x, const void *y)
+{
+    const pair_key_t *p = x, *q = y;
+    if (p->a != q->a)
+        return (p->a > q->a) - (p->a < q->a);
+    return (p->b > q->b) - (p->b < q->b);
+}
+
+double sal_cut_capacity(const sal_features_t *f, const salient_params_t *p, uint32_t e, double avg_ang)
+{
+    double b = f->kappa[e];
+    double ang = b < 0.0 ? -b : SAL_CONVEX_SHARE * b;
+    return f->dual[e] / (1.0 + p->refine_concavity * ang / avg_ang);
+}
+
+typedef struct refine_ws {
+    double *dist;      /* n, INFINITY outside the current band */
+    uint32_t *local;   /* n, local node id or MESH_NONE */
+    uint32_t *nodes;   /* band vertices in settle order */
+    uint32_t *edges;   /* local edge list */
+    double *cap;
+    uint8_t *term, *side;
+    uint32_t edge_cap;
+    double *area; /* n: area per label */
+    sal_heap_t heap;
+} refine_ws_t;
+
+static int refine_pair(const sal_features_t *f, const salient_params_t *p, uint32_t *label, uint32_t a,
+                       uint32_t b, double h, double avg_ang, refine_ws_t *ws, uint32_t *changed)
+{
+    uint32_t n = f->n, nn = 0;
+    /* Multi-source Dijkstra from the border vertices of both sides, over a ∪ b,
+     * settling up to h; the frontier beyond h is kept (it becomes terminals). */
+    ws->heap.count = 0;
+    for (uint32_t v = 0; v < n; v++) {
+        if (label[v] != a && label[v] != b)
+            continue;
+        uint32_t other = label[v] == a ? b : a;
+        for (uint32_t e = f->off[v]; e < f->off[v + 1]; e++)
+            if (label[f->adj[e]] == other) {
+                ws->dist[v] = 0.0;
+                sal_heap_push(&ws->heap, 0.0, v);
+                break;
+            }
+    }
+    double max_a = 0.0, max_b = 0.0;
+    bool beyond_a = false, beyond_b = false;
+    while (ws->heap.count) {
+        sal_heap_entry_t e = sal_heap_pop(&ws->heap);
+        uint32_t u = e.id;
+        if (e.key > ws->dist[u] || ws->local[u] != MESH_NONE)
+            continue;
+        ws->local[u] = nn;
+        ws->nodes[nn++] = u;
+        if (e.key > h) {
+            /* Frontier: a terminal, not expanded. */
+            if (label[u] == a)
+                beyond_a = true;
+            else
+                beyond_b = true;
+            continue;
+        }
+        if (label[u] == a && e.key > max_a)
+            max_a = e.key;
+        if (label[u] == b && e.key > max_b)
+            max_b = e.key;
+        for (uint32_t k = f->off[u]; k < f->off[u + 1]; k++) {
+            uint32_t v = f->adj[k];
+            if ((label[v] != a && label[v] != b) || ws->local[v] != MESH_NONE)
+                continue;
+            double nd = e.key + f->len[k];
+            if (nd < ws->dist[v]) {
+                ws->dist[v] = nd;
+                sal_heap_push(&ws->heap, nd, v);
+            }
+        }
+    }
+    /* A side that ends inside the band keeps its far half as its core. */
+    double ha = beyond_a ? h : 0.5 * max_a, hb = beyond_b ? h : 0.5 * max_b;
+    uint32_t ne = 0;
+    int err = 0;
+    for (uint32_t i = 0; i < nn; i++) {
+        uint32_t u = ws->nodes[i];
+        double d = ws->dist[u];
+        ws->term[i] = label[u] == a ? (d > ha ? MAXFLOW_SOURCE : MAXFLOW_FREE) : (d > hb ? MAXFLOW_SINK : MAXFLOW_FREE);
+        for (uint32_t k = f->off[u]; k < f->off[u + 1]; k++) {
+            uint32_t v = f->adj[k], lv = ws->local[v];
+            if (lv == MESH_NONE || lv <= i)
+                continue;
+            if (ne == ws->edge_cap) {
+                uint32_t nc = ws->edge_cap ? 2 * ws->edge_cap : 4096;
+                uint32_t *ned = realloc(ws->edges, sizeof(uint32_t) * 2 * nc);
+                if (ned)
+                    ws->edges = ned;
+                double *nca = realloc(ws->cap, sizeof(double) * nc);
+                if (nca)
+                    ws->cap = nca;
+                if (!ned || !nca) {
+                    err = MT_ERR_NOMEM;
+                    goto reset;
+                }
+                ws->edge_cap = nc;
+            }
+            ws->edges[2 * ne] = i;
+            ws->edges[2 * ne + 1] = lv;
+            ws->cap[ne] = sal_cut_capacity(f, p, k, avg_ang);
+            ne++;
+        }
+    }
+    if ((err = maxflow_min_cut(nn, ne, ws->edges, ws->cap, ws->term, ws->side, NULL)))
+        goto reset;
+    for (uint32_t i = 0; i < nn; i++) {
+        uint32_t u = ws->nodes[i], want = ws->side[i] ? a : b;
+        if (ws->term[i] == MAXFLOW_FREE && label[u] != want) {
+            ws->area[label[u]] -= f->area[u];
+            ws->area[want] += f->area[u];
+            label[u] = want;
+            (*changed)++;
+        }
+    }
+reset:
+    for (uint32_t i = 0; i < nn; i++) {
+        ws->dist[ws->nodes[i]] = INFINITY;
+        ws->local[ws->nodes[i]] = MESH_NONE;
+    }
+    /* Vertices pushed but never settled keep a finite dist: clear those too. */
+    while (ws->heap.count) {
+        sal_heap_entry_t e = sal_heap_pop(&ws->heap);
+        ws->dist[e.id] = INFINITY;
+    }
+    return err;
+}
+
+static void ws_free(refine_ws_t *ws)
+{
+    free(ws->dist), free(ws->local), free(ws->nodes), free(ws->term), free(ws->side), free(ws->area);
+    free(ws->edges), free(ws->cap), free(ws->heap.e);
+    memset(ws, 0, sizeof *ws);
+}
+
+static int ws_alloc(const sal_features_t *f, refine_ws_t *ws)
+{
+    uint32_t n = f->n, arcs = f->off[n];
+    memset(ws, 0, sizeof *ws);
+    ws->dist = malloc(sizeof(double) * (n ? n : 1));
+    ws->local = malloc(sizeof(uint32_t) * (n ? n : 1));
+    ws->nodes = malloc(sizeof(uint32_t) * (n ? n : 1));
+    ws->term = malloc(n ? n : 1);
+    ws->side = malloc(n ? n : 1);
+    ws->area = calloc(n ? n : 1, sizeof(double));
+    ws->heap.e = malloc(sizeof(sal_heap_entry_t) * (arcs + n + 1));
+    if (!ws->dist || !ws->local || !ws->nodes || !ws->term || !ws->side || !ws->area || !ws->heap.e) {
+        ws_free(ws);
+        return MT_ERR_NOMEM;
+    }
+    for (uint32_t v = 0; v < n; v++) {
+        ws->dist[v] = INFINITY;
+        ws->local[v] = MESH_NONE;
+    }
+    return 0;
+}
+
+double sal_mean_angle(const sal_features_t *f)
+{
+    uint32_t arcs = f->off[f->n];
+    double ang_sum = 0.0;
+    for (uint32_t e = 0; e < arcs; e++)
+        ang_sum += f->kappa[e] < 0.0 ? -f->kappa[e] : SAL_CONVEX_SHARE * f->kappa[e];
+    return arcs && ang_sum > 0.0 ? ang_sum / arcs : 1.0;
+}
+
+int sal_refine_border(const sal_features_t *f, const salient_params_t *p, uint32_t *label, uint32_t a, uint32_t b,
+                      double h, uint32_t *changed)
+{
+    refine_ws_t ws;
+    int err = ws_alloc(f, &ws);
+    if (err)
+        return err;
+    for (uint32_t v = 0; v < f->n; v++)
+        if (label[v] == a || label[v] == b)
+            ws.area[label[v]] += f->area[v];
+    err = refine_pair(f, p, label, a, b, h, sal_mean_angle(f), &ws, changed);
+    ws_free(&ws);
+    return err;
+}
+
+int sal_refine(const sal_features_t *f, const salient_params_t *p, uint32_t *label, uint32_t *changed)
+{
+    uint32_t n = f->n;
+    *changed = 0;
+    refine_ws_t ws;
+    pair_key_t *pairs = NULL;
+    int err = ws_alloc(f, &ws);
+    if (err)
+        return err;
+    err = MT_ERR_NOMEM;
+    double avg_ang = sal_mean_angle(f);
+
+    for (uint32_t pass = 0; pass < p->refine_passes; pass++) {
+        memset(ws.area, 0, sizeof(double) * n);
+        for (uint32_t v = 0; v < n; v++)
+            if (label[v] != MESH_NONE)
+                ws.area[label[v]] += f->area[v];
+        /* The borders: distinct label pairs joined by an edge. */
+        uint32_t np = 0, pcap = 0;
+        for (uint32_t v = 0; v < n; v++) {
+            if (label[v] == MESH_NONE)
+                continue;
+            for (uint32_t e = f->off[v]; e < f->off[v + 1]; e++) {
+                uint32_t lu = label[f->adj[e]];
+                if (lu == MESH_NONE || lu <= label[v])
+                    continue;
+                if (np == pcap) {
+                    pcap = pcap ? 2 * pcap : 256;
+                    pair_key_t *npk = realloc(pairs, sizeof *npk * pcap);
+                    if (!npk)
+                        goto out;
+                    pairs = npk;
+                }
+                pairs[np++] = (pair_key_t){label[v], lu};
+            }
+        }
+        qsort(pairs, np, sizeof *pairs, cmp_pair_key);
+        uint32_t u = 0;
+        for (uint32_t i = 0; i < np; i++)
+            if (!u || cmp_pair_key(&pairs[i], &pairs[u - 1]))
+                pairs[u++] = pairs[i];
+        for (uint32_t i = 0; i < u; i++) {
+            uint32_t a = pairs[i].a, b = pairs[i].b;
+            double amin = ws.area[a] < ws.area[b] ? ws.area[a] : ws.area[b];
+            double h = p->refine_band * sqrt(amin), cap = p->refine_cap * sqrt(f->total_area);
+            if ((err = refine_pair(f, p, label, a, b, h < cap ? h : cap, avg_ang, &ws, changed)))
+                goto out;
+        }
+        err = MT_ERR_NOMEM;
+    }
+    err = sal_connect(f, label);
+out:
+    ws_free(&ws);
+    free(pairs);
+    return err;
+}
+
+int sal_connect(const sal_features_t *f, uint32_t *label)
+{
+    uint32_t n = f->n;
+    uint32_t *piece = malloc(sizeof(uint32_t) * (n ? n : 1));
+    uint32_t *stack = malloc(sizeof(uint32_t) * (n ? n : 1));
+    uint32_t *best = malloc(sizeof(uint32_t) * (n ? n : 1)); /* per label: its largest piece */
+    double *parea = malloc(sizeof(double) * (n ? n : 1));
+    uint32_t *plabel = malloc(sizeof(uint32_t) * (n ? n : 1));
+    uint32_t *pfirst = malloc(sizeof(uint32_t) * (n ? n : 1));
+    double *shared = calloc(n ? n : 1, sizeof(double)); /* per label, for one stray piece */
+    uint32_t *seen = malloc(sizeof(uint32_t) * (n ? n : 1));
+    uint32_t *walk = malloc(sizeof(uint32_t) * (n ? n : 1));
+    int err = MT_ERR_NOMEM;
+    if (!piece || !stack || !best || !parea || !plabel || !pfirst || !shared || !seen || !walk)
+        goto out;
+    /* A stray piece that joins a neighbour can make another piece stray only by
+     * enclosing it, so a few rounds settle every case met in practice; the loop
+     * stops as soon as a round finds nothing. */
+    for (int round = 0; round < 8; round++) {
+        uint32_t np = 0;
+        for (uint32_t v = 0; v < n; v++)
+            piece[v] = MESH_NONE, best[v] = MESH_NONE;
+        for (uint32_t s = 0; s < n; s++) {
+            if (label[s] == MESH_NONE || piece[s] != MESH_NONE)
+                continue;
+            uint32_t top = 0;
+            double ar = 0.0;
+            piece[s] = np;
+            stack[top++] = s;
+            while (top) {
+                uint32_t u = stack[--top];
+                ar += f->area[u];
+                for (uint32_t e = f->off[u]; e < f->off[u + 1]; e++) {
+                    uint32_t v = f->adj[e];
+                    if (piece[v] == MESH_NONE && label[v] == label[s]) {
+                        piece[v] = np;
+                        stack[top++] = v;
+                    }
+                }
+            }
+            parea[np] = ar;
+            plabel[np] = label[s];
+            pfirst[np] = s;
+            uint32_t l = label[s];
+            if (best[l] == MESH_NONE || ar > parea[best[l]])
+                best[l] = np;
+            np++;
+        }
+        bool any = false;
+        for (uint32_t q = 0; q < np; q++) {
+            if (best[plabel[q]] == q)
+                continue;
+            /* The neighbour label sharing the longest border with piece q. */
+            uint32_t nseen = 0, top = 0, nwalk = 0;
+            uint32_t own = plabel[q];
+            /* Walk the piece (its vertices still carry piece id q). */
+            piece[pfirst[q]] = MESH_NONE - 1; /* visited */
+            stack[top++] = pfirst[q];
+            while (top) {
+                uint32_t u = stack[--top];
+                walk[nwalk++] = u;
+                for (uint32_t e = f->off[u]; e < f->off[u + 1]; e++) {
+                    uint32_t v = f->adj[e];
+                    if (piece[v] == q) {
+                        piece[v] = MESH_NONE - 1;
+                        stack[top++] = v;
+                    } else if (piece[v] != MESH_NONE - 1 && label[v] != own && label[v] != MESH_NONE) {
+                        if (shared[label[v]] == 0.0)
+                            seen[nseen++] = label[v];
+                        shared[label[v]] += f->dual[e] > 0.0 ? f->dual[e] : 1e-30;
+                    }
+                }
+            }
+            uint32_t to = MESH_NONE;
+            for (uint32_t i = 0; i < nseen; i++) {
+                uint32_t l = seen[i];
+                if (to == MESH_NONE || shared[l] > shared[to] || (shared[l] == shared[to] && l < to))
+                    to = l;
+            }
+            for (uint32_t i = 0; i < nseen; i++)
+                shared[seen[i]] = 0.0;
+            for (uint32_t i = 0; i < nwalk; i++) {
+                piece[walk[i]] = MESH_NONE - 2; /* done */
+                if (to != MESH_NONE)
+                    label[walk[i]] = to;
+            }
+            /* No neighbour: an island (its own component) keeps its label. */
+            any |= to != MESH_NONE;
+        }
+        if (!any)
+            break;
+    }
+    err = 0;
+out:
+    free(piece), free(stack), free(best), free(parea), free(plabel), free(pfirst), free(shared), free(seen), free(walk);
+    return err;
+}
