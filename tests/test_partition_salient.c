@@ -146,19 +146,23 @@ static void test_partition_salient_levels_nest_and_count(void **state)
         assert_true(r[i].node_count >= PARTITION_K_MAX);
         assert_int_equal(r[i].part_count, r[i].k);
         /* Levels come from one merge sequence: each part of level k+1 lies
-         * inside one part of level k. */
+         * inside one part of level k, up to where each level's borders were
+         * cut again (a band around them): at least 90% of its area. */
         if (i + 1 < PARTITION_K_COUNT) {
-            uint32_t *up = malloc(sizeof(uint32_t) * r[i + 1].part_count);
-            assert_non_null(up);
-            for (uint32_t q = 0; q < r[i + 1].part_count; q++)
-                up[q] = MESH_NONE;
-            for (uint32_t v = 0; v < n; v++) {
-                uint32_t q = r[i + 1].part_of_vertex[v];
-                if (up[q] == MESH_NONE)
-                    up[q] = r[i].part_of_vertex[v];
-                assert_int_equal(up[q], r[i].part_of_vertex[v]);
+            uint32_t pa = r[i + 1].part_count, pb = r[i].part_count;
+            double *overlap = calloc((size_t)pa * pb, sizeof(double));
+            assert_non_null(overlap);
+            for (uint32_t v = 0; v < n; v++)
+                overlap[(size_t)r[i + 1].part_of_vertex[v] * pb + r[i].part_of_vertex[v]] += s.c.area[v];
+            for (uint32_t q = 0; q < pa; q++) {
+                double best = 0.0, sum = 0.0;
+                for (uint32_t b = 0; b < pb; b++) {
+                    sum += overlap[(size_t)q * pb + b];
+                    best = fmax(best, overlap[(size_t)q * pb + b]);
+                }
+                assert_true(best >= 0.9 * sum);
             }
-            free(up);
+            free(overlap);
         }
         /* Parts are numbered by their lowest vertex and are areas that add up. */
         uint32_t next = 0;

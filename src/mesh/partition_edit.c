@@ -1,6 +1,7 @@
 /* Part edits: the cross-boundary split (Zheng & Tai 2010) as a band cut, merges, edit lists and their replay. */
 #include "mesh/partition_edit.h"
 
+#include "mesh/dijkstra.h"
 #include "mesh/maxflow.h"
 #include "mesh/salient_internal.h"
 
@@ -124,28 +125,16 @@ static bool result_fits(const partition_editor_t *e, const partition_result_t *r
     return r && r->part_of_vertex && r->vertex_count == e->n;
 }
 
-/* Geodesic distance (edge lengths) from `src` within the vertices of `part`. */
-static void part_dijkstra(const sal_features_t *f, const uint32_t *label, uint32_t part, uint32_t src, double *dist,
-                          sal_heap_t *h)
+/* Geodesic distance (edge lengths) from `src` within the vertices of `part`
+ * into dist (INFINITY elsewhere); mask: n doubles, INFINITY on the part. */
+static int part_dijkstra(const sal_features_t *f, const double *mask, uint32_t src, dijkstra_t *ws, double *dist)
 {
-    for (uint32_t v = 0; v < f->n; v++)
-        dist[v] = INFINITY;
-    h->count = 0;
-    dist[src] = 0.0;
-    sal_heap_push(h, 0.0, src);
-    while (h->count) {
-        sal_heap_entry_t x = sal_heap_pop(h);
-        if (x.key > dist[x.id])
-            continue;
-        for (uint32_t a = f->off[x.id]; a < f->off[x.id + 1]; a++) {
-            uint32_t v = f->adj[a];
-            double nd = x.key + f->len[a];
-            if (label[v] == part && nd < dist[v]) {
-                dist[v] = nd;
-                sal_heap_push(h, nd, v);
-            }
-        }
-    }
+    const dijkstra_graph_t g = {f->n, f->off, f->adj, f->len, NULL, NULL};
+    const dijkstra_bounds_t bounds = {.radius = INFINITY, .below = mask};
+    int err = dijkstra_run(ws, &g, &src, 1, &bounds);
+    if (!err)
+        memcpy(dist, ws->dist, sizeof(double) * f->n);
+    return err;
 }
 
 /*
@@ -241,13 +230,16 @@ int partition_editor_split(const partition_editor_t *e, partition_result_t *r, c
     uint32_t nv = e->n, arcs = f->off[nv];
     uint32_t *label = malloc(sizeof(uint32_t) * (nv ? nv : 1));
     double *ds = malloc(sizeof(double) * (nv ? nv : 1)), *dt = malloc(sizeof(double) * (nv ? nv : 1));
-    sal_heap_t h = {malloc(sizeof(sal_heap_entry_t) * (arcs + 1)), 0};
+    double *mask = malloc(sizeof(double) * (nv ? nv : 1));
+    dijkstra_t dj = {0};
     int err = MT_ERR_NOMEM;
-    if (!label || !ds || !dt || !h.e)
+    if (!label || !ds || !dt || !mask || dijkstra_reserve(&dj, nv, (size_t)arcs + 1))
         goto out;
     memcpy(label, r->part_of_vertex, sizeof(uint32_t) * nv);
-    part_dijkstra(f, label, part, s, ds, &h);
-    part_dijkstra(f, label, part, t, dt, &h);
+    for (uint32_t v = 0; v < nv; v++)
+        mask[v] = label[v] == part ? INFINITY : 0.0;
+    if ((err = part_dijkstra(f, mask, s, &dj, ds)) || (err = part_dijkstra(f, mask, t, &dj, dt)))
+        goto out;
     double span = ds[t];
     if (!(span > 0.0) || !isfinite(span)) {
         err = mt_diag_set(d, MT_ERR_EMPTY, "split: the stroke's ends are not apart within the part");
@@ -275,7 +267,8 @@ out:
     free(label);
     free(ds);
     free(dt);
-    free(h.e);
+    free(mask);
+    dijkstra_free(&dj);
     return err;
 }
 

@@ -1,47 +1,10 @@
-/* Salient parts, stage 1: per-edge features (lengths, dual lengths, bends at a smoothing scale), outward normals, and the shared heap. */
+/* Salient parts, stage 1: per-edge features (lengths, dual lengths, bends at a smoothing scale) and outward normals. */
 #include "core/error.h"
 #include "mesh/salient_internal.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-
-/* ---- heap ---------------------------------------------------------------- */
-
-void sal_heap_push(sal_heap_t *h, double key, uint32_t id)
-{
-    uint32_t i = h->count++;
-    while (i > 0) {
-        uint32_t p = (i - 1) / 2;
-        if (h->e[p].key < key || (h->e[p].key == key && h->e[p].id <= id))
-            break;
-        h->e[i] = h->e[p];
-        i = p;
-    }
-    h->e[i].key = key;
-    h->e[i].id = id;
-}
-
-sal_heap_entry_t sal_heap_pop(sal_heap_t *h)
-{
-    sal_heap_entry_t top = h->e[0], last = h->e[--h->count];
-    uint32_t i = 0, m = h->count;
-    for (;;) {
-        uint32_t c = 2 * i + 1;
-        if (c >= m)
-            break;
-        if (c + 1 < m && (h->e[c + 1].key < h->e[c].key ||
-                          (h->e[c + 1].key == h->e[c].key && h->e[c + 1].id < h->e[c].id)))
-            c++;
-        if (last.key < h->e[c].key || (last.key == h->e[c].key && last.id <= h->e[c].id))
-            break;
-        h->e[i] = h->e[c];
-        i = c;
-    }
-    if (m)
-        h->e[i] = last;
-    return top;
-}
 
 /* ---- features ------------------------------------------------------------ */
 

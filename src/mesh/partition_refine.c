@@ -1,5 +1,6 @@
 /* Graph-cut refinement of part borders (Katz & Tal 2003's fuzzy-region cut on a band) and one connected piece per part. */
 #include "core/error.h"
+#include "mesh/dijkstra.h"
 #include "mesh/maxflow.h"
 #include "mesh/salient_internal.h"
 
@@ -23,17 +24,10 @@
  */
 
 
+/* A border: the two labels, lower first (sorted with sal_cmp_pair). */
 typedef struct pair_key {
     uint32_t a, b;
 } pair_key_t;
-
-static int cmp_pair_key(const void *x, const void *y)
-{
-    const pair_key_t *p = x, *q = y;
-    if (p->a != q->a)
-        return (p->a > q->a) - (p->a < q->a);
-    return (p->b > q->b) - (p->b < q->b);
-}
 
 double sal_cut_capacity(const sal_features_t *f, const salient_params_t *p, uint32_t e, double avg_ang)
 {
@@ -43,75 +37,73 @@ double sal_cut_capacity(const sal_features_t *f, const salient_params_t *p, uint
 }
 
 typedef struct refine_ws {
-    double *dist;      /* n, INFINITY outside the current band */
+    dijkstra_t dj;     /* the band search */
+    double *mask;      /* n: INFINITY on the two labels of the pair being refined, 0 elsewhere */
+    uint32_t *sources; /* n: the pair's border vertices */
     uint32_t *local;   /* n, local node id or MESH_NONE */
-    uint32_t *nodes;   /* band vertices in settle order */
+    uint32_t *nodes;   /* band vertices in settle order, then the frontier */
     uint32_t *edges;   /* local edge list */
     double *cap;
     uint8_t *term, *side;
     uint32_t edge_cap;
     double *area; /* n: area per label */
-    sal_heap_t heap;
 } refine_ws_t;
 
 static int refine_pair(const sal_features_t *f, const salient_params_t *p, uint32_t *label, uint32_t a,
                        uint32_t b, double h, double avg_ang, refine_ws_t *ws, uint32_t *changed)
 {
-    uint32_t n = f->n, nn = 0;
-    /* Multi-source Dijkstra from the border vertices of both sides, over a ∪ b,
-     * settling up to h; the frontier beyond h is kept (it becomes terminals). */
-    ws->heap.count = 0;
+    uint32_t n = f->n, nn = 0, ns = 0;
+    /* Multi-source Dijkstra from the border vertices of both sides, over a ∪ b
+     * (the mask keeps it there), settling up to h. */
     for (uint32_t v = 0; v < n; v++) {
         if (label[v] != a && label[v] != b)
             continue;
+        ws->mask[v] = INFINITY;
         uint32_t other = label[v] == a ? b : a;
         for (uint32_t e = f->off[v]; e < f->off[v + 1]; e++)
             if (label[f->adj[e]] == other) {
-                ws->dist[v] = 0.0;
-                sal_heap_push(&ws->heap, 0.0, v);
+                ws->sources[ns++] = v;
                 break;
             }
     }
+    const dijkstra_graph_t g = {n, f->off, f->adj, f->len, NULL, NULL};
+    const dijkstra_bounds_t bounds = {.radius = h, .below = ws->mask};
+    int err = dijkstra_run(&ws->dj, &g, ws->sources, ns, &bounds);
+    if (err)
+        goto reset;
     double max_a = 0.0, max_b = 0.0;
-    bool beyond_a = false, beyond_b = false;
-    while (ws->heap.count) {
-        sal_heap_entry_t e = sal_heap_pop(&ws->heap);
-        uint32_t u = e.id;
-        if (e.key > ws->dist[u] || ws->local[u] != MESH_NONE)
-            continue;
+    for (uint32_t i = 0; i < ws->dj.settled_count; i++) {
+        uint32_t u = ws->dj.settled[i];
+        double d = ws->dj.dist[u];
         ws->local[u] = nn;
         ws->nodes[nn++] = u;
-        if (e.key > h) {
-            /* Frontier: a terminal, not expanded. */
-            if (label[u] == a)
-                beyond_a = true;
-            else
-                beyond_b = true;
-            continue;
-        }
-        if (label[u] == a && e.key > max_a)
-            max_a = e.key;
-        if (label[u] == b && e.key > max_b)
-            max_b = e.key;
+        if (label[u] == a && d > max_a)
+            max_a = d;
+        if (label[u] == b && d > max_b)
+            max_b = d;
+    }
+    /* The frontier just beyond h: terminals, on their own side. */
+    uint32_t settled = nn;
+    bool beyond_a = false, beyond_b = false;
+    for (uint32_t i = 0; i < settled; i++) {
+        uint32_t u = ws->nodes[i];
         for (uint32_t k = f->off[u]; k < f->off[u + 1]; k++) {
             uint32_t v = f->adj[k];
-            if ((label[v] != a && label[v] != b) || ws->local[v] != MESH_NONE)
+            if (ws->mask[v] != INFINITY || ws->local[v] != MESH_NONE)
                 continue;
-            double nd = e.key + f->len[k];
-            if (nd < ws->dist[v]) {
-                ws->dist[v] = nd;
-                sal_heap_push(&ws->heap, nd, v);
-            }
+            ws->local[v] = nn;
+            ws->nodes[nn++] = v;
+            beyond_a |= label[v] == a;
+            beyond_b |= label[v] == b;
         }
     }
     /* A side that ends inside the band keeps its far half as its core. */
     double ha = beyond_a ? h : 0.5 * max_a, hb = beyond_b ? h : 0.5 * max_b;
     uint32_t ne = 0;
-    int err = 0;
     for (uint32_t i = 0; i < nn; i++) {
         uint32_t u = ws->nodes[i];
-        double d = ws->dist[u];
-        ws->term[i] = label[u] == a ? (d > ha ? MAXFLOW_SOURCE : MAXFLOW_FREE) : (d > hb ? MAXFLOW_SINK : MAXFLOW_FREE);
+        bool far = i >= settled || ws->dj.dist[u] > (label[u] == a ? ha : hb);
+        ws->term[i] = !far ? MAXFLOW_FREE : label[u] == a ? MAXFLOW_SOURCE : MAXFLOW_SINK;
         for (uint32_t k = f->off[u]; k < f->off[u + 1]; k++) {
             uint32_t v = f->adj[k], lv = ws->local[v];
             if (lv == MESH_NONE || lv <= i)
@@ -148,22 +140,19 @@ static int refine_pair(const sal_features_t *f, const salient_params_t *p, uint3
         }
     }
 reset:
-    for (uint32_t i = 0; i < nn; i++) {
-        ws->dist[ws->nodes[i]] = INFINITY;
+    for (uint32_t i = 0; i < nn; i++)
         ws->local[ws->nodes[i]] = MESH_NONE;
-    }
-    /* Vertices pushed but never settled keep a finite dist: clear those too. */
-    while (ws->heap.count) {
-        sal_heap_entry_t e = sal_heap_pop(&ws->heap);
-        ws->dist[e.id] = INFINITY;
-    }
+    for (uint32_t v = 0; v < n; v++)
+        if (label[v] == a || label[v] == b)
+            ws->mask[v] = 0.0;
     return err;
 }
 
 static void ws_free(refine_ws_t *ws)
 {
-    free(ws->dist), free(ws->local), free(ws->nodes), free(ws->term), free(ws->side), free(ws->area);
-    free(ws->edges), free(ws->cap), free(ws->heap.e);
+    dijkstra_free(&ws->dj);
+    free(ws->mask), free(ws->sources), free(ws->local), free(ws->nodes), free(ws->term), free(ws->side);
+    free(ws->area), free(ws->edges), free(ws->cap);
     memset(ws, 0, sizeof *ws);
 }
 
@@ -171,21 +160,20 @@ static int ws_alloc(const sal_features_t *f, refine_ws_t *ws)
 {
     uint32_t n = f->n, arcs = f->off[n];
     memset(ws, 0, sizeof *ws);
-    ws->dist = malloc(sizeof(double) * (n ? n : 1));
+    ws->mask = calloc(n ? n : 1, sizeof(double));
+    ws->sources = malloc(sizeof(uint32_t) * (n ? n : 1));
     ws->local = malloc(sizeof(uint32_t) * (n ? n : 1));
     ws->nodes = malloc(sizeof(uint32_t) * (n ? n : 1));
     ws->term = malloc(n ? n : 1);
     ws->side = malloc(n ? n : 1);
     ws->area = calloc(n ? n : 1, sizeof(double));
-    ws->heap.e = malloc(sizeof(sal_heap_entry_t) * (arcs + n + 1));
-    if (!ws->dist || !ws->local || !ws->nodes || !ws->term || !ws->side || !ws->area || !ws->heap.e) {
+    if (!ws->mask || !ws->sources || !ws->local || !ws->nodes || !ws->term || !ws->side || !ws->area ||
+        dijkstra_reserve(&ws->dj, n, (size_t)arcs + n)) {
         ws_free(ws);
         return MT_ERR_NOMEM;
     }
-    for (uint32_t v = 0; v < n; v++) {
-        ws->dist[v] = INFINITY;
+    for (uint32_t v = 0; v < n; v++)
         ws->local[v] = MESH_NONE;
-    }
     return 0;
 }
 
@@ -249,16 +237,15 @@ int sal_refine(const sal_features_t *f, const salient_params_t *p, uint32_t *lab
                 pairs[np++] = (pair_key_t){label[v], lu};
             }
         }
-        qsort(pairs, np, sizeof *pairs, cmp_pair_key);
+        qsort(pairs, np, sizeof *pairs, sal_cmp_pair);
         uint32_t u = 0;
         for (uint32_t i = 0; i < np; i++)
-            if (!u || cmp_pair_key(&pairs[i], &pairs[u - 1]))
+            if (!u || sal_cmp_pair(&pairs[i], &pairs[u - 1]))
                 pairs[u++] = pairs[i];
         for (uint32_t i = 0; i < u; i++) {
             uint32_t a = pairs[i].a, b = pairs[i].b;
             double amin = ws.area[a] < ws.area[b] ? ws.area[a] : ws.area[b];
-            double h = p->refine_band * sqrt(amin), cap = p->refine_cap * sqrt(f->total_area);
-            if ((err = refine_pair(f, p, label, a, b, h < cap ? h : cap, avg_ang, &ws, changed)))
+            if ((err = refine_pair(f, p, label, a, b, p->refine_band * sqrt(amin), avg_ang, &ws, changed)))
                 goto out;
         }
         err = MT_ERR_NOMEM;

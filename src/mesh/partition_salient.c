@@ -7,7 +7,6 @@
 
 #include <math.h>
 #include <stdbool.h>
-#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -15,23 +14,20 @@ salient_params_t partition_salient_defaults(void)
 {
     return (salient_params_t){
         .normal_scale = 0.01,
-        .concave_weight = 3.2,
+        .concave_weight = 2.46,
         .convex_weight = 1.07,
-        .sdf_weight = 3.1,
-        .sdf_local_weight = 0.0,
+        .sdf_weight = 4.0,
         .sdf_thicker = 1.0,
-        .sdf_gate = 0.0,
+        .sdf_gate = 0.133,
         .sdf_band = 0.05,
         .neck_weight = 0.83,
+        .wide_weight = 2.5,
         .size_weight = 0.42,
-        .bias = -0.147,
+        .bias = 0.3,
         .small_area = 0.01,
-        .size_exponent = 0.5,
-        .auto_threshold = 0.0,
         .refine_band = 0.25,
         .refine_concavity = 4.0,
-        .refine_passes = 1,
-        .refine_cap = 1.0,
+        .refine_passes = 2,
         .bands = 32,
     };
 }
@@ -230,48 +226,6 @@ int sal_cmp_pair(const void *x, const void *y)
     return (a[1] > b[1]) - (a[1] < b[1]);
 }
 
-/* Tuning hook for development: MT_SALIENT="name=value,..." overrides
- * parameters. Read only when the caller passes no parameters. */
-static void env_override(salient_params_t *p)
-{
-    const char *s = getenv("MT_SALIENT");
-    if (!s)
-        return;
-    char buf[512];
-    snprintf(buf, sizeof buf, "%s", s);
-    for (char *tok = strtok(buf, ","); tok; tok = strtok(NULL, ",")) {
-        char *eq = strchr(tok, '=');
-        if (!eq)
-            continue;
-        *eq = 0;
-        double v = atof(eq + 1);
-#define SET(f)                                                                                                 \
-    if (!strcmp(tok, #f))                                                                                      \
-        p->f = (__typeof__(p->f))v;
-        SET(normal_scale)
-        SET(sdf_weight)
-        SET(sdf_local_weight)
-        SET(sdf_thicker)
-        SET(sdf_gate)
-        SET(sdf_band)
-        SET(concave_weight)
-        SET(neck_weight)
-        SET(size_weight)
-        SET(bias)
-        SET(convex_weight)
-        SET(small_area)
-        SET(size_exponent)
-        SET(auto_threshold)
-        SET(refine_band)
-        SET(refine_concavity)
-        SET(refine_passes)
-        SET(refine_cap)
-        SET(bands)
-        SET(refine_levels)
-#undef SET
-    }
-}
-
 /* Stage hooks: progress and cancellation between stages. */
 static bool stage(const salient_run_t *run, const char *name, double fraction)
 {
@@ -314,9 +268,7 @@ int partition_salient(const mesh_topology_t *t, const float *positions, const cu
     if (!t || !positions || !curv || !g || !out || !auto_out || !t->vv_offset || !t->component ||
         curv->count != t->welded_count || !curv->normal || !curv->area || !curv->mean)
         return MT_ERR_INVALID;
-    salient_params_t p = params ? *params : partition_salient_defaults();
-    if (!params)
-        env_override(&p);
+    const salient_params_t p = params ? *params : partition_salient_defaults();
     salient_info_t inf = {0};
     uint32_t n = t->welded_count;
 
@@ -352,7 +304,7 @@ int partition_salient(const mesh_topology_t *t, const float *positions, const cu
     if (stage(run, "thickness", 0.3))
         goto fail;
     err = MT_ERR_NOMEM;
-    bool use_sdf = p.sdf_weight > 0.0 || p.sdf_local_weight > 0.0;
+    bool use_sdf = p.sdf_weight > 0.0;
     log_sdf = malloc(sizeof(double) * (n ? n : 1));
     parent = malloc(sizeof(uint32_t) * (count ? count : 1));
     if (!log_sdf || !parent)
@@ -367,13 +319,10 @@ int partition_salient(const mesh_topology_t *t, const float *positions, const cu
     double t3 = mt_now();
     inf.patch_count = count;
 
-    if (getenv("MT_SALIENT_DEBUG"))
-        for (uint32_t m = hy.count > 40 ? hy.count - 40 : 0; m < hy.count; m++)
-            fprintf(stderr, "merge %u (%u parts left): %u <- %u cost %.4f\n", m, count - m - 1, hy.keep[m], hy.gone[m],
-                    hy.cost[m]);
-    /* The automatic level: every merge cheaper than the threshold. */
+    /* The automatic level: every merge across a border less likely a part
+     * border than not (salience < 0). */
     uint32_t auto_merges = 0;
-    while (auto_merges < hy.count && hy.cost[auto_merges] < p.auto_threshold)
+    while (auto_merges < hy.count && hy.cost[auto_merges] < 0.0)
         auto_merges++;
     uint32_t level_merges[PARTITION_K_COUNT + 1];
     for (int i = 0; i <= PARTITION_K_COUNT; i++) {
@@ -382,8 +331,6 @@ int partition_salient(const mesh_topology_t *t, const float *positions, const cu
         uint32_t merges = is_auto ? auto_merges : (count > k ? count - k : 0);
         if (merges > hy.count)
             merges = hy.count;
-        if (getenv("MT_SALIENT_NOMERGE"))
-            merges = 0;
         level_merges[i] = merges;
         partition_result_t *res = is_auto ? auto_out : &out[i];
         err = MT_ERR_CANCELED;
@@ -401,7 +348,8 @@ int partition_salient(const mesh_topology_t *t, const float *positions, const cu
         }
         level_labels(&hy, patch_of, n, count, merges, parent, label);
         uint32_t refined = refined0;
-        if (p.refine_levels && (err = sal_refine(&f, &p, label, &refined)))
+        /* A border between two merged regions may lie off the crease: cut again. */
+        if ((err = sal_refine(&f, &p, label, &refined)))
             goto fail;
         if ((err = sal_result_from_labels(&f, curv, label, k, res)))
             goto fail;

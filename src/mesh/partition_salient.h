@@ -11,39 +11,40 @@
 /* docs/segmentation.md describes the method, its parameters and its costs. In
  * short (per connected component, all on the welded vertex graph):
  *
- *  1. features: per edge its length, the length of its dual edge, and its bend,
- *     the signed angle between the vertex normals across it (negative = concave);
- *  2. patches: farthest-point seeds and their Voronoi cells in a metric where
- *     crossing a concave crease is expensive (Katz & Tal 2003), so cells end at
- *     creases;
- *  3. hierarchy: greedy merging of adjacent patches, cheapest first, with a cost
- *     that is the concavity of their border (the minima rule, Hoffman & Richards
- *     1984) scaled down for small parts (part salience, Hoffman & Singh 1997);
- *  4. levels: k parts = the hierarchy with k regions; auto = the level where
- *     the next merge would cross a salient border;
- *  5. refinement: every border between two parts is moved to the minimum cut of
- *     a band around it, with capacities that make concave edges cheap.
+ *  1. features: per edge its length, the length of its dual edge, and its bend
+ *     at a smoothing scale (negative = concave), from outward normals;
+ *  2. regions: the Reeb chains of the geodesic sum (its level sets cut limbs
+ *     across; a limb is one chain from its tip to its junction), their borders
+ *     moved to graph cuts that prefer concave edges (Katz & Tal 2003);
+ *  3. thickness: the shape diameter (Shapira et al. 2008) sampled over the mesh;
+ *  4. hierarchy: greedy merging of adjacent regions, the least salient border
+ *     first, salience from concavity (the minima rule, Hoffman & Richards 1984),
+ *     a thickness change at the border, a narrow border and the part's size
+ *     (Hoffman & Singh 1997);
+ *  5. levels: k parts = the hierarchy with k regions; auto = stop before the
+ *     first merge across a salient border (salience ≥ 0); every level's borders
+ *     are cut again.
  *
  * Start from partition_salient_defaults() and change fields (a weight of 0
  * switches its cue off). */
 typedef struct salient_params {
-    double normal_scale;       /* normals are smoothed over this × sqrt(area) before bends */
-    double convex_weight;      /* how much a convex bend counts against a border's concavity */
-    double sdf_weight;         /* merge cost per unit of |log thickness ratio| between regions */
-    double sdf_local_weight;   /* the same for the thickness just either side of the border */
-    double sdf_gate;           /* regional contrast × local / (local + this): 0 = off */
-    double sdf_thicker;        /* share of the contrast that counts when the smaller region is the thicker */
-    double sdf_band;           /* "just either side": this × sqrt(area of the component) */
-    double concave_weight, neck_weight, size_weight, bias;
-    double small_area;         /* parts below this fraction of their component's area merge cheaply */
-    double size_exponent;      /* how fast the merge cost falls for small parts */
-    double auto_threshold;     /* auto stops before the first merge at or above this cost */
-    double refine_band;        /* band half-width, × sqrt(area of the smaller part) */
-    double refine_concavity;   /* capacity of an edge: dual length / (1 + this × concave bend) */
-    uint32_t refine_passes;    /* refinement sweeps over all borders */
-    double refine_cap;         /* the band half-width is at most this × sqrt(area of the mesh) */
-    uint32_t bands;            /* intervals of the normalised geodesic sum for the Reeb chains */
-    uint32_t refine_levels;    /* 1: refine again at every level (development) */
+    double normal_scale;     /* normals are smoothed over this × sqrt(area) before bends */
+    double concave_weight;   /* salience per unit of mean concave curvature along a border */
+    double convex_weight;    /* ... taken off per unit of mean convex curvature */
+    double sdf_weight;       /* salience per unit of log thickness ratio, bigger minus smaller region */
+    double sdf_thicker;      /* share of it that counts when the smaller region is the thicker */
+    double sdf_gate;         /* the ratio counts × local / (local + this), local = the ratio just
+                              * either side of the border (a taper is no border); 0: off */
+    double sdf_band;         /* "just either side": within this × sqrt(area of the component) */
+    double neck_weight;      /* salience taken off per unit of log(border length / sqrt(part area)) */
+    double wide_weight;      /* ... and more for a big part on a wide border: × max(neck, 0) × share / 0.2 */
+    double size_weight;      /* salience per unit of log(part area / component area) */
+    double bias;             /* added to every salience: moves the automatic level */
+    double small_area;       /* parts below this share of their component always merge */
+    double refine_band;      /* cut band half-width, × sqrt(area of the smaller part) */
+    double refine_concavity; /* capacity of an edge: dual length / (1 + this × concavity / mean) */
+    uint32_t refine_passes;  /* cut sweeps over all borders */
+    uint32_t bands;          /* intervals of the normalised geodesic sum for the Reeb chains */
 } salient_params_t;
 
 /* The defaults, tuned on general grounds and checked on the development set

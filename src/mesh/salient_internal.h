@@ -1,4 +1,4 @@
-/* Internals shared by the salient partition's files (features, heap, hierarchy, refinement, edits); not a public API. */
+/* Internals shared by the salient partition's files (features, hierarchy, refinement, edits); not a public API. */
 #ifndef MT_MESH_SALIENT_INTERNAL_H
 #define MT_MESH_SALIENT_INTERNAL_H
 
@@ -32,19 +32,6 @@ int sal_features_build(const mesh_topology_t *t, const float *positions, const c
 void sal_features_free(sal_features_t *f);
 /* CSR slot of edge a→b, MESH_NONE when they are not neighbours. */
 uint32_t sal_arc(const sal_features_t *f, uint32_t a, uint32_t b);
-
-/* Binary min-heap on (key, id): equal keys pop in id order, so every run pops
- * the same sequence. `e` holds the capacity the caller allocated. */
-typedef struct sal_heap_entry {
-    double key;
-    uint32_t id;
-} sal_heap_entry_t;
-typedef struct sal_heap {
-    sal_heap_entry_t *e;
-    uint32_t count;
-} sal_heap_t;
-void sal_heap_push(sal_heap_t *h, double key, uint32_t id);
-sal_heap_entry_t sal_heap_pop(sal_heap_t *h);
 
 /* Reeb-graph chains of the normalised geodesic sum over `bands` intervals. */
 int sal_chains(const mesh_topology_t *t, const double *g_norm, uint32_t bands, uint32_t *patch_of, uint32_t *count);

@@ -188,26 +188,7 @@ static int compute_salient(const mesh_t *m, const mesh_topology_t *t, const segm
     if (!g)
         return mt_diag_set(d, MT_ERR_NOMEM, "out of memory for geodesic sums");
     double t0 = mt_now();
-    int err = 0;
-    /* DEVELOPMENT ONLY: reuse geodesic sums while tuning. */
-    const char *gc = getenv("MT_SALIENT_GCACHE");
-    char gpath[600] = "";
-    FILE *gf = NULL;
-    if (gc) {
-        snprintf(gpath, sizeof gpath, "%s/g-%016llx.bin", gc, (unsigned long long)partition_cache_key(m, 0, 0, 0));
-        gf = fopen(gpath, "rb");
-    }
-    if (gf) {
-        if (fread(g, sizeof(double), t->welded_count, gf) != t->welded_count)
-            err = MT_ERR_IO;
-        fclose(gf);
-    } else {
-        err = sums(m, t, desc, SALIENT_GEODESIC_SHARE, g, &out->geodesic);
-        if (!err && gc && (gf = fopen(gpath, "wb"))) {
-            fwrite(g, sizeof(double), t->welded_count, gf);
-            fclose(gf);
-        }
-    }
+    int err = sums(m, t, desc, SALIENT_GEODESIC_SHARE, g, &out->geodesic);
     double t1 = mt_now();
     if (err) {
         free(g);
@@ -251,8 +232,7 @@ int segment_mesh(const mesh_t *m, const mesh_topology_t *t, const segment_desc_t
     out->method = desc->method;
     if ((unsigned)desc->method >= SEGMENT_METHOD_COUNT)
         return mt_diag_set(d, MT_ERR_INVALID, "segment_mesh: unknown method %d", (int)desc->method);
-    /* Development: tuning the salient parameters through MT_SALIENT must not read stale caches. */
-    bool no_cache = desc->no_cache || getenv("MT_SALIENT");
+    bool no_cache = desc->no_cache;
     uint32_t method = (uint32_t)desc->method, version = method_version(desc->method);
     uint64_t key = partition_cache_key(m, method, version, cache_params(&desc->geodesic));
     out->cache_key = key;
