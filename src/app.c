@@ -641,7 +641,7 @@ int app_run(const app_options_t *o)
         goto out;
     }
     jr->jobs = a.jobs;
-    if (parts_request(a.world, &a.sc, model, o->parts_k, o->parts_k != 0))
+    if (parts_request(a.world, &a.sc, model, o->parts_k, o->parts_show))
         MT_WARN("app", "cannot start partitioning the model");
     if (headless && !replaying) {
         /* Start one step back so frame 0 shows the default three-quarter view. */

@@ -3,6 +3,7 @@
 #include "cli/cli.h"
 #include "bench/bench.h"
 #include "core/log.h"
+#include "mesh/partition.h"
 #include "app/kiosk_config.h"
 #include "solver/registry.h"
 #include "ui/ui.h"
@@ -15,7 +16,7 @@
 
 static const char usage[] =
     "usage: morphtable [MODEL...] [--headless] [--capture DIR] [--size WxH] [--frames N]\n"
-    "                  [--parts K] [--up AXIS] [--device NAME] [--validation] [--solver NAME]\n"
+    "                  [--parts K|auto] [--up AXIS] [--device NAME] [--validation] [--solver NAME]\n"
     "                  [--solver-plugin PATH]\n"
     "                  [--touch-device PATH] [--touch-calibration A,B,C,D,E,F] [--touch-rotation R]\n"
     "       morphtable --kiosk [--config FILE] [--check] [MODEL...] [options above]\n"
@@ -35,7 +36,8 @@ static const char usage[] =
     "  --size WxH       framebuffer size (default 1280x800)\n"
     "  --frames N       frames of the headless turntable (default 12); in a window,\n"
     "                   quit after N frames (default: run until closed)\n"
-    "  --parts K        show the salient parts for k = 5..9\n"
+    "  --parts K|auto   show the salient parts: the shape's own count (auto, the default\n"
+    "                   for grabs) or k = 5..9\n"
     "  --up AXIS        which axis of the model file points up: x, y, z, -x, -y, -z\n"
     "                   (default y; glTF files are +Y up by their specification)\n"
     "  --device NAME    force a Vulkan device: part of its name, its index, 'gpu' or 'cpu'\n"
@@ -197,8 +199,11 @@ static int run_app(int argc, char **argv)
         } else if (!strcmp(a, "--parts")) {
             if (!(v = need_value(argc, argv, &i)))
                 return MT_EXIT_USAGE;
-            if (!cli_parse_u32(v, 5, 9, &o.parts_k))
-                return cli_fail(MT_EXIT_USAGE, "--parts '%s': expected k in 5..9", v);
+            if (!strcmp(v, "auto"))
+                o.parts_k = PARTITION_K_AUTO;
+            else if (!cli_parse_u32(v, 5, 9, &o.parts_k))
+                return cli_fail(MT_EXIT_USAGE, "--parts '%s': expected auto or k in 5..9", v);
+            o.parts_show = true;
         } else if (!strcmp(a, "--up")) {
             /* Not need_value: "-z" is a value here, not an option. */
             mesh_up_t up;

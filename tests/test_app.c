@@ -199,6 +199,22 @@ static void test_app_says_record_is_unavailable_without_the_recorder(void **stat
     run_free(r);
 }
 
+/* The app grabs with the shape's own parts (PARTITION_K_AUTO, reported as
+ * parts_k 0) unless told a k; `ui parts 0` goes back to them. */
+static void test_app_uses_the_automatic_parts_by_default(void **state)
+{
+    (void)state;
+    run_t *r = run_app("morphtable-replay 1\n0 size 640 400\n100 wait\n", NULL);
+    assert_true(num(r->json, "parts_k") == 0);
+    run_free(r);
+    r = run_app("morphtable-replay 1\n0 size 640 400\n0 ui parts 8\n100 ui parts 0\n200 wait\n", NULL);
+    assert_true(num(r->json, "parts_k") == 0);
+    run_free(r);
+    r = run_app("morphtable-replay 1\n0 size 640 400\n0 ui parts 8\n100 wait\n", NULL);
+    assert_true(num(r->json, "parts_k") == 8);
+    run_free(r);
+}
+
 static void test_app_refuses_to_leave_out_an_unknown_system(void **state)
 {
     (void)state;
@@ -217,6 +233,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_app_runs_the_same_without_the_recorder),
         cmocka_unit_test(test_app_says_record_is_unavailable_without_the_recorder),
+        cmocka_unit_test(test_app_uses_the_automatic_parts_by_default),
         cmocka_unit_test(test_app_refuses_to_leave_out_an_unknown_system),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

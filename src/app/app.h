@@ -36,7 +36,8 @@ typedef struct app_options {
     uint32_t frames;         /* headless turntable frames; 0: APP_DEFAULT_FRAMES */
     const char *device;      /* forced Vulkan device (substring, index, "cpu" or "gpu"); NULL: auto */
     bool validation;         /* Khronos validation layer */
-    uint32_t parts_k;        /* show part colours for this k (5..9) from the start; 0: plain */
+    uint32_t parts_k;        /* the parts grabs use: PARTITION_K_AUTO (0, the shape's own count) or 5..9 */
+    bool parts_show;         /* show the part colours from the start */
     const char *replay_path; /* run headless, driven by this replay script */
     const char *report_path; /* with replay_path: the JSON state at the end */
     /* libinput touch (src/input/libinput_touch.h, libinput_touch_desc_t). */

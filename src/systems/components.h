@@ -71,7 +71,7 @@ typedef struct mesh_component {
  * waits for it. The controls system writes `k` and `show`. */
 typedef struct parts {
     segmentation_t *seg; /* owned; NULL while pending */
-    uint32_t k;          /* shown k, PARTITION_K_MIN..PARTITION_K_MAX */
+    uint32_t k;          /* the level grabs and the view use: PARTITION_K_AUTO (the default) or 5..9 */
     bool show;           /* part-colour view */
     bool pending;        /* a partition job is running */
     int error;           /* the job's failure, if it failed (negative MT_ERR_*) */
@@ -135,7 +135,7 @@ typedef struct render_resource {
      * replacing the surface of a plain model and mixed over a textured or
      * coloured one so that its texture stays readable (render_set_tint). */
     float *rgba;             /* vertex_count×4 (owned by the render system) */
-    uint32_t shown_k;        /* part colours shown (0: none) */
+    uint32_t shown_k;        /* part colours shown: their k + 1 (0: none) */
     uint32_t shown_roi;      /* ROI generation highlighted (0: none) */
     bool plain;              /* show the plain model: no textures, colours or materials (the Plain
                               * control; the controls system writes it) */

@@ -206,7 +206,13 @@ static void overlay_system(ecs_world_t *w, void *user, double dt)
     uint32_t layer_first = ui->draw.count;
     if (!ui->hidden) {
         char buf[256];
-        ui_controls_state_t st = {.parts_k = p ? p->k : 7, .parts_pending = p && p->pending,
+        /* The slider shows 5..9; at auto its knob sits at the shape's own count (clamped by the bar). */
+        uint32_t slider_k = p ? p->k : PARTITION_K_DEFAULT;
+        if (slider_k == PARTITION_K_AUTO) {
+            const partition_result_t *ar = p->seg ? segment_result(p->seg, PARTITION_K_AUTO) : NULL;
+            slider_k = ar ? ar->part_count : PARTITION_K_DEFAULT;
+        }
+        ui_controls_state_t st = {.parts_k = slider_k, .parts_pending = p && p->pending,
                                   .status = status_line(w, sc, e, buf, sizeof buf)};
         memcpy(st.enabled, ui->enabled, sizeof st.enabled);
         st.on[UI_CONTROL_ANIMATION] = tr && tr->animation;

@@ -66,7 +66,7 @@ int parts_request(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, 
     parts_t *p = ecs_add(w, e, sc->parts);
     if (!p)
         return MT_ERR_INVALID;
-    p->k = k >= PARTITION_K_MIN && k <= PARTITION_K_MAX ? k : PARTITION_K_DEFAULT;
+    p->k = k >= PARTITION_K_MIN && k <= PARTITION_K_MAX ? k : PARTITION_K_AUTO;
     p->show = show;
     if (p->pending || p->seg)
         return p->pending ? MT_ERR_BUSY : 0;

@@ -64,7 +64,7 @@ static int update_tint(ecs_world_t *w, const scene_components_t *sc, ecs_entity_
 {
     parts_t *p = world_get(w, e, sc->parts);
     const deform_t *df = world_get(w, e, sc->deform);
-    uint32_t want_k = p && p->show && p->seg ? p->k : 0;
+    uint32_t want_k = p && p->show && p->seg ? p->k + 1 : 0; /* k + 1: PARTITION_K_AUTO is 0 */
     uint32_t want_roi = df ? df->roi_generation : 0;
     if (want_k == rr->shown_k && want_roi == rr->shown_roi && rr->plain == rr->shown_plain)
         return 0;
@@ -84,7 +84,7 @@ static int update_tint(ecs_world_t *w, const scene_components_t *sc, ecs_entity_
         return MT_ERR_NOMEM;
     bool look = !rr->plain && mesh_has_appearance(&mc->rest);
     if (want_k) {
-        const partition_result_t *res = segment_result(p->seg, want_k);
+        const partition_result_t *res = segment_result(p->seg, want_k - 1);
         float *part_rgb = malloc(sizeof(float) * 3 * (res->part_count ? res->part_count : 1));
         if (!part_rgb)
             return MT_ERR_NOMEM;

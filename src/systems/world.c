@@ -323,10 +323,10 @@ static int check(const control_request_t *rq, const char *path, mt_diag_t *d)
     if (rq->value_kind != REPLAY_VALUE_NUMBER)
         return 0;
     if (what == UI_CONTROL_PARTS)
-        return whole_in(rq->value, PARTITION_K_MIN, PARTITION_K_MAX)
+        return rq->value == PARTITION_K_AUTO || whole_in(rq->value, PARTITION_K_MIN, PARTITION_K_MAX)
                    ? 0
-                   : mt_diag_set(d, MT_ERR_RANGE, "parts %g: expected a whole number %d..%d", rq->value,
-                                 PARTITION_K_MIN, PARTITION_K_MAX);
+                   : mt_diag_set(d, MT_ERR_RANGE, "parts %g: expected 0 (auto) or a whole number %d..%d",
+                                 rq->value, PARTITION_K_MIN, PARTITION_K_MAX);
     if (what < UI_CONTROL_COUNT)
         return mt_diag_set(d, MT_ERR_RANGE, "control '%s' takes on or off, not a number", name);
     return mt_diag_set(d, MT_ERR_RANGE, "%s takes on or off, not a number", name);
