@@ -37,6 +37,24 @@ void partition_result_free(partition_result_t *r)
     memset(r, 0, sizeof *r);
 }
 
+int partition_result_copy(partition_result_t *dst, const partition_result_t *src)
+{
+    *dst = *src;
+    dst->part_of_vertex = malloc(sizeof(uint32_t) * (src->vertex_count ? src->vertex_count : 1));
+    dst->adjacency = malloc(sizeof(uint32_t) * 2 * (src->adjacency_count ? src->adjacency_count : 1));
+    dst->part_curvature = malloc(sizeof(double) * (src->part_count ? src->part_count : 1));
+    dst->part_area = malloc(sizeof(double) * (src->part_count ? src->part_count : 1));
+    if (!dst->part_of_vertex || !dst->adjacency || !dst->part_curvature || !dst->part_area) {
+        partition_result_free(dst);
+        return MT_ERR_NOMEM;
+    }
+    memcpy(dst->part_of_vertex, src->part_of_vertex, sizeof(uint32_t) * src->vertex_count);
+    memcpy(dst->adjacency, src->adjacency, sizeof(uint32_t) * 2 * src->adjacency_count);
+    memcpy(dst->part_curvature, src->part_curvature, sizeof(double) * src->part_count);
+    memcpy(dst->part_area, src->part_area, sizeof(double) * src->part_count);
+    return 0;
+}
+
 /* A topology is usable when the arrays the partition reads exist for its counts. */
 static int topology_ok(const mesh_topology_t *t)
 {

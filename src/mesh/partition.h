@@ -131,6 +131,9 @@ typedef struct partition_result {
 /* Frees the arrays and zeroes *r; safe on NULL, a zeroed or an already freed result. */
 void partition_result_free(partition_result_t *r);
 
+/* *dst = a deep copy of *src. Returns 0 or MT_ERR_NOMEM (*dst zeroed). */
+int partition_result_copy(partition_result_t *dst, const partition_result_t *src);
+
 /* Normalise + nodes + merge for one k. g: welded_count geodesic sums; mean, area as
  * in partition_nodes. *out is overwritten. Returns 0, MT_ERR_INVALID (NULL t, g or
  * out), MT_ERR_RANGE (k) or MT_ERR_NOMEM; on failure *out is zeroed. */

@@ -234,27 +234,6 @@ static bool stage(const salient_run_t *run, const char *name, double fraction)
     return run && run->cancel && *run->cancel;
 }
 
-/* Deep copy of a result (levels that land on the same number of merges). */
-static int result_dup(const partition_result_t *src, uint32_t k, partition_result_t *dst)
-{
-    *dst = *src;
-    dst->k = k;
-    size_t n = src->vertex_count ? src->vertex_count : 1, np = src->part_count ? src->part_count : 1;
-    dst->part_of_vertex = malloc(sizeof(uint32_t) * n);
-    dst->adjacency = malloc(sizeof(uint32_t) * 2 * (src->adjacency_count ? src->adjacency_count : 1));
-    dst->part_curvature = malloc(sizeof(double) * np);
-    dst->part_area = malloc(sizeof(double) * np);
-    if (!dst->part_of_vertex || !dst->adjacency || !dst->part_curvature || !dst->part_area) {
-        partition_result_free(dst);
-        return MT_ERR_NOMEM;
-    }
-    memcpy(dst->part_of_vertex, src->part_of_vertex, sizeof(uint32_t) * src->vertex_count);
-    memcpy(dst->adjacency, src->adjacency, sizeof(uint32_t) * 2 * src->adjacency_count);
-    memcpy(dst->part_curvature, src->part_curvature, sizeof(double) * src->part_count);
-    memcpy(dst->part_area, src->part_area, sizeof(double) * src->part_count);
-    return 0;
-}
-
 int partition_salient(const mesh_topology_t *t, const float *positions, const curvature_t *curv,
                       const double *g, const salient_params_t *params, const salient_run_t *run,
                       partition_result_t out[PARTITION_K_COUNT], partition_result_t *auto_out, salient_info_t *info)
@@ -342,8 +321,9 @@ int partition_salient(const mesh_topology_t *t, const float *positions, const cu
             if (level_merges[j] == merges)
                 same = j;
         if (same >= 0) {
-            if ((err = result_dup(&out[same], k, res)))
+            if ((err = partition_result_copy(res, &out[same])))
                 goto fail;
+            res->k = k;
             continue;
         }
         level_labels(&hy, patch_of, n, count, merges, parent, label);

@@ -67,24 +67,6 @@ static int apply_edits(const mesh_t *m, const mesh_topology_t *t, segmentation_t
 static int save(const segmentation_t *s, mt_diag_t *d);
 
 /* Deep copy of a result. */
-static int result_copy(partition_result_t *dst, const partition_result_t *src)
-{
-    *dst = *src;
-    dst->part_of_vertex = malloc(sizeof(uint32_t) * (src->vertex_count ? src->vertex_count : 1));
-    dst->adjacency = malloc(sizeof(uint32_t) * 2 * (src->adjacency_count ? src->adjacency_count : 1));
-    dst->part_curvature = malloc(sizeof(double) * (src->part_count ? src->part_count : 1));
-    dst->part_area = malloc(sizeof(double) * (src->part_count ? src->part_count : 1));
-    if (!dst->part_of_vertex || !dst->adjacency || !dst->part_curvature || !dst->part_area) {
-        partition_result_free(dst);
-        return MT_ERR_NOMEM;
-    }
-    memcpy(dst->part_of_vertex, src->part_of_vertex, sizeof(uint32_t) * src->vertex_count);
-    memcpy(dst->adjacency, src->adjacency, sizeof(uint32_t) * 2 * src->adjacency_count);
-    memcpy(dst->part_curvature, src->part_curvature, sizeof(double) * src->part_count);
-    memcpy(dst->part_area, src->part_area, sizeof(double) * src->part_count);
-    return 0;
-}
-
 /* What the result depends on besides the mesh: the requested geodesic method
  * and its parameters (approximate parts differ from exact ones). Resolving
  * AUTO is a pure function of the mesh and these, so hashing them suffices; a
@@ -151,7 +133,7 @@ static int compute_thesis(const mesh_t *m, const mesh_topology_t *t, const segme
     free(g);
     curvature_free(&curv);
     if (!err)
-        err = result_copy(&out->auto_result, &out->results[PARTITION_K_DEFAULT - PARTITION_K_MIN]);
+        err = partition_result_copy(&out->auto_result, &out->results[PARTITION_K_DEFAULT - PARTITION_K_MIN]);
     if (err) {
         segmentation_free(out);
         return mt_diag_set(d, err, "merging parts failed: %s", mt_strerror(err));
