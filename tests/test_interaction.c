@@ -320,8 +320,10 @@ static void test_two_fingers_two_parts_two_rois(void **state)
     segmentation_t seg = {0};
     mt_diag_t d = {{0}};
     assert_int_equal(mesh_topology_build(&s.mesh, &t), 0);
-    assert_int_equal(segment_mesh(&s.mesh, &t, NULL, &seg, &d), 0);
-    const partition_result_t *res = segment_result(&seg, PARTITION_K_DEFAULT);
+    /* The parts the app grabs with (systems/parts.c: the thesis method, the automatic level). */
+    const segment_desc_t desc = {.method = SEGMENT_THESIS};
+    assert_int_equal(segment_mesh(&s.mesh, &t, &desc, &seg, &d), 0);
+    const partition_result_t *res = segment_result(&seg, PARTITION_K_AUTO);
     bvh_t *bvh = NULL;
     assert_int_equal(bvh_build(s.mesh.positions, s.mesh.vertex_count, s.mesh.faces, s.mesh.face_count, &bvh, NULL), 0);
     /* The first pair of parts that share no edge and both show. */
