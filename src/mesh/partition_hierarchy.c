@@ -176,7 +176,8 @@ static int border_sdf(const sal_features_t *f, const salient_params_t *p, const 
             list[nl++] = (bv_t){a < b ? a : b, a < b ? b : a, v};
         }
     }
-    qsort(list, nl, sizeof *list, sal_cmp_pair); /* (a, b) first: v order within does not matter */
+    if (nl) /* (a, b) first: v order within does not matter */
+        qsort(list, nl, sizeof *list, sal_cmp_pair);
     const dijkstra_graph_t g = {n, f->off, f->adj, f->len, NULL, NULL};
     for (uint32_t i = 0; i < nl;) {
         uint32_t j = i, a = list[i].a, b = list[i].b, ns = 0;

@@ -237,7 +237,8 @@ int sal_refine(const sal_features_t *f, const salient_params_t *p, uint32_t *lab
                 pairs[np++] = (pair_key_t){label[v], lu};
             }
         }
-        qsort(pairs, np, sizeof *pairs, sal_cmp_pair);
+        if (np) /* one part: no borders, and qsort must not see a NULL array */
+            qsort(pairs, np, sizeof *pairs, sal_cmp_pair);
         uint32_t u = 0;
         for (uint32_t i = 0; i < np; i++)
             if (!u || sal_cmp_pair(&pairs[i], &pairs[u - 1]))
