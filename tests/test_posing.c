@@ -186,8 +186,8 @@ static void sweep_mesh(const char *name, uint32_t drags, sweep_t *sw)
 #endif
     assert_int_equal(mesh_topology_build(&m, &t), 0);
     assert_true(mesh_topology_closed(&t));
-    /* The parts the app grabs with (the thesis method, src/systems/parts.c). */
-    segment_desc_t sd = {.cache_dir = mt_test_tmpdir(), .method = SEGMENT_THESIS};
+    /* The parts the app grabs with. */
+    segment_desc_t sd = {.cache_dir = mt_test_tmpdir(), .method = SEGMENT_GRAB_METHOD};
     if (segment_mesh(&m, &t, &sd, &seg, &d))
         fail_msg("%s: %s", name, d.msg);
     double diag = mesh_bbox_diagonal(m.positions, m.vertex_count);
@@ -323,7 +323,7 @@ static void test_posing_long_drag_on_a_leg(void **state)
     if (mesh_load(mt_test_shared("assets/organic/spot_low_resolution.obj"), &m, &d))
         fail_msg("%s", d.msg);
     assert_int_equal(mesh_topology_build(&m, &t), 0);
-    segment_desc_t sd = {.cache_dir = mt_test_tmpdir(), .method = SEGMENT_THESIS};
+    segment_desc_t sd = {.cache_dir = mt_test_tmpdir(), .method = SEGMENT_GRAB_METHOD};
     assert_int_equal(segment_mesh(&m, &t, &sd, &seg, &d), 0);
     uint32_t low = 0;
     for (uint32_t w = 0; w < t.welded_count; w++)

@@ -344,7 +344,8 @@ static int deform(const char *path, const deform_handle_t *handles, uint32_t han
     }
     deform_result_t res = {.solver = vt->name, .k = k};
     double t0 = mt_now();
-    segment_desc_t sd = {.no_cache = no_cache};
+    /* The app's parts (SEGMENT_GRAB_METHOD), so the file holds what a finger would do. */
+    segment_desc_t sd = {.method = SEGMENT_GRAB_METHOD, .no_cache = no_cache};
     if (segment_mesh(&m, &t, &sd, &s, &d)) {
         status = cli_fail(MT_EXIT_INPUT, "%s: %s", path, d.msg);
         goto out;

@@ -21,6 +21,14 @@ typedef enum segment_method {
     SEGMENT_METHOD_COUNT
 } segment_method_t;
 
+/* The parts a finger grabs with, in the app (src/systems/parts.c) and in
+ * `morphtable deform`, so that the command reproduces the app's ROIs. Still
+ * the thesis method: the salient method keeps the short, thick legs of Spot,
+ * the default model, with its body (a finger on a leg would move the whole
+ * body; tests/test_interaction.c, test_record.c, test_solver_mods.c grab a
+ * leg). Switch when the salient method separates them (issue 14). */
+#define SEGMENT_GRAB_METHOD SEGMENT_THESIS
+
 /* "salient" / "thesis"; NULL for a value out of range. */
 const char *segment_method_name(segment_method_t m);
 /* Parses a method name; returns 0 or MT_ERR_INVALID. */

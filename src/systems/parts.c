@@ -23,15 +23,11 @@ typedef struct parts_job {
     mt_diag_t diag;
 } parts_job_t;
 
-/* The app still grabs with the thesis method's parts: the salient method
- * (the partition command's default, issue 14) keeps the short, thick legs of
- * Spot, the default model, with its body, so a finger on a leg would move the
- * whole body (tests/test_interaction.c, test_record.c and test_solver_mods.c
- * grab a leg and check that its ROI is a leg). Switch when that is solved. */
+/* The parts a finger grabs with: SEGMENT_GRAB_METHOD (mesh/segment.h says why). */
 static int parts_job_run(void *user)
 {
     parts_job_t *job = user;
-    const segment_desc_t desc = {.method = SEGMENT_THESIS};
+    const segment_desc_t desc = {.method = SEGMENT_GRAB_METHOD};
     return segment_mesh(&job->mesh, &job->topology, &desc, &job->result, &job->diag);
 }
 
