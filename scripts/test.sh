@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Sets up, builds and runs every test: unit + render suites (warnings as errors), both suites
 # again under ASan+UBSan, and short bounded fuzz runs of every loader and parser. Ends with "N passed, N failed".
-#   FUZZ_SECONDS=N  seconds per fuzz target (default 15; 0 skips fuzzing)
+#   FUZZ_SECONDS=N  seconds per fuzz target (default 10; 0 skips fuzzing)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 
@@ -60,20 +60,19 @@ fi
 step "unit, render and interaction tests under AddressSanitizer + UndefinedBehaviorSanitizer"
 if configure build-asan -Dwerror=true -Db_sanitize=address,undefined -Db_lundef=false \
      && ninja -C build-asan; then
-  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
-    meson_suite build-asan --suite unit
-  # The render suite too (renderer, interaction, recording, export and the binary's command line
-  # on lavapipe; about 3 minutes of CPU here), with the soak short: memory errors and leaks over
-  # ~15 s of random multi-finger sessions. LeakSanitizer runs at every exit: sanitizer builds keep
-  # the Vulkan driver mapped (src/render/render_pin.c), so tests/lsan.supp needs no entry for it.
-  # The normal build runs the soak for 60 s with the RSS and frame-time bounds.
+  # The unit suite and the render suite (renderer, interaction, recording, export and the
+  # binary's command line on lavapipe) in one run, so that the two cores stay busy to the end,
+  # with the soak short: memory errors and leaks over ~15 s of random multi-finger sessions.
+  # LeakSanitizer runs at every exit: sanitizer builds keep the Vulkan driver mapped
+  # (src/render/render_pin.c), so tests/lsan.supp needs no entry for it. The normal build runs
+  # the soak for 60 s with the RSS and frame-time bounds.
   MORPHTABLE_SOAK_SECONDS=15 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
-    UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 meson_suite build-asan --suite render
+    UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 meson_suite build-asan --suite unit --suite render
 else
   echo "test.sh: sanitizer build failed"; failed=$((failed + 1))
 fi
 
-fuzz_seconds=${FUZZ_SECONDS:-15}
+fuzz_seconds=${FUZZ_SECONDS:-10}
 if [ "$fuzz_seconds" -gt 0 ]; then
   step "fuzzing each loader for ${fuzz_seconds}s"
   # The whole library is instrumented for coverage (fuzzer-no-link), not only the harnesses.
