@@ -28,6 +28,9 @@ unit_test_depends = {
 }
 
 # name : dependencies (each test is tests/test_<name>.c). One line per test.
+# test_volume's meshes, ROIs and checks, in a file of their own.
+volume_fixtures_dep = declare_dependency(sources : files('volume_fixtures.c'))
+
 unit_tests = {
   'bvh' : [],
   'pick' : [],
@@ -57,7 +60,7 @@ unit_tests = {
   'arap_reach' : [],
   'posing' : [],
   'polar' : [],
-  'volume' : [],
+  'volume' : [volume_fixtures_dep],
   'replay' : [],
   'gesture' : [],
   'arcball' : [],
