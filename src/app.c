@@ -60,7 +60,7 @@ typedef struct app_system {
 static const app_system_t app_systems[] = {
     {"jobs", job_results_register}, {"deform", deform_register},    {"touch", touch_register},
     {"overlay", overlay_register},  {"kiosk", kiosk_register},      {"controls", controls_register},
-    {"record", record_register},    {"scene", scene_register},
+    {"record", record_register},    {"scene", scene_register},     {"parts", parts_register},
 };
 #define APP_SYSTEM_COUNT (sizeof app_systems / sizeof app_systems[0])
 

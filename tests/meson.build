@@ -126,6 +126,7 @@ endforeach
 # The whole app in-process on lavapipe (replays, captures): the render suite.
 app_tests = {
   'interaction' : [stb_dep],
+  'parts' : [], # part edits by touch (issue 14)
   'app' : [], # systems left out (the recorder)
   'appearance' : [stb_dep],
   'soak' : [],

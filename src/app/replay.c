@@ -228,6 +228,15 @@ static int write_report(const char *path, app_replay_world_t *aw, uint64_t frame
     json_bool(&w, tr->animation);
     json_key(&w, "parts_k");
     json_int(&w, p ? p->k : 0);
+    /* The parts grabs use now (edits by hand included, issue 14). */
+    const partition_result_t *pr = p && p->seg ? segment_result(p->seg, p->k) : NULL;
+    json_key(&w, "parts");
+    json_begin_object(&w);
+    json_key(&w, "count");
+    json_int(&w, pr ? pr->part_count : 0);
+    json_key(&w, "edits");
+    json_int(&w, p && p->seg ? p->seg->edits.count : 0);
+    json_end_object(&w);
     json_key(&w, "handles");
     json_begin_array(&w);
     for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++) {

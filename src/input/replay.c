@@ -14,7 +14,7 @@
 const char *const replay_ui_names[] = {
     "animation", "volume", "parts", "reset",         "record",
     "play",      "export", "pin",   "widget-follow", "next-model", "widget",
-    "layer-remove", "plain",
+    "layer-remove", "plain", "reset-parts",
     NULL,
 };
 
@@ -186,6 +186,9 @@ static int check_cmd(check_state_t *st, const replay_cmd_t *c, const char *where
         if (c->value_kind > REPLAY_VALUE_NUMBER ||
             (c->value_kind == REPLAY_VALUE_NUMBER && !isfinite(c->value)))
             return mt_diag_set(d, MT_ERR_FORMAT, "%s: bad value for ui %s", where, c->name);
+        /* A button that acts once: an on/off or a number would be a typo for another control. */
+        if (!strcmp(c->name, "reset-parts") && c->value_kind != REPLAY_VALUE_NONE)
+            return mt_diag_set(d, MT_ERR_FORMAT, "%s: ui reset-parts takes no value", where);
         break;
     case REPLAY_CAPTURE: {
         const char *why = c->path ? capture_path_problem(c->path) : "is missing";
@@ -332,8 +335,8 @@ static int parse_command(parser_t *ps, uint32_t line, const tok_t *tok, size_t n
         if (!c.name)
             return mt_diag_set(d, MT_ERR_FORMAT,
                                "line %u: unknown ui control '%.*s' (expected animation, volume, "
-                               "parts, plain, reset, record, play, export, pin, widget, widget-follow, "
-                               "next-model or layer-remove)",
+                               "parts, plain, reset-parts, reset, record, play, export, pin, widget, "
+                               "widget-follow, next-model or layer-remove)",
                                line, (int)(a[0].n > 40 ? 40 : a[0].n), a[0].s);
         if (nargs == 2) {
             if (tok_is(a[1], "on")) {

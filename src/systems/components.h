@@ -69,12 +69,25 @@ typedef struct mesh_component {
 /* The salient parts of a model (issue 3, systems/parts.h). `seg` is NULL
  * until the job thread has finished partitioning; the frame loop never
  * waits for it. The controls system writes `k` and `show`. */
+/* A part edit asked for (issue 14): a split or merge of level edit.k
+ * (partition_edit_t, welded vertices), or Reset parts (every level). */
+#define PARTS_EDIT_RESET 0u /* kind of a Reset parts request (partition_edit_kind_t starts at 1) */
+#define PARTS_EDIT_QUEUE 4u
+
 typedef struct parts {
     segmentation_t *seg; /* owned; NULL while pending */
     uint32_t k;          /* the level grabs and the view use: PARTITION_K_AUTO (the default) or 5..9 */
     bool show;           /* part-colour view */
     bool pending;        /* a partition job is running */
     int error;           /* the job's failure, if it failed (negative MT_ERR_*) */
+    /* Edits by hand: the touch system and the controls system queue them
+     * (`want`, kind PARTITION_EDIT_SPLIT/MERGE or PARTS_EDIT_RESET); the parts
+     * system applies them, in order, once no job reads the parts
+     * (systems/parts.h). `edit_generation` bumps whenever an edit or a reset
+     * changed the parts: the tint and the prebound parts follow it. */
+    partition_edit_t want[PARTS_EDIT_QUEUE];
+    uint32_t want_count;
+    uint32_t edit_generation;
 } parts_t;
 
 /* Spins the model about the vertical axis through its box centre (systems/scene.h). */
@@ -136,6 +149,7 @@ typedef struct render_resource {
      * coloured one so that its texture stays readable (render_set_tint). */
     float *rgba;             /* vertex_count×4 (owned by the render system) */
     uint32_t shown_k;        /* part colours shown: their k + 1 (0: none) */
+    uint32_t shown_edits;    /* parts_t.edit_generation of the part colours shown */
     uint32_t shown_roi;      /* ROI generation highlighted (0: none) */
     bool plain;              /* show the plain model: no textures, colours or materials (the Plain
                               * control; the controls system writes it) */

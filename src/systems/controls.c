@@ -3,6 +3,7 @@
 
 #include "core/log.h"
 #include "systems/deform.h"
+#include "systems/parts.h"
 #include "systems/touch.h"
 #include "systems/world.h"
 
@@ -61,6 +62,15 @@ static void apply(ecs_world_t *w, const scene_components_t *sc, control_request_
         }
         if (p->show && !p->seg)
             notice_post(w, sc, "the parts are still being prepared");
+        break;
+    }
+    case UI_CONTROL_RESET_PARTS: {
+        /* The parts system drops the edits when no job reads the parts. */
+        parts_t *p = world_get(w, e, sc->parts);
+        if (!p->seg)
+            control_answer(rq, MT_ERR_BUSY, "the parts are still being prepared");
+        else if (parts_edit_want(p, &(partition_edit_t){.kind = PARTS_EDIT_RESET}))
+            control_answer(rq, MT_ERR_BUSY, "too many part edits at once");
         break;
     }
     case UI_CONTROL_PLAIN: {

@@ -10,6 +10,7 @@
  *   Animation, Pin, Reset, the widget  -> the touch system's actions
  *   Volume                             -> deform_t.volume_want (+ the request id for the answer)
  *   Parts (k, the part view)           -> parts_t.k / .show
+ *   Reset parts                        -> parts_t.want (the parts system drops the edits)
  *   Plain (no materials)               -> render_resource_t.plain
  *   Next model                         -> ui_resource_t.next_model_requested (the app acts between frames)
  *   Record, Play, Export, layer-remove,

@@ -75,6 +75,7 @@ typedef struct prebound {
 
 struct prebind_cache {
     uint32_t k;
+    uint32_t edit_generation; /* parts_t.edit_generation the entries and `attempted` are for */
     const mt_solver_vtable_t *vt;
     prebound_t entries[PREBIND_MAX_ENTRIES];
     uint32_t count;
@@ -118,6 +119,48 @@ static void prebind_take(prebind_cache_t *c, uint32_t i, prebound_t *out)
     c->vertices -= out->rois.rois[0].n;
     c->entries[i] = c->entries[--c->count];
     memset(&c->entries[c->count], 0, sizeof c->entries[0]);
+}
+
+/* The parts changed by a hand edit (parts_t.edit_generation, issue 14): the
+ * entries of parts that are still exactly as they were stay (their ROI is the
+ * same vertex set, so the same factor) under their new part id; those of the
+ * parts the edit cut or joined go, and the changed parts are prebound again
+ * from scratch on the job thread. Returns MT_ERR_NOMEM (the cache is then
+ * flushed whole). */
+static int prebind_follow_edit(prebind_cache_t *c, const partition_result_t *res)
+{
+    uint32_t *size = calloc(res->part_count ? res->part_count : 1, sizeof *size);
+    uint8_t *attempted = calloc(res->part_count ? res->part_count : 1, 1);
+    if (!size || !attempted) {
+        free(size);
+        free(attempted);
+        prebind_flush(c);
+        return MT_ERR_NOMEM;
+    }
+    for (uint32_t v = 0; v < res->vertex_count; v++)
+        if (res->part_of_vertex[v] < res->part_count)
+            size[res->part_of_vertex[v]]++;
+    for (uint32_t i = 0; i < c->count;) {
+        const roi_t *r = &c->entries[i].rois.rois[0];
+        uint32_t part = r->vertex_count ? res->part_of_vertex[r->vertices[0]] : MESH_NONE;
+        bool same = part < res->part_count && size[part] == r->vertex_count;
+        for (uint32_t j = 0; same && j < r->vertex_count; j++)
+            same = res->part_of_vertex[r->vertices[j]] == part;
+        if (same) {
+            c->entries[i].part = part;
+            attempted[part] = 1;
+            i++;
+            continue;
+        }
+        prebound_t old;
+        prebind_take(c, i, &old);
+        prebound_free(c->vt, &old);
+    }
+    free(size);
+    free(c->attempted);
+    c->attempted = attempted;
+    c->part_count = res->part_count;
+    return 0;
 }
 
 static void binding_free(deform_binding_t *b)
@@ -590,8 +633,14 @@ static void prebind_system(ecs_world_t *w, void *user, double dt)
         if (c->pending)
             continue;
         const partition_result_t *res = segment_result(p->seg, p->k);
+        if (c->k == p->k && c->vt == vt && c->attempted && c->edit_generation != p->edit_generation) {
+            c->edit_generation = p->edit_generation;
+            if (prebind_follow_edit(c, res))
+                continue;
+        }
         if (c->k != p->k || c->vt != vt || !c->attempted) {
             prebind_flush(c);
+            c->edit_generation = p->edit_generation;
             c->k = p->k;
             c->vt = vt;
             c->part_count = res->part_count;

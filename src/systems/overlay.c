@@ -51,6 +51,8 @@ static const char *status_line(ecs_world_t *w, const scene_components_t *sc, ecs
         what = "Widget: inner circle turns, ring moves, strip moves nearer/farther. Double tap to close.";
     else if (tr && tr->animation)
         what = "Animation: touch the model and drag. Double tap the model for the widget.";
+    else if (p && p->show && p->seg)
+        what = "Parts: swipe across a part to cut it, pinch two parts together to join them; drag beside the model to turn it.";
     else
         what = "Drag to turn the model, two fingers to move, pinch and twist. Tap Animation to pose it.";
     snprintf(buf, n, "%s%s", what, vol);
@@ -111,6 +113,30 @@ static void draw_held(ui_draw_t *dl, const render_resource_t *rr, const mesh_com
                         0.028f * (float)height);
 }
 
+/* The part edit under way (touch.h): a swipe's path, the two fingers of a
+ * pinch joined by a line, so the user sees what the lift will do. */
+static void draw_edit(ui_draw_t *dl, const touch_resource_t *tr, uint32_t width, uint32_t height)
+{
+    const ui_color_t ink = {255, 255, 255, 216};
+    float w = (float)width, h = (float)height, lw = fmaxf(2.0f, 0.006f * h);
+    for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++) {
+        const touch_slot_t *ts = &tr->slots[s];
+        if (ts->role == TOUCH_ROLE_STROKE) {
+            for (uint32_t i = 1; i < ts->path_count; i++)
+                ui_line(dl, ts->path[i - 1][0] * w, ts->path[i - 1][1] * h, ts->path[i][0] * w, ts->path[i][1] * h,
+                        lw, ink);
+            if (ts->path_count)
+                ui_line(dl, ts->path[ts->path_count - 1][0] * w, ts->path[ts->path_count - 1][1] * h, ts->x * w,
+                        ts->y * h, lw, ink);
+        } else if (ts->role == TOUCH_ROLE_PINCH && ts->partner > s && ts->partner < INPUT_MAX_SLOTS) {
+            const touch_slot_t *o = &tr->slots[ts->partner];
+            ui_line(dl, ts->x * w, ts->y * h, o->x * w, o->y * h, lw, ink);
+            ui_disc(dl, ts->x * w, ts->y * h, 2.5f * lw, ink);
+            ui_disc(dl, o->x * w, o->y * h, 2.5f * lw, ink);
+        }
+    }
+}
+
 static void draw_timeline(ui_draw_t *dl, const record_resource_t *rec, const ui_layout_t *bar, uint32_t width,
                           uint32_t height)
 {
@@ -169,6 +195,8 @@ static void overlay_system(ecs_world_t *w, void *user, double dt)
     const record_resource_t *rec = world_resource(w, sc->record);
     bool have_rec = rec && (rec->rec.layer_count > 0 || rec->taking);
     ui->enabled[UI_CONTROL_PARTS] = p != NULL;
+    /* Reset parts: only when there are edits to drop. */
+    ui->enabled[UI_CONTROL_RESET_PARTS] = p && p->seg && p->seg->edits.count > 0;
     /* Plain shows the clay model: only a model with an appearance has another look. */
     ui->enabled[UI_CONTROL_PLAIN] = mc && mesh_has_appearance(&mc->rest);
     ui->enabled[UI_CONTROL_NEXT] = ui->model_count > 1;
@@ -203,6 +231,8 @@ static void overlay_system(ecs_world_t *w, void *user, double dt)
     }
     if (tr && tr->widget.open)
         draw_widget(&ui->draw, tr, width, height);
+    if (tr)
+        draw_edit(&ui->draw, tr, width, height);
     uint32_t layer_first = ui->draw.count;
     if (!ui->hidden) {
         char buf[256];

@@ -1,10 +1,12 @@
-/* Parts: partitions the model on the job thread at load; the result comes back to its parts_t (parts.h). */
+/* Parts: partitions the model on the job thread at load (the result comes back to its parts_t) and applies the part edits asked for (parts.h). */
 #include "systems/parts.h"
 
 #include "systems/world.h"
 
+#include "core/clock.h"
 #include "core/log.h"
 #include "ecs/jobs.h"
+#include "systems/deform.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -82,5 +84,109 @@ int parts_request(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, 
         return err;
     }
     p->pending = true;
+    return 0;
+}
+
+/* Whether a job may be reading the parts now: the bind and prebind jobs take
+ * a pointer to the current result (systems/deform.c), which an edit rewrites
+ * in place. jobs_outstanding also counts the recorder's autosave and export:
+ * an edit then waits a frame or two more, which is harmless. */
+static bool parts_in_use(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e)
+{
+    const jobs_resource_t *jr = world_resource(w, sc->jobs);
+    const deform_t *df = world_get(w, e, sc->deform);
+    return (df && df->bind_pending) || (jr && jr->jobs && jobs_outstanding(jr->jobs) > 0);
+}
+
+/* One edit asked for: applied, recorded with the cache entry (segment_edit),
+ * and said in the status line. Returns whether the parts changed. */
+static bool apply_want(ecs_world_t *w, const scene_components_t *sc, const mesh_component_t *mc, parts_t *p,
+                       const partition_edit_t *want)
+{
+    mt_diag_t d = {{0}};
+    segmentation_t *seg = p->seg;
+    if (want->kind == PARTS_EDIT_RESET) {
+        if (seg->edits.count == 0) {
+            notice_post(w, sc, "The parts are the automatic ones already.");
+            return false;
+        }
+        int err = segment_reset_edits(seg, PARTITION_EDIT_ALL_K, &d);
+        if (err)
+            MT_WARN("parts", "%s", d.msg);
+        notice_post(w, sc, "Parts reset: %u parts, as computed.", segment_result(seg, p->k)->part_count);
+        return true;
+    }
+    double t0 = mt_now();
+    int err = segment_edit(seg, &mc->rest, &mc->topology, want, &d);
+    double ms = 1e3 * (mt_now() - t0);
+    if (err == MT_ERR_EMPTY) {
+        notice_post(w, sc, "%s", want->kind == PARTITION_EDIT_SPLIT
+                                     ? "No cut there: swipe across a part, from the piece to cut off into the rest."
+                                     : "Pinch two different parts together to join them.");
+        MT_DEBUG("parts", "edit left the parts as they were: %s", d.msg);
+        return false;
+    }
+    if (err) {
+        MT_WARN("parts", "part edit failed: %s", d.msg);
+        notice_post(w, sc, "The parts could not be edited: %s", mt_strerror(err));
+        return false;
+    }
+    uint32_t n = segment_result(seg, p->k)->part_count;
+    MT_INFO("parts", "%s in %.1f ms: %u parts", want->kind == PARTITION_EDIT_SPLIT ? "split" : "merged", ms, n);
+    if (seg->cache_note[0])
+        MT_WARN("parts", "%s", seg->cache_note);
+    notice_post(w, sc, "%s: %u parts. Reset parts undoes the edits.",
+                want->kind == PARTITION_EDIT_SPLIT ? "Part split" : "Parts joined", n);
+    return true;
+}
+
+/* Parts (phase PLACEMENT, after the touch system asked and before the bind
+ * and prebind systems start jobs): the edits asked for, in order, once no job
+ * reads the parts. */
+static void parts_system(ecs_world_t *w, void *user, double dt)
+{
+    (void)dt;
+    const scene_components_t *sc = user;
+    ecs_entity_t e;
+    mesh_component_t *mc;
+    transform_t *tf;
+    if (!world_find_model(w, sc, &e, &mc, &tf))
+        return;
+    parts_t *p = world_get(w, e, sc->parts);
+    if (!p || !p->want_count)
+        return;
+    if (!p->seg) {
+        if (!p->pending) {
+            p->want_count = 0; /* partitioning failed: nothing to edit */
+            notice_post(w, sc, "The model has no parts to edit.");
+        }
+        return;
+    }
+    if (parts_in_use(w, sc, e))
+        return;
+    bool changed = false;
+    for (uint32_t i = 0; i < p->want_count; i++)
+        changed |= apply_want(w, sc, mc, p, &p->want[i]);
+    p->want_count = 0;
+    if (changed)
+        p->edit_generation++;
+}
+
+int parts_edit_want(parts_t *p, const partition_edit_t *e)
+{
+    if (!p || !e)
+        return MT_ERR_INVALID;
+    if (p->want_count == PARTS_EDIT_QUEUE)
+        return MT_ERR_BUSY;
+    p->want[p->want_count++] = *e;
+    return 0;
+}
+
+int parts_register(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d)
+{
+    int err = ecs_system_register(w, &(ecs_system_desc_t){.name = "parts", .phase = ECS_PHASE_PLACEMENT,
+                                                           .fn = parts_system, .user = sc}, NULL);
+    if (err)
+        return mt_diag_set(d, err, "cannot register the parts system: %s", ecs_last_error_msg(w));
     return 0;
 }

@@ -66,7 +66,9 @@ static int update_tint(ecs_world_t *w, const scene_components_t *sc, ecs_entity_
     const deform_t *df = world_get(w, e, sc->deform);
     uint32_t want_k = p && p->show && p->seg ? p->k + 1 : 0; /* k + 1: PARTITION_K_AUTO is 0 */
     uint32_t want_roi = df ? df->roi_generation : 0;
-    if (want_k == rr->shown_k && want_roi == rr->shown_roi && rr->plain == rr->shown_plain)
+    uint32_t want_edits = p ? p->edit_generation : 0;
+    if (want_k == rr->shown_k && want_roi == rr->shown_roi && rr->plain == rr->shown_plain &&
+        (!want_k || want_edits == rr->shown_edits))
         return 0;
     render_set_plain(rr->renderer, rr->plain);
     uint32_t n = mc->rest.vertex_count;
@@ -126,6 +128,7 @@ static int update_tint(ecs_world_t *w, const scene_components_t *sc, ecs_entity_
     int err = render_set_tint(rr->renderer, rr->rgba);
     if (!err) {
         rr->shown_k = want_k;
+        rr->shown_edits = want_edits;
         rr->shown_roi = want_roi;
         rr->shown_plain = rr->plain;
     }

@@ -7,6 +7,7 @@
 #include "mesh/bvh.h"
 #include "mesh/pick.h"
 #include "systems/deform.h"
+#include "systems/parts.h"
 #include "systems/world.h"
 
 #include <math.h>
@@ -454,6 +455,151 @@ static void tap_control(touch_ctx_t *c, ui_control_t control, replay_value_kind_
         MT_DEBUG("touch", "%s: %s", ui_control_name(control), d.msg);
 }
 
+/* ---- editing the parts (touch.h) ------------------------------------------- */
+
+/* The parts when the fingers on the model edit them: the part colours shown,
+ * Animation off, the parts ready. NULL otherwise. */
+static parts_t *part_view(const touch_ctx_t *c)
+{
+    parts_t *p = world_get(c->w, c->e, c->sc->parts);
+    return p && p->show && p->seg && !c->tr->animation ? p : NULL;
+}
+
+/* Appends (x, y) to the finger's path; a full path keeps every other point,
+ * so a long swipe stays whole at half the density (no allocation). */
+static void path_add(touch_slot_t *ts, float x, float y)
+{
+    if (ts->path_count == TOUCH_PATH_MAX) {
+        for (uint32_t i = 1; i < TOUCH_PATH_MAX / 2; i++) {
+            ts->path[i][0] = ts->path[2 * i][0];
+            ts->path[i][1] = ts->path[2 * i][1];
+        }
+        ts->path_count = TOUCH_PATH_MAX / 2;
+    }
+    ts->path[ts->path_count][0] = x;
+    ts->path[ts->path_count][1] = y;
+    ts->path_count++;
+}
+
+/* Screen distance in view heights (touch x scaled by the aspect). */
+static float screen_dist(const touch_ctx_t *c, float x0, float y0, float x1, float y1)
+{
+    float dx = (x1 - x0) * c->aspect, dy = y1 - y0;
+    return sqrtf(dx * dx + dy * dy);
+}
+
+static float path_length(const touch_ctx_t *c, const touch_slot_t *ts)
+{
+    float len = 0.0f;
+    for (uint32_t i = 1; i < ts->path_count; i++)
+        len += screen_dist(c, ts->path[i - 1][0], ts->path[i - 1][1], ts->path[i][0], ts->path[i][1]);
+    return len;
+}
+
+/* The point at arc length s along the path (clamped to its ends). */
+static void path_at(const touch_ctx_t *c, const touch_slot_t *ts, float s, float *x, float *y)
+{
+    *x = ts->path[ts->path_count - 1][0];
+    *y = ts->path[ts->path_count - 1][1];
+    for (uint32_t i = 1; i < ts->path_count; i++) {
+        float l = screen_dist(c, ts->path[i - 1][0], ts->path[i - 1][1], ts->path[i][0], ts->path[i][1]);
+        if (s <= l && l > 0.0f) {
+            float f = s / l;
+            *x = ts->path[i - 1][0] + f * (ts->path[i][0] - ts->path[i - 1][0]);
+            *y = ts->path[i - 1][1] + f * (ts->path[i][1] - ts->path[i - 1][1]);
+            return;
+        }
+        s -= l;
+    }
+}
+
+/* Points of a swipe picked on the model (evenly along the path). */
+#define SWIPE_SAMPLES 48u
+_Static_assert(SWIPE_SAMPLES <= PARTITION_EDIT_MAX_STROKE, "a swipe's vertices fit one edit");
+
+/* A swipe lifted: the split of the part it started on, with the stroke's
+ * vertices in that part, start to end (where the finger ran off the part or
+ * off the model, the last point still on it is the end). */
+static void swipe_end(touch_ctx_t *c, const touch_slot_t *ts)
+{
+    parts_t *p = part_view(c);
+    float len = path_length(c, ts);
+    if (!p || ts->path_count < 2 || len < TOUCH_SWIPE_MIN)
+        return; /* a tap */
+    const partition_result_t *res = segment_result(p->seg, p->k);
+    const uint32_t *weld = c->mc->topology.weld;
+    partition_edit_t e = {.kind = PARTITION_EDIT_SPLIT, .k = p->k};
+    uint32_t part = MESH_NONE;
+    for (uint32_t i = 0; i < SWIPE_SAMPLES; i++) {
+        float x, y;
+        uint32_t v;
+        path_at(c, ts, len * (float)i / (float)(SWIPE_SAMPLES - 1), &x, &y);
+        if (!pick_vertex(c, x, y, &v))
+            continue;
+        uint32_t wv = weld[v];
+        if (part == MESH_NONE)
+            part = res->part_of_vertex[wv];
+        if (res->part_of_vertex[wv] != part || (e.count && e.v[e.count - 1] == wv))
+            continue;
+        e.v[e.count++] = wv;
+    }
+    if (e.count < 2)
+        notice_post(c->w, c->sc, "Swipe across the part you want to cut, from the piece to cut off into the rest.");
+    else if (parts_edit_want(p, &e))
+        notice_post(c->w, c->sc, "Too many part edits at once: wait a moment.");
+}
+
+/* The first of a pinch's two fingers lifted: the join of their parts when
+ * they came together. The partner is spent (its lift does nothing). */
+static void pinch_end(touch_ctx_t *c, touch_slot_t *ts)
+{
+    touch_slot_t *o = ts->partner < INPUT_MAX_SLOTS ? &c->tr->slots[ts->partner] : NULL;
+    if (!o || o->role != TOUCH_ROLE_PINCH || o->partner != (uint32_t)(ts - c->tr->slots))
+        return;
+    o->role = TOUCH_ROLE_NONE;
+    parts_t *p = part_view(c);
+    float d0 = screen_dist(c, ts->path[0][0], ts->path[0][1], o->path[0][0], o->path[0][1]);
+    float d1 = screen_dist(c, ts->x, ts->y, o->x, o->y);
+    if (!p || !(d1 <= TOUCH_PINCH_RATIO * d0))
+        return;
+    partition_edit_t e = {.kind = PARTITION_EDIT_MERGE, .k = p->k, .count = 2,
+                          .v = {ts->start_vertex, o->start_vertex}};
+    if (parts_edit_want(p, &e))
+        notice_post(c->w, c->sc, "Too many part edits at once: wait a moment.");
+}
+
+/* A finger lands on the model in the part view: a swipe, or with the one
+ * swiping finger already down, the two fingers of a pinch (a third finger
+ * does nothing). Returns false when (x, y) is not on the model. */
+static bool edit_down(touch_ctx_t *c, uint32_t slot, float x, float y)
+{
+    uint32_t v;
+    if (!part_view(c) || !pick_vertex(c, x, y, &v))
+        return false;
+    touch_slot_t *ts = &c->tr->slots[slot];
+    ts->start_vertex = c->mc->topology.weld[v];
+    path_add(ts, x, y);
+    uint32_t strokes = 0, pinches = 0, other = 0;
+    for (uint32_t s = 0; s < INPUT_MAX_SLOTS; s++) {
+        if (s == slot)
+            continue;
+        strokes += c->tr->slots[s].role == TOUCH_ROLE_STROKE;
+        pinches += c->tr->slots[s].role == TOUCH_ROLE_PINCH;
+        if (c->tr->slots[s].role == TOUCH_ROLE_STROKE)
+            other = s;
+    }
+    if (pinches || strokes > 1) {
+        ts->role = TOUCH_ROLE_NONE;
+    } else if (strokes == 1) {
+        ts->role = c->tr->slots[other].role = TOUCH_ROLE_PINCH;
+        ts->partner = other;
+        c->tr->slots[other].partner = slot;
+    } else {
+        ts->role = TOUCH_ROLE_STROKE;
+    }
+    return true;
+}
+
 /* ---- per touch ------------------------------------------------------------ */
 
 static void touch_down(touch_ctx_t *c, uint32_t slot, float x, float y)
@@ -488,6 +634,8 @@ static void touch_down(touch_ctx_t *c, uint32_t slot, float x, float y)
         grab(c, slot, x, y);
         return;
     }
+    if (edit_down(c, slot, x, y))
+        return;
     ts->role = TOUCH_ROLE_GLOBAL;
     orbit_restart(c);
 }
@@ -510,6 +658,12 @@ static void touch_motion(touch_ctx_t *c, uint32_t slot, float x, float y)
         if (ts->control == UI_CONTROL_PARTS && c->ui->enabled[UI_CONTROL_PARTS])
             tap_control(c, UI_CONTROL_PARTS, REPLAY_VALUE_NUMBER,
                         ui_parts_slider_value(&c->ui->layout, x * (float)c->ui->width));
+        break;
+    case TOUCH_ROLE_STROKE:
+    case TOUCH_ROLE_PINCH:
+        if (ts->path_count &&
+            screen_dist(c, ts->path[ts->path_count - 1][0], ts->path[ts->path_count - 1][1], x, y) > 0.004f)
+            path_add(ts, x, y);
         break;
     case TOUCH_ROLE_GLOBAL: {
         uint32_t g[2];
@@ -534,6 +688,10 @@ static void touch_up(touch_ctx_t *c, uint32_t slot, bool cancel)
     touch_role_t role = ts->role;
     if (role == TOUCH_ROLE_HANDLE)
         let_go(c, slot, true);
+    if (role == TOUCH_ROLE_STROKE && !cancel)
+        swipe_end(c, ts);
+    if (role == TOUCH_ROLE_PINCH && !cancel)
+        pinch_end(c, ts);
     if (role == TOUCH_ROLE_CONTROL && !cancel && ts->control != UI_CONTROL_PARTS &&
         ts->control != TOUCH_CONTROL_TIMELINE &&
         ui_layout_hit(&c->ui->layout, ts->x * (float)c->ui->width, ts->y * (float)c->ui->height) == ts->control &&

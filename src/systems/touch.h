@@ -37,7 +37,30 @@ typedef enum touch_role {
     TOUCH_ROLE_WIDGET,
     TOUCH_ROLE_HANDLE,
     TOUCH_ROLE_GLOBAL,
+    TOUCH_ROLE_STROKE, /* the part view: one finger on the model, a swipe that splits its part */
+    TOUCH_ROLE_PINCH,  /* the part view: two fingers on the model, a pinch that joins their parts */
 } touch_role_t;
+
+/*
+ * Editing the parts (issue 14). In the part view (the part colours shown,
+ * Animation off) a finger that lands ON the model edits the parts and one
+ * that lands beside it moves the view as everywhere else:
+ *  - a swipe (a path at least TOUCH_SWIPE_MIN long) splits the part it
+ *    starts on along the most concave cut across the middle of the swipe
+ *    (partition_edit.h: start inside the piece to cut off, end in the rest);
+ *    a shorter touch is a tap and does nothing (two are a double tap: the
+ *    widget, as everywhere);
+ *  - a second finger on the model while the first is still down makes a
+ *    pinch: when the first of the two lifts, if they came closer than
+ *    TOUCH_PINCH_RATIO of their distance at the start, the parts under
+ *    their starting points are joined.
+ * The model does not turn under an editing finger, so the stroke stays over
+ * what it crosses. The edit itself is the parts system's (systems/parts.h),
+ * in the same frame.
+ */
+#define TOUCH_SWIPE_MIN 0.06f   /* view heights of path: shorter is a tap */
+#define TOUCH_PINCH_RATIO 0.6f  /* end / start distance of the two fingers at most */
+#define TOUCH_PATH_MAX 64u      /* path points kept per finger (halved when full) */
 
 /* touch_slot_t.control for a finger on the Record/Play timeline: the
  * recorder handles it (it sees the live events first). */
@@ -57,6 +80,13 @@ typedef struct touch_slot {
     vec3_t velocity;        /* role WIDGET: view-space translation velocity now */
     float x, y;             /* last position */
     ecs_entity_t released;  /* the handle this slot let go last (a double tap drops it) */
+    /* role STROKE / PINCH: the finger's path in touch coordinates (at least
+     * TOUCH_PATH_MAX / 2 points apart once it filled up), and for a pinch
+     * the other finger's slot and the welded vertex under the first point. */
+    float path[TOUCH_PATH_MAX][2];
+    uint32_t path_count;
+    uint32_t partner;
+    uint32_t start_vertex;
 } touch_slot_t;
 
 /* The extended Arcball widget (thesis §3.4.2, DESIGN §5). */

@@ -320,6 +320,8 @@ static int check(const control_request_t *rq, const char *path, mt_diag_t *d)
             return mt_diag_set(d, MT_ERR_RANGE, "load-play: the path is too long");
         return 0;
     }
+    if (what == UI_CONTROL_RESET_PARTS && rq->value_kind != REPLAY_VALUE_NONE)
+        return mt_diag_set(d, MT_ERR_RANGE, "reset-parts takes no value (it is a button, not a toggle)");
     if (rq->value_kind != REPLAY_VALUE_NUMBER)
         return 0;
     if (what == UI_CONTROL_PARTS)
@@ -452,6 +454,7 @@ int control_available(ecs_world_t *w, const scene_components_t *sc, const contro
         return world_get(w, e, sc->deform) ? 0
                                            : mt_diag_set(d, MT_ERR_UNSUPPORTED, "%s is not available here", name);
     case UI_CONTROL_PARTS:
+    case UI_CONTROL_RESET_PARTS:
         return world_get(w, e, sc->parts) ? 0 : mt_diag_set(d, MT_ERR_UNSUPPORTED, "the model has no parts");
     case UI_CONTROL_PLAIN:
         return world_resource(w, sc->render) ? 0 : mt_diag_set(d, MT_ERR_UNSUPPORTED, "nothing is drawn");

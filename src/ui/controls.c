@@ -32,13 +32,13 @@
 #define K_DEFAULT 7u
 
 static const char *const names[UI_CONTROL_COUNT] = {
-    "animation", "volume", "parts", "plain", "reset", "pin", "record", "play", "export", "next-model",
+    "animation", "volume", "parts", "plain", "reset-parts", "reset", "pin", "record", "play", "export", "next-model",
 };
 static const char *const labels[UI_CONTROL_COUNT] = {
-    "Animation", "Volume", "Parts", "Plain", "Reset", "Pin", "Record", "Play", "Export", "Next model",
+    "Animation", "Volume", "Parts", "Plain", "Reset parts", "Reset", "Pin", "Record", "Play", "Export", "Next model",
 };
-/* Visual groups: modes | view (parts, plain) | pose | performance | model. */
-static const int group_of[UI_CONTROL_COUNT] = {0, 0, 1, 1, 2, 2, 3, 3, 3, 4};
+/* Visual groups: modes | view (parts, plain, reset parts) | pose | performance | model. */
+static const int group_of[UI_CONTROL_COUNT] = {0, 0, 1, 1, 1, 2, 2, 3, 3, 3, 4};
 /* The controls that show an on/off lamp. */
 static const bool is_toggle[UI_CONTROL_COUNT] = {
     [UI_CONTROL_ANIMATION] = true, [UI_CONTROL_VOLUME] = true, [UI_CONTROL_PLAIN] = true,

@@ -73,6 +73,7 @@ typedef enum ui_control {
     UI_CONTROL_VOLUME,
     UI_CONTROL_PARTS, /* slider, k = 5..9 */
     UI_CONTROL_PLAIN, /* the plain model: no textures, colours or materials */
+    UI_CONTROL_RESET_PARTS, /* drops the model's part edits (issue 14): the automatic parts again */
     UI_CONTROL_RESET,
     UI_CONTROL_PIN,
     UI_CONTROL_RECORD,
@@ -82,7 +83,7 @@ typedef enum ui_control {
     UI_CONTROL_COUNT,
 } ui_control_t;
 
-/* "animation", "volume", "parts", "plain", "reset", "pin", "record", "play", "export", "next-model" (the replay script names);
+/* "animation", "volume", "parts", "plain", "reset-parts", "reset", "pin", "record", "play", "export", "next-model" (the replay script names);
  * "unknown" for a value out of range. */
 const char *ui_control_name(ui_control_t c);
 /* Exact (lower-case) names; -1 for an unknown name or NULL. */
