@@ -55,7 +55,7 @@ static void test_ui_control_names_round_trip(void **state)
 {
     (void)state;
     static const char *const expect[UI_CONTROL_COUNT] = {
-        "animation", "volume", "parts", "plain", "reset", "pin", "record", "play", "export", "next-model"};
+        "animation", "volume", "parts", "plain", "reset-parts", "reset", "pin", "record", "play", "export", "next-model"};
     for (int c = 0; c < UI_CONTROL_COUNT; c++) {
         assert_string_equal(ui_control_name((ui_control_t)c), expect[c]);
         assert_int_equal(ui_control_from_name(expect[c]), c);
@@ -672,11 +672,18 @@ static void check_preview(uint32_t width, uint32_t height)
     ui_draw_t *d = new_draw(0);
     ui_layout_t l;
     render_scene(&cv, d, &l);
+    /* The preview first, so that a failing check can be looked at. */
+    const char *dir = getenv("MORPHTABLE_UI_PNG");
+    if (dir && *dir) {
+        char path[512];
+        snprintf(path, sizeof path, "%s/ui_%ux%u.png", dir, width, height);
+        canvas_png(&cv, path);
+    }
 
-    /* The lit Animation button is accent-coloured between its lamp and label
-     * (a pixel just inside its edge); the disabled Export is dim grey. */
+    /* The lit Animation button is accent-coloured (a pixel just inside its
+     * left edge, before the lamp); the disabled Export is dim grey. */
     ui_rect_t a = l.control[UI_CONTROL_ANIMATION], e = l.control[UI_CONTROL_EXPORT];
-    uint32_t ax = (uint32_t)(a.x + 6.0f), ay = (uint32_t)(a.y + 0.5f * a.h);
+    uint32_t ax = (uint32_t)(a.x + 4.0f), ay = (uint32_t)(a.y + 0.5f * a.h);
     assert_true(canvas_pixel(&cv, ax, ay, 2) > 200 && canvas_pixel(&cv, ax, ay, 0) < 120);
     uint32_t ex = (uint32_t)(e.x + 6.0f), ey = (uint32_t)(e.y + 0.5f * e.h);
     assert_true(canvas_pixel(&cv, ex, ey, 0) < 60);
@@ -691,12 +698,6 @@ static void check_preview(uint32_t width, uint32_t height)
         }
     assert_true(bright > 30 && dark > 200);
 
-    const char *dir = getenv("MORPHTABLE_UI_PNG");
-    if (dir && *dir) {
-        char path[512];
-        snprintf(path, sizeof path, "%s/ui_%ux%u.png", dir, width, height);
-        canvas_png(&cv, path);
-    }
     free_draw(d);
     free(cv.rgb);
 }

@@ -45,7 +45,7 @@ static const bool is_toggle[UI_CONTROL_COUNT] = {
     [UI_CONTROL_PIN] = true,       [UI_CONTROL_RECORD] = true, [UI_CONTROL_PLAY] = true,
 };
 /* Where a second row starts when one row does not fit. */
-#define SECOND_ROW_FIRST UI_CONTROL_RECORD
+#define SECOND_ROW_FIRST UI_CONTROL_RESET
 
 const char *ui_control_name(ui_control_t c)
 {
