@@ -181,6 +181,11 @@ static const bad_case_t bad_cases[] = {
     {"0 ui frobnicate\n", false, MT_ERR_FORMAT, 2, "unknown ui control 'frobnicate'"},
     {"0 ui animation maybe\n", false, MT_ERR_FORMAT, 2, "bad value 'maybe'"},
     {"0 ui parts nan\n", false, MT_ERR_FORMAT, 2, "bad value"},
+    /* Reset parts is a button (issue 14): a value is a typo for another control. */
+    {"0 ui parts 7\n10 ui reset-parts on\n", false, MT_ERR_FORMAT, 3, "ui reset-parts takes no value"},
+    {"0 ui reset-parts 3\n", false, MT_ERR_FORMAT, 2, "ui reset-parts takes no value"},
+    {"0 ui reset-parts now\n", false, MT_ERR_FORMAT, 2, "bad value 'now'"},
+    {"0 ui reset_parts\n", false, MT_ERR_FORMAT, 2, "unknown ui control 'reset_parts'"},
     {"0 up 0\n", false, MT_ERR_FORMAT, 2, "never pressed"},
     {"0 move 3 0.5 0.5\n", false, MT_ERR_FORMAT, 2, "never pressed"},
     {"0 cancel 3\n", false, MT_ERR_FORMAT, 2, "never pressed"},
@@ -300,6 +305,7 @@ static void test_replay_round_trip(void **state)
         {.time_ms = 0.1, .kind = REPLAY_UI, .name = "parts", .value_kind = REPLAY_VALUE_NUMBER,
          .value = 1.0 / 3.0},
         {.time_ms = 0.1, .kind = REPLAY_UI, .name = "reset"},
+        {.time_ms = 0.1, .kind = REPLAY_UI, .name = "reset-parts"},
         {.time_ms = 16.666666666666668, .kind = REPLAY_DOWN, .slot = 3, .x = 1.0f / 3.0f,
          .y = 0.1f},
         {.time_ms = 33.3, .kind = REPLAY_MOVE, .slot = 3, .x = 0.99999994f, .y = 1e-30f},
@@ -371,6 +377,9 @@ static void test_replay_write_rejects_invalid(void **state)
     assert_int_equal(replay_write(path, &bad_path, 1, &d), MT_ERR_INVALID);
     replay_cmd_t bad_name = {.kind = REPLAY_UI, .name = "nope"};
     assert_int_equal(replay_write(path, &bad_name, 1, &d), MT_ERR_INVALID);
+    replay_cmd_t reset_on = {.kind = REPLAY_UI, .name = "reset-parts", .value_kind = REPLAY_VALUE_ON};
+    assert_int_equal(replay_write(path, &reset_on, 1, &d), MT_ERR_INVALID);
+    assert_non_null(strstr(d.msg, "reset-parts takes no value"));
     replay_cmd_t nan_x = {.kind = REPLAY_DOWN, .x = NAN};
     assert_int_equal(replay_write(path, &nan_x, 1, &d), MT_ERR_INVALID);
     assert_int_not_equal(stat(path, &st), 0);
