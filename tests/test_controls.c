@@ -99,6 +99,41 @@ static void test_controls_apply_in_their_phase_by_writing_data(void **state)
     destroy(f);
 }
 
+/* Reset parts (issue 14): a wanted reset for the parts system, in the order
+ * it came; while the parts are being prepared it is answered, not queued. */
+static void test_controls_reset_parts_asks_the_parts_system(void **state)
+{
+    (void)state;
+    fixture_t *f = make(false);
+    uint32_t none = push(f, UI_CONTROL_RESET_PARTS, REPLAY_VALUE_NONE, 0);
+    frame(f);
+    assert_int_equal(control_done_find(f->w, &f->sc, none)->status, MT_ERR_UNSUPPORTED);
+    parts_t *p = ecs_add(f->w, f->model, f->sc.parts);
+    assert_non_null(p);
+    p->pending = true;
+    uint32_t early = push(f, UI_CONTROL_RESET_PARTS, REPLAY_VALUE_NONE, 0);
+    frame(f);
+    const control_request_t *rq = control_done_find(f->w, &f->sc, early);
+    assert_int_equal(rq->status, MT_ERR_BUSY);
+    assert_non_null(strstr(rq->msg, "still being prepared"));
+    p = ecs_get(f->w, f->model, f->sc.parts);
+    assert_int_equal(p->want_count, 0);
+    /* Ready parts: the request is queued after an edit already waiting. */
+    segmentation_t seg = {0};
+    p->pending = false;
+    p->seg = &seg;
+    p->want[p->want_count++] = (partition_edit_t){.kind = PARTITION_EDIT_MERGE, .count = 2};
+    uint32_t ok = push(f, UI_CONTROL_RESET_PARTS, REPLAY_VALUE_NONE, 0);
+    frame(f);
+    assert_int_equal(control_done_find(f->w, &f->sc, ok)->status, 0);
+    p = ecs_get(f->w, f->model, f->sc.parts);
+    assert_int_equal(p->want_count, 2);
+    assert_int_equal(p->want[1].kind, PARTS_EDIT_RESET);
+    p->seg = NULL; /* not the world's to free */
+    p->want_count = 0;
+    destroy(f);
+}
+
 static void test_controls_next_model_needs_another_model(void **state)
 {
     (void)state;
@@ -189,6 +224,9 @@ static void test_controls_push_refuses_what_no_control_takes(void **state)
     assert_non_null(strstr(d.msg, "parts 10"));
     const control_request_t half = {.what = UI_CONTROL_PARTS, .value_kind = REPLAY_VALUE_NUMBER, .value = 6.5};
     assert_int_equal(control_push(f->w, &f->sc, &half, NULL, NULL, &d), MT_ERR_RANGE);
+    const control_request_t reset_on = {.what = UI_CONTROL_RESET_PARTS, .value_kind = REPLAY_VALUE_ON};
+    assert_int_equal(control_push(f->w, &f->sc, &reset_on, NULL, NULL, &d), MT_ERR_RANGE);
+    assert_non_null(strstr(d.msg, "reset-parts takes no value"));
     const control_request_t rm_on = {.what = CONTROL_LAYER_REMOVE, .value_kind = REPLAY_VALUE_ON};
     assert_int_equal(control_push(f->w, &f->sc, &rm_on, NULL, NULL, &d), MT_ERR_RANGE);
     const control_request_t load = {.what = CONTROL_LOAD_PLAY};
@@ -219,6 +257,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_controls_apply_in_their_phase_by_writing_data),
+        cmocka_unit_test(test_controls_reset_parts_asks_the_parts_system),
         cmocka_unit_test(test_controls_next_model_needs_another_model),
         cmocka_unit_test(test_controls_without_their_systems_answer_unavailable),
         cmocka_unit_test(test_controls_hand_the_touch_system_its_actions_in_order),
