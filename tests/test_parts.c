@@ -208,13 +208,15 @@ static int swipe(char *buf, size_t n, double t0, const stroke_t *s)
  * vertex that shows on the stroke's screen segment, away from its ends). */
 static stroke_t split_once(fixture_t *f, uint32_t *base_count)
 {
-    report_t r0 = replay(f, "morphtable-replay 1\n0 ui parts 0\n100 wait\n");
+    /* Long enough for the job thread to prebind every part (one a frame). */
+    report_t r0 = replay(f, "morphtable-replay 1\n0 ui parts 0\n500 wait\n");
     segmentation_t seg = {0};
     app_parts(f, &seg);
     const partition_result_t *res = segment_result(&seg, PARTITION_K_AUTO);
     *base_count = res->part_count;
     assert_int_equal(parts_field(&r0, "count"), res->part_count);
     assert_int_equal(parts_field(&r0, "edits"), 0);
+    uint32_t prebound0 = parts_field(&r0, "prebound");
     free(r0.json);
     stroke_t s = find_stroke(f, res);
     segmentation_free(&seg);
@@ -226,6 +228,13 @@ static stroke_t split_once(fixture_t *f, uint32_t *base_count)
     report_t r = replay(f, script);
     assert_int_equal(parts_field(&r, "count"), *base_count + 1);
     assert_int_equal(parts_field(&r, "edits"), 1);
+    /* The split part's prebound factor went, both pieces were prebound anew
+     * (every part is a plain ROI on Spot; where one is not, at least no
+     * fewer than before). */
+    if (prebound0 == *base_count)
+        assert_int_equal(parts_field(&r, "prebound"), *base_count + 1);
+    else
+        assert_true(parts_field(&r, "prebound") >= prebound0);
     free(r.json);
 
     app_parts(f, &seg);

@@ -236,6 +236,8 @@ static int write_report(const char *path, app_replay_world_t *aw, uint64_t frame
     json_int(&w, pr ? pr->part_count : 0);
     json_key(&w, "edits");
     json_int(&w, p && p->seg ? p->seg->edits.count : 0);
+    json_key(&w, "prebound"); /* parts factored in the background, waiting for a grab */
+    json_int(&w, df ? df->prebound : 0);
     json_end_object(&w);
     json_key(&w, "handles");
     json_begin_array(&w);
