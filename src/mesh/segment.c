@@ -303,6 +303,13 @@ static int save(const segmentation_t *s, mt_diag_t *d)
                                 s->welded_count, r, &s->edits, d);
 }
 
+int segment_prepare_edits(segmentation_t *s, const mesh_t *m, const mesh_topology_t *t)
+{
+    if (!s || !m || !t || t->welded_count != s->welded_count)
+        return MT_ERR_INVALID;
+    return ensure_editor(m, t, s);
+}
+
 int segment_edit(segmentation_t *s, const mesh_t *m, const mesh_topology_t *t, const partition_edit_t *e,
                  mt_diag_t *d)
 {

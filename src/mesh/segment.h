@@ -97,6 +97,12 @@ const partition_result_t *segment_base_result(const segmentation_t *s, uint32_t 
  * for one segmentation. */
 int segment_edit(segmentation_t *s, const mesh_t *m, const mesh_topology_t *t, const partition_edit_t *e,
                  mt_diag_t *d);
+/* Makes the editor now (curvature, edge lengths, concavity: at 20k vertices
+ * about as long as a split), so that the first segment_edit costs one cut:
+ * the app calls it on the job thread after segment_mesh. m, t: as for
+ * segment_edit. Returns 0, MT_ERR_INVALID or MT_ERR_NOMEM. Not thread-safe
+ * for one segmentation. */
+int segment_prepare_edits(segmentation_t *s, const mesh_t *m, const mesh_topology_t *t);
 /* Drops the edits of level k (PARTITION_EDIT_ALL_K: all) and saves. Returns 0,
  * MT_ERR_INVALID or MT_ERR_IO (not saved; the edits are dropped in memory). */
 int segment_reset_edits(segmentation_t *s, uint32_t k, mt_diag_t *d);

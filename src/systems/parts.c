@@ -25,12 +25,18 @@ typedef struct parts_job {
     mt_diag_t diag;
 } parts_job_t;
 
-/* The parts a finger grabs with: SEGMENT_GRAB_METHOD (mesh/segment.h says why). */
+/* The parts a finger grabs with: SEGMENT_GRAB_METHOD (mesh/segment.h says
+ * why), and their editor, so that the first edit by hand costs one cut on the
+ * frame thread, not the curvature and the editor as well (issue 14: an edit
+ * answers within 100 ms at 20k vertices). */
 static int parts_job_run(void *user)
 {
     parts_job_t *job = user;
     const segment_desc_t desc = {.method = SEGMENT_GRAB_METHOD};
-    return segment_mesh(&job->mesh, &job->topology, &desc, &job->result, &job->diag);
+    int err = segment_mesh(&job->mesh, &job->topology, &desc, &job->result, &job->diag);
+    if (!err && segment_prepare_edits(&job->result, &job->mesh, &job->topology))
+        MT_WARN("parts", "cannot prepare part edits now: the first edit will");
+    return err;
 }
 
 static void parts_job_done(void *user, int status)
@@ -98,6 +104,14 @@ static bool parts_in_use(ecs_world_t *w, const scene_components_t *sc, ecs_entit
     return (df && df->bind_pending) || (jr && jr->jobs && jobs_outstanding(jr->jobs) > 0);
 }
 
+/* CPU time of the calling thread, s (the edit's own cost on a busy machine). */
+static double thread_cpu_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
+}
+
 /* One edit asked for: applied, recorded with the cache entry (segment_edit),
  * and said in the status line. Returns whether the parts changed. */
 static bool apply_want(ecs_world_t *w, const scene_components_t *sc, const mesh_component_t *mc, parts_t *p,
@@ -116,9 +130,9 @@ static bool apply_want(ecs_world_t *w, const scene_components_t *sc, const mesh_
         notice_post(w, sc, "Parts reset: %u parts, as computed.", segment_result(seg, p->k)->part_count);
         return true;
     }
-    double t0 = mt_now();
+    double t0 = mt_now(), c0 = thread_cpu_now();
     int err = segment_edit(seg, &mc->rest, &mc->topology, want, &d);
-    double ms = 1e3 * (mt_now() - t0);
+    double ms = 1e3 * (mt_now() - t0), cpu_ms = 1e3 * (thread_cpu_now() - c0);
     if (err == MT_ERR_EMPTY) {
         notice_post(w, sc, "%s", want->kind == PARTITION_EDIT_SPLIT
                                      ? "No cut there: swipe across a part, from the piece to cut off into the rest."
@@ -132,7 +146,8 @@ static bool apply_want(ecs_world_t *w, const scene_components_t *sc, const mesh_
         return false;
     }
     uint32_t n = segment_result(seg, p->k)->part_count;
-    MT_INFO("parts", "%s in %.1f ms: %u parts", want->kind == PARTITION_EDIT_SPLIT ? "split" : "merged", ms, n);
+    MT_INFO("parts", "%s in %.1f ms (%.1f ms CPU; the cache entry saved with it): %u parts",
+            want->kind == PARTITION_EDIT_SPLIT ? "split" : "merged", ms, cpu_ms, n);
     if (seg->cache_note[0])
         MT_WARN("parts", "%s", seg->cache_note);
     notice_post(w, sc, "%s: %u parts. Reset parts undoes the edits.",
