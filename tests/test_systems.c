@@ -197,7 +197,8 @@ static void test_systems_no_system_calls_another(void **state)
     free(text);
     /* The reading is meaningful: the systems are found as systems, the helpers as helpers. */
     const char *systems[] = {"touch.c.o", "deform.c.o", "controls.c.o", "record.c.o",
-                             "kiosk.c.o", "overlay.c.o", "scene.c.o",   "job_results.c.o"};
+                             "kiosk.c.o", "overlay.c.o", "scene.c.o",   "job_results.c.o",
+                             "parts.c.o"};
     for (size_t i = 0; i < sizeof systems / sizeof systems[0]; i++) {
         const object_t *s = find(o, systems[i]);
         if (!s || !s->system)

@@ -3,7 +3,6 @@
 
 #include "core/log.h"
 #include "systems/deform.h"
-#include "systems/parts.h"
 #include "systems/touch.h"
 #include "systems/world.h"
 

@@ -187,16 +187,6 @@ static void parts_system(ecs_world_t *w, void *user, double dt)
         p->edit_generation++;
 }
 
-int parts_edit_want(parts_t *p, const partition_edit_t *e)
-{
-    if (!p || !e)
-        return MT_ERR_INVALID;
-    if (p->want_count == PARTS_EDIT_QUEUE)
-        return MT_ERR_BUSY;
-    p->want[p->want_count++] = *e;
-    return 0;
-}
-
 int parts_register(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d)
 {
     int err = ecs_system_register(w, &(ecs_system_desc_t){.name = "parts", .phase = ECS_PHASE_PLACEMENT,

@@ -13,7 +13,7 @@ int parts_request(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, 
 /*
  * Edits by hand (issue 14): the touch system (a swipe or a pinch in the part
  * view) and the controls system (Reset parts) queue them in parts_t.want with
- * parts_edit_want; the parts system (phase PLACEMENT) applies them in order
+ * parts_edit_want (world.h); the parts system (phase PLACEMENT) applies them in order
  * with segment_edit / segment_reset_edits, which store them with the model's
  * partition cache entry, so they survive a restart. An edit rewrites the
  * current result in place, and the bind and prebind jobs read it: so the
@@ -22,11 +22,6 @@ int parts_request(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, 
  * frame). Then parts_t.edit_generation bumps: the part colours are made again
  * and the deform system drops the prebound factors of the parts that changed.
  */
-
-/* Queues edit `e` (kind PARTITION_EDIT_SPLIT/MERGE with level e->k, or
- * PARTS_EDIT_RESET). Returns 0, MT_ERR_BUSY (PARTS_EDIT_QUEUE waiting) or
- * MT_ERR_INVALID. Frame thread. */
-int parts_edit_want(parts_t *p, const partition_edit_t *e);
 
 /* Registers the parts system (phase PLACEMENT). Returns 0 or a negative MT_ERR_*. */
 int parts_register(ecs_world_t *w, scene_components_t *sc, mt_diag_t *d);

@@ -7,7 +7,6 @@
 #include "mesh/bvh.h"
 #include "mesh/pick.h"
 #include "systems/deform.h"
-#include "systems/parts.h"
 #include "systems/world.h"
 
 #include <math.h>

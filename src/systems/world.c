@@ -474,6 +474,18 @@ int control_available(ecs_world_t *w, const scene_components_t *sc, const contro
     }
 }
 
+/* ---- part edits --------------------------------------------------------------------- */
+
+int parts_edit_want(parts_t *p, const partition_edit_t *e)
+{
+    if (!p || !e)
+        return MT_ERR_INVALID;
+    if (p->want_count == PARTS_EDIT_QUEUE)
+        return MT_ERR_BUSY;
+    p->want[p->want_count++] = *e;
+    return 0;
+}
+
 /* ---- handles --------------------------------------------------------------------------- */
 
 int handle_grab(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, uint32_t slot, uint32_t vertex,

@@ -124,6 +124,13 @@ void control_answer(control_request_t *rq, int status, const char *fmt, ...) __a
  * to record only what takes effect. */
 int control_available(ecs_world_t *w, const scene_components_t *sc, const control_request_t *rq, mt_diag_t *d);
 
+/* ---- part edits --------------------------------------------------------------------- */
+
+/* Queues a part edit for the parts system (systems/parts.h): kind
+ * PARTITION_EDIT_SPLIT/MERGE with level e->k, or PARTS_EDIT_RESET. Returns 0,
+ * MT_ERR_BUSY (PARTS_EDIT_QUEUE already waiting) or MT_ERR_INVALID. */
+int parts_edit_want(parts_t *p, const partition_edit_t *e);
+
 /* ---- handles ------------------------------------------------------------------------- */
 
 /* Grabs input vertex `vertex` of model `e` for touch slot `slot`: a new
