@@ -13,6 +13,9 @@ export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
 dir="$root/docs/walkthrough"
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
+# A partition cache of its own: the scripts start from the automatic parts, and
+# the part edits one makes (2b-edit-parts) never reach the user's cache.
+export XDG_CACHE_HOME="$tmp/cache"
 for script in "$dir"/*.replay; do
   echo "walkthrough: $(basename "$script")" >&2
   # Recordings and exports a script makes stay in the temporary folder.

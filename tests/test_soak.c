@@ -501,6 +501,12 @@ static void test_soak_random_sessions_stay_flat(void **state)
      * 0.2 MB for 60 s, reserved up front, touched as it goes; inside the RSS slack.) */
     replay_script_t script = {0};
     size_t sessions;
+    /* Drags in the part view with Animation off edit the parts, and edits are
+     * saved with the model's partition cache entry (issue 14): a cache of the
+     * run's own, so the user's (and other tests') parts stay as computed. */
+    char cache[4200];
+    snprintf(cache, sizeof cache, "%s/cache", mt_test_tmpdir());
+    setenv("XDG_CACHE_HOME", cache, 1);
     double tb = mt_now();
     double tour_s;
     double sim_s = build_script(seed, budget * 6.0, &script, &sessions, &tour_s);

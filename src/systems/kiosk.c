@@ -29,6 +29,14 @@ static void start_attract(ecs_world_t *w, const scene_components_t *sc, kiosk_re
     }
     ask(w, sc, UI_CONTROL_RESET, REPLAY_VALUE_NONE, NULL, NULL);
     ask(w, sc, UI_CONTROL_PIN, REPLAY_VALUE_OFF, NULL, NULL);
+    /* A visitor's part edits are saved with the model (issue 14): the next
+     * visitor finds the automatic parts. */
+    ecs_entity_t e;
+    mesh_component_t *mc;
+    transform_t *tf;
+    const parts_t *p = world_find_model(w, sc, &e, &mc, &tf) ? world_get(w, e, sc->parts) : NULL;
+    if (p && p->seg && p->seg->edits.count)
+        ask(w, sc, UI_CONTROL_RESET_PARTS, REPLAY_VALUE_NONE, NULL, NULL);
     ask(w, sc, CONTROL_LOAD_PLAY, REPLAY_VALUE_NONE, k->attract_path, &k->load_request);
     k->attract = true;
     k->loops++;
