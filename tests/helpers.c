@@ -210,3 +210,25 @@ const char *mt_test_tools_dir(void)
         snprintf(buf, sizeof buf, "%s/.cache/morphtable-test-tools", h ? h : "");
     return buf;
 }
+
+const char *mt_test_json_key(const char *json, const char *key)
+{
+    char k[128];
+    snprintf(k, sizeof k, "\"%s\":", key);
+    const char *p = strstr(json, k);
+    if (!p)
+        fail_msg("no key '%s' in the report", key);
+    return p + strlen(k);
+}
+
+void mt_test_json_floats(const char *p, float *out, int n)
+{
+    assert_int_equal(*p, '[');
+    p++;
+    for (int i = 0; i < n; i++) {
+        char *end;
+        out[i] = strtof(p, &end);
+        assert_true(end != p);
+        p = end + 1;
+    }
+}

@@ -75,6 +75,12 @@ int mt_test_count_lines(const char *s);
 uint32_t mt_test_grid(uint32_t nx, uint32_t ny, float sx, float sy, float ox, float *pos,
                       uint32_t *faces, uint32_t base);
 
+/* A report's JSON (`--report`, app_options_t.report_path), read by searching:
+ * the text just after `"key":` (fails the test when the key is missing), and
+ * n numbers of the array that starts at p. */
+const char *mt_test_json_key(const char *json, const char *key);
+void mt_test_json_floats(const char *p, float *out, int n);
+
 /* FNV-1a of `n` bytes, continuing from `h` (start with MT_TEST_HASH_SEED):
  * a frame's positions and matrix compared bit for bit across runs. */
 #define MT_TEST_HASH_SEED 1469598103934665603ull

@@ -29,30 +29,11 @@ typedef struct report {
     mat4_t view, proj; /* the camera of the last frame */
 } report_t;
 
-static const char *find_key(const char *json, const char *key)
-{
-    char k[128];
-    snprintf(k, sizeof k, "\"%s\":", key);
-    const char *p = strstr(json, k);
-    assert_non_null(p);
-    return p + strlen(k);
-}
 
-static double num(const report_t *r, const char *key) { return strtod(find_key(r->json, key), NULL); }
+static double num(const report_t *r, const char *key) { return strtod(mt_test_json_key(r->json, key), NULL); }
 
-static void floats(const char *p, float *out, int n)
-{
-    assert_int_equal(*p, '[');
-    p++;
-    for (int i = 0; i < n; i++) {
-        char *end;
-        out[i] = strtof(p, &end);
-        assert_true(end != p);
-        p = end + 1;
-    }
-}
 
-static bool flag(const report_t *r, const char *key) { return !strncmp(find_key(r->json, key), "true", 4); }
+static bool flag(const report_t *r, const char *key) { return !strncmp(mt_test_json_key(r->json, key), "true", 4); }
 
 /* Runs `script` on the embedded default model (Spot) and reads the report. */
 static report_t replay(const char *script, const char *capture_dir)
@@ -72,9 +53,9 @@ static report_t replay(const char *script, const char *capture_dir)
     size_t len;
     r.json = mt_test_read_file(rp, &len);
     assert_non_null(r.json);
-    floats(find_key(r.json, "model_matrix"), r.model, 16);
-    floats(find_key(r.json, "view"), r.view.m, 16);
-    floats(find_key(r.json, "proj"), r.proj.m, 16);
+    mt_test_json_floats(mt_test_json_key(r.json, "model_matrix"), r.model, 16);
+    mt_test_json_floats(mt_test_json_key(r.json, "view"), r.view.m, 16);
+    mt_test_json_floats(mt_test_json_key(r.json, "proj"), r.proj.m, 16);
     return r;
 }
 
@@ -394,7 +375,7 @@ static void test_golden_deformed_pose_with_widget(void **state)
     snprintf(script, sizeof script, "%s450 wait\n", pose);
     report_t r = replay(script, NULL);
     float c[2];
-    floats(find_key(r.json, "centre"), c, 2);
+    mt_test_json_floats(mt_test_json_key(r.json, "centre"), c, 2);
     free(r.json);
     arcball_t ab;
     arcball_init(&ab, &(arcball_desc_t){.aspect = (float)W / (float)H}, c[0], c[1], NULL);
@@ -518,7 +499,7 @@ static report_t kiosk_replay(const char *script, const char *const *models, uint
     size_t len;
     r.json = mt_test_read_file(rp, &len);
     assert_non_null(r.json);
-    floats(find_key(r.json, "model_matrix"), r.model, 16);
+    mt_test_json_floats(mt_test_json_key(r.json, "model_matrix"), r.model, 16);
     return r;
 }
 
@@ -528,14 +509,14 @@ static void test_kiosk_idle_attract_touch_reset(void **state)
     /* Idle for 1 s, then 1.4 s into the attract loop (its lead-in, then the
      * leg being bent). */
     report_t r = kiosk_replay("morphtable-replay 1\n2400 wait\n", NULL, 0);
-    const char *k = find_key(r.json, "kiosk");
+    const char *k = mt_test_json_key(r.json, "kiosk");
     assert_non_null(strstr(k, "\"attract\":true"));
     assert_true(num(&r, "max_displacement") > 0.01);
     free(r.json);
     /* The same, and a visitor taps the empty table at 2.4 s: the loop stops
      * and the model is fresh (at rest, rest placement) within a frame. */
     r = kiosk_replay("morphtable-replay 1\n2400 down 0 0.05 0.05\n2416 wait\n", NULL, 0);
-    k = find_key(r.json, "kiosk");
+    k = mt_test_json_key(r.json, "kiosk");
     assert_non_null(strstr(k, "\"attract\":false"));
     assert_true(num(&r, "max_displacement") < 1e-6);
     assert_true(is_identity(r.model));
@@ -558,7 +539,7 @@ static void test_kiosk_idle_attract_touch_reset(void **state)
                      NULL, 0);
     assert_null(getenv("MORPHTABLE_FAULT_DEVICE_LOST")); /* it did fire */
     float proj[16];
-    floats(find_key(r.json, "proj"), proj, 16);
+    mt_test_json_floats(mt_test_json_key(r.json, "proj"), proj, 16);
     assert_true(fabsf(proj[5] / proj[0] + 800.0f / 600.0f) < 0.02f ||
                 fabsf(proj[5] / proj[0] - 800.0f / 600.0f) < 0.02f); /* the new aspect */
     assert_int_equal((int)num(&r, "renderer_recoveries"), 1);

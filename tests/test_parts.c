@@ -26,34 +26,15 @@ typedef struct report {
     mat4_t view, proj;
 } report_t;
 
-static const char *find_key(const char *json, const char *key)
-{
-    char k[128];
-    snprintf(k, sizeof k, "\"%s\":", key);
-    const char *p = strstr(json, k);
-    assert_non_null(p);
-    return p + strlen(k);
-}
 
-static double num(const report_t *r, const char *key) { return strtod(find_key(r->json, key), NULL); }
+static double num(const report_t *r, const char *key) { return strtod(mt_test_json_key(r->json, key), NULL); }
 
 /* "parts":{"count":N,"edits":E} */
 static uint32_t parts_field(const report_t *r, const char *key)
 {
-    return (uint32_t)strtoul(find_key(find_key(r->json, "parts"), key), NULL, 10);
+    return (uint32_t)strtoul(mt_test_json_key(mt_test_json_key(r->json, "parts"), key), NULL, 10);
 }
 
-static void floats(const char *p, float *out, int n)
-{
-    assert_int_equal(*p, '[');
-    p++;
-    for (int i = 0; i < n; i++) {
-        char *end;
-        out[i] = strtof(p, &end);
-        assert_true(end != p);
-        p = end + 1;
-    }
-}
 
 /* Every case has a partition cache folder of its own: edits are written there,
  * never into the user's cache. */
@@ -78,8 +59,8 @@ static report_t replay(const fixture_t *f, const char *script)
     size_t len;
     r.json = mt_test_read_file(rp, &len);
     assert_non_null(r.json);
-    floats(find_key(r.json, "view"), r.view.m, 16);
-    floats(find_key(r.json, "proj"), r.proj.m, 16);
+    mt_test_json_floats(mt_test_json_key(r.json, "view"), r.view.m, 16);
+    mt_test_json_floats(mt_test_json_key(r.json, "proj"), r.proj.m, 16);
     return r;
 }
 
@@ -334,10 +315,10 @@ static void test_parts_grab_after_a_split_moves_only_the_piece(void **state)
              s.x0, s.y0, s.x0, s.y0 - 0.02f, s.x0, s.y0 - 0.04f);
     report_t r = replay(f, script);
     assert_int_equal((int)num(&r, "rois"), 1);
-    const char *def = find_key(r.json, "deformation");
-    assert_true(strtod(find_key(def, "moved_vertices"), NULL) > 0);
-    assert_int_equal((int)strtod(find_key(def, "roi_vertices"), NULL), (int)piece_vertices);
-    assert_int_equal((int)strtod(find_key(def, "moved_outside_rois"), NULL), 0);
+    const char *def = mt_test_json_key(r.json, "deformation");
+    assert_true(strtod(mt_test_json_key(def, "moved_vertices"), NULL) > 0);
+    assert_int_equal((int)strtod(mt_test_json_key(def, "roi_vertices"), NULL), (int)piece_vertices);
+    assert_int_equal((int)strtod(mt_test_json_key(def, "moved_outside_rois"), NULL), 0);
     free(r.json);
 }
 

@@ -63,23 +63,13 @@ static int on_frame(void *user, uint64_t frame, const float *pos, uint32_t nv, c
     return 0;
 }
 
-static const char *find_key(const char *json, const char *key)
-{
-    char k[128];
-    snprintf(k, sizeof k, "\"%s\":", key);
-    const char *p = strstr(json, k);
-    if (!p)
-        fail_msg("no \"%s\" in the report", key);
-    return p + strlen(k);
-}
-
-static double num(const run_t *r, const char *key) { return strtod(find_key(r->json, key), NULL); }
+static double num(const run_t *r, const char *key) { return strtod(mt_test_json_key(r->json, key), NULL); }
 
 /* The string value of `key` (static buffer). */
 static const char *str(const run_t *r, const char *key)
 {
     static char buf[4200];
-    const char *p = find_key(r->json, key);
+    const char *p = mt_test_json_key(r->json, key);
     assert_int_equal(*p, '"');
     const char *e = strchr(p + 1, '"');
     assert_non_null(e);
@@ -90,7 +80,7 @@ static const char *str(const run_t *r, const char *key)
 /* The report's value of `key` as raw text up to the next key (for bit-exact comparisons). */
 static char *raw(const run_t *r, const char *key)
 {
-    const char *p = find_key(r->json, key);
+    const char *p = mt_test_json_key(r->json, key);
     const char *e = strstr(p, ",\"");
     size_t n = e ? (size_t)(e - p) : strlen(p);
     char *s = malloc(n + 1);
