@@ -130,6 +130,7 @@ static bool apply_want(ecs_world_t *w, const scene_components_t *sc, const mesh_
         notice_post(w, sc, "Parts reset: %u parts, as computed.", segment_result(seg, p->k)->part_count);
         return true;
     }
+    seg->cache_note[0] = 0; /* the load's note was logged then; what follows is this save's */
     double t0 = mt_now(), c0 = thread_cpu_now();
     int err = segment_edit(seg, &mc->rest, &mc->topology, want, &d);
     double ms = 1e3 * (mt_now() - t0), cpu_ms = 1e3 * (thread_cpu_now() - c0);
@@ -148,10 +149,14 @@ static bool apply_want(ecs_world_t *w, const scene_components_t *sc, const mesh_
     uint32_t n = segment_result(seg, p->k)->part_count;
     MT_INFO("parts", "%s in %.1f ms (%.1f ms CPU; the cache entry saved with it): %u parts",
             want->kind == PARTITION_EDIT_SPLIT ? "split" : "merged", ms, cpu_ms, n);
-    if (seg->cache_note[0])
+    const char *kind = want->kind == PARTITION_EDIT_SPLIT ? "Part split" : "Parts joined";
+    if (seg->cache_note[0]) {
+        /* Kept for this run; a restart will not have it. */
         MT_WARN("parts", "%s", seg->cache_note);
-    notice_post(w, sc, "%s: %u parts. Reset parts undoes the edits.",
-                want->kind == PARTITION_EDIT_SPLIT ? "Part split" : "Parts joined", n);
+        notice_post(w, sc, "%s: %u parts, but not saved (%s).", kind, n, seg->cache_note);
+    } else {
+        notice_post(w, sc, "%s: %u parts. Reset parts undoes the edits.", kind, n);
+    }
     return true;
 }
 
