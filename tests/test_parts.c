@@ -15,6 +15,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #define W 640u
 #define H 400u
@@ -322,12 +323,61 @@ static void test_parts_grab_after_a_split_moves_only_the_piece(void **state)
     free(r.json);
 }
 
+/* Record takes the edits: Reset parts as `ui reset-parts`, a swipe as its
+ * touches; the saved recording, replayed in a fresh app with a cache of its
+ * own, makes the same split. */
+static void test_parts_a_recording_replays_the_edits(void **state)
+{
+    fixture_t *f = *state;
+    report_t r0 = replay(f, "morphtable-replay 1\n0 ui parts 0\n100 wait\n");
+    uint32_t base = parts_field(&r0, "count");
+    free(r0.json);
+    segmentation_t seg = {0};
+    app_parts(f, &seg);
+    stroke_t s = find_stroke(f, segment_result(&seg, PARTITION_K_AUTO));
+    segmentation_free(&seg);
+    char script[4096];
+    int k = snprintf(script, sizeof script,
+                     "morphtable-replay 1\n0 ui parts 0\n200 ui record\n300 ui reset-parts\n");
+    k += swipe(script + k, sizeof script - (size_t)k, 400, &s);
+    snprintf(script + k, sizeof script - (size_t)k, "800 ui record\n900 wait\n");
+    report_t r = replay(f, script);
+    assert_int_equal(parts_field(&r, "count"), base + 1);
+    const char *p = mt_test_json_key(r.json, "path");
+    assert_int_equal(*p, '"');
+    char path[4096];
+    snprintf(path, sizeof path, "%.*s", (int)(strchr(p + 1, '"') - p - 1), p + 1);
+    free(r.json);
+    size_t len;
+    char *text = mt_test_read_file(path, &len);
+    assert_non_null(text);
+    assert_non_null(strstr(text, " ui reset-parts"));
+    assert_non_null(strstr(text, " down 0 "));
+    free(text);
+    /* A fresh cache: the automatic parts until the recorded swipe. */
+    snprintf(f->cache, sizeof f->cache, "%s/cache2", f->dir);
+    setenv("XDG_CACHE_HOME", f->cache, 1);
+    char sp[4300], rp[4300];
+    snprintf(sp, sizeof sp, "%s/again", f->dir);
+    assert_int_equal(mkdir(sp, 0777), 0);
+    snprintf(rp, sizeof rp, "%s/again/r.json", f->dir);
+    app_options_t o = {.headless = true, .replay_path = path, .report_path = rp, .quiet = true,
+                       .capture_dir = sp, .width = W, .height = H};
+    assert_int_equal(app_run(&o), 0);
+    report_t again = {.json = mt_test_read_file(rp, &len)};
+    assert_non_null(again.json);
+    assert_int_equal(parts_field(&again, "count"), base + 1);
+    assert_int_equal(parts_field(&again, "edits"), 1);
+    free(again.json);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(test_parts_swipe_splits_and_the_split_survives_a_restart, setup, teardown),
         cmocka_unit_test_setup_teardown(test_parts_pinch_merges_and_reset_restores, setup, teardown),
         cmocka_unit_test_setup_teardown(test_parts_grab_after_a_split_moves_only_the_piece, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_parts_a_recording_replays_the_edits, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -55,7 +55,8 @@ static void test_ui_control_names_round_trip(void **state)
 {
     (void)state;
     static const char *const expect[UI_CONTROL_COUNT] = {
-        "animation", "volume", "parts", "plain", "reset-parts", "reset", "pin", "record", "play", "export", "next-model"};
+        "animation", "volume", "parts", "plain",  "reset-parts", "reset",
+        "pin",       "record", "play",  "export", "next-model"};
     for (int c = 0; c < UI_CONTROL_COUNT; c++) {
         assert_string_equal(ui_control_name((ui_control_t)c), expect[c]);
         assert_int_equal(ui_control_from_name(expect[c]), c);

@@ -52,7 +52,8 @@ static const char *status_line(ecs_world_t *w, const scene_components_t *sc, ecs
     else if (tr && tr->animation)
         what = "Animation: touch the model and drag. Double tap the model for the widget.";
     else if (p && p->show && p->seg)
-        what = "Parts: swipe across a part to cut it, pinch two parts together to join them; drag beside the model to turn it.";
+        what = "Parts: swipe across a part to cut it, pinch two parts together to join them; "
+               "drag beside the model to turn it.";
     else
         what = "Drag to turn the model, two fingers to move, pinch and twist. Tap Animation to pose it.";
     snprintf(buf, n, "%s%s", what, vol);

@@ -83,7 +83,8 @@ typedef enum ui_control {
     UI_CONTROL_COUNT,
 } ui_control_t;
 
-/* "animation", "volume", "parts", "plain", "reset-parts", "reset", "pin", "record", "play", "export", "next-model" (the replay script names);
+/* "animation", "volume", "parts", "plain", "reset-parts", "reset", "pin", "record", "play",
+ * "export", "next-model" (the replay script names);
  * "unknown" for a value out of range. */
 const char *ui_control_name(ui_control_t c);
 /* Exact (lower-case) names; -1 for an unknown name or NULL. */
