@@ -73,6 +73,10 @@ static void kiosk_system(ecs_world_t *w, void *user, double dt)
             ask(w, sc, UI_CONTROL_PLAY, REPLAY_VALUE_OFF, NULL, NULL);
             ask(w, sc, UI_CONTROL_RESET, REPLAY_VALUE_NONE, NULL, NULL);
             ask(w, sc, UI_CONTROL_ANIMATION, REPLAY_VALUE_OFF, NULL, NULL);
+            /* The attract loop shows the parts; with Animation off a drag on
+             * the model would cut them (the part view, touch.h): a visitor
+             * starts with the plain view, where a drag turns the model. */
+            ask(w, sc, UI_CONTROL_PARTS, REPLAY_VALUE_OFF, NULL, NULL);
             MT_INFO("kiosk", "a visitor: attract loop stopped, fresh model");
         }
         return;
