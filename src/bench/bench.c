@@ -15,7 +15,7 @@ int bench_main(int argc, char **argv)
     const char *what = NULL;
     bool json = false;
     uint32_t runs = 3;
-    const char *solver = NULL;
+    const char *solver = NULL, *rois = NULL;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--json"))
             json = true;
@@ -24,6 +24,8 @@ int bench_main(int argc, char **argv)
                 return cli_fail(MT_EXIT_USAGE, "bench: --runs '%s': expected 1..64", argv[i]);
         } else if (!strcmp(argv[i], "--solver") && i + 1 < argc) {
             solver = argv[++i]; /* bench deform: only this solver */
+        } else if (!strcmp(argv[i], "--rois") && i + 1 < argc) {
+            rois = argv[++i]; /* bench deform: only these ROI sizes */
         } else if (!strcmp(argv[i], "--solver-plugin") && i + 1 < argc) {
             i++; /* loaded below, before the benchmark runs */
         } else if (!strncmp(argv[i], "--solver-plugin=", 16)) {
@@ -43,7 +45,7 @@ int bench_main(int argc, char **argv)
         mt_diag_t d = {{0}};
         int err = solver_load_plugins_from_args(argc, argv, 1, &d);
         int rc = err < 0 ? cli_fail(err == MT_ERR_USAGE ? MT_EXIT_USAGE : MT_EXIT_INPUT, "bench deform: %s", d.msg)
-                         : bench_deform(json, runs, solver);
+                         : bench_deform(json, runs, solver, rois);
         solver_unload_all();
         return rc;
     }

@@ -647,8 +647,25 @@ static void deform_result_json(json_writer_t *w, const deform_result_t *res)
     json_end_array(w);
 }
 
-int bench_deform(bool json, uint32_t runs, const char *only_solver)
+int bench_deform(bool json, uint32_t runs, const char *only_solver, const char *only_rois)
 {
+    if (only_rois) {
+        /* Every size named must be a case's: a typo would silently measure nothing. */
+        for (const char *p = only_rois; *p;) {
+            const char *e = strchr(p, ',');
+            size_t len = e ? (size_t)(e - p) : strlen(p);
+            bool known = false;
+            for (size_t ci = 0; ci < sizeof deform_cases / sizeof deform_cases[0] && !known; ci++) {
+                char num[16];
+                snprintf(num, sizeof num, "%u", deform_cases[ci].roi_target);
+                known = len == strlen(num) && !strncmp(p, num, len);
+            }
+            if (!known)
+                return cli_fail(MT_EXIT_USAGE, "bench deform: --rois '%s': expected ROI sizes among 1000, 10000, "
+                                               "45000, 100000, comma-separated", only_rois);
+            p = e ? e + 1 : p + len;
+        }
+    }
     if (only_solver && !solver_find(only_solver)) {
         char list[256];
         solver_list(list, sizeof list);
@@ -694,6 +711,10 @@ int bench_deform(bool json, uint32_t runs, const char *only_solver)
     for (size_t ci = 0; ci < sizeof deform_cases / sizeof deform_cases[0]; ci++) {
         const deform_case_t *dc = &deform_cases[ci];
         const char *name = dc->mesh, *path = dc->path;
+        char size[16];
+        snprintf(size, sizeof size, "%u", dc->roi_target);
+        if (only_rois && !listed(only_rois, size))
+            continue;
         if (!loaded || strcmp(loaded, path) || loaded_subdivided != dc->subdivide) {
             mesh_topology_free(&t);
             mesh_free(&m);
