@@ -254,7 +254,8 @@ static void reach_release(void *state)
     lap_system_free(&st->sys);
     reach_aa_free(st);
     reach_volume_free(st);
-    free(st->x), free(st->xi), free(st->b), free(st->rot), free(st->quat), free(st->handle_of), free(st->inv_len2);
+    free(st->x), free(st->xi), free(st->b), free(st->rot), free(st->quat), free(st->handle_of);
+    free(st->edge_end), free(st->edge_w), free(st->edge_il);
     free(st);
 }
 
@@ -278,22 +279,48 @@ static void rest_energies(reach_state_t *st)
     st->fixed_energy = fixed;
 }
 
-/* 1/|e|² of every edge long enough to judge the strain by (a sliver's
- * tiny edge would set the limit off on its own). */
-static int strain_edges(reach_state_t *st)
+/* The ring's rows of xi (its rest positions, never moved) and the list of
+ * edges with an unknown end, each once, for the energy and strain pass: a
+ * tight loop over contiguous data instead of the CSR with its row lookups.
+ * 1/|e|² is kept for every edge long enough to judge the strain by (a
+ * sliver's tiny edge would set the limit off on its own). */
+static int build_edges(reach_state_t *st)
 {
     const lap_system_t *s = &st->sys;
-    uint32_t nnz = s->nbr_offset[s->n];
-    st->inv_len2 = malloc(sizeof(double) * (nnz ? nnz : 1));
-    if (!st->inv_len2)
+    uint32_t n = s->n, nu = st->nu, nnz = s->nbr_offset[n];
+    uint32_t *slot = malloc(sizeof(uint32_t) * (n ? n : 1));
+    st->edge_end = malloc(sizeof(uint32_t) * (nnz ? nnz : 1));
+    st->edge_w = malloc(sizeof(double) * (nnz ? nnz / 2 + 1 : 1));
+    st->edge_il = malloc(sizeof(double) * (nnz ? nnz / 2 + 1 : 1));
+    if (!slot || !st->edge_end || !st->edge_w || !st->edge_il) {
+        free(slot);
         return MT_ERR_NOMEM;
+    }
+    uint32_t ring = nu;
+    for (uint32_t i = 0; i < n; i++) {
+        slot[i] = s->free_index[i] != UINT32_MAX ? s->free_index[i] : ring++;
+        if (slot[i] >= nu)
+            memcpy(st->xi + 3 * (size_t)slot[i], s->rest + 3 * (size_t)i, sizeof(double) * 3);
+    }
     double cut = ARAP_REACH_STRAIN_MIN_EDGE * st->mp.edge_mean;
-    for (uint32_t i = 0; i < s->n; i++)
+    uint32_t e = 0;
+    for (uint32_t r = 0; r < nu; r++) {
+        uint32_t i = s->free_vertex[r];
         for (uint32_t k = s->nbr_offset[i]; k < s->nbr_offset[i + 1]; k++) {
-            const double *pi = s->rest + 3 * (size_t)i, *pj = s->rest + 3 * (size_t)s->nbr[k];
+            uint32_t j = s->nbr[k];
+            if (s->free_index[j] != UINT32_MAX && j < i)
+                continue; /* listed from j */
+            const double *pi = s->rest + 3 * (size_t)i, *pj = s->rest + 3 * (size_t)j;
             double d0 = pi[0] - pj[0], d1 = pi[1] - pj[1], d2 = pi[2] - pj[2], l2 = d0 * d0 + d1 * d1 + d2 * d2;
-            st->inv_len2[k] = l2 > cut * cut ? 1.0 / l2 : 0.0;
+            st->edge_end[2 * e] = r;
+            st->edge_end[2 * e + 1] = slot[j];
+            st->edge_w[e] = s->w[k];
+            st->edge_il[e] = l2 > cut * cut ? 1.0 / l2 : 0.0;
+            e++;
         }
+    }
+    st->edges = e;
+    free(slot);
     return 0;
 }
 
@@ -389,7 +416,7 @@ int arap_reach_bind(const mt_solver_roi_t *roi, const mt_solver_options_t *opt, 
     }
     size_t nu1 = st->nu ? st->nu : 1;
     st->x = malloc(sizeof(double) * 3 * nu1);
-    st->xi = malloc(sizeof(double) * 3 * nu1);
+    st->xi = malloc(sizeof(double) * 3 * (n ? n : 1));
     st->b = malloc(sizeof(double) * 3 * nu1);
     st->rot = malloc(sizeof(double) * 9 * (st->mp.m ? st->mp.m : 1));
     st->quat = malloc(sizeof(double) * 4 * (st->mp.m ? st->mp.m : 1));
@@ -401,7 +428,7 @@ int arap_reach_bind(const mt_solver_roi_t *roi, const mt_solver_options_t *opt, 
     for (uint32_t i = 0; i < n; i++)
         st->handle_of[i] = REACH_NONE;
     rest_energies(st);
-    if (strain_edges(st)) {
+    if (build_edges(st)) {
         reach_release(st);
         return fail(err, err_len, MT_ERR_NOMEM, "arap-reach bind: out of memory for a ROI of %u vertices", n);
     }

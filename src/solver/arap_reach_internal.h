@@ -72,8 +72,11 @@ typedef struct reach_aa {
 typedef struct reach_volume {
     int active;          /* the moving region is closed against the ring and the term is on */
     uint32_t face_count; /* ROI faces with a moving corner */
-    uint32_t *faces;     /* face_count×3 local ids */
-    uint32_t *rows;      /* face_count×3: the corners' unknown rows, REACH_NONE for fixed ones */
+    uint32_t fixed;      /* ring vertices on those faces */
+    uint32_t *slot;      /* face_count×3: each corner's row of pos/dir: its unknown row, or nu + its fixed index */
+    double *pos;         /* (nu + fixed)×3 interleaved: positions about centre; the fixed tail set at bind */
+    double *dir;         /* (nu + fixed)×3 interleaved: the direction u; the fixed tail zero */
+    double *grad;        /* nu×3 interleaved: ∇V at pos, the solve's input (transposed into u) */
     double centre[3];    /* origin of the triple products */
     double rest;         /* V0 of those faces about centre */
     double part;         /* the part's volume (the patch closed at its ring), the band's default scale */
@@ -89,7 +92,8 @@ typedef struct reach_state {
     arap_reach_params_t par; /* resolved */
     uint32_t n, nu;
     double *x;    /* n_u×3: current positions of the unknowns */
-    double *xi;   /* n_u×3 interleaved (x, y, z per row): x for the local step's gathers */
+    double *xi;   /* n×3 interleaved (x, y, z per row): x for the local step's gathers, then the
+                   * ring's rest positions (rows n_u.., set at bind) */
     double *b;    /* n_u×3: right-hand side, then G(x) */
     double *rot;  /* 9 per cluster: R_c, column-major */
     double *quat; /* 4 per cluster: the same rotation as a unit quaternion (w, x, y, z) */
@@ -118,7 +122,10 @@ typedef struct reach_state {
     /* Strain limit of the pull (arap_reach_solve.c): every handle's force is
      * scaled by pull_scale, lowered while some edge is stretched by more
      * than par.max_strain (log l'/l), raised back below it. */
-    double *inv_len2;    /* per CSR entry: 1/|p_i − p_j|², 0 for edges too short to judge */
+    uint32_t edges;      /* undirected edges with an unknown end (the energy and strain pass) */
+    uint32_t *edge_end;  /* 2 per edge: its ends as rows of xi */
+    double *edge_w;      /* its cotangent weight */
+    double *edge_il;     /* 1/|p_i − p_j|², 0 for edges too short to judge */
     double pull_scale;
     double strain;       /* max log(l'/l) over the judged edges at the last local step */
     uint32_t pull_limited; /* iterations that lowered the pull (info) */
@@ -147,7 +154,8 @@ void reach_woodbury_direction(reach_state_t *st, double *u);
 int reach_volume_bind(reach_state_t *st, const mt_solver_roi_t *roi, mt_diag_t *d);
 void reach_volume_free(reach_state_t *st);
 int reach_volume_project(reach_state_t *st, double *y);
-double reach_volume_of(const reach_state_t *st, const double *v);
+/* V of the ROI faces at positions v (n_u×3 column-major); leaves v about the centre in vol.pos. */
+double reach_volume_of(reach_state_t *st, const double *v);
 /* c_hᵀ v for every handle (v: n_u×3 column-major) into out (3h). */
 void reach_centroids(const reach_state_t *st, const double *v, double *out);
 /* q ← the rotation of the column-major matrix r (Shepperd's method). */

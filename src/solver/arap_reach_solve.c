@@ -65,54 +65,51 @@ static double trace_and_gradient(const double r[9], const double m[9], double g[
 /* One Newton step of f(R) = tr(RᵀM) on SO(3), in the body frame: with
  * S = RᵀM, f(R exp([δ]×)) = tr S + g·δ − ½ δᵀHδ + O(|δ|³) for
  * g = (S21 − S12, S02 − S20, S10 − S01) and H = tr(S) I − sym(S), so
- * δ = H⁻¹ g. Where H is not positive definite (far from the maximum, a
- * reflection) the gradient step δ = g / tr(S) of Müller et al. 2016 is taken
- * instead; tr(S) <= 0 gives up (returns -1). The rotation is then
- * q ⊗ (1, δ/2), normalised (no trigonometry: the angle is 2 atan(|δ|/2),
- * exact to third order). Returns |δ|. */
-static double newton_step(double r[9], double q[4], const double m[9])
+ * δ = H⁻¹ g (by the adjugate of the symmetric 3×3 H: one division). Where H
+ * is not positive definite (far from the maximum, a reflection) the
+ * gradient step δ = g / tr(S) of Müller et al. 2016 is taken instead;
+ * tr(S) <= 0 gives up (returns -1). The rotation is then q ⊗ (1, δ/2),
+ * normalised (no trigonometry: the angle is 2 atan(|δ|/2), exact to third
+ * order). Returns |δ|; *gain = ½ g·δ, the rise of f by the step to second
+ * order when δ is the Newton step (0 otherwise). */
+static double newton_step(double r[9], double q[4], const double m[9], double *trace, double *gain)
 {
     double S[3][3];
     for (int i = 0; i < 3; i++)
         for (int j = 0; j < 3; j++)
             S[i][j] = r[3 * i] * m[3 * j] + r[3 * i + 1] * m[3 * j + 1] + r[3 * i + 2] * m[3 * j + 2];
     double tr = S[0][0] + S[1][1] + S[2][2];
+    *trace = tr;
+    *gain = 0.0;
     if (!(tr > 0))
         return -1.0;
     double g[3] = {S[2][1] - S[1][2], S[0][2] - S[2][0], S[1][0] - S[0][1]};
-    /* H = tr I − sym(S), Cholesky by hand. */
     double h00 = tr - S[0][0], h11 = tr - S[1][1], h22 = tr - S[2][2];
     double h01 = -0.5 * (S[0][1] + S[1][0]), h02 = -0.5 * (S[0][2] + S[2][0]), h12 = -0.5 * (S[1][2] + S[2][1]);
+    /* Adjugate (symmetric) and determinant; H is positive definite iff its
+     * leading minors are (Sylvester), with a margin relative to tr(S). */
+    double a00 = h11 * h22 - h12 * h12, a01 = h02 * h12 - h01 * h22, a02 = h01 * h12 - h02 * h11;
+    double a11 = h00 * h22 - h02 * h02, a12 = h01 * h02 - h00 * h12, a22 = h00 * h11 - h01 * h01;
+    double det = h00 * a00 + h01 * a01 + h02 * a02, eps = 1e-12 * tr;
     double d[3];
-    double l00 = h00 > 0 ? sqrt(h00) : 0, l10 = 0, l20 = 0, l11 = 0, l21 = 0, l22 = 0, p11, p22;
-    int pd = h00 > 1e-12 * tr;
-    if (pd) {
-        l10 = h01 / l00, l20 = h02 / l00;
-        p11 = h11 - l10 * l10;
-        pd = p11 > 1e-12 * tr;
-        if (pd) {
-            l11 = sqrt(p11);
-            l21 = (h12 - l20 * l10) / l11;
-            p22 = h22 - l20 * l20 - l21 * l21;
-            pd = p22 > 1e-12 * tr;
-            if (pd)
-                l22 = sqrt(p22);
-        }
-    }
-    if (pd) {
-        double y0 = g[0] / l00, y1 = (g[1] - l10 * y0) / l11, y2 = (g[2] - l20 * y0 - l21 * y1) / l22;
-        d[2] = y2 / l22, d[1] = (y1 - l21 * d[2]) / l11, d[0] = (y0 - l10 * d[1] - l20 * d[2]) / l00;
+    if (h00 > eps && a22 > eps * eps && det > eps * eps * eps) {
+        double inv = 1.0 / det;
+        d[0] = (a00 * g[0] + a01 * g[1] + a02 * g[2]) * inv;
+        d[1] = (a01 * g[0] + a11 * g[1] + a12 * g[2]) * inv;
+        d[2] = (a02 * g[0] + a12 * g[1] + a22 * g[2]) * inv;
+        *gain = 0.5 * (g[0] * d[0] + g[1] * d[1] + g[2] * d[2]);
     } else {
-        d[0] = g[0] / tr, d[1] = g[1] / tr, d[2] = g[2] / tr;
+        double inv = 1.0 / tr;
+        d[0] = g[0] * inv, d[1] = g[1] * inv, d[2] = g[2] * inv;
     }
     double hx = 0.5 * d[0], hy = 0.5 * d[1], hz = 0.5 * d[2];
     double w = q[0], x = q[1], y = q[2], z = q[3];
     /* (w, v) ⊗ (1, h) */
     double nq[4] = {w - (x * hx + y * hy + z * hz), x + w * hx + (y * hz - z * hy), y + w * hy + (z * hx - x * hz),
                     z + w * hz + (x * hy - y * hx)};
-    double l = sqrt(nq[0] * nq[0] + nq[1] * nq[1] + nq[2] * nq[2] + nq[3] * nq[3]);
+    double il = 1.0 / sqrt(nq[0] * nq[0] + nq[1] * nq[1] + nq[2] * nq[2] + nq[3] * nq[3]);
     for (int k = 0; k < 4; k++)
-        q[k] = nq[k] / l;
+        q[k] = nq[k] * il;
     reach_matrix_from_quat(q, r);
     return sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
 }
@@ -130,9 +127,13 @@ static double update_rotation(reach_state_t *st, uint32_t c, const double m[9])
 {
     double *r = st->rot + 9 * (size_t)c, *q = st->quat + 4 * (size_t)c, g[3];
     for (int it = 0; it < REACH_ROT_MAX_INNER; it++) {
-        double step = newton_step(r, q, m);
+        double tr, gain, step = newton_step(r, q, m, &tr, &gain);
         if (step < 0)
             break;
+        /* A Newton step this short left f at its maximum to O(|δ|³) (about
+         * 1e-15 relative): tr(RᵀM) there is tr + ½ g·δ, with no pass more. */
+        if (step <= REACH_ROT_TOL && gain > 0)
+            return tr + gain;
         if (step <= REACH_ROT_TOL)
             return trace_and_gradient(r, m, g);
     }
@@ -326,33 +327,15 @@ void reach_woodbury_direction(reach_state_t *st, double *u)
  * inside of a bend, which ARAP makes at every joint that turns. */
 static double edge_term(reach_state_t *st)
 {
-    double r2max = 1.0;
-    const lap_system_t *s = &st->sys;
     const double *x = st->xi; /* interleaved by the local step just before */
-    uint32_t nu = st->nu;
-    double e = 0.0;
-    for (uint32_t r = 0; r < nu; r++) {
-        uint32_t i = s->free_vertex[r];
-        const double *xi = x + 3 * (size_t)r;
-        for (uint32_t k = s->nbr_offset[i]; k < s->nbr_offset[i + 1]; k++) {
-            uint32_t j = s->nbr[k], rj = s->free_index[j];
-            const double *pj = s->rest + 3 * (size_t)j;
-            double xj[3];
-            if (rj == UINT32_MAX) {
-                xj[0] = pj[0], xj[1] = pj[1], xj[2] = pj[2];
-            } else {
-                if (j < i)
-                    continue; /* counted from j */
-                xj[0] = x[3 * (size_t)rj], xj[1] = x[3 * (size_t)rj + 1], xj[2] = x[3 * (size_t)rj + 2];
-            }
-            double d0 = xi[0] - xj[0], d1 = xi[1] - xj[1], d2 = xi[2] - xj[2], l2 = d0 * d0 + d1 * d1 + d2 * d2;
-            e += s->w[k] * l2;
-            double il = st->inv_len2[k];
-            if (il > 0) {
-                double r2 = l2 * il;
-                r2max = r2 > r2max ? r2 : r2max;
-            }
-        }
+    const uint32_t *end = st->edge_end;
+    double e = 0.0, r2max = 1.0;
+    for (uint32_t k = 0; k < st->edges; k++) {
+        const double *a = x + 3 * (size_t)end[2 * k], *b = x + 3 * (size_t)end[2 * k + 1];
+        double d0 = a[0] - b[0], d1 = a[1] - b[1], d2 = a[2] - b[2], l2 = d0 * d0 + d1 * d1 + d2 * d2;
+        e += st->edge_w[k] * l2;
+        double r2 = l2 * st->edge_il[k]; /* 0 for edges too short to judge */
+        r2max = r2 > r2max ? r2 : r2max;
     }
     st->strain = 0.5 * log(r2max);
     return e;

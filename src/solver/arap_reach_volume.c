@@ -45,8 +45,10 @@
 
 void reach_volume_free(reach_state_t *st)
 {
-    free(st->vol.faces);
-    free(st->vol.rows);
+    free(st->vol.slot);
+    free(st->vol.pos);
+    free(st->vol.dir);
+    free(st->vol.grad);
     free(st->vol.u);
     memset(&st->vol, 0, sizeof st->vol);
 }
@@ -114,14 +116,6 @@ static void corner(const reach_state_t *st, const double *v, uint32_t i, double 
                st->vol.centre[q];
 }
 
-/* The same for a direction field (zero on fixed vertices). */
-static void corner_dir(const reach_state_t *st, const double *u, uint32_t i, double p[3])
-{
-    uint32_t r = st->sys.free_index[i];
-    for (int q = 0; q < 3; q++)
-        p[q] = r == UINT32_MAX ? 0.0 : u[(size_t)q * st->nu + r];
-}
-
 int reach_volume_bind(reach_state_t *st, const mt_solver_roi_t *roi, mt_diag_t *d)
 {
     memset(&st->vol, 0, sizeof st->vol);
@@ -163,25 +157,44 @@ int reach_volume_bind(reach_state_t *st, const mt_solver_roi_t *roi, mt_diag_t *
         free(faces);
         return 0;
     }
-    st->vol.faces = faces;
-    st->vol.face_count = nf;
-    st->vol.rows = malloc(sizeof(uint32_t) * 3 * (size_t)nf);
-    if (!st->vol.rows) {
+    /* Corner slots: unknown rows first, then the fixed corners in order of appearance. */
+    uint32_t *fixed_of = malloc(sizeof(uint32_t) * n);
+    st->vol.slot = malloc(sizeof(uint32_t) * 3 * (size_t)nf);
+    if (!fixed_of || !st->vol.slot) {
+        free(fixed_of), free(faces);
         reach_volume_free(st);
         return mt_diag_set(d, MT_ERR_NOMEM, "out of memory for the volume term");
     }
-    for (uint32_t k = 0; k < 3 * nf; k++)
-        st->vol.rows[k] = st->sys.free_index[faces[k]];
+    for (uint32_t i = 0; i < n; i++)
+        fixed_of[i] = REACH_NONE;
+    uint32_t fixed = 0;
+    for (uint32_t k = 0; k < 3 * nf; k++) {
+        uint32_t v = faces[k], r = st->sys.free_index[v];
+        if (r == UINT32_MAX && fixed_of[v] == REACH_NONE)
+            fixed_of[v] = fixed++;
+        st->vol.slot[k] = r != UINT32_MAX ? r : nu + fixed_of[v];
+    }
+    st->vol.face_count = nf;
+    st->vol.fixed = fixed;
     double c[3] = {0, 0, 0};
     for (uint32_t i = 0; i < n; i++)
         for (int q = 0; q < 3; q++)
             c[q] += st->sys.rest[3 * (size_t)i + q] / n;
     memcpy(st->vol.centre, c, sizeof c);
+    size_t rows = (size_t)nu + fixed;
     st->vol.u = malloc(sizeof(double) * 3 * nu);
-    if (!st->vol.u) {
+    st->vol.grad = malloc(sizeof(double) * 3 * nu);
+    st->vol.pos = malloc(sizeof(double) * 3 * rows);
+    st->vol.dir = calloc(3 * rows, sizeof(double));
+    if (!st->vol.u || !st->vol.grad || !st->vol.pos || !st->vol.dir) {
+        free(fixed_of), free(faces);
         reach_volume_free(st);
         return mt_diag_set(d, MT_ERR_NOMEM, "out of memory for the volume term");
     }
+    for (uint32_t i = 0; i < n; i++)
+        if (fixed_of[i] != REACH_NONE)
+            corner(st, NULL, i, st->vol.pos + 3 * ((size_t)nu + fixed_of[i]));
+    free(fixed_of);
     double v0 = 0.0;
     for (uint32_t f = 0; f < nf; f++) {
         const uint32_t *t = faces + 3 * (size_t)f;
@@ -210,32 +223,36 @@ int reach_volume_bind(reach_state_t *st, const mt_solver_roi_t *roi, mt_diag_t *
                 p[k][q] = st->sys.rest[3 * (size_t)faces[3 * f + k] + q] - ring_c[q];
         vp += triple(p[0], p[1], p[2]) / 6.0;
     }
+    free(faces);
     st->vol.part = fabs(vp);
     st->vol.scale = st->vol.part;
     st->vol.active = 1;
     return 0;
 }
 
-/* V of the ROI faces at positions v (the per-iteration test of the band). */
-double reach_volume_of(const reach_state_t *st, const double *v)
+/* pos ← v about the centre, interleaved (the fixed tail stays). */
+static void gather(reach_state_t *st, const double *v)
 {
-    double s = 0.0;
     uint32_t nu = st->nu;
+    double *p = st->vol.pos;
     const double *c = st->vol.centre;
-    for (uint32_t f = 0; f < st->vol.face_count; f++) {
-        const uint32_t *rw = st->vol.rows + 3 * (size_t)f, *t = st->vol.faces + 3 * (size_t)f;
-        double p[3][3];
-        for (int k = 0; k < 3; k++) {
-            uint32_t r = rw[k];
-            if (r == REACH_NONE) {
-                const double *q = st->sys.rest + 3 * (size_t)t[k];
-                p[k][0] = q[0] - c[0], p[k][1] = q[1] - c[1], p[k][2] = q[2] - c[2];
-            } else {
-                p[k][0] = v[r] - c[0], p[k][1] = v[nu + r] - c[1], p[k][2] = v[2 * (size_t)nu + r] - c[2];
-            }
-        }
-        s += triple(p[0], p[1], p[2]);
+    for (uint32_t r = 0; r < nu; r++) {
+        p[3 * (size_t)r] = v[r] - c[0];
+        p[3 * (size_t)r + 1] = v[nu + r] - c[1];
+        p[3 * (size_t)r + 2] = v[2 * (size_t)nu + r] - c[2];
     }
+}
+
+/* V of the ROI faces at positions v (the per-iteration test of the band):
+ * one pass over interleaved corners. */
+double reach_volume_of(reach_state_t *st, const double *v)
+{
+    gather(st, v);
+    const double *p = st->vol.pos;
+    const uint32_t *sl = st->vol.slot;
+    double s = 0.0;
+    for (uint32_t f = 0; f < st->vol.face_count; f++, sl += 3)
+        s += triple(p + 3 * (size_t)sl[0], p + 3 * (size_t)sl[1], p + 3 * (size_t)sl[2]);
     return s / 6.0;
 }
 
@@ -251,58 +268,66 @@ int reach_volume_project(reach_state_t *st, double *y)
         goal = st->vol.rest - band;
     else
         return 0;
-    uint32_t nu = st->nu;
+    uint32_t nu = st->nu, nf = st->vol.face_count;
     const lap_system_t *s = &st->sys;
-    double *u = st->vol.u;
-    /* u = L⁻¹ ∇V(y): ∂/∂x_a of x_a·(x_b × x_c) / 6 is (x_b × x_c) / 6. */
-    memset(u, 0, sizeof(double) * 3 * nu);
-    for (uint32_t f = 0; f < st->vol.face_count; f++) {
-        const uint32_t *t = st->vol.faces + 3 * (size_t)f, *rw = st->vol.rows + 3 * (size_t)f;
-        double p[3][3];
-        for (int k = 0; k < 3; k++)
-            corner(st, y, t[k], p[k]);
+    const double *p = st->vol.pos; /* y about the centre, from reach_volume_of */
+    double *g = st->vol.grad, *u = st->vol.u, *q = st->vol.dir;
+    /* ∇V(y): ∂/∂x_a of x_a·(x_b × x_c) / 6 is (x_b × x_c) / 6, summed
+     * interleaved; the fixed corners' share is dropped. */
+    memset(g, 0, sizeof(double) * 3 * nu);
+    const uint32_t *sl = st->vol.slot;
+    for (uint32_t f = 0; f < nf; f++, sl += 3)
         for (int k = 0; k < 3; k++) {
-            uint32_t r = rw[k];
-            if (r == REACH_NONE)
+            uint32_t r = sl[k];
+            if (r >= nu)
                 continue;
-            const double *b = p[(k + 1) % 3], *e = p[(k + 2) % 3];
-            u[r] += (b[1] * e[2] - b[2] * e[1]) / 6.0;
-            u[nu + r] += (b[2] * e[0] - b[0] * e[2]) / 6.0;
-            u[2 * (size_t)nu + r] += (b[0] * e[1] - b[1] * e[0]) / 6.0;
+            const double *b = p + 3 * (size_t)sl[(k + 1) % 3], *e = p + 3 * (size_t)sl[(k + 2) % 3];
+            double *gr = g + 3 * (size_t)r;
+            gr[0] += b[1] * e[2] - b[2] * e[1];
+            gr[1] += b[2] * e[0] - b[0] * e[2];
+            gr[2] += b[0] * e[1] - b[1] * e[0];
         }
+    for (uint32_t r = 0; r < nu; r++) {
+        u[r] = g[3 * (size_t)r] / 6.0;
+        u[nu + r] = g[3 * (size_t)r + 1] / 6.0;
+        u[2 * (size_t)nu + r] = g[3 * (size_t)r + 2] / 6.0;
     }
+    /* u = A⁻¹ ∇V(y) (through L, then the handles' Woodbury correction). */
     mt_diag_t d;
     if (sparse_factor_solve(st->sys.ctx, st->sys.factor, u, u, 3, &d)) {
         st->vol.skipped++;
         return 0;
     }
     reach_woodbury_direction(st, u);
-    /* V(y − λu) = V0 as c0 λ³ + c1 λ² + c2 λ + c3 (each ×6). */
-    double k[4] = {0, 0, 0, 0};
-    for (uint32_t f = 0; f < st->vol.face_count; f++) {
-        const uint32_t *t = st->vol.faces + 3 * (size_t)f;
-        double p[3][3], q[3][3];
-        for (int j = 0; j < 3; j++) {
-            corner(st, y, t[j], p[j]);
-            corner_dir(st, u, t[j], q[j]);
-            for (int m = 0; m < 3; m++)
-                q[j][m] = -q[j][m];
-        }
-        k[3] += triple(p[0], p[1], p[2]);
-        k[2] += triple(q[0], p[1], p[2]) + triple(p[0], q[1], p[2]) + triple(p[0], p[1], q[2]);
-        k[1] += triple(p[0], q[1], q[2]) + triple(q[0], p[1], q[2]) + triple(q[0], q[1], p[2]);
-        k[0] += triple(q[0], q[1], q[2]);
+    /* 6 V(y − λu) = k0 λ³ + k1 λ² + k2 λ + k3 with (fixed corners: u = 0)
+     *   k3 = 6 V(y),  k2 = −6 ∇V(y)·u = −Σ_r g_r·u_r,
+     *   k1 = Σ_f p_a·(u_b × u_c) + p_b·(u_c × u_a) + p_c·(u_a × u_b),
+     *   k0 = −Σ_f u_a·(u_b × u_c):
+     * one pass for k1 and k0 (the exact expansion of the triple products). */
+    double umax = 0.0, k2 = 0.0;
+    for (uint32_t r = 0; r < nu; r++) {
+        double ux = u[r], uy = u[nu + r], uz = u[2 * (size_t)nu + r];
+        q[3 * (size_t)r] = ux, q[3 * (size_t)r + 1] = uy, q[3 * (size_t)r + 2] = uz;
+        k2 -= g[3 * (size_t)r] * ux + g[3 * (size_t)r + 1] * uy + g[3 * (size_t)r + 2] * uz;
+        umax = fmax(umax, ux * ux + uy * uy + uz * uz);
+    }
+    double k1 = 0.0, k0 = 0.0;
+    sl = st->vol.slot;
+    for (uint32_t f = 0; f < nf; f++, sl += 3) {
+        const double *pa = p + 3 * (size_t)sl[0], *pb = p + 3 * (size_t)sl[1], *pc = p + 3 * (size_t)sl[2];
+        const double *qa = q + 3 * (size_t)sl[0], *qb = q + 3 * (size_t)sl[1], *qc = q + 3 * (size_t)sl[2];
+        double bc[3] = {qb[1] * qc[2] - qb[2] * qc[1], qb[2] * qc[0] - qb[0] * qc[2], qb[0] * qc[1] - qb[1] * qc[0]};
+        double ca[3] = {qc[1] * qa[2] - qc[2] * qa[1], qc[2] * qa[0] - qc[0] * qa[2], qc[0] * qa[1] - qc[1] * qa[0]};
+        double ab[3] = {qa[1] * qb[2] - qa[2] * qb[1], qa[2] * qb[0] - qa[0] * qb[2], qa[0] * qb[1] - qa[1] * qb[0]};
+        k1 += pa[0] * bc[0] + pa[1] * bc[1] + pa[2] * bc[2] + pb[0] * ca[0] + pb[1] * ca[1] + pb[2] * ca[2] +
+              pc[0] * ab[0] + pc[1] * ab[1] + pc[2] * ab[2];
+        k0 -= qa[0] * bc[0] + qa[1] * bc[1] + qa[2] * bc[2];
     }
     /* Outside the band: back to its nearer edge. */
-    double coef[4] = {k[0], k[1], k[2], k[3] - 6.0 * goal}, lambda = 0.0;
+    double coef[4] = {k0, k1, k2, 6.0 * v - 6.0 * goal}, lambda = 0.0;
     if (cubic_smallest_real_root(coef, &lambda)) {
         st->vol.skipped++;
         return 0;
-    }
-    double umax = 0.0;
-    for (uint32_t r = 0; r < nu; r++) {
-        double m2 = u[r] * u[r] + u[nu + r] * u[nu + r] + u[2 * (size_t)nu + r] * u[2 * (size_t)nu + r];
-        umax = fmax(umax, m2);
     }
     double reach = fabs(lambda) * sqrt(umax), cap = 0.1 * s->diagonal;
     if (!isfinite(reach)) {
