@@ -156,6 +156,49 @@ static void test_sparse_multiple_rhs(void **state)
     free(X);
 }
 
+/* The one-pass solve of 3 or 6 columns (sparse_factor_solve_rows) against
+ * the dense reference, on a simplicial factor (its own path) and a
+ * supernodal one (CHOLMOD's solve), in place and not. */
+static void test_sparse_rows_solve_matches_dense(void **state)
+{
+    (void)state;
+    const uint32_t g = 11, n = g * g;
+    for (int kind = 0; kind < 2; kind++) {
+        sparse_triplets_t t;
+        double *A = malloc(sizeof(double) * n * n);
+        poisson(g, 0.25, &t, A);
+        sparse_ctx_t *ctx = NULL;
+        assert_int_equal(sparse_ctx_create(&ctx, NULL), 0);
+        sparse_options_t o = {.kind = kind ? SPARSE_KIND_SUPERNODAL : SPARSE_KIND_SIMPLICIAL};
+        assert_int_equal(sparse_ctx_set_options(ctx, &o, NULL), 0);
+        sparse_factor_t *f = NULL;
+        assert_int_equal(sparse_factor_create(ctx, &t, &f, NULL), 0);
+        double *B = malloc(sizeof(double) * n * 6), *X = malloc(sizeof(double) * n * 6), ref[121];
+        for (uint32_t c = 0; c < 6; c++)
+            for (uint32_t r = 0; r < n; r++)
+                B[c * n + r] = sin(0.21 * r * (c + 1)) + 0.3 * c;
+        for (uint32_t k = 3; k <= 6; k += 3) {
+            assert_int_equal(sparse_factor_solve_rows(ctx, f, B, X, k, NULL), 0);
+            for (uint32_t c = 0; c < k; c++) {
+                dense_solve(A, n, B + c * n, ref);
+                assert_true(max_abs_diff(X + c * n, ref, n) < 1e-11);
+            }
+            memcpy(X, B, sizeof(double) * n * k);
+            assert_int_equal(sparse_factor_solve_rows(ctx, f, X, X, k, NULL), 0);
+            dense_solve(A, n, B + (k - 1) * n, ref);
+            assert_true(max_abs_diff(X + (k - 1) * n, ref, n) < 1e-11);
+        }
+        /* Another width goes to the general solve. */
+        assert_int_equal(sparse_factor_solve_rows(ctx, f, B, X, 2, NULL), 0);
+        dense_solve(A, n, B + n, ref);
+        assert_true(max_abs_diff(X + n, ref, n) < 1e-11);
+        sparse_factor_destroy(ctx, &f);
+        sparse_triplets_free(&t);
+        sparse_ctx_destroy(&ctx);
+        free(A), free(B), free(X);
+    }
+}
+
 static void test_sparse_not_spd_names_column(void **state)
 {
     (void)state;
@@ -436,6 +479,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_sparse_spd_matches_dense),
         cmocka_unit_test(test_sparse_multiple_rhs),
+        cmocka_unit_test(test_sparse_rows_solve_matches_dense),
         cmocka_unit_test(test_sparse_not_spd_names_column),
         cmocka_unit_test(test_sparse_solve_before_factor),
         cmocka_unit_test(test_sparse_bad_input),

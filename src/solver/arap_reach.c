@@ -417,7 +417,7 @@ int arap_reach_bind(const mt_solver_roi_t *roi, const mt_solver_options_t *opt, 
     size_t nu1 = st->nu ? st->nu : 1;
     st->x = malloc(sizeof(double) * 3 * nu1);
     st->xi = malloc(sizeof(double) * 3 * (n ? n : 1));
-    st->b = malloc(sizeof(double) * 3 * nu1);
+    st->b = malloc(sizeof(double) * 6 * nu1); /* 3 columns, and 3 for the volume direction (reach_iterate) */
     st->rot = malloc(sizeof(double) * 9 * (st->mp.m ? st->mp.m : 1));
     st->quat = malloc(sizeof(double) * 4 * (st->mp.m ? st->mp.m : 1));
     st->handle_of = malloc(sizeof(uint32_t) * (n ? n : 1));

@@ -83,6 +83,7 @@ typedef struct reach_volume {
     double scale;        /* the band's scale in use: part, or the host's (arap_reach_set_volume_scale) */
     double *u;           /* n_u×3: this iteration's direction A⁻¹∇V */
     double lambda;       /* last projection's λ */
+    int hot;             /* the last global step left the band: the next one solves for its direction too */
     uint32_t skipped;    /* projections skipped or shortened (no admissible root), since bind */
 } reach_volume_t;
 
@@ -153,7 +154,13 @@ void reach_woodbury_direction(reach_state_t *st, double *u);
 /* arap_reach_volume.c */
 int reach_volume_bind(reach_state_t *st, const mt_solver_roi_t *roi, mt_diag_t *d);
 void reach_volume_free(reach_state_t *st);
-int reach_volume_project(reach_state_t *st, double *y);
+/* While the projection is active (vol.hot), ∇V(x) at the current x into
+ * g (n_u×3 column-major) for the global step's solve; returns 1 then, else 0. */
+int reach_volume_prepare(reach_state_t *st, double *g);
+/* Projects the global step y back into the band. Lx: L⁻¹∇V(x) from the same
+ * solve (reach_volume_prepare returned 1; it is overwritten), or NULL: the
+ * direction is then L⁻¹∇V(y), one more solve. */
+int reach_volume_project(reach_state_t *st, double *y, double *Lx);
 /* V of the ROI faces at positions v (n_u×3 column-major); leaves v about the centre in vol.pos. */
 double reach_volume_of(reach_state_t *st, const double *v);
 /* c_hᵀ v for every handle (v: n_u×3 column-major) into out (3h). */

@@ -543,12 +543,14 @@ int reach_iterate(reach_state_t *st, int first, double *step, double *t_local, d
     st->aa.energy_prev = e;
     assemble_rhs(st);
     double t1 = mt_now();
-    int rc = sparse_factor_solve(st->sys.ctx, st->sys.factor, st->b, st->b, 3, d);
+    /* While the volume projection is active its direction is solved for with b. */
+    int cols = reach_volume_prepare(st, st->b + 3 * (size_t)st->nu) ? 6 : 3;
+    int rc = sparse_factor_solve_rows(st->sys.ctx, st->sys.factor, st->b, st->b, (uint32_t)cols, d);
     if (rc)
         return rc;
     if (woodbury(st, st->b))
         return mt_diag_set(d, MT_ERR_RANGE, "the handle system is singular (internal error)");
-    reach_volume_project(st, st->b);
+    reach_volume_project(st, st->b, cols == 6 ? st->b + 3 * (size_t)st->nu : NULL);
     uint32_t nu = st->nu;
     double s2 = 0.0;
     for (uint32_t r = 0; r < nu; r++) {

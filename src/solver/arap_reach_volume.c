@@ -256,27 +256,15 @@ double reach_volume_of(reach_state_t *st, const double *v)
     return s / 6.0;
 }
 
-int reach_volume_project(reach_state_t *st, double *y)
+/* g ← (6 ∇V at pos) interleaved: ∂/∂x_a of x_a·(x_b × x_c) is x_b × x_c;
+ * the fixed corners' share is dropped. */
+static void gradient6(reach_state_t *st, double *g)
 {
-    if (!st->vol.active)
-        return 0;
-    /* Inside the band nothing is done (the usual case: one pass over the faces). */
-    double band = st->par.volume_band * st->vol.scale, v = reach_volume_of(st, y), goal;
-    if (v > st->vol.rest + band)
-        goal = st->vol.rest + band;
-    else if (v < st->vol.rest - band)
-        goal = st->vol.rest - band;
-    else
-        return 0;
-    uint32_t nu = st->nu, nf = st->vol.face_count;
-    const lap_system_t *s = &st->sys;
-    const double *p = st->vol.pos; /* y about the centre, from reach_volume_of */
-    double *g = st->vol.grad, *u = st->vol.u, *q = st->vol.dir;
-    /* ∇V(y): ∂/∂x_a of x_a·(x_b × x_c) / 6 is (x_b × x_c) / 6, summed
-     * interleaved; the fixed corners' share is dropped. */
+    uint32_t nu = st->nu;
+    const double *p = st->vol.pos;
     memset(g, 0, sizeof(double) * 3 * nu);
     const uint32_t *sl = st->vol.slot;
-    for (uint32_t f = 0; f < nf; f++, sl += 3)
+    for (uint32_t f = 0; f < st->vol.face_count; f++, sl += 3)
         for (int k = 0; k < 3; k++) {
             uint32_t r = sl[k];
             if (r >= nu)
@@ -287,32 +275,80 @@ int reach_volume_project(reach_state_t *st, double *y)
             gr[1] += b[2] * e[0] - b[0] * e[2];
             gr[2] += b[0] * e[1] - b[1] * e[0];
         }
+}
+
+/* Column-major out ← interleaved g / 6. */
+static void to_columns(uint32_t nu, const double *g, double *out)
+{
     for (uint32_t r = 0; r < nu; r++) {
-        u[r] = g[3 * (size_t)r] / 6.0;
-        u[nu + r] = g[3 * (size_t)r + 1] / 6.0;
-        u[2 * (size_t)nu + r] = g[3 * (size_t)r + 2] / 6.0;
+        out[r] = g[3 * (size_t)r] / 6.0;
+        out[nu + r] = g[3 * (size_t)r + 1] / 6.0;
+        out[2 * (size_t)nu + r] = g[3 * (size_t)r + 2] / 6.0;
     }
-    /* u = A⁻¹ ∇V(y) (through L, then the handles' Woodbury correction). */
-    mt_diag_t d;
-    if (sparse_factor_solve(st->sys.ctx, st->sys.factor, u, u, 3, &d)) {
-        st->vol.skipped++;
+}
+
+/* Why ∇V at x rides along: while a drag holds the part outside the band
+ * the projection acts every iteration, and its direction's own back
+ * substitution cost as much as the global step's (1.4 ms of 9 at ROI 10k).
+ * Solved with the step's right-hand sides (6 columns, one pass over L), the
+ * direction is A⁻¹∇V at the iterate x instead of at the step y: a
+ * function of x still (what Anderson acceleration needs), equal to the other
+ * at the fixed point up to O(|y − x|), and the root along it still lands
+ * exactly on the band's edge. */
+int reach_volume_prepare(reach_state_t *st, double *g)
+{
+    if (!st->vol.active || !st->vol.hot)
         return 0;
+    gather(st, st->x);
+    gradient6(st, st->vol.grad);
+    to_columns(st->nu, st->vol.grad, g);
+    return 1;
+}
+
+int reach_volume_project(reach_state_t *st, double *y, double *Lx)
+{
+    if (!st->vol.active)
+        return 0;
+    /* Inside the band nothing is done (the usual case: one pass over the faces). */
+    double band = st->par.volume_band * st->vol.scale, v = reach_volume_of(st, y), goal;
+    st->vol.hot = 0;
+    if (v > st->vol.rest + band)
+        goal = st->vol.rest + band;
+    else if (v < st->vol.rest - band)
+        goal = st->vol.rest - band;
+    else
+        return 0;
+    st->vol.hot = 1;
+    uint32_t nu = st->nu, nf = st->vol.face_count;
+    const lap_system_t *s = &st->sys;
+    const double *p = st->vol.pos; /* y about the centre, from reach_volume_of */
+    double *u = st->vol.u, *q = st->vol.dir;
+    if (Lx) {
+        memcpy(u, Lx, sizeof(double) * 3 * nu);
+    } else {
+        /* u = A⁻¹ ∇V(y): through L, then the handles' Woodbury correction. */
+        gradient6(st, st->vol.grad);
+        to_columns(nu, st->vol.grad, u);
+        mt_diag_t d;
+        if (sparse_factor_solve_rows(st->sys.ctx, st->sys.factor, u, u, 3, &d)) {
+            st->vol.skipped++;
+            return 0;
+        }
     }
     reach_woodbury_direction(st, u);
     /* 6 V(y − λu) = k0 λ³ + k1 λ² + k2 λ + k3 with (fixed corners: u = 0)
-     *   k3 = 6 V(y),  k2 = −6 ∇V(y)·u = −Σ_r g_r·u_r,
+     *   k3 = 6 V(y),  k2 = −Σ_f u_a·(p_b × p_c) + u_b·(p_c × p_a) + u_c·(p_a × p_b),
      *   k1 = Σ_f p_a·(u_b × u_c) + p_b·(u_c × u_a) + p_c·(u_a × u_b),
      *   k0 = −Σ_f u_a·(u_b × u_c):
-     * one pass for k1 and k0 (the exact expansion of the triple products). */
-    double umax = 0.0, k2 = 0.0;
+     * one pass (the exact expansion of the triple products). */
+    double umax = 0.0;
     for (uint32_t r = 0; r < nu; r++) {
         double ux = u[r], uy = u[nu + r], uz = u[2 * (size_t)nu + r];
         q[3 * (size_t)r] = ux, q[3 * (size_t)r + 1] = uy, q[3 * (size_t)r + 2] = uz;
-        k2 -= g[3 * (size_t)r] * ux + g[3 * (size_t)r + 1] * uy + g[3 * (size_t)r + 2] * uz;
         umax = fmax(umax, ux * ux + uy * uy + uz * uz);
     }
-    double k1 = 0.0, k0 = 0.0;
-    sl = st->vol.slot;
+    double k2 = 0.0, k1 = 0.0, k0 = 0.0;
+    const uint32_t *sl = st->vol.slot;
     for (uint32_t f = 0; f < nf; f++, sl += 3) {
         const double *pa = p + 3 * (size_t)sl[0], *pb = p + 3 * (size_t)sl[1], *pc = p + 3 * (size_t)sl[2];
         const double *qa = q + 3 * (size_t)sl[0], *qb = q + 3 * (size_t)sl[1], *qc = q + 3 * (size_t)sl[2];
@@ -322,6 +358,7 @@ int reach_volume_project(reach_state_t *st, double *y)
         k1 += pa[0] * bc[0] + pa[1] * bc[1] + pa[2] * bc[2] + pb[0] * ca[0] + pb[1] * ca[1] + pb[2] * ca[2] +
               pc[0] * ab[0] + pc[1] * ab[1] + pc[2] * ab[2];
         k0 -= qa[0] * bc[0] + qa[1] * bc[1] + qa[2] * bc[2];
+        k2 -= triple(qa, pb, pc) + triple(qb, pc, pa) + triple(qc, pa, pb);
     }
     /* Outside the band: back to its nearer edge. */
     double coef[4] = {k0, k1, k2, 6.0 * v - 6.0 * goal}, lambda = 0.0;

@@ -76,6 +76,7 @@ struct sparse_factor {
     cholmod_factor *L;
     int factored; /* 0 after a failed numeric factorization: solves are refused */
     solve_ws_t ws[2];
+    double *rows; /* n × SPARSE_ROWS_MAX: sparse_factor_solve_rows's workspace (simplicial LLᵀ only) */
     sparse_factor_info_t info;
 };
 
@@ -457,6 +458,13 @@ static int factorize(sparse_ctx_t *ctx, sparse_factor_t *f, cholmod_sparse *A, m
     }
     f->info.supernodal = f->L->is_super ? 1 : 0;
     f->info.rcond = cholmod_rcond(f->L, &ctx->c);
+    if (!f->L->is_super && f->L->is_ll && !f->rows) {
+        /* At factorization, so that the per-frame solves allocate nothing. */
+        f->rows = malloc(sizeof(double) * SPARSE_ROWS_MAX * (f->n ? f->n : 1));
+        if (!f->rows)
+            return mt_diag_set(d, MT_ERR_NOMEM, "sparse factorization %u×%u: out of memory for the solve workspace",
+                               f->n, f->n);
+    }
     f->factored = 1;
     return 0;
 }
@@ -766,6 +774,101 @@ int sparse_factor_solve(sparse_ctx_t *ctx, sparse_factor_t *f, const double *b, 
     return 0;
 }
 
+/* The two triangular solves of a simplicial L Lᵀ = A(P, P) on 3 or 6
+ * columns interleaved row by row (y: n × 3 or n × 6): one pass over L per
+ * triangle for all columns, where cholmod_solve2 goes over L once per 4
+ * columns and transposes its input and output on the way. Column j of L:
+ * its diagonal first, then the entries below it (CHOLMOD's simplicial
+ * layout). The columns are named scalars on purpose: written as a loop over
+ * a small array, GCC -O2 mixed 2-wide and scalar stores to the same rows and
+ * the 3-column solve ran at half this speed (measured at 10k unknowns:
+ * 1.9 ms as a loop, 1.0 ms as scalars, CHOLMOD's 1.0; six columns 1.2-1.5 ms,
+ * CHOLMOD's two passes 2.1-2.4 ms). */
+static void rows_solve_3(const cholmod_factor *L, double *restrict y)
+{
+    const int *lp = L->p, *li = L->i, *lnz = L->nz;
+    const double *lx = L->x;
+    int n = (int)L->n;
+    for (int j = 0; j < n; j++) {
+        int p = lp[j], e = p + lnz[j];
+        double inv = 1.0 / lx[p], *yj = y + 3 * (size_t)j;
+        double a = yj[0] *= inv, b = yj[1] *= inv, c = yj[2] *= inv;
+        for (p++; p < e; p++) {
+            double l = lx[p], *yi = y + 3 * (size_t)li[p];
+            yi[0] -= l * a, yi[1] -= l * b, yi[2] -= l * c;
+        }
+    }
+    for (int j = n - 1; j >= 0; j--) {
+        int p = lp[j], e = p + lnz[j];
+        double *yj = y + 3 * (size_t)j, a = yj[0], b = yj[1], c = yj[2], inv = 1.0 / lx[p];
+        for (int q = p + 1; q < e; q++) {
+            double l = lx[q];
+            const double *yi = y + 3 * (size_t)li[q];
+            a -= l * yi[0], b -= l * yi[1], c -= l * yi[2];
+        }
+        yj[0] = a * inv, yj[1] = b * inv, yj[2] = c * inv;
+    }
+}
+
+static void rows_solve_6(const cholmod_factor *L, double *restrict y)
+{
+    const int *lp = L->p, *li = L->i, *lnz = L->nz;
+    const double *lx = L->x;
+    int n = (int)L->n;
+    for (int j = 0; j < n; j++) {
+        int p = lp[j], e = p + lnz[j];
+        double inv = 1.0 / lx[p], *yj = y + 6 * (size_t)j;
+        double a = yj[0] *= inv, b = yj[1] *= inv, c = yj[2] *= inv;
+        double u = yj[3] *= inv, v = yj[4] *= inv, w = yj[5] *= inv;
+        for (p++; p < e; p++) {
+            double l = lx[p], *yi = y + 6 * (size_t)li[p];
+            yi[0] -= l * a, yi[1] -= l * b, yi[2] -= l * c;
+            yi[3] -= l * u, yi[4] -= l * v, yi[5] -= l * w;
+        }
+    }
+    for (int j = n - 1; j >= 0; j--) {
+        int p = lp[j], e = p + lnz[j];
+        double *yj = y + 6 * (size_t)j, inv = 1.0 / lx[p];
+        double a = yj[0], b = yj[1], c = yj[2], u = yj[3], v = yj[4], w = yj[5];
+        for (int q = p + 1; q < e; q++) {
+            double l = lx[q];
+            const double *yi = y + 6 * (size_t)li[q];
+            a -= l * yi[0], b -= l * yi[1], c -= l * yi[2];
+            u -= l * yi[3], v -= l * yi[4], w -= l * yi[5];
+        }
+        yj[0] = a * inv, yj[1] = b * inv, yj[2] = c * inv;
+        yj[3] = u * inv, yj[4] = v * inv, yj[5] = w * inv;
+    }
+}
+
+int sparse_factor_solve_rows(sparse_ctx_t *ctx, sparse_factor_t *f, const double *b, double *x, uint32_t nrhs,
+                             mt_diag_t *d)
+{
+    if (!f || !f->L || !f->factored || !f->rows || (nrhs != 3 && nrhs != 6))
+        return sparse_factor_solve(ctx, f, b, x, nrhs, d);
+    if (!b || !x)
+        return mt_diag_set(d, MT_ERR_INVALID, "sparse_factor_solve_rows: NULL vector");
+    uint32_t n = f->n;
+    const int *perm = f->L->Perm;
+    double *y = f->rows;
+    /* y = B(P, :) interleaved; then X(P, :) = y after the solves. */
+    for (uint32_t k = 0; k < n; k++) {
+        size_t r = perm ? (size_t)perm[k] : k;
+        for (uint32_t c = 0; c < nrhs; c++)
+            y[(size_t)nrhs * k + c] = b[(size_t)c * n + r];
+    }
+    if (nrhs == 3)
+        rows_solve_3(f->L, y);
+    else
+        rows_solve_6(f->L, y);
+    for (uint32_t k = 0; k < n; k++) {
+        size_t r = perm ? (size_t)perm[k] : k;
+        for (uint32_t c = 0; c < nrhs; c++)
+            x[(size_t)c * n + r] = y[(size_t)nrhs * k + c];
+    }
+    return 0;
+}
+
 uint32_t sparse_factor_size(const sparse_factor_t *f)
 {
     return f ? f->n : 0;
@@ -805,6 +908,7 @@ void sparse_factor_destroy(sparse_ctx_t *ctx, sparse_factor_t **f)
     }
     free(p->pat_p);
     free(p->pat_i);
+    free(p->rows);
     free(p);
     *f = NULL;
 }
