@@ -1,6 +1,8 @@
 /* arap-reach at bind: rotation clusters, the sparse covariance and right-hand-side maps, areas, ring distances. */
 #include "solver/arap_reach_internal.h"
 
+#include "mesh/dijkstra.h"
+
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -32,83 +34,54 @@ void reach_maps_free(reach_maps_t *mp)
 
 /* ---- multi-source Dijkstra ------------------------------------------------- */
 
-typedef struct heap_item {
-    double key;
-    uint32_t v;
-} heap_item_t;
-
-static void heap_push(heap_item_t *h, uint32_t *count, double key, uint32_t v)
+/* mesh/dijkstra.h's search over the ROI's CSR with its float rest positions
+ * (the same lengths, bit for bit, as the double copies: rest is rest_f
+ * widened): dist (n) from the nearest vertex with src[i] != 0, INFINITY where
+ * unreachable. With `owner`: owner[v] = owner_seed[s] (owner_seed NULL: s)
+ * for the source s whose path reaches v, recovered in settle order from a
+ * neighbour u with dist[u] + |uv| == dist[v] exactly (the sum the search
+ * itself formed), the first in CSR order on a tie. Bind time only. */
+int reach_dijkstra(const lap_system_t *s, const uint8_t *src, const uint32_t *owner_seed, double *dist,
+                   uint32_t *owner)
 {
-    uint32_t i = (*count)++;
-    while (i > 0) {
-        uint32_t p = (i - 1) / 2;
-        if (h[p].key <= key)
-            break;
-        h[i] = h[p];
-        i = p;
-    }
-    h[i] = (heap_item_t){key, v};
-}
-
-static heap_item_t heap_pop(heap_item_t *h, uint32_t *count)
-{
-    heap_item_t top = h[0], last = h[--*count];
-    uint32_t i = 0, n = *count;
-    for (;;) {
-        uint32_t c = 2 * i + 1;
-        if (c >= n)
-            break;
-        if (c + 1 < n && h[c + 1].key < h[c].key)
-            c++;
-        if (last.key <= h[c].key)
-            break;
-        h[i] = h[c];
-        i = c;
-    }
-    if (n)
-        h[i] = last;
-    return top;
-}
-
-int reach_dijkstra(uint32_t n, const uint32_t *off, const uint32_t *nbr, const double *pos,
-                   const uint8_t *src, const uint32_t *owner_seed, double *dist, uint32_t *owner)
-{
-    /* Lazy deletion: every relaxation pushes, so at most n + nnz items. */
-    size_t cap = (size_t)n + off[n] + 1;
-    heap_item_t *h = malloc(sizeof *h * cap);
-    if (!h)
+    uint32_t n = s->n, count = 0;
+    uint32_t *sources = malloc(sizeof(uint32_t) * (n ? n : 1));
+    if (!sources)
         return MT_ERR_NOMEM;
-    uint32_t count = 0;
-    for (uint32_t i = 0; i < n; i++) {
-        dist[i] = INFINITY;
-        if (owner)
-            owner[i] = REACH_NONE;
-        if (src[i]) {
-            dist[i] = 0.0;
-            if (owner)
-                owner[i] = owner_seed ? owner_seed[i] : i;
-            heap_push(h, &count, 0.0, i);
-        }
+    for (uint32_t i = 0; i < n; i++)
+        if (src[i])
+            sources[count++] = i;
+    dijkstra_t ws = {0};
+    const dijkstra_graph_t g = {n, s->nbr_offset, s->nbr, NULL, s->rest_f, NULL};
+    int rc = dijkstra_reserve(&ws, n, (size_t)s->nbr_offset[n] + count + 1);
+    if (!rc)
+        rc = dijkstra_run(&ws, &g, sources, count, NULL);
+    free(sources);
+    if (rc) {
+        dijkstra_free(&ws);
+        return rc;
     }
-    while (count) {
-        heap_item_t it = heap_pop(h, &count);
-        if (it.key > dist[it.v])
-            continue;
-        const double *pi = pos + 3 * (size_t)it.v;
-        for (uint32_t k = off[it.v]; k < off[it.v + 1]; k++) {
-            uint32_t j = nbr[k];
-            const double *pj = pos + 3 * (size_t)j;
-            double dx = pi[0] - pj[0], dy = pi[1] - pj[1], dz = pi[2] - pj[2];
-            double nd = it.key + sqrt(dx * dx + dy * dy + dz * dz);
-            if (nd < dist[j]) {
-                dist[j] = nd;
-                if (owner)
-                    owner[j] = owner[it.v];
-                heap_push(h, &count, nd, j);
+    memcpy(dist, ws.dist, sizeof(double) * n);
+    if (owner) {
+        for (uint32_t i = 0; i < n; i++)
+            owner[i] = REACH_NONE;
+        for (uint32_t k = 0; k < ws.settled_count; k++) {
+            uint32_t v = ws.settled[k];
+            if (src[v]) {
+                owner[v] = owner_seed ? owner_seed[v] : v;
+                continue;
+            }
+            for (uint32_t e = s->nbr_offset[v]; e < s->nbr_offset[v + 1]; e++) {
+                uint32_t u = s->nbr[e];
+                if (owner[u] != REACH_NONE &&
+                    dist[u] + dijkstra_length(s->rest_f + 3 * (size_t)u, s->rest_f + 3 * (size_t)v) == dist[v]) {
+                    owner[v] = owner[u];
+                    break;
+                }
             }
         }
     }
-    free(h);
+    dijkstra_free(&ws);
     return 0;
 }
 
@@ -183,7 +156,7 @@ static int build_clusters(reach_maps_t *mp, const lap_system_t *s, uint32_t size
         if (tile_size[c] >= min_seed)
             src[centre[c]] = 1;
     /* owner_seed: the seed's own tile id. */
-    if ((rc = reach_dijkstra(n, s->nbr_offset, s->nbr, s->rest, src, tile, dist, owner)))
+    if ((rc = reach_dijkstra(s, src, tile, dist, owner)))
         goto out;
     /* Compact numbering in order of first appearance. */
     for (uint32_t c = 0; c < tiles; c++)
@@ -382,7 +355,7 @@ static int build_ring_distance(reach_maps_t *mp, const lap_system_t *s)
     }
     for (uint32_t i = 0; i < n; i++)
         src[i] = s->role[i] == MT_SOLVER_BOUNDARY;
-    int rc = reach_dijkstra(n, s->nbr_offset, s->nbr, s->rest, src, NULL, mp->ring_dist, NULL);
+    int rc = reach_dijkstra(s, src, NULL, mp->ring_dist, NULL);
     free(src);
     return rc;
 }

@@ -45,13 +45,13 @@ int reach_maps_build(reach_maps_t *mp, const lap_system_t *s, const mt_solver_ro
                      uint32_t cluster_size, mt_diag_t *d);
 void reach_maps_free(reach_maps_t *mp);
 
-/* Multi-source Dijkstra over a CSR graph with Euclidean edge lengths of
- * `pos` (n×3 doubles): dist (n) from the nearest vertex with src[i] != 0
- * (INFINITY where unreachable), and when `owner` is given, owner[i] =
- * owner_seed[that source] (owner_seed NULL: the source's own id). Allocates
- * its heap (bind time only). Returns 0 or MT_ERR_NOMEM. */
-int reach_dijkstra(uint32_t n, const uint32_t *off, const uint32_t *nbr, const double *pos,
-                   const uint8_t *src, const uint32_t *owner_seed, double *dist, uint32_t *owner);
+/* Multi-source Dijkstra (mesh/dijkstra.h) over the ROI's edges: dist (n)
+ * from the nearest vertex with src[i] != 0 (INFINITY where unreachable),
+ * and when `owner` is given, owner[i] = owner_seed[that source] (owner_seed
+ * NULL: the source's own id). Allocates (bind time only). Returns 0 or
+ * MT_ERR_NOMEM. */
+int reach_dijkstra(const lap_system_t *s, const uint8_t *src, const uint32_t *owner_seed, double *dist,
+                   uint32_t *owner);
 
 /* Anderson acceleration (Peng et al. 2018) of the fixed-point map
  * x → G(x) = global(local(x)): the last `m` differences of G and of the
