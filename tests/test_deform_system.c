@@ -456,6 +456,122 @@ static void test_deform_system_default_ten_fingers_in_the_same_frame(void **stat
     assert_int_equal(moved, n); /* bent in this frame */
 }
 
+/* Up to `want` parts of at least 10 vertices, no two touching (each its own
+ * ROI): the parts with the fewest neighbours first (limbs before the body
+ * they hang from), the larger first among those; returns how many. */
+static uint32_t separate_parts(fixture_t *f, const partition_result_t *r, uint32_t want, uint32_t *out)
+{
+    uint32_t n = 0;
+    uint8_t used[64] = {0};
+    while (n < want) {
+        uint32_t best = MESH_NONE, best_size = 0, best_degree = UINT32_MAX;
+        for (uint32_t part = 0; part < r->part_count && part < 64; part++) {
+            uint32_t size, degree = 0;
+            vertex_in_part(f, part, &size);
+            for (uint32_t k = 0; k < r->adjacency_count; k++)
+                degree += r->adjacency[2 * k] == part || r->adjacency[2 * k + 1] == part;
+            bool free_part = !used[part] && size >= 10;
+            for (uint32_t k = 0; k < n && free_part; k++)
+                free_part = !parts_touch(r, part, out[k]);
+            if (free_part && (degree < best_degree || (degree == best_degree && size > best_size)))
+                best = part, best_size = size, best_degree = degree;
+        }
+        if (best == MESH_NONE)
+            break;
+        used[best] = 1;
+        out[n++] = best;
+    }
+    return n;
+}
+
+/* Four fingers on four prebound parts that do not touch (four ROIs) with the
+ * default: the prebound factors take the pulls (set_handles, no new
+ * factorization: the four prebound states are used up and no bind job is
+ * started), and every part is bent in the frame that consumed the touches. */
+static void test_deform_system_default_four_parts_in_the_same_frame(void **state)
+{
+    fixture_t *f = *state;
+    settle(f);
+    const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
+    const partition_result_t *r = segment_result(p->seg, 7);
+    const deform_t *df = prebind_all(f, r);
+    uint32_t parts[4];
+    assert_int_equal(separate_parts(f, r, 4, parts), 4); /* Spot at k = 7: legs, head and tail off the body */
+    uint32_t before = df->prebound, grabbed[4];
+    ecs_entity_t held[4];
+    for (uint32_t k = 0; k < 4; k++) {
+        grabbed[k] = vertex_in_part(f, parts[k], NULL);
+        held[k] = grab(f, k, grabbed[k]);
+        assert_int_equal(handle_move(f->w, &f->sc, held[k], (float[3]){0.0f, 0.02f, 0.01f}), 0);
+    }
+    assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    df = deform_of(f);
+    assert_true(df->last_bind_prebound);
+    assert_false(df->bind_pending);
+    assert_int_equal(df->roi_count, 4);
+    assert_int_equal(df->prebound, before - 4);
+    assert_int_equal(df->last_solves, 4);
+    const mesh_component_t *mc = mesh_of(f);
+    for (uint32_t k = 0; k < 4; k++)
+        assert_memory_not_equal(mc->current + 3 * grabbed[k], mc->rest.positions + 3 * grabbed[k], 12);
+    for (uint32_t k = 0; k < 4; k++)
+        assert_int_equal(handle_release(f->w, &f->sc, held[k]), 0);
+    settle(f);
+}
+
+/* Two fingers on two parts that do not touch; one stops, the other drags on.
+ * The still part's ROI is solved until its pose has converged, then no more
+ * (the frame's budget goes to the moving part): its vertices stay bit for
+ * bit while the other part follows its finger every frame. */
+static void test_deform_system_default_still_part_is_not_solved_again(void **state)
+{
+    fixture_t *f = *state;
+    settle(f);
+    const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
+    const partition_result_t *r = segment_result(p->seg, 7);
+    prebind_all(f, r);
+    uint32_t parts[2];
+    assert_int_equal(separate_parts(f, r, 2, parts), 2);
+    uint32_t va = vertex_in_part(f, parts[0], NULL), vb = vertex_in_part(f, parts[1], NULL);
+    ecs_entity_t ha = grab(f, 0, va), hb = grab(f, 1, vb);
+    assert_int_equal(handle_move(f->w, &f->sc, hb, (float[3]){0.01f, 0.0f, 0.0f}), 0);
+    const mesh_component_t *mc = mesh_of(f);
+    uint32_t n = mc->rest.vertex_count;
+    float *last = malloc(sizeof(float) * 3 * n);
+    assert_non_null(last);
+    bool still = false;
+    uint32_t frame = 0;
+    for (; frame < 150 && !still; frame++) {
+        /* Finger a circles; finger b stays where it went. */
+        float a = 0.2f * (float)frame;
+        assert_int_equal(handle_move(f->w, &f->sc, ha, (float[3]){0.02f * cosf(a), 0.02f * sinf(a), 0.0f}), 0);
+        jobs_wait_idle(f->jobs);
+        memcpy(last, mesh_of(f)->current, sizeof(float) * 3 * n);
+        assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+        mc = mesh_of(f);
+        assert_memory_not_equal(mc->current + 3 * va, last + 3 * va, 12); /* a follows every frame */
+        still = deform_of(f)->last_solves == 1;
+    }
+    assert_true(still); /* b's ROI converged and is left alone (SETTLE_MAX_FRAMES bounds it) */
+    assert_memory_not_equal(mc->current + 3 * vb, mc->rest.positions + 3 * vb, 12);
+    for (uint32_t k = 0; k < 10; k++) {
+        float a = 0.2f * (float)(frame + k);
+        memcpy(last, mc->current, sizeof(float) * 3 * n);
+        assert_int_equal(handle_move(f->w, &f->sc, ha, (float[3]){0.02f * cosf(a), 0.02f * sinf(a), 0.0f}), 0);
+        assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+        mc = mesh_of(f);
+        assert_int_equal(deform_of(f)->last_solves, 1);
+        assert_memory_not_equal(mc->current + 3 * va, last + 3 * va, 12);
+        for (uint32_t i = 0; i < n; i++)
+            if (r->part_of_vertex[mc->topology.weld[i]] == parts[1])
+                assert_memory_equal(mc->current + 3 * i, last + 3 * i, 12);
+    }
+    free(last);
+    assert_int_equal(handle_release(f->w, &f->sc, ha), 0);
+    assert_int_equal(handle_release(f->w, &f->sc, hb), 0);
+    settle(f);
+}
+
 static double volume_of(const mesh_component_t *mc)
 {
     return mesh_signed_volume(mc->current, mc->rest.faces, mc->rest.face_count);
@@ -555,6 +671,8 @@ int main(void)
                                         teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_default_grab_settles_on_the_finger, setup, teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_default_ten_fingers_in_the_same_frame, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_deform_system_default_four_parts_in_the_same_frame, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_deform_system_default_still_part_is_not_solved_again, setup, teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_volume_toggle, setup_laplacian, teardown),
         cmocka_unit_test(test_deform_system_volume_refused_on_open_mesh),
     };

@@ -39,6 +39,9 @@ struct deform_binding {
     uint32_t settle_left;     /* frames an iterative solver may still solve after the last move */
     bool scaled;              /* the states know the closed mesh's volume (solver_set_volume_scale) */
     float **previous;         /* rois.count arrays of n×3: the last solve, to tell a repeat (settling) */
+    float **t_solved;         /* rois.count arrays of handle_count×3: the translations of the last solve */
+    uint8_t *still;           /* rois.count: the last solve had nothing more to give for its translations */
+    double seconds_handles;   /* prebound: what set_handles took (wall), for the log */
 };
 
 /* An iterative, warm-started solver (arap-reach, arap) answers each solve
@@ -49,6 +52,18 @@ struct deform_binding {
  * most this many frames after the last move (a solver that never reports
  * convergence stops costing CPU). */
 #define SETTLE_MAX_FRAMES 120u
+
+/* One frame's solve budget for all the ROIs of a binding together. The
+ * solver picks its iterations per solve at bind from its ROI's size
+ * (ARAP_REACH_FRAME_FLOPS), one ROI at a time: four fingers on four parts
+ * ran four budgets a frame (measured at 20k vertices, four 2.8k-3.5k ROIs:
+ * 32 ms of CPU a frame against 8.7 for one). So the deform system splits
+ * the same budget over the ROIs it solves in a frame: each gets the same
+ * number of iterations (so they converge alike), as many as fit, at least
+ * one. ROIs whose fingers did not move and whose last solve had converged
+ * are not solved at all, so the budget goes to the parts still moving. */
+#define SOLVE_FRAME_FLOPS ARAP_REACH_FRAME_FLOPS
+#define SOLVE_MAX_ITERATIONS ARAP_REACH_MAX_AUTO
 
 /* Prebinding (DESIGN §3.3, issue 4 item 6): after load every part of the
  * current k is bound on the job thread with only its boundary ring fixed
@@ -176,6 +191,8 @@ static void binding_free(deform_binding_t *b)
             free(b->t_local[r]);
         if (b->previous)
             free(b->previous[r]);
+        if (b->t_solved)
+            free(b->t_solved[r]);
         if (b->prebound)
             roi_set_free(&b->prebound[r]);
     }
@@ -193,6 +210,8 @@ static void binding_free(deform_binding_t *b)
     free(b->solved);
     free(b->t_local);
     free(b->previous);
+    free(b->t_solved);
+    free(b->still);
     free(b->t_request);
     free(b->handle_of);
     free(b->moves_seen);
@@ -231,11 +250,13 @@ static int binding_alloc(deform_binding_t *b, const ecs_entity_t *handles)
     b->t_local = calloc(nr ? nr : 1, sizeof *b->t_local);
     b->prebound = calloc(nr ? nr : 1, sizeof *b->prebound);
     b->previous = calloc(nr ? nr : 1, sizeof *b->previous);
+    b->t_solved = calloc(nr ? nr : 1, sizeof *b->t_solved);
+    b->still = calloc(nr ? nr : 1, 1);
     b->t_request = calloc(3 * (size_t)b->handle_count, sizeof *b->t_request);
     b->handle_of = malloc(sizeof(ecs_entity_t) * (b->handle_count ? b->handle_count : 1));
     b->moves_seen = calloc(b->handle_count ? b->handle_count : 1, sizeof(uint32_t));
-    if (!b->states || !b->solved || !b->t_local || !b->prebound || !b->previous || !b->t_request || !b->handle_of ||
-        !b->moves_seen)
+    if (!b->states || !b->solved || !b->t_local || !b->prebound || !b->previous || !b->t_solved || !b->still ||
+        !b->t_request || !b->handle_of || !b->moves_seen)
         return MT_ERR_NOMEM;
     memcpy(b->handle_of, handles, sizeof(ecs_entity_t) * b->handle_count);
     for (uint32_t r = 0; r < nr; r++) {
@@ -243,7 +264,8 @@ static int binding_alloc(deform_binding_t *b, const ecs_entity_t *handles)
         b->solved[r] = malloc(sizeof(float) * solver_result_floats(roi->n)); /* + guard: solver_solve_checked */
         b->t_local[r] = calloc(3 * (size_t)(roi->view.handle_count ? roi->view.handle_count : 1), sizeof(float));
         b->previous[r] = malloc(sizeof(float) * 3 * (size_t)(roi->n ? roi->n : 1));
-        if (!b->solved[r] || !b->t_local[r] || !b->previous[r])
+        b->t_solved[r] = calloc(3 * (size_t)(roi->view.handle_count ? roi->view.handle_count : 1), sizeof(float));
+        if (!b->solved[r] || !b->t_local[r] || !b->previous[r] || !b->t_solved[r])
             return MT_ERR_NOMEM;
     }
     return 0;
@@ -336,8 +358,9 @@ static void bind_job_done(void *user, int status)
             df->error = 0;
             df->dirty = true;
             df->last_bind_wait = mt_now() - df->change_time;
-            MT_INFO("deform", "bound %u ROI(s) for %u handle(s) in %.1f ms", df->bound->rois.count,
-                    df->bound->handle_count, 1e3 * df->last_bind_wait);
+            MT_INFO("deform", "bound %u %sROI(s) for %u handle(s) in %.1f ms (set_handles %.1f ms, on the job thread)",
+                    df->bound->rois.count, df->last_bind_prebound ? "prebound " : "", df->bound->handle_count,
+                    1e3 * df->last_bind_wait, 1e3 * df->bound->seconds_handles);
         } else if (status != 0 && job->solver_failed && solver_fallback(job->world, job->sc, df, job->vt,
                                                                          job->diag.msg)) {
             /* The default solver binds at the next frame. */
@@ -521,8 +544,8 @@ static void bind_system(ecs_world_t *w, void *user, double dt)
             df->error = 0;
             df->last_bind_prebound = true;
             df->last_bind_wait = mt_now() - df->change_time;
-            MT_INFO("deform", "bound %u prebound ROI(s) for %u handle(s) in %.2f ms", fast->rois.count,
-                    fast->handle_count, 1e3 * df->last_bind_wait);
+            MT_INFO("deform", "bound %u prebound ROI(s) for %u handle(s) in %.2f ms (set_handles %.2f ms)",
+                    fast->rois.count, fast->handle_count, 1e3 * df->last_bind_wait, 1e3 * fast->seconds_handles);
             free(job);
             continue;
         }
@@ -733,12 +756,14 @@ static deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, 
  * it touches only `b`. */
 static int prebound_set_handles(deform_binding_t *b, mt_diag_t *d)
 {
+    double t0 = mt_now();
     for (uint32_t r = 0; r < b->rois.count; r++) {
         const roi_t *roi = &b->rois.rois[r];
         char msg[256] = "";
         if (b->vt->set_handles(b->states[r], roi->handle_of, roi->view.handle_count, msg, sizeof msg) != 0)
             return mt_diag_set(d, MT_ERR_INVALID, "adding handles to a prebound part failed: %s", msg);
     }
+    b->seconds_handles = mt_now() - t0;
     return 0;
 }
 
@@ -856,6 +881,27 @@ static void publish_reached(ecs_world_t *w, const scene_components_t *sc, const 
     }
 }
 
+/* Did the solve of ROI r just give all it has for its translations? An
+ * iterative, warm-started solver that reports its steps (arap-reach): its
+ * last global step moved no vertex more than its tolerance. One that
+ * reports only iterations: it stopped after at most one (at its tolerance
+ * at once), or it repeated the last pose bit for bit (a direct solver with
+ * fix-up passes). A direct solver reports no iterations: one solve. */
+static bool solve_settled(const deform_binding_t *b, uint32_t r)
+{
+    if (b->vt == solver_arap_reach()) {
+        arap_reach_info_t ai;
+        arap_reach_get_info(b->states[r], &ai);
+        return ai.iterations_run < ai.iterations || ai.last_step <= ARAP_REACH_DEFAULT_TOLERANCE * ai.diagonal;
+    }
+    if (!b->vt->stats)
+        return true;
+    mt_solver_stats_t st = {0};
+    b->vt->stats(b->states[r], &st);
+    return st.iterations_run <= 1 ||
+           !memcmp(b->previous[r], b->solved[r], sizeof(float) * 3 * (size_t)b->rois.rois[r].n);
+}
+
 /* Solve (phase SOLVE): evaluates the bound solvers when a handle moved (or
  * the binding is new) and shows the result, unless the volume system
  * corrects it first. Per frame: no allocation (the binding holds every
@@ -879,6 +925,7 @@ static void solve_system(ecs_world_t *w, void *user, double dt)
         bool settling = bound && b->settle_left > 0;
         if (!df->dirty && !moved && !settling)
             continue;
+        bool all = df->dirty; /* a new binding, or what is shown changed: every ROI */
         df->dirty = false;
         if (!bound) {
             /* No handles: the rest shape. A re-bind in flight: keep the last result. */
@@ -911,35 +958,61 @@ static void solve_system(ecs_world_t *w, void *user, double dt)
                 solver_set_volume_scale(b->vt, b->states[r], df->closed_volume);
             b->scaled = true;
         }
-        bool ok = true, repeat = true;
+        /* Which ROIs to solve: those whose translations changed, and those
+         * whose last solve still moved (settling); with their share of the
+         * frame's budget (SOLVE_FRAME_FLOPS). */
+        bool reach = b->vt == solver_arap_reach();
+        double flops = 0.0;
+        for (uint32_t r = 0; r < b->rois.count; r++) {
+            const roi_t *roi = &b->rois.rois[r];
+            roi_gather_translations(roi, b->t_request, b->t_local[r]);
+            size_t t3 = 3 * (size_t)roi->view.handle_count;
+            if (all || memcmp(b->t_local[r], b->t_solved[r], sizeof(float) * t3))
+                b->still[r] = 0;
+            if (reach && !b->still[r]) {
+                arap_reach_info_t ai;
+                arap_reach_get_info(b->states[r], &ai);
+                flops += ai.flops_per_iteration;
+            }
+        }
+        if (reach && flops > 0) {
+            double k = floor(SOLVE_FRAME_FLOPS / flops);
+            uint32_t iters = k < 1 ? 1u : k > SOLVE_MAX_ITERATIONS ? SOLVE_MAX_ITERATIONS : (uint32_t)k;
+            for (uint32_t r = 0; r < b->rois.count; r++)
+                if (!b->still[r])
+                    arap_reach_set_iterations(b->states[r], iters, ARAP_REACH_DEFAULT_TOLERANCE);
+        }
+        bool ok = true, more = false;
+        df->last_solves = 0;
         for (uint32_t r = 0; r < b->rois.count && ok; r++) {
+            if (b->still[r])
+                continue; /* its pose stays what it was: nothing changed for it */
+            df->last_solves++;
             mt_diag_t sd = {{0}};
-            size_t n3 = 3 * (size_t)b->rois.rois[r].n;
-            if (settling)
-                memcpy(b->previous[r], b->solved[r], sizeof(float) * n3);
-            roi_gather_translations(&b->rois.rois[r], b->t_request, b->t_local[r]);
-            if (solver_solve_checked(b->vt, b->states[r], b->rois.rois[r].n, b->t_local[r], b->solved[r], &sd)) {
+            const roi_t *roi = &b->rois.rois[r];
+            size_t n3 = 3 * (size_t)roi->n;
+            memcpy(b->previous[r], b->solved[r], sizeof(float) * n3);
+            memcpy(b->t_solved[r], b->t_local[r], sizeof(float) * 3 * (size_t)roi->view.handle_count);
+            if (solver_solve_checked(b->vt, b->states[r], roi->n, b->t_local[r], b->solved[r], &sd)) {
                 if (!solver_fallback(w, sc, df, b->vt, sd.msg))
                     MT_WARN("deform", "ROI %u: %s", r, sd.msg);
                 ok = false; /* the last result stays on screen */
-            } else if (settling && repeat) {
-                repeat = !memcmp(b->previous[r], b->solved[r], sizeof(float) * n3);
+                continue;
             }
+            b->still[r] = solve_settled(b, r);
+            more = more || !b->still[r];
         }
         if (!ok) {
             b->settle_left = 0;
+            memset(b->still, 0, b->rois.count);
             continue;
         }
         publish_reached(w, sc, b, mc);
-        /* A solve that repeats the last pose bit for bit (a direct solver
-         * with fix-up passes) has nothing more to give either. */
-        bool more = false;
-        for (uint32_t r = 0; r < b->rois.count && b->vt->stats && !more && !(settling && repeat); r++) {
-            mt_solver_stats_t st = {0};
-            b->vt->stats(b->states[r], &st);
-            more = st.iterations_run > 1;
-        }
         b->settle_left = !more ? 0 : moved || !settling ? SETTLE_MAX_FRAMES : b->settle_left - 1;
+        if (!b->settle_left)
+            for (uint32_t r = 0; r < b->rois.count; r++)
+                b->still[r] = !memcmp(b->t_local[r], b->t_solved[r],
+                                      sizeof(float) * 3 * (size_t)b->rois.rois[r].view.handle_count);
         if (df->volume_on && b->vset)
             b->fresh = true; /* the volume system corrects and shows it */
         else
