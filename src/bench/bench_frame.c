@@ -19,6 +19,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h> /* getrusage: the peak resident memory */
 #include <time.h>
 #include <unistd.h> /* isatty */
 
@@ -77,6 +78,10 @@
 #define TARGET_HANDLES 4u
 #define TARGET_MEDIAN_MS 16.7
 #define TARGET_FLOOR_RATIO 1.25 /* the full 4-finger frame over the bare mesh (issue 15) */
+/* Issue 13, item 3: the grab frame at 20k vertices with one or four fingers,
+ * and the frames after the fingers stop until the pose is still. */
+#define TARGET_GRAB_MS 50.0
+#define TARGET_SETTLE_FRAMES 10.0
 #define BARE_WARMUP 10u
 #define CHECKER_SIZE 256u
 #define CHECKER_TILE 32u
@@ -128,6 +133,7 @@ typedef struct case_result {
     double run_median[FRAME_RUNS_MAX];
     double run_cpu_median[FRAME_RUNS_MAX];
     double grab_ms[FRAME_RUNS_MAX];
+    double grab_cpu_ms[FRAME_RUNS_MAX];   /* CPU of every thread in the grab frame */
     double settle_frames[FRAME_RUNS_MAX]; /* frames after the last move until the pose is still */
     uint32_t latency;
     bool unshown;
@@ -146,7 +152,15 @@ typedef struct size_result {
     case_result_t cases[CASES];
     case_result_t bare;                     /* the mesh alone (the floor) */
     piece_runs_t pieces;                    /* the floor and the renderer's share of the full frame */
+    double peak_rss_mb;                     /* the process's peak resident memory once this size ran */
 } size_result_t;
+
+/* The process's peak resident set (getrusage: kilobytes on Linux), MiB. */
+static double peak_rss_mb(void)
+{
+    struct rusage ru;
+    return getrusage(RUSAGE_SELF, &ru) == 0 ? (double)ru.ru_maxrss / 1024.0 : NAN;
+}
 
 static double cpu_now(void)
 {
@@ -498,11 +512,12 @@ static int prepare_size(const mesh_t *m, const uint32_t tips[MESH_FIGURE_LIMBS],
     segmentation_t seg = {0};
     if ((err = mesh_topology_build(m, &t)))
         return mt_diag_set(d, err, "topology: %s", mt_strerror(err));
-    if ((err = segment_mesh(m, &t, NULL, &seg, d))) {
+    /* The parts the app grabs with (systems/parts.c), at its default level. */
+    if ((err = segment_mesh(m, &t, &(segment_desc_t){.method = SEGMENT_GRAB_METHOD}, &seg, d))) {
         mesh_topology_free(&t);
         return err;
     }
-    const partition_result_t *parts = segment_result(&seg, PARTITION_K_DEFAULT);
+    const partition_result_t *parts = segment_result(&seg, PARTITION_K_AUTO);
     for (uint32_t hi = 1; hi < 3 && !err; hi++) {
         roi_handle_t h[4];
         for (uint32_t f = 0; f < case_handles[hi]; f++)
@@ -691,6 +706,7 @@ static int run_size(size_result_t *sr, uint32_t width, uint32_t height, uint32_t
             free(tmp);
             cr->frame_count += measured;
             cr->grab_ms[r] = w->handles ? ctx.interval_ms[w->down] : NAN;
+            cr->grab_cpu_ms[r] = w->handles ? ctx.cpu_ms[w->down] : NAN;
             /* The frame of the last move shows it (latency 0); settled frames later nothing changes. */
             cr->settle_frames[r] = !w->handles                    ? NAN
                                    : ctx.last_change[k] == 0       ? 0.0
@@ -728,6 +744,7 @@ static int run_size(size_result_t *sr, uint32_t width, uint32_t height, uint32_t
         b->run_cpu_median[r] = sr->pieces.cpu[PIECE_BARE][r];
         b->frame_count += measured;
     }
+    sr->peak_rss_mb = peak_rss_mb();
     replay_script_free(&script);
     free(ctx.interval_ms);
     free(ctx.cpu_ms);
@@ -831,6 +848,7 @@ int bench_frame(int argc, char **argv)
         if (res[s].requested == TARGET_VERTICES)
             target_size = (int)s;
     double target_ms[2] = {NAN, NAN}, target_cpu = NAN, bare_ms = NAN, bare_cpu_ms = NAN;
+    bool grab_met = target_size >= 0, settle_met = target_size >= 0;
     json_writer_t w;
     json_init(&w, stdout);
     if (json) {
@@ -849,15 +867,15 @@ int bench_frame(int argc, char **argv)
         json_string(&w, "frame = one whole-app frame (all systems incl. solve, volume, render) during a steady drag, "
                         "every frame a move on every finger; median of run medians, p99 over all runs' frames; "
                         "cpu_ms = median CPU time of all the process's threads per frame (lavapipe's included); latency = frames until a move is shown; grab_ms = the frame of the touch-down; "
-                        "settle_frames = median over runs of the frames after the last move (the fingers held still, down) until the shown pose stops changing (null: still moving 60 frames later); "
+                        "grab_cpu_ms = the CPU time of all threads in that frame; settle_frames = median over runs of the frames after the last move (the fingers held still, down) until the shown pose stops changing (null: still moving 60 frames later); memory.peak_rss_mb = the process's peak resident memory after that size (getrusage); "
                         "bare = the same textured mesh drawn alone (no UI, solve or uploads), the floor; target.ratio = 4 fingers volume off / bare");
         json_key(&w, "cases");
         json_begin_array(&w);
     } else {
         printf("bench frame: %ux%u on %s; %u run%s x %u drag frames per case (median of run medians, p99 of all)\n",
                width, height, device, runs, runs == 1 ? "" : "s", measured);
-        printf("%8s %7s %6s | %9s %9s %7s | %7s | %4s %9s | %7s | %6s\n", "vertices", "handles", "volume", "median ms",
-               "p99 ms", "cpu ms", "latency", "ROIs", "ROI verts", "grab ms", "settle");
+        printf("%8s %7s %6s | %9s %9s %7s | %7s | %4s %9s | %7s %8s | %6s\n", "vertices", "handles", "volume",
+               "median ms", "p99 ms", "cpu ms", "latency", "ROIs", "ROI verts", "grab ms", "grab cpu", "settle");
     }
     for (uint32_t s = 0; s < n_sizes; s++) {
         for (uint32_t k = 0; k < CASES; k++) {
@@ -866,9 +884,14 @@ int bench_frame(int argc, char **argv)
             bool vol = k >= 3;
             double med = cli_median(cr->run_median, runs);
             double grab = h ? cli_median(cr->grab_ms, runs) : NAN;
+            double grab_cpu = h ? cli_median(cr->grab_cpu_ms, runs) : NAN;
             double settle = h ? cli_median(cr->settle_frames, runs) : NAN;
             double p99 = pooled_p99(cr);
             double cpu = cli_median(cr->run_cpu_median, runs);
+            if ((int)s == target_size && h && !vol) {
+                grab_met = grab_met && grab <= TARGET_GRAB_MS;
+                settle_met = settle_met && settle <= TARGET_SETTLE_FRAMES;
+            }
             if ((int)s == target_size && h == TARGET_HANDLES) {
                 target_ms[vol] = med;
                 if (!vol)
@@ -905,6 +928,11 @@ int bench_frame(int argc, char **argv)
                     json_double(&w, grab);
                 else
                     json_null(&w);
+                json_key(&w, "grab_cpu_ms");
+                if (h)
+                    json_double(&w, grab_cpu);
+                else
+                    json_null(&w);
                 json_key(&w, "settle_frames");
                 if (h && isfinite(settle))
                     json_double(&w, settle);
@@ -912,16 +940,18 @@ int bench_frame(int argc, char **argv)
                     json_null(&w);
                 json_end_object(&w);
             } else {
-                char lat[16] = "-", grabs[16] = "-", settles[16] = "-";
+                char lat[16] = "-", grabs[16] = "-", grabc[16] = "-", settles[16] = "-";
                 if (h)
                     snprintf(lat, sizeof lat, cr->unshown ? "never" : "%u", cr->latency);
                 if (h)
                     snprintf(grabs, sizeof grabs, "%.1f", grab);
                 if (h)
+                    snprintf(grabc, sizeof grabc, "%.1f", grab_cpu);
+                if (h)
                     snprintf(settles, sizeof settles, isfinite(settle) ? "%.0f" : ">60", settle);
-                printf("%8u %7u %6s | %9.2f %9.2f %7.2f | %7s | %4u %9u | %7s | %6s\n", res[s].vertices, h,
+                printf("%8u %7u %6s | %9.2f %9.2f %7.2f | %7s | %4u %9u | %7s %8s | %6s\n", res[s].vertices, h,
                        vol ? "on" : "off", med, p99, cpu, lat, res[s].roi_count[hi], res[s].roi_vertices[hi], grabs,
-                       settles);
+                       grabc, settles);
             }
         }
         /* The floor: the mesh alone. */
@@ -948,6 +978,9 @@ int bench_frame(int argc, char **argv)
         if (!json)
             printf("%8u %14s | %9.2f %9.2f %7.2f | the same mesh alone: no UI, no solve, no per-frame upload\n",
                    res[s].vertices, "bare (floor)", bmed, bp99, bcpu);
+        if (!json)
+            printf("%8u peak resident memory %.0f MiB (the process, up to this size)\n", res[s].vertices,
+                   res[s].peak_rss_mb);
     }
     bool have_target = target_size >= 0;
     bool met = have_target && target_ms[0] <= TARGET_MEDIAN_MS && target_ms[1] <= TARGET_MEDIAN_MS;
@@ -985,6 +1018,19 @@ int bench_frame(int argc, char **argv)
                 json_end_object(&w);
             }
             json_end_object(&w);
+            json_end_object(&w);
+        }
+        json_end_array(&w);
+        /* The process's peak resident memory once each size had run (sizes
+         * run in the order given, so a size's figure bounds the ones before). */
+        json_key(&w, "memory");
+        json_begin_array(&w);
+        for (uint32_t s = 0; s < n_sizes; s++) {
+            json_begin_object(&w);
+            json_key(&w, "vertices");
+            json_int(&w, res[s].vertices);
+            json_key(&w, "peak_rss_mb");
+            json_double(&w, res[s].peak_rss_mb);
             json_end_object(&w);
         }
         json_end_array(&w);
@@ -1028,6 +1074,20 @@ int bench_frame(int argc, char **argv)
             json_double(&w, cpu_ratio);
         else
             json_null(&w);
+        json_key(&w, "grab_ms_max");
+        json_double(&w, TARGET_GRAB_MS);
+        json_key(&w, "grab_met");
+        if (have_target)
+            json_bool(&w, grab_met);
+        else
+            json_null(&w);
+        json_key(&w, "settle_frames_max");
+        json_double(&w, TARGET_SETTLE_FRAMES);
+        json_key(&w, "settle_met");
+        if (have_target)
+            json_bool(&w, settle_met);
+        else
+            json_null(&w);
         json_key(&w, "ratio_max");
         json_double(&w, TARGET_FLOOR_RATIO);
         json_key(&w, "ratio_met");
@@ -1045,6 +1105,9 @@ int bench_frame(int argc, char **argv)
                "%.2f / %.2f ms), target <= %.2fx: %s\n",
                TARGET_HANDLES, ratio, target_ms[0], bare_ms, cpu_ratio, target_cpu, bare_cpu_ms, TARGET_FLOOR_RATIO,
                ratio <= TARGET_FLOOR_RATIO ? "met" : "MISSED");
+        printf("grab: %u vertices, 1 and %u fingers, volume off, grab frame <= %.0f ms: %s; settle <= %.0f frames: "
+               "%s\n", TARGET_VERTICES, TARGET_HANDLES, TARGET_GRAB_MS, grab_met ? "met" : "MISSED",
+               TARGET_SETTLE_FRAMES, settle_met ? "met" : "MISSED");
     } else {
         printf("target: %u vertices, %u fingers: not measured (add %u to --sizes)\n", TARGET_VERTICES,
                TARGET_HANDLES, TARGET_VERTICES);
