@@ -577,6 +577,57 @@ static double volume_of(const mesh_component_t *mc)
     return mesh_signed_volume(mc->current, mc->rest.faces, mc->rest.face_count);
 }
 
+/* With Volume on, the parts are prebound with their volume corrections too:
+ * four fingers on four parts are bound in the frame of the touch (no bind
+ * job) and that frame already shows the mesh at its rest volume. */
+static void test_deform_system_default_four_parts_with_volume_in_the_same_frame(void **state)
+{
+    fixture_t *f = *state;
+    settle(f);
+    deform_of(f)->volume_want = true;
+    assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    assert_true(deform_of(f)->volume_on);
+    const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
+    const partition_result_t *r = segment_result(p->seg, 7);
+    const deform_t *df = prebind_all(f, r);
+    assert_true(df->prebound + 1 >= r->part_count);
+    for (uint32_t same = 0, last = df->prebound, i = 0; same < 5 && i < 200; i++) {
+        jobs_wait_idle(f->jobs); /* the last parts too: all that can be prebound */
+        assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+        same = deform_of(f)->prebound == last ? same + 1 : 0;
+        last = deform_of(f)->prebound;
+    }
+    uint32_t parts[4], grabbed[4];
+    ecs_entity_t held[4];
+    assert_int_equal(separate_parts(f, r, 4, parts), 4);
+    for (uint32_t k = 0; k < 4; k++) {
+        grabbed[k] = vertex_in_part(f, parts[k], NULL);
+        held[k] = grab(f, k, grabbed[k]);
+        assert_int_equal(handle_move(f->w, &f->sc, held[k], (float[3]){0.0f, 0.05f, 0.02f}), 0);
+    }
+    assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    df = deform_of(f);
+    assert_true(df->last_bind_prebound);
+    assert_false(df->bind_pending);
+    assert_int_equal(df->roi_count, 4);
+    const mesh_component_t *mc = mesh_of(f);
+    double v0 = mesh_signed_volume(mc->rest.positions, mc->rest.faces, mc->rest.face_count);
+    assert_int_equal(df->volume_status, 0 /* VOLUME_CORRECTED */);
+    assert_true(fabs(volume_of(mc) - v0) / v0 <= 1e-6);
+    /* A few frames of drag: still corrected, every frame. */
+    for (uint32_t i = 1; i <= 5; i++) {
+        for (uint32_t k = 0; k < 4; k++)
+            assert_int_equal(handle_move(f->w, &f->sc, held[k], (float[3]){0.0f, 0.05f + 0.01f * i, 0.02f}), 0);
+        assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+        mc = mesh_of(f);
+        assert_true(fabs(volume_of(mc) - v0) / v0 <= 1e-6);
+    }
+    for (uint32_t k = 0; k < 4; k++)
+        assert_int_equal(handle_release(f->w, &f->sc, held[k]), 0);
+    settle(f);
+}
+
+
 static void test_deform_system_volume_toggle(void **state)
 {
     fixture_t *f = *state;
@@ -673,6 +724,8 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_deform_system_default_ten_fingers_in_the_same_frame, setup, teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_default_four_parts_in_the_same_frame, setup, teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_default_still_part_is_not_solved_again, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_deform_system_default_four_parts_with_volume_in_the_same_frame, setup,
+                                        teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_volume_toggle, setup_laplacian, teardown),
         cmocka_unit_test(test_deform_system_volume_refused_on_open_mesh),
     };

@@ -85,6 +85,7 @@ typedef struct prebound {
     uint32_t part;
     roi_set_t rois;   /* one ROI: the part and its ring */
     void *state;      /* bound with no handles */
+    volume_state_t *vstate; /* the volume correction's, bound with no handles (Volume on), else NULL */
     uint64_t used;    /* LRU clock */
 } prebound_t;
 
@@ -92,6 +93,7 @@ struct prebind_cache {
     uint32_t k;
     uint32_t edit_generation; /* parts_t.edit_generation the entries and `attempted` are for */
     const mt_solver_vtable_t *vt;
+    const volume_mesh_t *volume_mesh; /* the entries carry volume states for it (NULL: none) */
     prebound_t entries[PREBIND_MAX_ENTRIES];
     uint32_t count;
     uint64_t clock;
@@ -112,6 +114,7 @@ static void prebound_free(const mt_solver_vtable_t *vt, prebound_t *e)
 {
     if (e->state)
         vt->release(e->state);
+    volume_state_destroy(&e->vstate);
     roi_set_free(&e->rois);
     memset(e, 0, sizeof *e);
 }
@@ -276,12 +279,24 @@ static int binding_attach_volume(deform_binding_t *b, const volume_mesh_t *vm, c
                                  mt_diag_t *d)
 {
     uint32_t nr = b->rois.count;
-    b->vstates = calloc(nr ? nr : 1, sizeof *b->vstates);
+    if (!b->vstates)
+        b->vstates = calloc(nr ? nr : 1, sizeof *b->vstates);
     b->corrected = calloc(nr ? nr : 1, sizeof *b->corrected);
     if (!b->vstates || !b->corrected)
         return mt_diag_set(d, MT_ERR_NOMEM, "out of memory");
     for (uint32_t r = 0; r < nr; r++) {
         const roi_t *roi = &b->rois.rois[r];
+        if (b->vstates[r]) {
+            /* Prebound with the part: only the geodesic weights from the
+             * new handles are left (volume.h: O(n log n), no allocation). */
+            b->corrected[r] = malloc(sizeof(float) * 3 * roi->n);
+            if (!b->corrected[r])
+                return mt_diag_set(d, MT_ERR_NOMEM, "out of memory");
+            int err = volume_state_set_handles(b->vstates[r], roi->handle_of, d);
+            if (err)
+                return err;
+            continue;
+        }
         uint32_t *part = malloc(sizeof(uint32_t) * roi->n);
         b->corrected[r] = malloc(sizeof(float) * 3 * roi->n);
         if (!part || !b->corrected[r]) {
@@ -533,7 +548,8 @@ static void bind_system(ecs_world_t *w, void *user, double dt)
             binding_free(fast);
             fast = NULL;
         }
-        if (fast && job->volume_mesh && binding_attach_volume(fast, job->volume_mesh, job->parts, NULL)) {
+        if (fast && job->volume_mesh && binding_attach_volume(fast, job->volume_mesh, job->parts, &fd)) {
+            MT_WARN("deform", "%s", fd.msg);
             binding_free(fast);
             fast = NULL;
         }
@@ -568,6 +584,7 @@ typedef struct prebind_job {
     const float *rest;
     const partition_result_t *parts;
     const mt_solver_vtable_t *vt;
+    const volume_mesh_t *volume_mesh; /* non-NULL: prebind the volume correction too */
     uint32_t k, part, vertex;
     prebound_t result;
     mt_diag_t diag;
@@ -597,6 +614,22 @@ static int prebind_job_run(void *user)
         mt_diag_prefix(&job->diag, "prebinding");
         return err;
     }
+    if (job->volume_mesh) {
+        /* With Volume on, a grab would otherwise bind the correction on
+         * the frame thread (measured at 20k: 22 ms of CPU for four parts). */
+        uint32_t *part = malloc(sizeof(uint32_t) * (r->n ? r->n : 1));
+        if (!part)
+            return mt_diag_set(&job->diag, MT_ERR_NOMEM, "out of memory");
+        for (uint32_t i = 0; i < r->n; i++)
+            part[i] = job->parts ? job->parts->part_of_vertex[r->welded[i]] : 0;
+        err = volume_bind(job->volume_mesh, &(volume_bind_desc_t){.roi = &r->view, .welded = r->welded, .part = part},
+                          &job->result.vstate, &job->diag);
+        free(part);
+        if (err) {
+            mt_diag_prefix(&job->diag, "prebinding the volume correction");
+            return err;
+        }
+    }
     job->result.part = job->part;
     return 0;
 }
@@ -608,7 +641,7 @@ static void prebind_job_done(void *user, int status)
     prebind_cache_t *c = df ? df->prebind : NULL;
     if (c)
         c->pending = false;
-    if (c && status == 0 && c->k == job->k && c->vt == job->vt) {
+    if (c && status == 0 && c->k == job->k && c->vt == job->vt && c->volume_mesh == job->volume_mesh) {
         uint32_t n = job->result.rois.rois[0].n;
         /* Least recently used out until the new entry fits. */
         while (c->count && (c->count == PREBIND_MAX_ENTRIES || c->vertices + n > PREBIND_MAX_VERTICES)) {
@@ -625,10 +658,11 @@ static void prebind_job_done(void *user, int status)
         c->vertices += n;
         memset(&job->result, 0, sizeof job->result);
     } else if (status != 0 && status != MT_ERR_UNSUPPORTED) {
-        MT_DEBUG("deform", "prebinding skipped: %s", job->diag.msg);
+        MT_DEBUG("deform", "prebinding skipped: %s (%s)", job->diag.msg, mt_strerror(status));
     }
     if (job->result.state)
         job->vt->release(job->result.state);
+    volume_state_destroy(&job->result.vstate);
     roi_set_free(&job->result.rois);
     free(job);
 }
@@ -661,11 +695,15 @@ static void prebind_system(ecs_world_t *w, void *user, double dt)
             if (prebind_follow_edit(c, res))
                 continue;
         }
-        if (c->k != p->k || c->vt != vt || !c->attempted) {
+        /* Volume switched on: the parts are prebound again with their
+         * corrections (the grabs meanwhile bind on the job thread). */
+        const volume_mesh_t *vm = df->volume_on ? df->volume_mesh : NULL;
+        if (c->k != p->k || c->vt != vt || !c->attempted || (vm && c->volume_mesh != vm)) {
             prebind_flush(c);
             c->edit_generation = p->edit_generation;
             c->k = p->k;
             c->vt = vt;
+            c->volume_mesh = vm;
             c->part_count = res->part_count;
             c->attempted = calloc(res->part_count ? res->part_count : 1, 1);
             if (!c->attempted)
@@ -687,8 +725,8 @@ static void prebind_system(ecs_world_t *w, void *user, double dt)
         if (!job)
             continue;
         *job = (prebind_job_t){.world = w, .sc = sc, .entity = it.entity, .topology = mc->topology,
-                               .rest = mc->rest.positions, .parts = res, .vt = vt, .k = p->k,
-                               .part = part, .vertex = vertex};
+                               .rest = mc->rest.positions, .parts = res, .vt = vt, .volume_mesh = c->volume_mesh,
+                               .k = p->k, .part = part, .vertex = vertex};
         if (jobs_submit(jr->jobs, prebind_job_run, prebind_job_done, job, NULL) != 0) {
             free(job);
             continue;
@@ -727,7 +765,8 @@ static deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, 
         }
         all = match[r] != UINT32_MAX;
     }
-    if (!all || binding_alloc(b, handles) != 0) {
+    if (!all || binding_alloc(b, handles) != 0 ||
+        !(b->vstates = calloc(b->rois.count ? b->rois.count : 1, sizeof *b->vstates))) {
         binding_free(b);
         return NULL;
     }
@@ -744,6 +783,7 @@ static deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, 
             if (!b->states[r] && match[r] == moved_from)
                 match[r] = best;
         b->states[best_r] = e.state;
+        b->vstates[best_r] = e.vstate;
         b->prebound[best_r] = e.rois;
         if (c->attempted && e.part < c->part_count)
             c->attempted[e.part] = 0; /* prebound again after release */
