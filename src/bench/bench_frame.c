@@ -760,6 +760,25 @@ fail_nomem:
     return cli_fail(MT_EXIT_INPUT, "bench frame: out of memory");
 }
 
+/* A key's value, or null when it was not measured. */
+static void key_bool(json_writer_t *w, const char *key, bool have, bool v)
+{
+    json_key(w, key);
+    if (have)
+        json_bool(w, v);
+    else
+        json_null(w);
+}
+
+static void key_double(json_writer_t *w, const char *key, bool have, double v)
+{
+    json_key(w, key);
+    if (have)
+        json_double(w, v);
+    else
+        json_null(w);
+}
+
 /* p99 of the pooled frames (sorts them), as app_replay's report defines it. */
 static double pooled_p99(case_result_t *cr)
 {
@@ -923,21 +942,9 @@ int bench_frame(int argc, char **argv)
                 json_int(&w, res[s].roi_count[hi]);
                 json_key(&w, "roi_vertices");
                 json_int(&w, res[s].roi_vertices[hi]);
-                json_key(&w, "grab_ms");
-                if (h)
-                    json_double(&w, grab);
-                else
-                    json_null(&w);
-                json_key(&w, "grab_cpu_ms");
-                if (h)
-                    json_double(&w, grab_cpu);
-                else
-                    json_null(&w);
-                json_key(&w, "settle_frames");
-                if (h && isfinite(settle))
-                    json_double(&w, settle);
-                else
-                    json_null(&w);
+                key_double(&w, "grab_ms", h, grab);
+                key_double(&w, "grab_cpu_ms", h, grab_cpu);
+                key_double(&w, "settle_frames", h && isfinite(settle), settle);
                 json_end_object(&w);
             } else {
                 char lat[16] = "-", grabs[16] = "-", grabc[16] = "-", settles[16] = "-";
@@ -1053,48 +1060,20 @@ int bench_frame(int argc, char **argv)
         } else {
             json_null(&w);
         }
-        json_key(&w, "met");
-        if (have_target)
-            json_bool(&w, met);
-        else
-            json_null(&w);
+        key_bool(&w, "met", have_target, met);
         /* The floor: the full 4-finger frame (volume off) over the bare mesh. */
-        json_key(&w, "bare_ms");
-        if (have_target)
-            json_double(&w, bare_ms);
-        else
-            json_null(&w);
-        json_key(&w, "ratio");
-        if (have_target)
-            json_double(&w, ratio);
-        else
-            json_null(&w);
-        json_key(&w, "cpu_ratio");
-        if (have_target)
-            json_double(&w, cpu_ratio);
-        else
-            json_null(&w);
+        key_double(&w, "bare_ms", have_target, bare_ms);
+        key_double(&w, "ratio", have_target, ratio);
+        key_double(&w, "cpu_ratio", have_target, cpu_ratio);
         json_key(&w, "grab_ms_max");
         json_double(&w, TARGET_GRAB_MS);
-        json_key(&w, "grab_met");
-        if (have_target)
-            json_bool(&w, grab_met);
-        else
-            json_null(&w);
+        key_bool(&w, "grab_met", have_target, grab_met);
         json_key(&w, "settle_frames_max");
         json_double(&w, TARGET_SETTLE_FRAMES);
-        json_key(&w, "settle_met");
-        if (have_target)
-            json_bool(&w, settle_met);
-        else
-            json_null(&w);
+        key_bool(&w, "settle_met", have_target, settle_met);
         json_key(&w, "ratio_max");
         json_double(&w, TARGET_FLOOR_RATIO);
-        json_key(&w, "ratio_met");
-        if (have_target)
-            json_bool(&w, ratio <= TARGET_FLOOR_RATIO);
-        else
-            json_null(&w);
+        key_bool(&w, "ratio_met", have_target, ratio <= TARGET_FLOOR_RATIO);
         json_end_object(&w);
         json_end_object(&w);
         fputc('\n', stdout);
