@@ -760,7 +760,13 @@ static deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, 
         match[r] = UINT32_MAX;
         for (uint32_t i = 0; i < c->count && match[r] == UINT32_MAX; i++) {
             const roi_t *pre = &c->entries[i].rois.rois[0];
-            if (pre->n == roi->n && !memcmp(pre->welded, roi->welded, sizeof(uint32_t) * roi->n))
+            /* The same vertices AND the same fixed ring: a grab whose disc
+             * reaches past the part can give the same vertex set with a
+             * ring vertex of the part moving, which the prebound factor
+             * holds fixed (its set_handles would refuse that handle). */
+            if (pre->n == roi->n && pre->boundary_count == roi->boundary_count &&
+                !memcmp(pre->welded, roi->welded, sizeof(uint32_t) * roi->n) &&
+                !memcmp(pre->boundary, roi->boundary, sizeof(uint32_t) * roi->boundary_count))
                 match[r] = i;
         }
         all = match[r] != UINT32_MAX;
