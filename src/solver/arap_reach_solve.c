@@ -75,7 +75,9 @@ static double trace_and_gradient(const double r[9], const double m[9], double g[
 static double newton_step(double r[9], double q[4], const double m[9], double *trace, double *gain)
 {
     double S[3][3];
+#pragma GCC unroll 3
     for (int i = 0; i < 3; i++)
+#pragma GCC unroll 3
         for (int j = 0; j < 3; j++)
             S[i][j] = r[3 * i] * m[3 * j] + r[3 * i + 1] * m[3 * j + 1] + r[3 * i + 2] * m[3 * j + 2];
     double tr = S[0][0] + S[1][1] + S[2][2];
@@ -169,17 +171,20 @@ static double local_step(reach_state_t *st)
     const double *xi = st->xi;
     double trsum = 0.0;
     for (uint32_t c = 0; c < mp->m; c++) {
-        double m[9];
-        memcpy(m, mp->cov0 + 9 * (size_t)c, sizeof m);
+        /* Nine named accumulators, not an array: at -O2 the array stayed on
+         * the stack with a load and a store per term (perf annotate at ROI
+         * 10k); the sums and their order are the same, so are the bits. */
+        const double *m0 = mp->cov0 + 9 * (size_t)c;
+        double a0 = m0[0], a1 = m0[1], a2 = m0[2], a3 = m0[3], a4 = m0[4], a5 = m0[5], a6 = m0[6],
+               a7 = m0[7], a8 = m0[8];
         for (uint32_t e = mp->cov_off[c]; e < mp->cov_off[c + 1]; e++) {
             const double *q = mp->cov_q + 3 * (size_t)e, *xr = xi + 3 * (size_t)mp->cov_row[e];
-            double x0 = xr[0], x1 = xr[1], x2 = xr[2];
-            for (int col = 0; col < 3; col++) {
-                m[3 * col] += x0 * q[col];
-                m[3 * col + 1] += x1 * q[col];
-                m[3 * col + 2] += x2 * q[col];
-            }
+            double x0 = xr[0], x1 = xr[1], x2 = xr[2], q0 = q[0], q1 = q[1], q2 = q[2];
+            a0 += x0 * q0, a1 += x1 * q0, a2 += x2 * q0;
+            a3 += x0 * q1, a4 += x1 * q1, a5 += x2 * q1;
+            a6 += x0 * q2, a7 += x1 * q2, a8 += x2 * q2;
         }
+        const double m[9] = {a0, a1, a2, a3, a4, a5, a6, a7, a8};
         trsum += update_rotation(st, c, m);
     }
     return trsum;
@@ -414,12 +419,23 @@ void reach_aa_reset(reach_state_t *st)
     st->aa.energy_prev = INFINITY;
 }
 
+/* Four partial sums: one sum waits on each addition's latency (at -O2 the
+ * loop is not vectorised), and Anderson takes 2m of these dots over 3n
+ * values per iteration. The order differs from a plain loop only by
+ * rounding, which Anderson's regularised normal equations do not feel. */
 static double dot(const double *a, const double *b, size_t n)
 {
-    double s = 0.0;
-    for (size_t i = 0; i < n; i++)
-        s += a[i] * b[i];
-    return s;
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    size_t i = 0;
+    for (; i + 4 <= n; i += 4) {
+        s0 += a[i] * b[i];
+        s1 += a[i + 1] * b[i + 1];
+        s2 += a[i + 2] * b[i + 2];
+        s3 += a[i + 3] * b[i + 3];
+    }
+    for (; i < n; i++)
+        s0 += a[i] * b[i];
+    return (s0 + s1) + (s2 + s3);
 }
 
 /* Given g = G(x) in st->b, sets the next x: Anderson's extrapolation
