@@ -24,8 +24,10 @@ static uint32_t csr_find(const uint32_t *off, const uint32_t *nbr, uint32_t i, u
     return lo < off[i + 1] && nbr[lo] == j ? lo : UINT32_MAX;
 }
 
-int cotan_weights(const mt_solver_roi_t *roi, uint32_t kind, double *w_out,
-                  cotan_weight_info_t *info)
+/* cotan_weights, with the reverse of each CSR entry when the caller has it
+ * (lap_system_bind: half the binary searches). */
+static int weights_with_rev(const mt_solver_roi_t *roi, uint32_t kind, const uint32_t *rev,
+                            double *w_out, cotan_weight_info_t *info)
 {
     cotan_weight_info_t in = {0};
     uint32_t n = roi->n, m = roi->nbr_offset[n];
@@ -77,7 +79,8 @@ int cotan_weights(const mt_solver_roi_t *roi, uint32_t kind, double *w_out,
             double half_cot = 0.5 * dot / area2;
             uint32_t i = c[b], j = c[q];
             uint32_t kij = csr_find(roi->nbr_offset, roi->nbr, i, j);
-            uint32_t kji = csr_find(roi->nbr_offset, roi->nbr, j, i);
+            uint32_t kji = rev && kij != UINT32_MAX ? rev[kij]
+                                                     : csr_find(roi->nbr_offset, roi->nbr, j, i);
             if (kij == UINT32_MAX || kji == UINT32_MAX) {
                 in.unmatched_face_edges++;
                 continue;
@@ -104,6 +107,12 @@ int cotan_weights(const mt_solver_roi_t *roi, uint32_t kind, double *w_out,
     if (info)
         *info = in;
     return 0;
+}
+
+int cotan_weights(const mt_solver_roi_t *roi, uint32_t kind, double *w_out,
+                  cotan_weight_info_t *info)
+{
+    return weights_with_rev(roi, kind, NULL, w_out, info);
 }
 
 void lap_system_free(lap_system_t *s)
@@ -170,9 +179,22 @@ static int check_roi(const mt_solver_roi_t *roi, lap_system_t *s, mt_diag_t *d)
                     "roi.nbr: neighbours of vertex %u are not sorted and unique (%u then %u)", i,
                     roi->nbr[k - 1], j);
         }
+    /* The reverse of each entry by a cursor per row: rows are visited in
+     * ascending i and sorted, so in a symmetric CSR the entry for i in row j
+     * is the next one not yet taken there (a transpose, O(m); one binary
+     * search per entry was a tenth of the bind at ROI 10k). Where the
+     * cursor misses, the binary search decides, so an asymmetric ROI gets
+     * the same message. s->free_index, filled after these checks, holds the
+     * cursors. */
+    uint32_t *cursor = s->free_index;
+    memcpy(cursor, off, sizeof(uint32_t) * n);
     for (uint32_t i = 0; i < n; i++)
         for (uint32_t k = off[i]; k < off[i + 1]; k++) {
-            uint32_t j = roi->nbr[k], r = csr_find(off, roi->nbr, j, i);
+            uint32_t j = roi->nbr[k], r = cursor[j];
+            if (r < off[j + 1] && roi->nbr[r] == i)
+                cursor[j]++;
+            else
+                r = csr_find(off, roi->nbr, j, i);
             if (r == UINT32_MAX)
                 return mt_diag_set(d, MT_ERR_INVALID,
                                    "roi.nbr is not symmetric: %u lists %u but %u does not list %u",
@@ -317,7 +339,7 @@ int lap_system_bind_with(lap_system_t *s, const mt_solver_roi_t *roi, uint32_t w
         lap_system_free(s);
         return rc;
     }
-    cotan_weights(roi, weights, s->w, &s->weight_info);
+    weights_with_rev(roi, weights, s->rev, s->w, &s->weight_info);
 
     rc = sparse_ctx_create(&s->ctx, d);
     if (!rc && sparse)
