@@ -15,7 +15,7 @@
  * rules; for the salient method any of its stages or defaults. A file written
  * by another version is stale and recomputed. */
 #define PARTITION_ALGORITHM_VERSION 1u /* the thesis method (segment_method_t 1) */
-#define PARTITION_SALIENT_VERSION 2u   /* the salient method (segment_method_t 0) */
+#define PARTITION_SALIENT_VERSION 3u   /* the salient method (segment_method_t 0) */
 
 /* Results per file: k = 5..9, then the automatic level. */
 #define PARTITION_CACHE_RESULTS (PARTITION_K_COUNT + 1)

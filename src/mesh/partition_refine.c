@@ -19,8 +19,16 @@
  * border (h from the smaller part's size, and at most half of that part's depth
  * so that both sides keep a core), the band's outer rims are the terminals, and
  * a cut edge costs its dual length (so the cut is short) divided by
- * 1 + refine_concavity · ang / avg(ang), with ang the concave bend (or a fifth
- * of the convex bend).
+ * 1 + refine_concavity · ang / avg(ang), with ang the concave bend (or a share
+ * η of the convex bend).
+ *
+ * η is Katz & Tal's 0.2 for the Reeb chains' cuts, and 0 for the borders of
+ * parts (the levels, border_convex): the minima rule (Hoffman & Richards 1984)
+ * makes a concave crease a part border, not a convex rim, and with η > 0 a
+ * convex rim is cheaper to cut than a flat loop of the same length. A short,
+ * thick limb ends in a rounded, convex tip where every loop is short, so its
+ * border slid down onto the tip in each pass (Spot's legs: 0.24 → 0.06 → 0.006
+ * of area over the two passes, leaving the hoof as a part of 1–8 vertices).
  */
 
 
@@ -29,11 +37,17 @@ typedef struct pair_key {
     uint32_t a, b;
 } pair_key_t;
 
-double sal_cut_capacity(const sal_features_t *f, const salient_params_t *p, uint32_t e, double avg_ang)
+double sal_cut_capacity_share(const sal_features_t *f, const salient_params_t *p, uint32_t e, double avg_ang,
+                              double convex_share)
 {
     double b = f->kappa[e];
-    double ang = b < 0.0 ? -b : SAL_CONVEX_SHARE * b;
+    double ang = b < 0.0 ? -b : convex_share * b;
     return f->dual[e] / (1.0 + p->refine_concavity * ang / avg_ang);
+}
+
+double sal_cut_capacity(const sal_features_t *f, const salient_params_t *p, uint32_t e, double avg_ang)
+{
+    return sal_cut_capacity_share(f, p, e, avg_ang, SAL_CONVEX_SHARE);
 }
 
 typedef struct refine_ws {
@@ -50,7 +64,7 @@ typedef struct refine_ws {
 } refine_ws_t;
 
 static int refine_pair(const sal_features_t *f, const salient_params_t *p, uint32_t *label, uint32_t a,
-                       uint32_t b, double h, double avg_ang, refine_ws_t *ws, uint32_t *changed)
+                       uint32_t b, double h, double avg_ang, double convex_share, refine_ws_t *ws, uint32_t *changed)
 {
     uint32_t n = f->n, nn = 0, ns = 0;
     /* Multi-source Dijkstra from the border vertices of both sides, over a ∪ b
@@ -124,7 +138,7 @@ static int refine_pair(const sal_features_t *f, const salient_params_t *p, uint3
             }
             ws->edges[2 * ne] = i;
             ws->edges[2 * ne + 1] = lv;
-            ws->cap[ne] = sal_cut_capacity(f, p, k, avg_ang);
+            ws->cap[ne] = sal_cut_capacity_share(f, p, k, avg_ang, convex_share);
             ne++;
         }
     }
@@ -177,13 +191,18 @@ static int ws_alloc(const sal_features_t *f, refine_ws_t *ws)
     return 0;
 }
 
-double sal_mean_angle(const sal_features_t *f)
+double sal_mean_angle_share(const sal_features_t *f, double convex_share)
 {
     uint32_t arcs = f->off[f->n];
     double ang_sum = 0.0;
     for (uint32_t e = 0; e < arcs; e++)
-        ang_sum += f->kappa[e] < 0.0 ? -f->kappa[e] : SAL_CONVEX_SHARE * f->kappa[e];
+        ang_sum += f->kappa[e] < 0.0 ? -f->kappa[e] : convex_share * f->kappa[e];
     return arcs && ang_sum > 0.0 ? ang_sum / arcs : 1.0;
+}
+
+double sal_mean_angle(const sal_features_t *f)
+{
+    return sal_mean_angle_share(f, SAL_CONVEX_SHARE);
 }
 
 int sal_refine_border(const sal_features_t *f, const salient_params_t *p, uint32_t *label, uint32_t a, uint32_t b,
@@ -196,12 +215,13 @@ int sal_refine_border(const sal_features_t *f, const salient_params_t *p, uint32
     for (uint32_t v = 0; v < f->n; v++)
         if (label[v] == a || label[v] == b)
             ws.area[label[v]] += f->area[v];
-    err = refine_pair(f, p, label, a, b, h, sal_mean_angle(f), &ws, changed);
+    err = refine_pair(f, p, label, a, b, h, sal_mean_angle(f), SAL_CONVEX_SHARE, &ws, changed);
     ws_free(&ws);
     return err;
 }
 
-int sal_refine(const sal_features_t *f, const salient_params_t *p, uint32_t *label, uint32_t *changed)
+int sal_refine(const sal_features_t *f, const salient_params_t *p, double convex_share, uint32_t *label,
+               uint32_t *changed)
 {
     uint32_t n = f->n;
     *changed = 0;
@@ -211,7 +231,7 @@ int sal_refine(const sal_features_t *f, const salient_params_t *p, uint32_t *lab
     if (err)
         return err;
     err = MT_ERR_NOMEM;
-    double avg_ang = sal_mean_angle(f);
+    double avg_ang = sal_mean_angle_share(f, convex_share);
 
     for (uint32_t pass = 0; pass < p->refine_passes; pass++) {
         memset(ws.area, 0, sizeof(double) * n);
@@ -246,7 +266,8 @@ int sal_refine(const sal_features_t *f, const salient_params_t *p, uint32_t *lab
         for (uint32_t i = 0; i < u; i++) {
             uint32_t a = pairs[i].a, b = pairs[i].b;
             double amin = ws.area[a] < ws.area[b] ? ws.area[a] : ws.area[b];
-            if ((err = refine_pair(f, p, label, a, b, p->refine_band * sqrt(amin), avg_ang, &ws, changed)))
+            if ((err = refine_pair(f, p, label, a, b, p->refine_band * sqrt(amin), avg_ang, convex_share, &ws,
+                                   changed)))
                 goto out;
         }
         err = MT_ERR_NOMEM;

@@ -27,6 +27,7 @@ salient_params_t partition_salient_defaults(void)
         .small_area = 0.01,
         .refine_band = 0.25,
         .refine_concavity = 4.0,
+        .border_convex = 0.0,
         .refine_passes = 2,
         .bands = 32,
     };
@@ -275,7 +276,7 @@ int partition_salient(const mesh_topology_t *t, const float *positions, const cu
     if ((err = partition_normalize(t, g, g_norm)) || (err = sal_chains(t, g_norm, p.bands, patch_of, &count)))
         goto fail;
     uint32_t refined0 = 0;
-    if ((err = sal_refine(&f, &p, patch_of, &refined0)))
+    if ((err = sal_refine(&f, &p, SAL_CONVEX_SHARE, patch_of, &refined0)))
         goto fail;
     count = compact_labels(patch_of, n, label);
     double t2 = mt_now();
@@ -328,8 +329,12 @@ int partition_salient(const mesh_topology_t *t, const float *positions, const cu
         }
         level_labels(&hy, patch_of, n, count, merges, parent, label);
         uint32_t refined = refined0;
-        /* A border between two merged regions may lie off the crease: cut again. */
-        if ((err = sal_refine(&f, &p, label, &refined)))
+        /* A border between two merged regions may lie off the crease: cut
+         * again, this time with convex edges at their full length (the
+         * minima rule: a part border is a concave crease, and a convex rim is
+         * no cue; cheap convex edges let a part's cut slide onto its rounded
+         * tip, docs/segmentation.md §4). */
+        if ((err = sal_refine(&f, &p, p.border_convex, label, &refined)))
             goto fail;
         if ((err = sal_result_from_labels(&f, curv, label, k, res)))
             goto fail;

@@ -43,6 +43,8 @@ typedef struct salient_params {
     double small_area;       /* parts below this share of their component always merge */
     double refine_band;      /* cut band half-width, × sqrt(area of the smaller part) */
     double refine_concavity; /* capacity of an edge: dual length / (1 + this × concavity / mean) */
+    double border_convex;    /* share of a convex bend that counts as concavity in the cut of a part's
+                              * border (levels); the Reeb chains' cuts use Katz & Tal's 0.2 */
     uint32_t refine_passes;  /* cut sweeps over all borders */
     uint32_t bands;          /* intervals of the normalised geodesic sum for the Reeb chains */
 } salient_params_t;

@@ -50,11 +50,14 @@ int sal_hierarchy(const sal_features_t *f, const salient_params_t *p, const uint
                   const double *vsdf, sal_hierarchy_t *hy);
 void sal_hierarchy_free(sal_hierarchy_t *hy);
 
-/* Graph-cut refinement of every border of `label` (any ids < n, MESH_NONE for
+/* Graph-cut refinement of every border of `label`, with a convex bend counting
+ * `convex_share` of a concave one in the capacities (SAL_CONVEX_SHARE for the
+ * Reeb chains, params->border_convex for part borders) (any ids < n, MESH_NONE for
  * no part), then one connected piece per label (stray pieces join the
  * neighbour they share the longest border with). *changed: vertices whose
  * label moved. */
-int sal_refine(const sal_features_t *f, const salient_params_t *p, uint32_t *label, uint32_t *changed);
+int sal_refine(const sal_features_t *f, const salient_params_t *p, double convex_share, uint32_t *label,
+               uint32_t *changed);
 
 /* Moves the border between labels a and b to the minimum cut of the band of
  * geodesic half-width h around it (no connectivity fix). */
@@ -67,10 +70,14 @@ int sal_refine_border(const sal_features_t *f, const salient_params_t *p, uint32
 /* Mean of the angular term (concave bend, or SAL_CONVEX_SHARE × convex bend)
  * over all edges: Katz & Tal normalise capacities by it. */
 double sal_mean_angle(const sal_features_t *f);
+double sal_mean_angle_share(const sal_features_t *f, double convex_share);
 
 /* Cut capacity of arc e: dual length / (1 + refine_concavity · ang / avg_ang),
  * so a short and concave cut is cheap. */
 double sal_cut_capacity(const sal_features_t *f, const salient_params_t *p, uint32_t e, double avg_ang);
+/* The same with a convex bend counting `convex_share` of a concave one. */
+double sal_cut_capacity_share(const sal_features_t *f, const salient_params_t *p, uint32_t e, double avg_ang,
+                              double convex_share);
 
 /* One connected piece per label, in place (see sal_refine). */
 int sal_connect(const sal_features_t *f, uint32_t *label);
