@@ -635,17 +635,17 @@ static void test_deform_system_volume_toggle(void **state)
     deform_of(f)->volume_want = true; /* as the controls system writes it */
     const mesh_component_t *mc = mesh_of(f);
     double v0 = mesh_signed_volume(mc->rest.positions, mc->rest.faces, mc->rest.face_count);
-    /* A big drag of a small part (a horn or a hoof). */
-    const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
-    const partition_result_t *r = segment_result(p->seg, 7);
-    uint32_t best = MESH_NONE, best_size = UINT32_MAX;
-    for (uint32_t part = 0; part < r->part_count; part++) {
-        uint32_t size;
-        vertex_in_part(f, part, &size);
-        if (size >= 10 && size < best_size)
-            best = part, best_size = size;
-    }
-    uint32_t v = vertex_in_part(f, best, NULL);
+    /* A big drag of a small part: a leg (the part of the lowest vertex, a
+     * hoof: Spot stands on them). It used to be the smallest part of at
+     * least 10 vertices, a horn or a hoof tip of the thesis' parts; with the
+     * salient parts that is an ear of 17 vertices, too small for the
+     * correction to restore this drag's volume change (VOLUME_NO_ROOT). */
+    const mesh_component_t *m0 = mesh_of(f);
+    uint32_t low = 0;
+    for (uint32_t i = 1; i < m0->rest.vertex_count; i++)
+        if (m0->rest.positions[3 * i + 1] < m0->rest.positions[3 * low + 1])
+            low = i;
+    uint32_t v = low;
     ecs_entity_t h = grab(f, 2, v);
     assert_int_equal(handle_move(f->w, &f->sc, h, (float[3]){0.0f, 0.1f, 0.04f}), 0);
     settle(f);

@@ -301,8 +301,8 @@ static void test_two_fingers_two_parts_two_rois(void **state)
     segmentation_t seg = {0};
     mt_diag_t d = {{0}};
     assert_int_equal(mesh_topology_build(&s.mesh, &t), 0);
-    /* The parts the app grabs with (systems/parts.c: the thesis method, the automatic level). */
-    const segment_desc_t desc = {.method = SEGMENT_THESIS};
+    /* The parts the app grabs with (systems/parts.c: SEGMENT_GRAB_METHOD, the automatic level). */
+    const segment_desc_t desc = {.method = SEGMENT_GRAB_METHOD};
     assert_int_equal(segment_mesh(&s.mesh, &t, &desc, &seg, &d), 0);
     const partition_result_t *res = segment_result(&seg, PARTITION_K_AUTO);
     bvh_t *bvh = NULL;

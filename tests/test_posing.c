@@ -303,7 +303,13 @@ static void test_posing_organic_drags(void **state)
                   "drag; 50%% drags: median distortion x%.2f of ARAP's\n",
                   sw.drags, sw.followable, sw.fails, sw.worst_ratio, sw.worst_volume, sw.worst_disp, median50);
     assert_int_equal(sw.fails, 0);
-    assert_true(sw.followable > 0); /* the fourth condition was tested */
+    /* The fourth condition was tested: over --all (the slow suite). The unit
+     * suite's one drag per size and mesh has had none since the app grabs
+     * with the salient parts (2026-12-20): a 10% drag of the diagonal on a
+     * leg, a head or a fin stretches even ARAP's pose past FOLLOW_P95, where
+     * the thesis' k = 7 had parts of most of a model (Spot's: 775 of 829). */
+    if (run_all)
+        assert_true(sw.followable > 0);
     assert_true(median50 <= 0.8);
 }
 

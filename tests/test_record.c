@@ -159,7 +159,8 @@ static void assert_same_frames(const run_t *a, uint32_t i, const run_t *b, uint3
 }
 
 /* Points on Spot at 640x400 (the replay camera): the head and a front leg,
- * two parts that do not touch at k = 7. */
+ * two parts that do not touch (the salient method's automatic level and
+ * k = 6: head, body, four legs). */
 #define HEAD "0.58 0.27"
 #define HEAD_1 "0.60 0.25"
 #define HEAD_2 "0.63 0.21"
@@ -248,14 +249,15 @@ static void test_record_starts_when_the_parts_are_ready(void **state)
 {
     (void)state;
     const char *dir = mt_test_tmpdir();
-    /* The head and a leg are pinned, then the parts change to k = 6 and
+    /* The head and a leg are pinned, then the parts change to k = 7 (from
+     * the automatic level's 6: an ear comes off the head) and
      * Record's Reset lets the handles go: the job thread prebinds the new
      * parts, one a frame. The take starts at frame 37 (616.7 ms) at the
      * earliest and grabs and drags both at once. */
     run_t *r = run_app("morphtable-replay 1\n0 size 640 400\n0 ui animation on\n0 ui pin on\n"
                        "300 down 0 " HEAD "\n300 down 2 " LEG "\n350 move 0 " HEAD_1 "\n350 move 2 " LEG_1
                        "\n400 up 0\n400 up 2\n"
-                       "600 ui parts 6\n600 ui record\n"
+                       "600 ui parts 7\n600 ui record\n"
                        "616 down 1 " HEAD "\n616 down 3 " LEG "\n616 move 1 " HEAD_1 "\n616 move 3 " LEG_1
                        "\n800 move 1 " HEAD_2 "\n900 up 1\n900 up 3\n"
                        "1000 ui record\n",
@@ -528,11 +530,14 @@ static void test_record_scrub_shows_the_played_frame(void **state)
     for (size_t i = 0; i < n; i++)
         model += ma[i];
     /* The same shape (a few antialiased edge pixels may differ with the
-     * tint), unlike the pose the model has now (the end of the playback). */
+     * tint, whose border now runs across the silhouette at the head's neck
+     * ring, where the whole cow used to be one ROI: 16 of 15,527 pixels
+     * with the salient parts, 0.2% allowed), unlike the pose the model has
+     * now (the end of the playback: 3,730). */
     size_t same = mask_diff(ma, mb, n), other = mask_diff(mc, mb, n);
     printf("silhouette: %zu model pixels, %zu differ from the played frame, %zu from the end\n", model, same, other);
     assert_true(model > 2000);
-    assert_true(same * 1000 < model);
+    assert_true(same * 500 < model);
     assert_true(other > 20 * (same + 1));
     assert_true(r->frames[107].moved);
     free(ma);

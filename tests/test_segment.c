@@ -6,6 +6,7 @@
 #include "mesh/partition_cache.h"
 #include "mesh/segment.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -163,6 +164,105 @@ static void test_segment_corrupt_cache_is_recomputed(void **state)
     damage(f, 8, 0x7f, 0); /* algorithm version */
     expect_recomputed(f, &ref, "algorithm");
     segmentation_free(&ref);
+}
+
+/* The parts a finger grabs with (SEGMENT_GRAB_METHOD, the automatic level)
+ * give each of Spot's four short, thick legs a part of its own, from the hoof
+ * up to the crease under the belly, and the head one apart from the body:
+ * a finger on a leg moves the leg, not the cow. Found by geometry: the
+ * hooves are the lowest vertex of each quadrant of the ground plan (x and z
+ * either side of the box centre), the head holds the frontmost vertex
+ * (Spot looks along −z), the body the vertex nearest the box centre. */
+static void test_segment_grab_parts_separate_spots_legs_and_head(void **state)
+{
+    fixture_t *f = *state;
+    const segment_desc_t desc = {.method = SEGMENT_GRAB_METHOD, .no_cache = true};
+    segmentation_t s;
+    assert_int_equal(segment_mesh(&f->mesh, &f->topo, &desc, &s, NULL), 0);
+    const partition_result_t *r = segment_result(&s, PARTITION_K_AUTO);
+    const mesh_t *m = &f->mesh;
+    float lo[3], hi[3], c[3];
+    for (int a = 0; a < 3; a++)
+        lo[a] = INFINITY, hi[a] = -INFINITY;
+    for (uint32_t i = 0; i < m->vertex_count; i++)
+        for (int a = 0; a < 3; a++) {
+            lo[a] = fminf(lo[a], m->positions[3 * i + a]);
+            hi[a] = fmaxf(hi[a], m->positions[3 * i + a]);
+        }
+    for (int a = 0; a < 3; a++)
+        c[a] = 0.5f * (lo[a] + hi[a]);
+    uint32_t hoof[4] = {MESH_NONE, MESH_NONE, MESH_NONE, MESH_NONE}, front = 0, middle = 0;
+    float best_mid = INFINITY;
+    for (uint32_t i = 0; i < m->vertex_count; i++) {
+        const float *p = m->positions + 3 * i;
+        int q = (p[0] >= c[0]) + 2 * (p[2] >= c[2]);
+        if (hoof[q] == MESH_NONE || p[1] < m->positions[3 * hoof[q] + 1])
+            hoof[q] = i;
+        if (p[2] < m->positions[3 * front + 2])
+            front = i;
+        float d = (p[0] - c[0]) * (p[0] - c[0]) + (p[1] - c[1]) * (p[1] - c[1]) + (p[2] - c[2]) * (p[2] - c[2]);
+        if (d < best_mid)
+            best_mid = d, middle = i;
+    }
+    uint32_t part_of[4], head = r->part_of_vertex[f->topo.weld[front]], body = r->part_of_vertex[f->topo.weld[middle]];
+    assert_int_not_equal(head, body);
+    for (int q = 0; q < 4; q++) {
+        assert_int_not_equal(hoof[q], MESH_NONE);
+        part_of[q] = r->part_of_vertex[f->topo.weld[hoof[q]]];
+        assert_int_not_equal(part_of[q], body);
+        assert_int_not_equal(part_of[q], head);
+        for (int o = 0; o < q; o++)
+            assert_int_not_equal(part_of[q], part_of[o]); /* one part per leg */
+        /* The leg, not its hoof tip (the cut used to slide down onto the
+         * rounded tip) and not the body: its part reaches at least a quarter
+         * of the way from the floor to the box centre, and stays below it. */
+        float top = -INFINITY;
+        uint32_t count = 0;
+        for (uint32_t i = 0; i < m->vertex_count; i++)
+            if (r->part_of_vertex[f->topo.weld[i]] == part_of[q]) {
+                top = fmaxf(top, m->positions[3 * i + 1]);
+                count++;
+            }
+        assert_true(top >= lo[1] + 0.25f * (c[1] - lo[1]));
+        assert_true(top < c[1]);
+        assert_true(count < m->vertex_count / 10);
+    }
+    segmentation_free(&s);
+}
+
+/* The progress the app's status line shows while the parts are prepared
+ * (systems/parts.c): fractions in [0, 1], never going back, from the
+ * geodesic sums through every stage of the salient method to 1 at the end. */
+typedef struct progress_log {
+    double fraction[256];
+    uint32_t count;
+    bool went_back;
+} progress_log_t;
+
+static void log_progress(void *user, const char *stage, double fraction)
+{
+    progress_log_t *l = user;
+    assert_non_null(stage);
+    if (l->count && fraction < l->fraction[l->count - 1])
+        l->went_back = true;
+    if (l->count < sizeof l->fraction / sizeof l->fraction[0])
+        l->fraction[l->count++] = fraction;
+}
+
+static void test_segment_progress_goes_from_zero_to_one(void **state)
+{
+    fixture_t *f = *state;
+    progress_log_t log = {0};
+    const segment_desc_t desc = {.no_cache = true, .progress = log_progress, .user = &log};
+    segmentation_t s;
+    assert_int_equal(segment_mesh(&f->mesh, &f->topo, &desc, &s, NULL), 0);
+    assert_true(log.count >= 8); /* the geodesic sums, features, regions, thickness, hierarchy, the levels */
+    assert_false(log.went_back);
+    assert_true(log.fraction[0] >= 0.0 && log.fraction[0] < 0.1);
+    assert_true(log.fraction[log.count - 1] == 1.0);
+    for (uint32_t i = 0; i < log.count; i++)
+        assert_true(log.fraction[i] >= 0.0 && log.fraction[i] <= 1.0);
+    segmentation_free(&s);
 }
 
 static void test_segment_part_colors_differ_between_neighbours(void **state)
@@ -424,6 +524,8 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_segment_cache_round_trip, setup, teardown),
         cmocka_unit_test_setup_teardown(test_segment_corrupt_cache_is_recomputed, setup, teardown),
         cmocka_unit_test_setup_teardown(test_segment_part_colors_differ_between_neighbours, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_segment_grab_parts_separate_spots_legs_and_head, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_segment_progress_goes_from_zero_to_one, setup, teardown),
         cmocka_unit_test(test_segment_parts_in_input_vertex_order),
         cmocka_unit_test(test_segment_thesis_method_reproduces_the_old_parts),
         cmocka_unit_test_setup_teardown(test_segment_edits_persist_and_reset, setup, teardown),

@@ -11,8 +11,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-/* A finger on Spot's front leg (a part of 29 of its 829 vertices) in
- * Animation mode, dragged forward and up, still down at the end. */
+/* A finger on Spot's front leg (its own part: 48 of its 829 vertices, hoof
+ * to belly crease) in Animation mode, dragged forward and up, still down at
+ * the end. */
 static const char leg_drag[] = "morphtable-replay 1\n"
                                "0    size 640 400\n"
                                "0    ui animation on\n"

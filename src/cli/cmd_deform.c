@@ -20,7 +20,7 @@
 #include <strings.h>
 
 static const char deform_usage[] =
-    "usage: morphtable deform MODEL --handle V:DX,DY,DZ [--handle ...] [--k K] [--solver NAME]\n"
+    "usage: morphtable deform MODEL --handle V:DX,DY,DZ [--handle ...] [--k K|auto] [--solver NAME]\n"
     "                               [--solver-plugin PATH] [--volume] [--out FILE.obj|.ply]\n"
     "                               [--json FILE] [--no-cache]";
 
@@ -119,7 +119,8 @@ static void json_input_ids(json_writer_t *jw, const input_map_t *im, const uint3
 
 typedef struct deform_result {
     const char *solver;
-    uint32_t k;
+    uint32_t k;      /* the level's part count for auto (as `partition --k auto` reports it) */
+    bool k_auto;
     double seconds_partition, seconds_roi, seconds_bind, seconds_solve;
     double max_handle_error;
     bool volume;                 /* --volume: the correction ran */
@@ -147,6 +148,8 @@ static int write_json(const char *path, const mesh_topology_t *t, const roi_set_
     json_string(&w, res->solver);
     json_key(&w, "k");
     json_int(&w, res->k);
+    json_key(&w, "auto");
+    json_bool(&w, res->k_auto);
     json_key(&w, "handle_radius");
     json_double(&w, rs->handle_radius);
     json_key(&w, "rois");
@@ -342,7 +345,7 @@ static int deform(const char *path, const deform_handle_t *handles, uint32_t han
         status = cli_fail(MT_EXIT_INPUT, "%s: --volume: %s", path, d.msg);
         goto out;
     }
-    deform_result_t res = {.solver = vt->name, .k = k};
+    deform_result_t res = {.solver = vt->name, .k = k, .k_auto = k == PARTITION_K_AUTO};
     double t0 = mt_now();
     /* The app's parts (SEGMENT_GRAB_METHOD), so the file holds what a finger would do. */
     segment_desc_t sd = {.method = SEGMENT_GRAB_METHOD, .no_cache = no_cache};
@@ -354,6 +357,8 @@ static int deform(const char *path, const deform_handle_t *handles, uint32_t han
         cli_note("%s", s.cache_note);
     double t1 = mt_now();
     res.seconds_partition = t1 - t0;
+    if (res.k_auto)
+        res.k = segment_result(&s, k)->part_count;
     for (uint32_t h = 0; h < handle_count; h++) {
         rh[h].vertex = t.weld[handles[h].vertex];
         memcpy(t_request + 3 * (size_t)h, handles[h].delta, sizeof(float) * 3);
@@ -390,9 +395,9 @@ static int deform(const char *path, const deform_handle_t *handles, uint32_t han
         fixed += rs.rois[r].boundary_count;
     }
     char safe[4 * 4096 + 1];
-    printf("%s: %u handle%s, %u ROI%s (k=%u, %u vertices moved, %u fixed), solver %s\n", cli_safe(path, safe, sizeof safe),
-           handle_count, handle_count == 1 ? "" : "s", rs.count, rs.count == 1 ? "" : "s", k,
-           moved, fixed, vt->name);
+    printf("%s: %u handle%s, %u ROI%s (k=%s%u, %u vertices moved, %u fixed), solver %s\n", cli_safe(path, safe, sizeof safe),
+           handle_count, handle_count == 1 ? "" : "s", rs.count, rs.count == 1 ? "" : "s",
+           res.k_auto ? "auto: " : "", res.k, moved, fixed, vt->name);
     printf("  seconds: partition %.4f, roi %.4f, bind %.4f, solve %.6f; max handle error %.3g\n",
            res.seconds_partition, res.seconds_roi, res.seconds_bind, res.seconds_solve,
            res.max_handle_error);
@@ -417,7 +422,7 @@ out:
 int cmd_deform(int argc, char **argv)
 {
     const char *path = NULL, *out_path = NULL, *json_path = NULL, *solver_name = NULL;
-    uint32_t k = PARTITION_K_DEFAULT, handle_count = 0;
+    uint32_t k = PARTITION_K_AUTO, handle_count = 0; /* the app's default level */
     bool no_cache = false, volume = false;
     deform_handle_t *handles = calloc(DEFORM_MAX_HANDLES, sizeof(deform_handle_t));
     if (!handles)
@@ -443,9 +448,12 @@ int cmd_deform(int argc, char **argv)
                                           handle_count, handles[h].vertex);
                 handle_count++;
             }
+        } else if (!strcmp(a, "--k") && has_value && !strcmp(argv[i + 1], "auto")) {
+            i++;
+            k = PARTITION_K_AUTO;
         } else if (!strcmp(a, "--k") && has_value) {
             if (!cli_parse_u32(argv[++i], PARTITION_K_MIN, PARTITION_K_MAX, &k))
-                status = cli_fail(MT_EXIT_USAGE, "deform: --k '%s': expected %d..%d", argv[i],
+                status = cli_fail(MT_EXIT_USAGE, "deform: --k '%s': expected %d..%d or auto", argv[i],
                                   PARTITION_K_MIN, PARTITION_K_MAX);
         } else if (!strcmp(a, "--solver") && has_value) {
             solver_name = argv[++i];

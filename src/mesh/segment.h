@@ -22,12 +22,13 @@ typedef enum segment_method {
 } segment_method_t;
 
 /* The parts a finger grabs with, in the app (src/systems/parts.c) and in
- * `morphtable deform`, so that the command reproduces the app's ROIs. Still
- * the thesis method: the salient method keeps the short, thick legs of Spot,
- * the default model, with its body (a finger on a leg would move the whole
- * body; tests/test_interaction.c, test_record.c, test_solver_mods.c grab a
- * leg). Switch when the salient method separates them (issue 14). */
-#define SEGMENT_GRAB_METHOD SEGMENT_THESIS
+ * `morphtable deform`, so that the command reproduces the app's ROIs: the
+ * salient method, whose part borders keep short, thick protrusions (Spot's
+ * legs, docs/segmentation.md "Why convex edges cost their length") apart from
+ * the body; tests/test_segment.c checks Spot's legs and head, and
+ * test_interaction.c, test_record.c, test_solver_mods.c and test_posing.c
+ * grab them. The thesis method stays selectable (`partition --method`). */
+#define SEGMENT_GRAB_METHOD SEGMENT_SALIENT
 
 /* "salient" / "thesis"; NULL for a value out of range. */
 const char *segment_method_name(segment_method_t m);
