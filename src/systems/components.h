@@ -11,6 +11,7 @@
 #include "render/render.h"
 #include "ui/ui.h"
 
+#include <stdatomic.h>
 #include <stdbool.h>
 #include <stdint.h>
 
@@ -79,6 +80,9 @@ typedef struct parts {
     uint32_t k;          /* the level grabs and the view use: PARTITION_K_AUTO (the default) or 5..9 */
     bool show;           /* part-colour view */
     bool pending;        /* a partition job is running */
+    /* While pending: how far the job is, in thousandths (the job thread
+     * writes it, the status line reads it; NULL when no job runs). */
+    const atomic_uint *progress;
     int error;           /* the job's failure, if it failed (negative MT_ERR_*) */
     /* Edits by hand: the touch system and the controls system queue them
      * (`want`, kind PARTITION_EDIT_SPLIT/MERGE or PARTS_EDIT_RESET); the parts

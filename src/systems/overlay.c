@@ -45,8 +45,14 @@ static const char *status_line(ecs_world_t *w, const scene_components_t *sc, ecs
         snprintf(vol, sizeof vol, "  |  volume %+.2f%%%s", 100.0 * (df->volume_shown - df->volume_rest) / df->volume_rest,
                  df->volume_status == 3 /* VOLUME_NO_ROOT */ ? " (cannot restore this drag)" : "");
     const char *what;
-    if (p && p->pending && p->show)
-        what = "Preparing the parts...";
+    char preparing[64];
+    if (p && p->pending && p->show) {
+        /* With how far the job is (segment_desc_t.progress: stage by stage,
+         * the geodesic sums by sources done). */
+        unsigned permille = p->progress ? atomic_load_explicit(p->progress, memory_order_relaxed) : 0u;
+        snprintf(preparing, sizeof preparing, "Preparing the parts... %u%%", permille / 10u);
+        what = preparing;
+    }
     else if (tr && tr->widget.open)
         what = "Widget: inner circle turns, ring moves, strip moves nearer/farther. Double tap to close.";
     else if (tr && tr->animation)

@@ -23,16 +23,26 @@ typedef struct parts_job {
     mesh_topology_t topology;
     segmentation_t result;
     mt_diag_t diag;
+    atomic_uint progress; /* thousandths of the pipeline done (segment_desc_t.progress) */
 } parts_job_t;
+
+static void parts_job_progress(void *user, const char *stage, double fraction)
+{
+    (void)stage;
+    parts_job_t *job = user;
+    atomic_store_explicit(&job->progress, (unsigned)(1000.0 * (fraction < 0.0 ? 0.0 : fraction > 1.0 ? 1.0 : fraction)),
+                          memory_order_relaxed);
+}
 
 /* The parts a finger grabs with: SEGMENT_GRAB_METHOD (mesh/segment.h says
  * why), and their editor, so that the first edit by hand costs one cut on the
  * frame thread, not the curvature and the editor as well (issue 14: an edit
- * answers within 100 ms at 20k vertices). */
+ * answers within 100 ms at 20k vertices). The status line shows the
+ * progress. */
 static int parts_job_run(void *user)
 {
     parts_job_t *job = user;
-    const segment_desc_t desc = {.method = SEGMENT_GRAB_METHOD};
+    const segment_desc_t desc = {.method = SEGMENT_GRAB_METHOD, .progress = parts_job_progress, .user = job};
     int err = segment_mesh(&job->mesh, &job->topology, &desc, &job->result, &job->diag);
     if (!err && segment_prepare_edits(&job->result, &job->mesh, &job->topology))
         MT_WARN("parts", "cannot prepare part edits now: the first edit will");
@@ -45,6 +55,7 @@ static void parts_job_done(void *user, int status)
     parts_t *p = ecs_is_alive(job->world, job->entity) ? ecs_get(job->world, job->entity, job->sc->parts) : NULL;
     if (p) {
         p->pending = false;
+        p->progress = NULL; /* the job goes below */
         if (status == 0) {
             p->seg = malloc(sizeof *p->seg);
             if (p->seg) {
@@ -84,12 +95,14 @@ int parts_request(ecs_world_t *w, const scene_components_t *sc, ecs_entity_t e, 
     if (!job)
         return MT_ERR_NOMEM;
     *job = (parts_job_t){.world = w, .sc = sc, .entity = e, .mesh = mc->rest, .topology = mc->topology};
+    atomic_init(&job->progress, 0u);
     int err = jobs_submit(jr->jobs, parts_job_run, parts_job_done, job, NULL);
     if (err) {
         free(job);
         return err;
     }
     p->pending = true;
+    p->progress = &job->progress;
     return 0;
 }
 
