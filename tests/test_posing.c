@@ -30,9 +30,9 @@
  *   - the whole mesh's volume stays within 10% of rest;
  *   - the 95th percentile of |log(l'/l)| over the ROI edges with a moving end
  *     is at most 1.10 × ARAP's;
- *   - where the part can follow without much stretch (FOLLOW_P95 and
- *     FOLLOW_MAX_STRAIN below, on ARAP's pose) the handle's centroid ends
- *     within 5% of the drag of the finger.
+ *   - where the part can follow without much stretch (followable() below:
+ *     decided from ARAP's pose and the ROI alone, not from the solver under
+ *     test) the handle's centroid ends within 5% of the drag of the finger.
  * And item 2: over the 50% drags, the median of the distortion ratio to ARAP
  * is at most 0.8.
  *
@@ -50,12 +50,19 @@ static const char *const organic_closed[] = {
 
 #define DRAGS_ALL 4u
 #define ASAN_MAX_VERTICES 4000u
-/* "The part can follow without much stretch": ARAP's own pose changes the
- * length of 95% of the region's edges by at most ~10% (|log l'/l| <= 0.10)
- * and no edge past the default's strain limit (ARAP_REACH_DEFAULT_MAX_STRAIN,
- * 1.2). */
-#define FOLLOW_P95 0.10
-#define FOLLOW_MAX_STRAIN ARAP_REACH_DEFAULT_MAX_STRAIN
+/* "The part can follow without much stretch" (followable()): hard ARAP,
+ * which puts the handle on the finger, changes the length of 95% of the
+ * region's edges by at most ~20% (|log l'/l| <= 0.20: beyond that a part
+ * reads as stretched, and it is twice what ARAP itself needs to bend Spot's
+ * body by a 10% drag, 0.08); and, for a part hanging from one joint (the ring
+ * is one loop), the finger is no farther from the joint than the handle's
+ * rest distance plus FOLLOW_LENGTH -- farther, following means lengthening
+ * the part, which issue 13's item 2 forbids past 15% (the part must swing
+ * and keep its length instead; test_posing_long_drag_on_a_leg). No edge
+ * maximum: hard ARAP pins the whole disc, which puts a spike under the
+ * finger that a soft handle does not make. */
+#define FOLLOW_P95 0.20
+#define FOLLOW_LENGTH 0.15
 #define ARAP_REF_ITERATIONS 3000u
 #define UNIT_MAX_ROI 1200u
 #define UNIT_DRAWS 32u
@@ -164,6 +171,56 @@ static void arap_reference(const roi_t *roi, const float *t, float *out)
     solver_arap()->release(st);
 }
 
+/* Whether the part can follow the finger without much stretch (FOLLOW_P95,
+ * FOLLOW_LENGTH), from ARAP's pose `ref_p95` and the ROI: its ring's loops
+ * (edge-connected BOUNDARY vertices) and, for one loop, the finger's
+ * distance from the loop's centre against the handle's rest distance. */
+static int followable(const roi_t *roi, const float *tr, double ref_p95)
+{
+    if (ref_p95 > FOLLOW_P95)
+        return 0;
+    uint32_t n = roi->n, *parent = malloc(sizeof(uint32_t) * n);
+    assert_non_null(parent);
+    for (uint32_t i = 0; i < n; i++)
+        parent[i] = i;
+    for (uint32_t i = 0; i < n; i++)
+        for (uint32_t k = roi->nbr_offset[i]; k < roi->nbr_offset[i + 1]; k++) {
+            uint32_t a = i, b = roi->nbr[k];
+            if (roi->role[a] != MT_SOLVER_BOUNDARY || roi->role[b] != MT_SOLVER_BOUNDARY)
+                continue;
+            while (parent[a] != a)
+                a = parent[a];
+            while (parent[b] != b)
+                b = parent[b];
+            parent[a > b ? a : b] = a > b ? b : a;
+        }
+    uint32_t loops = 0;
+    double ring[3] = {0, 0, 0}, c0[3] = {0, 0, 0};
+    uint32_t rn = 0, hv = 0;
+    for (uint32_t i = 0; i < n; i++) {
+        if (roi->role[i] == MT_SOLVER_BOUNDARY) {
+            loops += parent[i] == i;
+            for (int q = 0; q < 3; q++)
+                ring[q] += roi->rest[3 * i + q];
+            rn++;
+        } else if (roi->role[i] == MT_SOLVER_HANDLE) {
+            for (int q = 0; q < 3; q++)
+                c0[q] += roi->rest[3 * i + q];
+            hv++;
+        }
+    }
+    free(parent);
+    if (loops != 1)
+        return 1;
+    double rest = 0, finger = 0;
+    for (int q = 0; q < 3; q++) {
+        double c = c0[q] / hv, p = ring[q] / rn;
+        rest += (c - p) * (c - p);
+        finger += (c + tr[q] - p) * (c + tr[q] - p);
+    }
+    return sqrt(finger) <= (1.0 + FOLLOW_LENGTH) * sqrt(rest);
+}
+
 static void sweep_mesh(const char *name, uint32_t drags, sweep_t *sw)
 {
     char rel[160];
@@ -257,7 +314,7 @@ static void sweep_mesh(const char *name, uint32_t drags, sweep_t *sw)
             arap_reference(roi, tr, ref);
             metrics_t a = measure(&rs, roi, &m, &t, v0, ours, tr), b = measure(&rs, roi, &m, &t, v0, ref, tr);
             double ratio = (a.p95 + 1e-4) / (b.p95 + 1e-4);
-            int follow = b.p95 <= FOLLOW_P95 && b.max_strain <= FOLLOW_MAX_STRAIN;
+            int follow = followable(roi, tr, b.p95);
             const char *why = NULL;
             if (a.max_disp > 2 * drag + 0.02 * diag)
                 why = "a vertex moved more than 2x the drag + 2% of the diagonal";

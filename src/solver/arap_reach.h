@@ -94,7 +94,14 @@ typedef struct arap_reach_params {
 } arap_reach_params_t;
 
 #define ARAP_REACH_DEFAULT_CLUSTER_SIZE 1u
-#define ARAP_REACH_DEFAULT_STRETCH 1.0
+/* σ = 2: F_h is the force that moves the handle 2ℓ_h in the linearised
+ * energy, whose rotations are frozen, so it resists a swing as it would a
+ * stretch. A part swinging about its ring moves its handle by up to the
+ * chord of a half turn, 2ℓ_h: with σ = 1 the bound stopped reachable drags
+ * short (venus' head dragged by 10% of the diagonal ended 14% of the drag
+ * off the finger, test_posing); past reach the reach and strain limits, not
+ * F_h, keep the part whole. */
+#define ARAP_REACH_DEFAULT_STRETCH 2.0
 #define ARAP_REACH_DEFAULT_STIFFNESS 100.0
 #define ARAP_REACH_DEFAULT_TOLERANCE 1e-6
 #define ARAP_REACH_DEFAULT_SLACK 0.10
