@@ -50,19 +50,24 @@ static const char *const organic_closed[] = {
 
 #define DRAGS_ALL 4u
 #define ASAN_MAX_VERTICES 4000u
-/* "The part can follow without much stretch" (followable()): hard ARAP,
- * which puts the handle on the finger, changes the length of 95% of the
- * region's edges by at most ~20% (|log l'/l| <= 0.20: beyond that a part
- * reads as stretched, and it is twice what ARAP itself needs to bend Spot's
- * body by a 10% drag, 0.08); and, for a part hanging from one joint (the ring
- * is one loop), the finger is no farther from the joint than the handle's
- * rest distance plus FOLLOW_LENGTH -- farther, following means lengthening
- * the part, which issue 13's item 2 forbids past 15% (the part must swing
- * and keep its length instead; test_posing_long_drag_on_a_leg). No edge
- * maximum: hard ARAP pins the whole disc, which puts a spike under the
- * finger that a soft handle does not make. */
+/* "The part can follow without much stretch" (followable()), judged on
+ * hard ARAP's pose, which puts the handle on the finger:
+ *   - it changes the length of 95% of the region's edges by at most ~20%
+ *     (|log l'/l| <= FOLLOW_P95: beyond that a part reads as stretched; it is
+ *     twice what ARAP needs to move Spot's body by a 10% drag, 0.08);
+ *   - it stretches no edge to more than e ≈ 2.7 times its length
+ *     (FOLLOW_MAX_STRAIN): on a big region (a body) a tent pulled out under
+ *     the finger is under 5% of the edges, and the p95 alone does not see it
+ *     (Spot's body dragged by 50%: p95 0.13, one edge 20× its length);
+ *   - for a part hanging from one joint (the ring is one loop), the finger
+ *     is at most FOLLOW_LENGTH farther from the joint than the handle's rest
+ *     distance: farther, following means lengthening the whole part by
+ *     more than that, and the part should swing and keep its length (issue
+ *     13's item 2 allows 15%; test_posing_long_drag_on_a_leg).
+ * Decided from ARAP and the ROI alone, not from the solver under test. */
 #define FOLLOW_P95 0.20
-#define FOLLOW_LENGTH 0.15
+#define FOLLOW_MAX_STRAIN 1.0
+#define FOLLOW_LENGTH 0.10
 #define ARAP_REF_ITERATIONS 3000u
 #define UNIT_MAX_ROI 1200u
 #define UNIT_DRAWS 32u
@@ -171,13 +176,13 @@ static void arap_reference(const roi_t *roi, const float *t, float *out)
     solver_arap()->release(st);
 }
 
-/* Whether the part can follow the finger without much stretch (FOLLOW_P95,
- * FOLLOW_LENGTH), from ARAP's pose `ref_p95` and the ROI: its ring's loops
+/* Whether the part can follow the finger without much stretch (FOLLOW_*),
+ * from ARAP's pose (`ref_p95`, `ref_max`: its edges' |log l'/l|) and the ROI: its ring's loops
  * (edge-connected BOUNDARY vertices) and, for one loop, the finger's
  * distance from the loop's centre against the handle's rest distance. */
-static int followable(const roi_t *roi, const float *tr, double ref_p95)
+static int followable(const roi_t *roi, const float *tr, double ref_p95, double ref_max)
 {
-    if (ref_p95 > FOLLOW_P95)
+    if (ref_p95 > FOLLOW_P95 || ref_max > FOLLOW_MAX_STRAIN)
         return 0;
     uint32_t n = roi->n, *parent = malloc(sizeof(uint32_t) * n);
     assert_non_null(parent);
@@ -314,7 +319,7 @@ static void sweep_mesh(const char *name, uint32_t drags, sweep_t *sw)
             arap_reference(roi, tr, ref);
             metrics_t a = measure(&rs, roi, &m, &t, v0, ours, tr), b = measure(&rs, roi, &m, &t, v0, ref, tr);
             double ratio = (a.p95 + 1e-4) / (b.p95 + 1e-4);
-            int follow = followable(roi, tr, b.p95);
+            int follow = followable(roi, tr, b.p95, b.max_strain);
             const char *why = NULL;
             if (a.max_disp > 2 * drag + 0.02 * diag)
                 why = "a vertex moved more than 2x the drag + 2% of the diagonal";
