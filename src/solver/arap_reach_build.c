@@ -106,7 +106,9 @@ static int build_clusters(reach_maps_t *mp, const lap_system_t *s, uint32_t size
         mp->m = n;
         return 0;
     }
-    uint32_t *tile = malloc(sizeof(uint32_t) * n), *queue = malloc(sizeof(uint32_t) * n);
+    /* calloc: GCC's -fsanitize builds cannot see the REACH_NONE loop below
+     * fill it (-Wmaybe-uninitialized at the reach_dijkstra call). */
+    uint32_t *tile = calloc(n, sizeof(uint32_t)), *queue = malloc(sizeof(uint32_t) * n);
     uint32_t *tile_size = malloc(sizeof(uint32_t) * n), *owner = malloc(sizeof(uint32_t) * n);
     uint32_t *centre = malloc(sizeof(uint32_t) * n);
     double *sum = calloc(3 * (size_t)n, sizeof(double)), *best = malloc(sizeof(double) * n);
