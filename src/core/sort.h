@@ -13,4 +13,8 @@ int sort_cmp_double(const void *a, const void *b);
 /* Sorts a[0..n) ascending and drops repeats; returns the new count. */
 uint32_t sort_unique_u32(uint32_t *a, uint32_t n);
 
+/* Position of `v` in the ascending run a[lo..hi) (a sorted CSR row: a[off[i]..off[i+1])),
+ * or UINT32_MAX when it is not there. */
+uint32_t sort_find_u32(const uint32_t *a, uint32_t lo, uint32_t hi, uint32_t v);
+
 #endif

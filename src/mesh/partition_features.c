@@ -1,4 +1,5 @@
 /* Salient parts, stage 1: per-edge features (lengths, dual lengths, bends at a smoothing scale) and outward normals. */
+#include "core/sort.h"
 #include "core/error.h"
 #include "mesh/salient_internal.h"
 
@@ -22,15 +23,7 @@ void sal_features_free(sal_features_t *f)
 
 uint32_t sal_arc(const sal_features_t *f, uint32_t a, uint32_t b)
 {
-    uint32_t lo = f->off[a], hi = f->off[a + 1];
-    while (lo < hi) {
-        uint32_t mid = lo + (hi - lo) / 2;
-        if (f->adj[mid] < b)
-            lo = mid + 1;
-        else
-            hi = mid;
-    }
-    return lo < f->off[a + 1] && f->adj[lo] == b ? lo : MESH_NONE;
+    return sort_find_u32(f->adj, f->off[a], f->off[a + 1], b); /* MESH_NONE if absent */
 }
 
 static double dot3(const double *a, const double *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }

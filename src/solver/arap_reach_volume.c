@@ -1,4 +1,5 @@
 /* arap-reach volume term: each global step projected back onto the ROI's rest volume along an ARAP-smooth field. */
+#include "core/sort.h"
 #include "solver/arap_reach_internal.h"
 
 #include "solver/volume.h"
@@ -56,15 +57,7 @@ void reach_volume_free(reach_state_t *st)
 /* Position of `j` in the sorted CSR row of `i`, or REACH_NONE. */
 static uint32_t row_find(const lap_system_t *s, uint32_t i, uint32_t j)
 {
-    uint32_t lo = s->nbr_offset[i], hi = s->nbr_offset[i + 1];
-    while (lo < hi) {
-        uint32_t mid = lo + (hi - lo) / 2;
-        if (s->nbr[mid] < j)
-            lo = mid + 1;
-        else
-            hi = mid;
-    }
-    return lo < s->nbr_offset[i + 1] && s->nbr[lo] == j ? lo : REACH_NONE;
+    return sort_find_u32(s->nbr, s->nbr_offset[i], s->nbr_offset[i + 1], j); /* REACH_NONE if absent */
 }
 
 /* Is the moving region closed against the ring? Every edge of the ROI's

@@ -1,4 +1,5 @@
 /* Cotangent weights and the per-coordinate Laplacian (shared by arap and laplacian-rot). */
+#include "core/sort.h"
 #include "solver/cotan.h"
 
 #include "core/clock.h"
@@ -13,15 +14,7 @@
 /* Position of `j` in the sorted CSR row of `i`, or UINT32_MAX. */
 static uint32_t csr_find(const uint32_t *off, const uint32_t *nbr, uint32_t i, uint32_t j)
 {
-    uint32_t lo = off[i], hi = off[i + 1];
-    while (lo < hi) {
-        uint32_t mid = lo + (hi - lo) / 2;
-        if (nbr[mid] < j)
-            lo = mid + 1;
-        else
-            hi = mid;
-    }
-    return lo < off[i + 1] && nbr[lo] == j ? lo : UINT32_MAX;
+    return sort_find_u32(nbr, off[i], off[i + 1], j);
 }
 
 /* cotan_weights, with the reverse of each CSR entry when the caller has it

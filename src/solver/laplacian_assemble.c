@@ -1,4 +1,5 @@
 /* laplacian solver assembly: ROI checks, similarity fits, energy rows, normal matrix, pinning. */
+#include "core/sort.h"
 #include "solver/laplacian.h"
 #include "solver/laplacian_internal.h"
 
@@ -238,15 +239,7 @@ int laplacian__validate_roi(const mt_solver_roi_t *roi, const mt_solver_options_
 
 static uint32_t find_slot(const mt_solver_roi_t *roi, uint32_t a, uint32_t b)
 {
-    uint32_t lo = roi->nbr_offset[a], hi = roi->nbr_offset[a + 1];
-    while (lo < hi) {
-        uint32_t mid = lo + (hi - lo) / 2;
-        if (roi->nbr[mid] < b)
-            lo = mid + 1;
-        else
-            hi = mid;
-    }
-    return lo < roi->nbr_offset[a + 1] && roi->nbr[lo] == b ? lo : NONE;
+    return sort_find_u32(roi->nbr, roi->nbr_offset[a], roi->nbr_offset[a + 1], b); /* NONE if absent */
 }
 
 /* Cotangent weights per directed neighbour slot: c_ab = (cot α + cot β) / 2
