@@ -274,6 +274,21 @@ static int binding_alloc(deform_binding_t *b, const ecs_entity_t *handles)
     return 0;
 }
 
+/* The volume correction of one ROI, each vertex labelled with its part
+ * (volume.h weighs the parts apart); any thread. */
+static int roi_volume_bind(const volume_mesh_t *vm, const partition_result_t *parts, const roi_t *roi,
+                           volume_state_t **out, mt_diag_t *d)
+{
+    uint32_t *part = malloc(sizeof(uint32_t) * (roi->n ? roi->n : 1));
+    if (!part)
+        return mt_diag_set(d, MT_ERR_NOMEM, "out of memory");
+    for (uint32_t i = 0; i < roi->n; i++)
+        part[i] = parts ? parts->part_of_vertex[roi->welded[i]] : 0;
+    int err = volume_bind(vm, &(volume_bind_desc_t){.roi = &roi->view, .welded = roi->welded, .part = part}, out, d);
+    free(part);
+    return err;
+}
+
 /* Volume states for every ROI of `b` (any thread: the volume mesh is read-only). */
 static int binding_attach_volume(deform_binding_t *b, const volume_mesh_t *vm, const partition_result_t *parts,
                                  mt_diag_t *d)
@@ -297,17 +312,10 @@ static int binding_attach_volume(deform_binding_t *b, const volume_mesh_t *vm, c
                 return err;
             continue;
         }
-        uint32_t *part = malloc(sizeof(uint32_t) * roi->n);
         b->corrected[r] = malloc(sizeof(float) * 3 * roi->n);
-        if (!part || !b->corrected[r]) {
-            free(part);
+        if (!b->corrected[r])
             return mt_diag_set(d, MT_ERR_NOMEM, "out of memory");
-        }
-        for (uint32_t i = 0; i < roi->n; i++)
-            part[i] = parts ? parts->part_of_vertex[roi->welded[i]] : 0;
-        int err = volume_bind(vm, &(volume_bind_desc_t){.roi = &roi->view, .welded = roi->welded, .part = part},
-                              &b->vstates[r], d);
-        free(part);
+        int err = roi_volume_bind(vm, parts, roi, &b->vstates[r], d);
         if (err)
             return err;
     }
@@ -617,14 +625,7 @@ static int prebind_job_run(void *user)
     if (job->volume_mesh) {
         /* With Volume on, a grab would otherwise bind the correction on
          * the frame thread (measured at 20k: 22 ms of CPU for four parts). */
-        uint32_t *part = malloc(sizeof(uint32_t) * (r->n ? r->n : 1));
-        if (!part)
-            return mt_diag_set(&job->diag, MT_ERR_NOMEM, "out of memory");
-        for (uint32_t i = 0; i < r->n; i++)
-            part[i] = job->parts ? job->parts->part_of_vertex[r->welded[i]] : 0;
-        err = volume_bind(job->volume_mesh, &(volume_bind_desc_t){.roi = &r->view, .welded = r->welded, .part = part},
-                          &job->result.vstate, &job->diag);
-        free(part);
+        err = roi_volume_bind(job->volume_mesh, job->parts, r, &job->result.vstate, &job->diag);
         if (err) {
             mt_diag_prefix(&job->diag, "prebinding the volume correction");
             return err;
