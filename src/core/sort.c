@@ -30,16 +30,3 @@ uint32_t sort_unique_u32(uint32_t *a, uint32_t n)
             a[u++] = a[i];
     return u;
 }
-
-uint32_t sort_find_u32(const uint32_t *a, uint32_t lo, uint32_t hi, uint32_t v)
-{
-    uint32_t end = hi;
-    while (lo < hi) {
-        uint32_t mid = lo + (hi - lo) / 2;
-        if (a[mid] < v)
-            lo = mid + 1;
-        else
-            hi = mid;
-    }
-    return lo < end && a[lo] == v ? lo : UINT32_MAX;
-}

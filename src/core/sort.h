@@ -14,7 +14,19 @@ int sort_cmp_double(const void *a, const void *b);
 uint32_t sort_unique_u32(uint32_t *a, uint32_t n);
 
 /* Position of `v` in the ascending run a[lo..hi) (a sorted CSR row: a[off[i]..off[i+1])),
- * or UINT32_MAX when it is not there. */
-uint32_t sort_find_u32(const uint32_t *a, uint32_t lo, uint32_t hi, uint32_t v);
+ * or UINT32_MAX when it is not there. Inline: the binds call it once per
+ * face corner (a call per lookup was a few percent of arap-reach's bind). */
+static inline uint32_t sort_find_u32(const uint32_t *a, uint32_t lo, uint32_t hi, uint32_t v)
+{
+    uint32_t end = hi;
+    while (lo < hi) {
+        uint32_t mid = lo + (hi - lo) / 2;
+        if (a[mid] < v)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    return lo < end && a[lo] == v ? lo : UINT32_MAX;
+}
 
 #endif

@@ -161,7 +161,8 @@ static int set_handles_impl(reach_state_t *st, const uint32_t *handle_of, uint32
         for (uint32_t q = 0; q < 3 && g0 + q < hc; q++)
             for (uint32_t e = st->hoff[g0 + q]; e < st->hoff[g0 + q + 1]; e++)
                 st->b[(size_t)q * nu + st->hrow[e]] = st->hw[e];
-        int rc = sparse_factor_solve(st->sys.ctx, st->sys.factor, st->b, st->b, 3, &d);
+        /* The iteration's own 3-column solve (no CHOLMOD workspace to make). */
+        int rc = sparse_factor_solve_rows(st->sys.ctx, st->sys.factor, st->b, st->b, 3, &d);
         if (rc) {
             free_handles(st);
             return fail(err, err_len, rc, "arap-reach: handle response: %s", d.msg);
@@ -400,7 +401,7 @@ int arap_reach_bind(const mt_solver_roi_t *roi, const mt_solver_options_t *opt, 
      * CPU time under load; at 40k the simplicial factorization is faster too,
      * 204 vs 308 ms), and this factor is solved every iteration. */
     static const sparse_options_t simplicial = {.kind = SPARSE_KIND_SIMPLICIAL};
-    int rc = lap_system_bind_with(&st->sys, &view, MT_SOLVER_WEIGHTS_COTAN, &simplicial, &d);
+    int rc = lap_system_bind_with(&st->sys, &view, MT_SOLVER_WEIGHTS_COTAN, &simplicial, 1, &d);
     free(role), free(none);
     if (rc) {
         free(st);

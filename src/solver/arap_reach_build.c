@@ -180,6 +180,63 @@ out:
 
 /* ---- maps -------------------------------------------------------------------- */
 
+/* Is every vertex its own cluster (the default, cluster_size 1)? */
+static int per_vertex(const reach_maps_t *mp, uint32_t n)
+{
+    for (uint32_t i = 0; i < n; i++)
+        if (mp->cluster_of[i] != i)
+            return 0;
+    return 1;
+}
+
+/* build_cov for one rotation per vertex: cluster i touches i (q_i = Σ_j w e)
+ * and each neighbour j once (q_j = −w e), in the general loop's order
+ * (i first, then the CSR row), each sum formed as there, so the same bits;
+ * without its stamps and scatter (a fifth of the maps' time at ROI 10k).
+ * Two passes over the row: q_i is needed first. */
+static void cov_per_vertex(reach_maps_t *mp, const lap_system_t *s)
+{
+    size_t at = 0;
+    for (uint32_t i = 0; i < s->n; i++) {
+        const double *pi = s->rest + 3 * (size_t)i;
+        double qi[3] = {0.0, 0.0, 0.0}, tau = 0.0, *c0 = mp->cov0 + 9 * (size_t)i;
+        mp->cov_off[i] = (uint32_t)at;
+        for (uint32_t k = s->nbr_offset[i]; k < s->nbr_offset[i + 1]; k++) {
+            const double *pj = s->rest + 3 * (size_t)s->nbr[k];
+            double w = s->w[k], e[3] = {pi[0] - pj[0], pi[1] - pj[1], pi[2] - pj[2]};
+            tau += w * (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+            for (int q = 0; q < 3; q++)
+                qi[q] += w * e[q];
+        }
+        mp->tie[i] = REACH_TIE_BREAK * tau;
+        if (s->free_index[i] == UINT32_MAX) {
+            for (int col = 0; col < 3; col++)
+                for (int r = 0; r < 3; r++)
+                    c0[3 * col + r] += pi[r] * qi[col];
+        } else if (s->nbr_offset[i + 1] > s->nbr_offset[i]) { /* an isolated vertex touches nothing */
+            mp->cov_row[at] = s->free_index[i];
+            memcpy(mp->cov_q + 3 * at, qi, sizeof qi);
+            at++;
+        }
+        for (uint32_t k = s->nbr_offset[i]; k < s->nbr_offset[i + 1]; k++) {
+            uint32_t j = s->nbr[k];
+            const double *pj = s->rest + 3 * (size_t)j;
+            double w = s->w[k], e[3] = {pi[0] - pj[0], pi[1] - pj[1], pi[2] - pj[2]};
+            double qj[3] = {0.0 + -w * e[0], 0.0 + -w * e[1], 0.0 + -w * e[2]};
+            if (s->free_index[j] == UINT32_MAX) {
+                for (int col = 0; col < 3; col++)
+                    for (int r = 0; r < 3; r++)
+                        c0[3 * col + r] += pj[r] * qj[col];
+            } else {
+                mp->cov_row[at] = s->free_index[j];
+                memcpy(mp->cov_q + 3 * at, qj, sizeof qj);
+                at++;
+            }
+        }
+    }
+    mp->cov_off[s->n] = (uint32_t)at;
+}
+
 /* Cluster c's covariance M_c = Σ_{i∈c} Σ_j w_ij (x_i − x_j) e_ijᵀ, e_ij = p_i − p_j,
  * collects q_k = Σ ±w e for every vertex k it touches (its members and their
  * neighbours): unknown k give CSR entries, fixed k the constant cov0. */
@@ -211,6 +268,11 @@ static int build_cov(reach_maps_t *mp, const lap_system_t *s)
     for (uint32_t i = 0; i < n; i++)
         stamp[i] = REACH_NONE;
     size_t at = 0;
+    if (m == n && per_vertex(mp, n)) {
+        cov_per_vertex(mp, s);
+        rc = 0;
+        goto out;
+    }
     for (uint32_t c = 0; c < m; c++) {
         uint32_t nt = 0;
         double tau = 0.0;
@@ -276,6 +338,9 @@ static int build_rhs(reach_maps_t *mp, const lap_system_t *s)
     if (!mp->rhs_off || !mp->rhs_cl || !mp->rhs_u || !mp->b0)
         return MT_ERR_NOMEM;
     size_t at = 0;
+    /* One rotation per vertex: each neighbour's cluster is its own, so the
+     * search for its slot (quadratic in the degree) always ends at `at`. */
+    int identity = mp->m == n && per_vertex(mp, n);
     for (uint32_t r = 0; r < nu; r++) {
         uint32_t k = s->free_vertex[r];
         const double *pk = s->rest + 3 * (size_t)k;
@@ -294,8 +359,11 @@ static int build_rhs(reach_maps_t *mp, const lap_system_t *s)
                 mp->rhs_u[3 * first + q] += h[q];
             uint32_t cj = mp->cluster_of[j];
             size_t slot = first;
-            while (slot < at && mp->rhs_cl[slot] != cj)
-                slot++;
+            if (identity) /* cj = j: new in this row, and not k's own */
+                slot = at;
+            else
+                while (slot < at && mp->rhs_cl[slot] != cj)
+                    slot++;
             if (slot == at) {
                 mp->rhs_cl[at] = cj;
                 mp->rhs_u[3 * at] = mp->rhs_u[3 * at + 1] = mp->rhs_u[3 * at + 2] = 0.0;

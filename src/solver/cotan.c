@@ -41,22 +41,24 @@ static int weights_with_rev(const mt_solver_roi_t *roi, uint32_t kind, const uin
             in.degenerate_faces++;
             continue;
         }
-        double p[3][3];
-        for (int a = 0; a < 3; a++)
-            for (int k = 0; k < 3; k++)
-                p[a][k] = roi->rest[3 * c[a] + k];
-        double e[3][3], len2[3]; /* e[a] = edge opposite corner a: p[a+2] - p[a+1] */
-        for (int a = 0; a < 3; a++) {
-            int b = (a + 1) % 3, q = (a + 2) % 3;
-            for (int k = 0; k < 3; k++)
-                e[a][k] = p[q][k] - p[b][k];
-            len2[a] = e[a][0] * e[a][0] + e[a][1] * e[a][1] + e[a][2] * e[a][2];
-        }
-        double cx = e[1][1] * e[2][2] - e[1][2] * e[2][1];
-        double cy = e[1][2] * e[2][0] - e[1][0] * e[2][2];
-        double cz = e[1][0] * e[2][1] - e[1][1] * e[2][0];
+        /* Written out per corner (the loops over a with (a + 1) % 3 stayed
+         * loops at -O2: a tenth of the bind at ROI 10k); the same operations
+         * in the same order as the loops were, so the same bits. */
+        const double p0[3] = {roi->rest[3 * c[0]], roi->rest[3 * c[0] + 1], roi->rest[3 * c[0] + 2]};
+        const double p1[3] = {roi->rest[3 * c[1]], roi->rest[3 * c[1] + 1], roi->rest[3 * c[1] + 2]};
+        const double p2[3] = {roi->rest[3 * c[2]], roi->rest[3 * c[2] + 1], roi->rest[3 * c[2] + 2]};
+        /* e_a = the edge opposite corner a: p[a+2] - p[a+1] */
+        const double e0[3] = {p2[0] - p1[0], p2[1] - p1[1], p2[2] - p1[2]};
+        const double e1[3] = {p0[0] - p2[0], p0[1] - p2[1], p0[2] - p2[2]};
+        const double e2[3] = {p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]};
+        double l0 = e0[0] * e0[0] + e0[1] * e0[1] + e0[2] * e0[2];
+        double l1 = e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2];
+        double l2 = e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2];
+        double cx = e1[1] * e2[2] - e1[2] * e2[1];
+        double cy = e1[2] * e2[0] - e1[0] * e2[2];
+        double cz = e1[0] * e2[1] - e1[1] * e2[0];
         double area2 = sqrt(cx * cx + cy * cy + cz * cz); /* twice the area */
-        double lmax2 = fmax(len2[0], fmax(len2[1], len2[2]));
+        double lmax2 = fmax(l0, fmax(l1, l2));
         if (!isfinite(area2) || !isfinite(lmax2) || !(area2 > COTAN_DEGENERATE * lmax2)) {
             in.degenerate_faces++;
             continue;
@@ -64,11 +66,13 @@ static int weights_with_rev(const mt_solver_roi_t *roi, uint32_t kind, const uin
         /* Corner a sits between edges e[b] and e[q] (pointing away from and
          * towards it): cot a = (u·v)/|u×v| with u = p[b]-p[a], v = p[q]-p[a],
          * and |u×v| is twice the area for every corner. */
+        const double *pc[3] = {p0, p1, p2};
         for (int a = 0; a < 3; a++) {
-            int b = (a + 1) % 3, q = (a + 2) % 3;
-            double dot = 0.0;
-            for (int k = 0; k < 3; k++)
-                dot += (p[b][k] - p[a][k]) * (p[q][k] - p[a][k]);
+            static const int next[3] = {1, 2, 0}, prev[3] = {2, 0, 1};
+            int b = next[a], q = prev[a];
+            const double *pa = pc[a], *pb = pc[b], *pq = pc[q];
+            double dot = (pb[0] - pa[0]) * (pq[0] - pa[0]) + (pb[1] - pa[1]) * (pq[1] - pa[1]) +
+                         (pb[2] - pa[2]) * (pq[2] - pa[2]);
             double half_cot = 0.5 * dot / area2;
             uint32_t i = c[b], j = c[q];
             uint32_t kij = csr_find(roi->nbr_offset, roi->nbr, i, j);
@@ -247,11 +251,11 @@ static int check_pinned(const lap_system_t *s, uint32_t *queue, uint8_t *seen, m
 
 int lap_system_bind(lap_system_t *s, const mt_solver_roi_t *roi, uint32_t weights, mt_diag_t *d)
 {
-    return lap_system_bind_with(s, roi, weights, NULL, d);
+    return lap_system_bind_with(s, roi, weights, NULL, 0, d);
 }
 
 int lap_system_bind_with(lap_system_t *s, const mt_solver_roi_t *roi, uint32_t weights,
-                         const sparse_options_t *sparse, mt_diag_t *d)
+                         const sparse_options_t *sparse, int rows_only, mt_diag_t *d)
 {
     memset(s, 0, sizeof *s);
     if (!roi)
@@ -305,11 +309,12 @@ int lap_system_bind_with(lap_system_t *s, const mt_solver_roi_t *roi, uint32_t w
     memcpy(s->handle_of, roi->handle_of, sizeof(uint32_t) * n);
     memcpy(s->rest_f, roi->rest, sizeof(float) * 3 * n);
     double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
-    for (uint32_t i = 0; i < 3 * n; i++) {
-        s->rest[i] = roi->rest[i];
-        lo[i % 3] = fmin(lo[i % 3], s->rest[i]);
-        hi[i % 3] = fmax(hi[i % 3], s->rest[i]);
-    }
+    for (uint32_t i = 0; i < n; i++)
+        for (int k = 0; k < 3; k++) { /* finite (check_roi): plain compares, no fmin calls */
+            double v = s->rest[3 * (size_t)i + k] = roi->rest[3 * (size_t)i + k];
+            lo[k] = v < lo[k] ? v : lo[k];
+            hi[k] = v > hi[k] ? v : hi[k];
+        }
     s->diagonal = sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +
                        (hi[2] - lo[2]) * (hi[2] - lo[2]));
     for (uint32_t i = 0; i < n; i++) {
@@ -345,33 +350,41 @@ int lap_system_bind_with(lap_system_t *s, const mt_solver_roi_t *roi, uint32_t w
         s->seconds_assemble = mt_now() - t0;
         return 0;
     }
-    sparse_triplets_t tr;
-    rc = sparse_triplets_init(&tr, s->n_free, (size_t)s->n_free + m / 2);
-    if (rc) {
+    /* L_FF's lower triangle straight into CSC from the CSR (no triplets, no
+     * sort): free rows are numbered in vertex order, so column c (vertex i)
+     * holds the diagonal, then the free neighbours j > i in their sorted CSR
+     * order, which is ascending row order. The values are the triplets' of
+     * before bit for bit (w is symmetric: both halves get the same sums). */
+    uint32_t nf = s->n_free;
+    size_t cap = (size_t)nf + m / 2 + 1;
+    uint32_t *colptr = malloc(sizeof(uint32_t) * ((size_t)nf + 1)), *rowidx = malloc(sizeof(uint32_t) * cap);
+    double *val = malloc(sizeof(double) * cap);
+    if (!colptr || !rowidx || !val) {
+        free(colptr), free(rowidx), free(val);
         lap_system_free(s);
-        return mt_diag_set(d, rc, "out of memory for the Laplacian of %u free vertices", s->n_free);
+        return mt_diag_set(d, MT_ERR_NOMEM, "out of memory for the Laplacian of %u free vertices", nf);
     }
-    for (uint32_t r = 0; r < s->n_free && rc == 0; r++) {
-        uint32_t i = s->free_vertex[r];
+    uint32_t at = 0;
+    for (uint32_t c = 0; c < nf; c++) {
+        uint32_t i = s->free_vertex[c], dslot = at++;
         double diag = 0.0;
+        colptr[c] = dslot;
+        rowidx[dslot] = c;
         for (uint32_t k = s->nbr_offset[i]; k < s->nbr_offset[i + 1]; k++) {
             uint32_t j = s->nbr[k];
             diag += s->w[k];
-            if (j < i && s->free_index[j] != UINT32_MAX) /* lower triangle, once per edge */
-                rc = sparse_triplets_add(&tr, r, s->free_index[j], -s->w[k]);
+            if (j > i && s->free_index[j] != UINT32_MAX) { /* lower triangle, once per edge */
+                rowidx[at] = s->free_index[j];
+                val[at++] = -s->w[k];
+            }
         }
-        if (rc == 0)
-            rc = sparse_triplets_add(&tr, r, r, diag);
+        val[dslot] = diag;
     }
-    if (rc) {
-        sparse_triplets_free(&tr);
-        lap_system_free(s);
-        return mt_diag_set(d, rc, "out of memory assembling the Laplacian of %u free vertices",
-                           s->n_free);
-    }
+    colptr[nf] = at;
     s->seconds_assemble = mt_now() - t0;
-    rc = sparse_factor_create(s->ctx, &tr, &s->factor, d);
-    sparse_triplets_free(&tr);
+    const sparse_csc_t lower = {nf, colptr, rowidx, val};
+    rc = sparse_factor_create_csc(s->ctx, &lower, &s->factor, d);
+    free(colptr), free(rowidx), free(val);
     if (rc) {
         mt_diag_prefix(d, "factorizing the per-coordinate Laplacian");
         lap_system_free(s);
@@ -382,6 +395,8 @@ int lap_system_bind_with(lap_system_t *s, const mt_solver_roi_t *roi, uint32_t w
     s->seconds_analyze = fi.seconds_analyze;
     s->seconds_factorize = fi.seconds_factorize;
     s->factor_nonzeros = fi.nonzeros;
+    if (rows_only)
+        return 0;
     /* One solve of the width used per frame, so that CHOLMOD's workspaces
      * exist before the first frame (sparse.h: no allocation afterwards). */
     double *tmp = calloc((size_t)s->n_free * 3, sizeof(double));

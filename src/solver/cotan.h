@@ -95,9 +95,13 @@ typedef struct lap_system {
  * MT_ERR_RANGE / MT_ERR_NOMEM / a mapped CHOLMOD error, with `d` filled; on
  * failure *s is freed. */
 int lap_system_bind(lap_system_t *s, const mt_solver_roi_t *roi, uint32_t weights, mt_diag_t *d);
-/* The same with CHOLMOD ordering / factorization kind options (sparse.h; NULL = defaults). */
+/* The same with CHOLMOD ordering / factorization kind options (sparse.h;
+ * NULL = defaults) and without the warm-up solve when `rows_only`: for a
+ * caller that solves only through sparse_factor_solve_rows (its workspace
+ * is made at factorization), the warm-up is a wasted back substitution
+ * (3% of arap-reach's bind at ROI 10k). */
 int lap_system_bind_with(lap_system_t *s, const mt_solver_roi_t *roi, uint32_t weights,
-                         const sparse_options_t *sparse, mt_diag_t *d);
+                         const sparse_options_t *sparse, int rows_only, mt_diag_t *d);
 void lap_system_free(lap_system_t *s);
 
 /* Positions of the constrained vertices in x (n×3 interleaved doubles):
