@@ -9,6 +9,9 @@
 #include "ui/ui.h"
 
 #include <errno.h>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -326,8 +329,27 @@ static int run_app(int argc, char **argv)
     return status;
 }
 
+/* Freed memory stays in the heap for the next bind. A bind allocates and
+ * touches about 15 MB at ROI 10k (the factor, the rotation maps, the volume
+ * term), and binds follow one another (prebinding every part, a grab's ROI,
+ * the re-prebind after it). glibc maps blocks over 128 KB fresh and hands
+ * the heap's top back to the kernel above 128 KB, so each bind paid ~3,200
+ * page faults (a fifth of the CPU samples of repeated arap-reach binds at
+ * ROI 10k were the kernel clearing pages; 2% with these thresholds);
+ * fixed thresholds keep blocks up to 32 MB in the heap and up to 64 MB of
+ * free top. The peak resident size barely moves (28.0 -> 29.3 MB over five
+ * binds at ROI 10k; bench frame prints it per size). */
+static void keep_freed_memory(void)
+{
+#ifdef __GLIBC__
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
+    mallopt(M_TRIM_THRESHOLD, 64 << 20);
+#endif
+}
+
 int main(int argc, char **argv)
 {
+    keep_freed_memory();
     if (argc >= 2) {
         const char *sub = argv[1];
         if (!strcmp(sub, "info"))
