@@ -6,6 +6,8 @@
 #include "mesh/mesh.h"
 #include "solver/arap.h"
 #include "solver/arap_reach.h"
+#include "solver/arap_reach_internal.h"
+#include "solver/cotan.h"
 #include "solver/roi.h"
 
 #include <malloc.h>
@@ -473,6 +475,102 @@ static void test_arap_reach_energy_and_acceleration(void **state)
 
 /* Clusters cover the ROI, each is connected, and their mean size is near
  * the one asked for. */
+/* The bind's maps against the sums they stand for, at the rest shape (x = p,
+ * every R = I): cluster c's covariance M_c = cov0_c + Σ x_row q ᵀ must be
+ * Σ_{i∈c} Σ_j w_ij e_ij e_ijᵀ (e_ij = p_i − p_j), its tie-break 1e-7 tr M_c,
+ * and row k's right-hand side b0_k + Σ u must be Σ_j w_kj e_kj + Σ_{j∈B} w_kj p_j
+ * (L_FF p_F, the rest a fixed point). One rotation per vertex (the default,
+ * its own two-pass build) and clusters of 8 (the general build) alike. */
+static void test_arap_reach_maps_reproduce_the_rest_sums(void **state)
+{
+    (void)state;
+    fixture_t f;
+    fixture_arm(&f, 2000);
+    mt_solver_roi_t view = f.roi->view;
+    uint32_t n = view.n;
+    uint8_t *role = malloc(n);
+    uint32_t *none = malloc(sizeof(uint32_t) * n);
+    assert_true(role && none);
+    for (uint32_t i = 0; i < n; i++) {
+        role[i] = view.role[i] == MT_SOLVER_BOUNDARY ? MT_SOLVER_BOUNDARY : MT_SOLVER_FREE;
+        none[i] = UINT32_MAX;
+    }
+    view.role = role, view.handle_of = none, view.handle_count = 0;
+    lap_system_t s;
+    mt_diag_t d = {{0}};
+    const sparse_options_t simplicial = {.kind = SPARSE_KIND_SIMPLICIAL};
+    if (lap_system_bind_with(&s, &view, MT_SOLVER_WEIGHTS_COTAN, &simplicial, 1, &d))
+        fail_msg("lap_system_bind_with: %s", d.msg);
+    const uint32_t sizes[2] = {1, 8};
+    for (int z = 0; z < 2; z++) {
+        reach_maps_t mp;
+        if (reach_maps_build(&mp, &s, &view, sizes[z], &d))
+            fail_msg("reach_maps_build: %s", d.msg);
+        assert_true(sizes[z] == 1 ? mp.m == n : mp.m < n / 4);
+        double *want = calloc(9 * (size_t)mp.m, sizeof(double)), scale = 0.0;
+        assert_non_null(want);
+        for (uint32_t i = 0; i < n; i++)
+            for (uint32_t k = s.nbr_offset[i]; k < s.nbr_offset[i + 1]; k++) {
+                const double *pi = s.rest + 3 * (size_t)i, *pj = s.rest + 3 * (size_t)s.nbr[k];
+                double e[3] = {pi[0] - pj[0], pi[1] - pj[1], pi[2] - pj[2]};
+                for (int col = 0; col < 3; col++)
+                    for (int r = 0; r < 3; r++)
+                        want[9 * (size_t)mp.cluster_of[i] + 3 * col + r] += s.w[k] * e[r] * e[col];
+            }
+        for (size_t k = 0; k < 9 * (size_t)mp.m; k++)
+            scale = fmax(scale, fabs(want[k]));
+        for (uint32_t c = 0; c < mp.m; c++) {
+            double got[9], *w9 = want + 9 * (size_t)c;
+            memcpy(got, mp.cov0 + 9 * (size_t)c, sizeof got);
+            for (uint32_t e = mp.cov_off[c]; e < mp.cov_off[c + 1]; e++) {
+                const double *x = s.rest + 3 * (size_t)s.free_vertex[mp.cov_row[e]], *q = mp.cov_q + 3 * (size_t)e;
+                for (int col = 0; col < 3; col++)
+                    for (int r = 0; r < 3; r++)
+                        got[3 * col + r] += x[r] * q[col];
+            }
+            for (int k = 0; k < 9; k++)
+                assert_true(fabs(got[k] - w9[k]) <= 1e-12 * scale);
+            assert_true(fabs(mp.tie[c] - 1e-7 * (w9[0] + w9[4] + w9[8])) <= 1e-12 * (mp.tie[c] + 1e-300));
+        }
+        uint32_t nu = s.n_free;
+        for (uint32_t r = 0; r < nu; r++) {
+            uint32_t k = s.free_vertex[r];
+            const double *pk = s.rest + 3 * (size_t)k;
+            double got[3] = {mp.b0[r], mp.b0[nu + r], mp.b0[2 * (size_t)nu + r]}, ref[3] = {0, 0, 0};
+            assert_int_equal(mp.rhs_cl[mp.rhs_off[r]], mp.cluster_of[k]); /* own cluster first */
+            for (uint32_t e = mp.rhs_off[r]; e < mp.rhs_off[r + 1]; e++) {
+                for (uint32_t e2 = mp.rhs_off[r]; e2 < e; e2++)
+                    assert_true(mp.rhs_cl[e2] != mp.rhs_cl[e]); /* one entry per cluster */
+                /* u_{k,c} = ½ Σ_{j: c(j) = c} w e_kj, plus ½ Σ_j w e_kj for k's own c. */
+                double u[3] = {0, 0, 0};
+                for (uint32_t a = s.nbr_offset[k]; a < s.nbr_offset[k + 1]; a++) {
+                    const double *pj = s.rest + 3 * (size_t)s.nbr[a];
+                    double own = mp.rhs_cl[e] == mp.cluster_of[k], other = mp.rhs_cl[e] == mp.cluster_of[s.nbr[a]];
+                    for (int q = 0; q < 3; q++)
+                        u[q] += 0.5 * (own + other) * s.w[a] * (pk[q] - pj[q]);
+                }
+                for (int q = 0; q < 3; q++) {
+                    assert_true(fabs(mp.rhs_u[3 * (size_t)e + q] - u[q]) <= 1e-12 * (fabs(u[q]) + 1e-3 * f.diag));
+                    got[q] += mp.rhs_u[3 * (size_t)e + q];
+                }
+            }
+            for (uint32_t e = s.nbr_offset[k]; e < s.nbr_offset[k + 1]; e++) {
+                uint32_t j = s.nbr[e];
+                const double *pj = s.rest + 3 * (size_t)j;
+                for (int q = 0; q < 3; q++)
+                    ref[q] += s.w[e] * (pk[q] - pj[q]) + (s.role[j] == MT_SOLVER_BOUNDARY ? s.w[e] * pj[q] : 0.0);
+            }
+            for (int q = 0; q < 3; q++)
+                assert_true(fabs(got[q] - ref[q]) <= 1e-12 * (fabs(ref[q]) + 1e-3 * f.diag));
+        }
+        free(want);
+        reach_maps_free(&mp);
+    }
+    lap_system_free(&s);
+    free(role), free(none);
+    fixture_free(&f);
+}
+
 static void test_arap_reach_clusters(void **state)
 {
     (void)state;
@@ -651,6 +749,7 @@ int main(void)
         cmocka_unit_test(test_arap_reach_strain_limit),
         cmocka_unit_test(test_arap_reach_volume_band),
         cmocka_unit_test(test_arap_reach_energy_and_acceleration),
+        cmocka_unit_test(test_arap_reach_maps_reproduce_the_rest_sums),
         cmocka_unit_test(test_arap_reach_clusters),
         cmocka_unit_test(test_arap_reach_automatic_iterations),
         cmocka_unit_test(test_arap_reach_solve_allocates_nothing),
