@@ -531,6 +531,20 @@ static int strain_control(reach_state_t *st, int first)
     return st->pull_scale != old;
 }
 
+/* A change of the pull's scale by at most this much (|log s'/s|) keeps
+ * Anderson's history. The controller acts at the start of every solve, so
+ * with one iteration a frame (ROI 10k) it acts every iteration while some
+ * edge is past the limit, lowering the scale by a few percent at a time:
+ * restarting the acceleration at each of those turned it off for the whole
+ * descent (bench deform's far pull at ROI 10k with four handles, 158
+ * solves to the converged pose; 124 with the history kept, the same pose
+ * and strains). The history of a map this close is still a good secant
+ * model (the difference is a few percent of the pulls, a rank-h change of
+ * the global step), and the energy safeguard, whose baseline is taken at
+ * the new scale, undoes any step it spoils. A larger change (the
+ * controller's 30% cut after a jump of the finger) restarts it. */
+#define REACH_AA_KEEP_SCALE 0.1
+
 int reach_iterate(reach_state_t *st, int first, double *step, double *t_local, double *t_global, mt_diag_t *d)
 {
     double t0 = mt_now();
@@ -550,9 +564,12 @@ int reach_iterate(reach_state_t *st, int first, double *step, double *t_local, d
             e = energy_of(st, trsum, pulls);
         }
     }
+    double scale_before = st->pull_scale;
     if (strain_control(st, first)) {
-        /* Another pull is another energy: the history is of the old one. */
-        reach_aa_reset(st);
+        /* Another pull is another energy: past a small change the history
+         * is of another map (REACH_AA_KEEP_SCALE). */
+        if (fabs(log(st->pull_scale / scale_before)) > REACH_AA_KEEP_SCALE)
+            reach_aa_reset(st);
         double p2 = handle_weights(st);
         e += p2 - pulls;
     }
