@@ -68,9 +68,20 @@
 #define RELEASE_GAP ((uint32_t)(TOUCH_EASE_SECONDS * 60.0 + 0.5) + 20u)
 #define IDLE_SETTLE 10u     /* frames before measuring a case without fingers */
 /* Frames the fingers stay down without moving after the drag: an iterative
- * solver's pose settles in them (settle_frames: frames after the last move
- * until nothing shown changes; issue 13 asks for at most 10). */
+ * solver's pose settles in them (settle_frames; issue 13 asks that
+ * "warm-started iterations reach the converged pose within 10 frames of the
+ * finger stopping"). */
 #define HOLD_STEPS 60u
+/* "Reached" (settle_frames): every vertex within this share of the mesh's
+ * diagonal of the pose the hold ends on, which must itself be still (the
+ * deform system stops solving once a solve moves no vertex more than the
+ * solver's tolerance, 1e-6 of the ROI's diagonal). About a pixel of a model
+ * 1000 pixels across, as bench deform's `converge`. Counting the frames
+ * until nothing changed at all counted the solver's last sub-pixel
+ * iterations too, which a visitor does not see (one finger at 20k: 48 frames
+ * by that count, 22 by this one; 2026-12-20). A pose still moving at the end
+ * of the hold is not settled by either. */
+#define SETTLE_TOL 1e-3
 #define DRAG_RADIUS 0.04f   /* circle each finger draws, in fractions of the view height */
 #define DRAG_PERIOD 60.0    /* steps per circle */
 #define PICK_RADIUS 0.1f    /* model units around a limb end (limbs are 0.1 wide) */
@@ -123,7 +134,9 @@ typedef struct run_ctx {
     uint32_t latency[CASES];
     bool unshown[CASES];     /* a drag never showed before the case ended */
     bool moved[CASES][4];    /* the finger's vertex left its rest position: it was grabbed */
-    uint64_t last_change[CASES]; /* last step of the hold whose shown positions changed (0: none) */
+    /* Per hold step (index step − move_last): the largest move of a vertex
+     * from the step before, 0 where nothing changed. */
+    double hold_move[CASES][HOLD_STEPS + 1];
 } run_ctx_t;
 
 /* Results of one case over all runs. */
@@ -169,9 +182,40 @@ static double cpu_now(void)
     return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
 }
 
+/* max_i |b_i − a_i| over n points. */
+static double largest_move(const float *a, const float *b, uint32_t n)
+{
+    double m2 = 0.0;
+    for (size_t i = 0; i < 3 * (size_t)n; i += 3) {
+        double x = (double)b[i] - a[i], y = (double)b[i + 1] - a[i + 1], z = (double)b[i + 2] - a[i + 2];
+        double d2 = x * x + y * y + z * z;
+        m2 = d2 > m2 ? d2 : m2;
+    }
+    return sqrt(m2);
+}
+
+/* settle_frames of one run: the first hold step from which the shown pose
+ * stays within `tol` of the pose the hold ends on, in steps after the last
+ * move. The distance of step f from the last is bounded by the sum of the
+ * moves after it (triangle inequality), so a pose counted as reached is
+ * within tol of the end for sure. The frame just after the last move may
+ * still show it (latency), so a pose still from there on counts as 0, as
+ * before. INFINITY when the pose still changed in the hold's last step: the
+ * pose it settles to is not known. With tol = 0 this is the frame of the
+ * last change. */
+static double settle_steps(const double *move, double tol)
+{
+    if (move[HOLD_STEPS] > 0)
+        return INFINITY;
+    double tail = 0.0;
+    uint32_t f = HOLD_STEPS;
+    while (f > 1 && tail + move[f] <= tol)
+        tail += move[f--];
+    return f == 1 ? 0.0 : (double)f;
+}
+
 static int frame_hook(void *user, uint64_t frame, const float *positions, uint32_t nv, const float model[16])
 {
-    (void)nv;
     (void)model;
     double t_in = mt_now(), cpu_in = cpu_now();
     run_ctx_t *c = user;
@@ -179,6 +223,11 @@ static int frame_hook(void *user, uint64_t frame, const float *positions, uint32
         c->interval_ms[frame] = frame ? 1e3 * (t_in - c->t_exit) : 0.0;
         c->cpu_ms[frame] = frame ? 1e3 * (cpu_in - c->cpu_exit) : 0.0;
         bool changed = frame && memcmp(c->prev, positions, c->bytes) != 0;
+        for (uint32_t k = 0; k < CASES && changed; k++) {
+            const case_window_t *w = &c->win[k];
+            if (w->handles && frame > w->move_last && frame <= w->hold_last)
+                c->hold_move[k][frame - w->move_last] = largest_move(c->prev, positions, nv);
+        }
         memcpy(c->prev, positions, c->bytes);
         for (uint32_t k = 0; k < CASES; k++) {
             const case_window_t *w = &c->win[k];
@@ -198,11 +247,6 @@ static int frame_hook(void *user, uint64_t frame, const float *positions, uint32
             }
             if (frame == w->move_last + 1 && c->pending[k] != UINT64_MAX)
                 c->unshown[k] = true;
-        }
-        for (uint32_t k = 0; k < CASES; k++) {
-            const case_window_t *w = &c->win[k];
-            if (w->handles && changed && frame > w->move_last + 1 && frame <= w->hold_last)
-                c->last_change[k] = frame;
         }
     }
     c->cpu_exit = cpu_now();
@@ -649,6 +693,7 @@ static int run_size(size_result_t *sr, uint32_t width, uint32_t height, uint32_t
     replay_script_t script;
     case_window_t win[CASES];
     run_ctx_t ctx = {.win = win, .touch = touch, .rest = m.positions, .bytes = sizeof(float) * 3 * m.vertex_count};
+    double diagonal = mesh_bbox_diagonal(m.positions, m.vertex_count);
     if ((err = build_script(touch, width, height, measured, &script, win)))
         goto fail_nomem;
     if (save_dir && save_inputs(save_dir, sr, &m, &script)) {
@@ -676,7 +721,8 @@ static int run_size(size_result_t *sr, uint32_t width, uint32_t height, uint32_t
         if (mesh_copy(&copy, &m))
             goto fail_nomem;
         for (uint32_t k = 0; k < CASES; k++)
-            ctx.pending[k] = UINT64_MAX, ctx.latency[k] = 0, ctx.unshown[k] = false, ctx.last_change[k] = 0;
+            ctx.pending[k] = UINT64_MAX, ctx.latency[k] = 0, ctx.unshown[k] = false;
+        memset(ctx.hold_move, 0, sizeof ctx.hold_move);
         memset(ctx.moved, 0, sizeof ctx.moved);
         for (uint64_t i = 0; i < ctx.steps; i++)
             ctx.interval_ms[i] = NAN;
@@ -707,11 +753,7 @@ static int run_size(size_result_t *sr, uint32_t width, uint32_t height, uint32_t
             cr->frame_count += measured;
             cr->grab_ms[r] = w->handles ? ctx.interval_ms[w->down] : NAN;
             cr->grab_cpu_ms[r] = w->handles ? ctx.cpu_ms[w->down] : NAN;
-            /* The frame of the last move shows it (latency 0); settled frames later nothing changes. */
-            cr->settle_frames[r] = !w->handles                    ? NAN
-                                   : ctx.last_change[k] == 0       ? 0.0
-                                   : ctx.last_change[k] >= w->hold_last ? INFINITY
-                                                                   : (double)(ctx.last_change[k] - w->move_last);
+            cr->settle_frames[r] = w->handles ? settle_steps(ctx.hold_move[k], SETTLE_TOL * diagonal) : NAN;
             if (ctx.latency[k] > cr->latency)
                 cr->latency = ctx.latency[k];
             cr->unshown = cr->unshown || ctx.unshown[k];
@@ -886,7 +928,7 @@ int bench_frame(int argc, char **argv)
         json_string(&w, "frame = one whole-app frame (all systems incl. solve, volume, render) during a steady drag, "
                         "every frame a move on every finger; median of run medians, p99 over all runs' frames; "
                         "cpu_ms = median CPU time of all the process's threads per frame (lavapipe's included); latency = frames until a move is shown; grab_ms = the frame of the touch-down; "
-                        "grab_cpu_ms = the CPU time of all threads in that frame; settle_frames = median over runs of the frames after the last move (the fingers held still, down) until the shown pose stops changing (null: still moving 60 frames later); memory.peak_rss_mb = the process's peak resident memory after that size (getrusage); "
+                        "grab_cpu_ms = the CPU time of all threads in that frame; settle_frames = median over runs of the frames after the last move (the fingers held still, down) until every vertex stays within 1e-3 of the mesh diagonal of the still pose the hold ends on (null: still moving 60 frames later); memory.peak_rss_mb = the process's peak resident memory after that size (getrusage); "
                         "bare = the same textured mesh drawn alone (no UI, solve or uploads), the floor; target.ratio = 4 fingers volume off / bare");
         json_key(&w, "cases");
         json_begin_array(&w);
