@@ -14,6 +14,9 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* Doubles per row of sparse_factor_solve_rows's workspace: 6 columns padded to two 4-wide vectors. */
+#define SPARSE_ROWS_STRIDE 8
+
 /* CHOLMOD's error handler has no user pointer, so the last message it reports
  * is kept per thread; a context is used by one thread at a time and the
  * handler runs synchronously inside the CHOLMOD call, so the message read
@@ -76,7 +79,8 @@ struct sparse_factor {
     cholmod_factor *L;
     int factored; /* 0 after a failed numeric factorization: solves are refused */
     solve_ws_t ws[2];
-    double *rows; /* n × SPARSE_ROWS_MAX: sparse_factor_solve_rows's workspace (simplicial LLᵀ only) */
+    double *rows; /* n × SPARSE_ROWS_STRIDE, 64-byte aligned: sparse_factor_solve_rows's workspace (simplicial LLᵀ) */
+    uint32_t *slot; /* n: the position of each row of A in the fill-reducing order (the inverse of L->Perm) */
     sparse_factor_info_t info;
 };
 
@@ -460,10 +464,18 @@ static int factorize(sparse_ctx_t *ctx, sparse_factor_t *f, cholmod_sparse *A, m
     f->info.rcond = cholmod_rcond(f->L, &ctx->c);
     if (!f->L->is_super && f->L->is_ll && !f->rows) {
         /* At factorization, so that the per-frame solves allocate nothing. */
-        f->rows = malloc(sizeof(double) * SPARSE_ROWS_MAX * (f->n ? f->n : 1));
-        if (!f->rows)
+        f->rows = aligned_alloc(64, sizeof(double) * SPARSE_ROWS_STRIDE * (f->n ? f->n : 1));
+        f->slot = malloc(sizeof(uint32_t) * (f->n ? f->n : 1));
+        if (!f->rows || !f->slot) {
+            free(f->rows), free(f->slot);
+            f->rows = NULL, f->slot = NULL;
             return mt_diag_set(d, MT_ERR_NOMEM, "sparse factorization %u×%u: out of memory for the solve workspace",
                                f->n, f->n);
+        }
+        /* The order is the analysis' and stays with L (update_values refactors on it). */
+        const int *perm = f->L->Perm;
+        for (uint32_t k = 0; k < f->n; k++)
+            f->slot[perm ? (uint32_t)perm[k] : k] = k;
     }
     f->factored = 1;
     return 0;
@@ -775,96 +787,106 @@ int sparse_factor_solve(sparse_ctx_t *ctx, sparse_factor_t *f, const double *b, 
 }
 
 /* The two triangular solves of a simplicial L Lᵀ = A(P, P) on 3 or 6
- * columns interleaved row by row (y: n × 3 or n × 6): one pass over L per
- * triangle for all columns, where cholmod_solve2 goes over L once per 4
- * columns and transposes its input and output on the way. Column j of L:
- * its diagonal first, then the entries below it (CHOLMOD's simplicial
- * layout). The columns are named scalars on purpose: written as a loop over
- * a small array, GCC -O2 mixed 2-wide and scalar stores to the same rows and
- * the 3-column solve ran at half this speed (measured at 10k unknowns:
- * 1.9 ms as a loop, 1.0 ms as scalars, CHOLMOD's 1.0; six columns 1.2-1.5 ms,
- * CHOLMOD's two passes 2.1-2.4 ms). */
-static void rows_solve_3(const cholmod_factor *L, double *restrict y)
-{
-    const int *lp = L->p, *li = L->i, *lnz = L->nz;
-    const double *lx = L->x;
-    int n = (int)L->n;
-    for (int j = 0; j < n; j++) {
-        int p = lp[j], e = p + lnz[j];
-        double inv = 1.0 / lx[p], *yj = y + 3 * (size_t)j;
-        double a = yj[0] *= inv, b = yj[1] *= inv, c = yj[2] *= inv;
-        for (p++; p < e; p++) {
-            double l = lx[p], *yi = y + 3 * (size_t)li[p];
-            yi[0] -= l * a, yi[1] -= l * b, yi[2] -= l * c;
-        }
-    }
-    for (int j = n - 1; j >= 0; j--) {
-        int p = lp[j], e = p + lnz[j];
-        double *yj = y + 3 * (size_t)j, a = yj[0], b = yj[1], c = yj[2], inv = 1.0 / lx[p];
-        for (int q = p + 1; q < e; q++) {
-            double l = lx[q];
-            const double *yi = y + 3 * (size_t)li[q];
-            a -= l * yi[0], b -= l * yi[1], c -= l * yi[2];
-        }
-        yj[0] = a * inv, yj[1] = b * inv, yj[2] = c * inv;
-    }
-}
+ * columns interleaved row by row: one pass over L per triangle for all
+ * columns, where cholmod_solve2 goes over L once per 4 columns and
+ * transposes its input and output on the way. Column j of L: its diagonal
+ * first, then the entries below it (CHOLMOD's simplicial layout).
+ *
+ * A row is one or two 4-wide vectors (GCC's vector extension): 3 columns
+ * padded to 4, 6 to 8, so that a row is 32 or 64 bytes, aligned, and each
+ * update of a row is one or two vector multiply-subtracts. Every column
+ * sees the same operations in the same order as a scalar loop (no
+ * contraction in C11 mode), so the bits do not depend on the vector width;
+ * with target_clones the same source runs as AVX2 where the CPU has it and
+ * as SSE2 pairs elsewhere (the build stays baseline x86-64). (Written as a
+ * loop over a small array of scalars, GCC -O2 had mixed 2-wide and scalar
+ * stores to the same rows and run at half the named scalars' speed.)
+ * Measured at ROI 10k (165,757 entries in L, six columns, callgrind):
+ * 7.9 million instructions a solve as named scalars through L->Perm, 5.5
+ * million now (4.5 the two passes, 1.0 the reordering in and out). */
+typedef double rows_vec_t __attribute__((vector_size(32)));
 
-static void rows_solve_6(const cholmod_factor *L, double *restrict y)
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define SPARSE_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define SPARSE_CLONES
+#endif
+
+/* y: n rows of `w` vectors (w = 1 or 2). */
+SPARSE_CLONES static void rows_solve(const cholmod_factor *L, rows_vec_t *restrict y, int w)
 {
     const int *lp = L->p, *li = L->i, *lnz = L->nz;
     const double *lx = L->x;
     int n = (int)L->n;
+    if (w == 1) {
+        for (int j = 0; j < n; j++) {
+            int p = lp[j], e = p + lnz[j];
+            rows_vec_t a = y[j] * (1.0 / lx[p]);
+            y[j] = a;
+            for (p++; p < e; p++)
+                y[li[p]] -= lx[p] * a;
+        }
+        for (int j = n - 1; j >= 0; j--) {
+            int p = lp[j], e = p + lnz[j];
+            rows_vec_t a = y[j];
+            double inv = 1.0 / lx[p];
+            for (int q = p + 1; q < e; q++)
+                a -= lx[q] * y[li[q]];
+            y[j] = a * inv;
+        }
+        return;
+    }
     for (int j = 0; j < n; j++) {
         int p = lp[j], e = p + lnz[j];
-        double inv = 1.0 / lx[p], *yj = y + 6 * (size_t)j;
-        double a = yj[0] *= inv, b = yj[1] *= inv, c = yj[2] *= inv;
-        double u = yj[3] *= inv, v = yj[4] *= inv, w = yj[5] *= inv;
+        double inv = 1.0 / lx[p];
+        rows_vec_t a = y[2 * j] * inv, b = y[2 * j + 1] * inv;
+        y[2 * j] = a, y[2 * j + 1] = b;
         for (p++; p < e; p++) {
-            double l = lx[p], *yi = y + 6 * (size_t)li[p];
-            yi[0] -= l * a, yi[1] -= l * b, yi[2] -= l * c;
-            yi[3] -= l * u, yi[4] -= l * v, yi[5] -= l * w;
+            rows_vec_t *yi = y + 2 * (size_t)li[p];
+            double l = lx[p];
+            yi[0] -= l * a, yi[1] -= l * b;
         }
     }
     for (int j = n - 1; j >= 0; j--) {
         int p = lp[j], e = p + lnz[j];
-        double *yj = y + 6 * (size_t)j, inv = 1.0 / lx[p];
-        double a = yj[0], b = yj[1], c = yj[2], u = yj[3], v = yj[4], w = yj[5];
+        rows_vec_t a = y[2 * j], b = y[2 * j + 1];
+        double inv = 1.0 / lx[p];
         for (int q = p + 1; q < e; q++) {
+            const rows_vec_t *yi = y + 2 * (size_t)li[q];
             double l = lx[q];
-            const double *yi = y + 6 * (size_t)li[q];
-            a -= l * yi[0], b -= l * yi[1], c -= l * yi[2];
-            u -= l * yi[3], v -= l * yi[4], w -= l * yi[5];
+            a -= l * yi[0], b -= l * yi[1];
         }
-        yj[0] = a * inv, yj[1] = b * inv, yj[2] = c * inv;
-        yj[3] = u * inv, yj[4] = v * inv, yj[5] = w * inv;
+        y[2 * j] = a * inv, y[2 * j + 1] = b * inv;
     }
 }
 
 int sparse_factor_solve_rows(sparse_ctx_t *ctx, sparse_factor_t *f, const double *b, double *x, uint32_t nrhs,
                              mt_diag_t *d)
 {
-    if (!f || !f->L || !f->factored || !f->rows || (nrhs != 3 && nrhs != 6))
+    if (!f || !f->L || !f->factored || !f->rows || !f->slot || (nrhs != 3 && nrhs != 6))
         return sparse_factor_solve(ctx, f, b, x, nrhs, d);
     if (!b || !x)
         return mt_diag_set(d, MT_ERR_INVALID, "sparse_factor_solve_rows: NULL vector");
-    uint32_t n = f->n;
-    const int *perm = f->L->Perm;
+    uint32_t n = f->n, stride = nrhs == 3 ? 4 : 8;
+    const uint32_t *slot = f->slot;
     double *y = f->rows;
-    /* y = B(P, :) interleaved; then X(P, :) = y after the solves. */
-    for (uint32_t k = 0; k < n; k++) {
-        size_t r = perm ? (size_t)perm[k] : k;
+    /* y = B(P, :) interleaved, the padding zero; X(P, :) = y after the
+     * solves. By rows of B in order, each to its row of y: the columns of B
+     * are read in sequence and each row of y is one cache line (by rows of
+     * y, through L->Perm, the six scattered columns cost 0.5 ms of the
+     * 2 ms six-column solve at ROI 10k). */
+    for (uint32_t r = 0; r < n; r++) {
+        double *yk = y + (size_t)stride * slot[r];
         for (uint32_t c = 0; c < nrhs; c++)
-            y[(size_t)nrhs * k + c] = b[(size_t)c * n + r];
+            yk[c] = b[(size_t)c * n + r];
+        for (uint32_t c = nrhs; c < stride; c++)
+            yk[c] = 0.0;
     }
-    if (nrhs == 3)
-        rows_solve_3(f->L, y);
-    else
-        rows_solve_6(f->L, y);
-    for (uint32_t k = 0; k < n; k++) {
-        size_t r = perm ? (size_t)perm[k] : k;
+    rows_solve(f->L, (rows_vec_t *)y, nrhs == 3 ? 1 : 2);
+    for (uint32_t r = 0; r < n; r++) {
+        const double *yk = y + (size_t)stride * slot[r];
         for (uint32_t c = 0; c < nrhs; c++)
-            x[(size_t)c * n + r] = y[(size_t)nrhs * k + c];
+            x[(size_t)c * n + r] = yk[c];
     }
     return 0;
 }
@@ -909,6 +931,7 @@ void sparse_factor_destroy(sparse_ctx_t *ctx, sparse_factor_t **f)
     free(p->pat_p);
     free(p->pat_i);
     free(p->rows);
+    free(p->slot);
     free(p);
     *f = NULL;
 }
