@@ -10,6 +10,15 @@
 
 #define REACH_NONE UINT32_MAX
 
+/* The per-iteration kernels are built twice, for AVX2 and for baseline
+ * x86-64, and the loader picks one by the CPU (GCC's target_clones): the
+ * build stays portable to any x86-64 (a kiosk's) and needs no -march. */
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define REACH_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define REACH_CLONES
+#endif
+
 /* The per-iteration data, all built at bind from the rest shape (see
  * arap_reach_build.c). Vectors over the unknowns are column-major n_u×3
  * (x column, then y, then z), the layout of the CHOLMOD solve. */
@@ -81,7 +90,7 @@ typedef struct reach_volume {
     double rest;         /* V0 of those faces about centre */
     double part;         /* the part's volume (the patch closed at its ring), the band's default scale */
     double scale;        /* the band's scale in use: part, or the host's (arap_reach_set_volume_scale) */
-    double *u;           /* n_u×3: this iteration's direction A⁻¹∇V */
+    double *u;           /* n_u×3: the direction A⁻¹∇V(y) when it was not solved with the step */
     double lambda;       /* last projection's λ */
     int hot;             /* the last global step left the band: the next one solves for its direction too */
     uint32_t skipped;    /* projections skipped or shortened (no admissible root), since bind */

@@ -5,6 +5,9 @@
 #include "solver/polar.h"
 
 #include <math.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <stdlib.h>
 #include <string.h>
 
@@ -116,6 +119,144 @@ static double newton_step(double r[9], double q[4], const double m[9], double *t
     return sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
 }
 
+/* The rotations of the clusters that the polar fallback takes (see
+ * update_rotation): the exact polar decomposition of M + τR, tie-broken
+ * towards the current R. Returns tr(RᵀM). */
+static double rotation_fallback(reach_state_t *st, uint32_t c, const double m[9])
+{
+    double *r = st->rot + 9 * (size_t)c, *q = st->quat + 4 * (size_t)c, g[3], mt[9], tau = st->mp.tie[c];
+    for (int k = 0; k < 9; k++)
+        mt[k] = m[k] + tau * r[k];
+    polar3_rotation(mt, r, NULL);
+    reach_quat_from_matrix(r, q);
+    reach_matrix_from_quat(q, r);
+    st->polar_fallbacks++;
+    return trace_and_gradient(r, m, g);
+}
+
+/* ---- four rotations at a time ---------------------------------------------------- */
+
+/* Why lanes: a Newton step (newton_step) is one long chain of dependent
+ * operations -- products, a division, a square root, the quaternion
+ * product, another root and division, the matrix -- so a cluster at a
+ * time leaves most of the core idle (about 200 cycles a step at ROI 10k,
+ * 2.8 steps a cluster in bench deform's frames). Four clusters run the
+ * same chain side by side in 4-wide vectors (GCC's vector extension;
+ * AVX2 where the CPU has it, SSE2 pairs elsewhere, by target_clones), each
+ * lane with exactly the scalar step's operations in the same order (no
+ * contraction in C11 mode), so every rotation is bit for bit the scalar
+ * one (measured: the same poses). A lane that has converged
+ * keeps its values while the others go on; a lane that needs the scalar
+ * path's tail (a final trace, the polar fallback) is finished by it. */
+#define REACH_LANES 4
+typedef double reach_v4 __attribute__((vector_size(8 * REACH_LANES)));
+typedef long long reach_m4 __attribute__((vector_size(8 * REACH_LANES)));
+
+/* Lane by lane, k ? a : b (k: all ones or zero per lane). A macro, as
+ * no vector crosses a call (GCC and clang warn that the AVX and the
+ * baseline calling conventions pass them differently). */
+#define SEL4(k, a, b) ((reach_v4)(((reach_m4)(a) & (k)) | ((reach_m4)(b) & ~(k))))
+
+/* Square roots of four lanes: two SSE2 square roots (baseline x86-64, and
+ * exact like sqrt) where there is SSE2, else one lane at a time. */
+__attribute__((always_inline)) static inline void sqrt4(reach_v4 *v)
+{
+#if defined(__SSE2__)
+    for (int l = 0; l < REACH_LANES; l += 2) {
+        __m128d p = _mm_sqrt_pd(_mm_set_pd((*v)[l + 1], (*v)[l]));
+        (*v)[l] = _mm_cvtsd_f64(p), (*v)[l + 1] = _mm_cvtsd_f64(_mm_unpackhi_pd(p, p));
+    }
+#else
+    for (int l = 0; l < REACH_LANES; l++)
+        (*v)[l] = sqrt((*v)[l]);
+#endif
+}
+
+/* Clusters c0..c0+3 towards the maxima of tr(RᵀM_l), M given as 9 vectors
+ * (entry k of lane l: m[k][l]); what update_rotation does for one, lane by
+ * lane, except that a step counts as converged by |δ|² <= tol² (the same
+ * test but for the rounding of one square root). out[l] = tr(R_lᵀ M_l). */
+__attribute__((always_inline)) static inline void rotations4(reach_state_t *st, uint32_t c0, const reach_v4 m[9],
+                                                            double out[REACH_LANES])
+{
+    reach_v4 r[9], q[4], res = {0};
+    for (int l = 0; l < REACH_LANES; l++) {
+        const double *rl = st->rot + 9 * (size_t)(c0 + l), *ql = st->quat + 4 * (size_t)(c0 + l);
+        for (int k = 0; k < 9; k++)
+            r[k][l] = rl[k];
+        for (int k = 0; k < 4; k++)
+            q[k][l] = ql[k];
+    }
+    /* run: lanes still stepping; gave_up: lanes for the polar fallback;
+     * retrace: converged lanes whose last step was not Newton's (their
+     * trace is taken afresh, as update_rotation does). */
+    const reach_m4 none = {0};
+    reach_m4 run = ~none, gave_up = none, retrace = none;
+    const double tol2 = REACH_ROT_TOL * REACH_ROT_TOL;
+    for (int it = 0; it < REACH_ROT_MAX_INNER; it++) {
+        reach_v4 S[3][3];
+#pragma GCC unroll 3
+        for (int i = 0; i < 3; i++)
+#pragma GCC unroll 3
+            for (int j = 0; j < 3; j++)
+                S[i][j] = r[3 * i] * m[3 * j] + r[3 * i + 1] * m[3 * j + 1] + r[3 * i + 2] * m[3 * j + 2];
+        reach_v4 tr = S[0][0] + S[1][1] + S[2][2];
+        reach_v4 g0 = S[2][1] - S[1][2], g1 = S[0][2] - S[2][0], g2 = S[1][0] - S[0][1];
+        reach_v4 h00 = tr - S[0][0], h11 = tr - S[1][1], h22 = tr - S[2][2];
+        reach_v4 h01 = -0.5 * (S[0][1] + S[1][0]), h02 = -0.5 * (S[0][2] + S[2][0]), h12 = -0.5 * (S[1][2] + S[2][1]);
+        reach_v4 a00 = h11 * h22 - h12 * h12, a01 = h02 * h12 - h01 * h22, a02 = h01 * h12 - h02 * h11;
+        reach_v4 a11 = h00 * h22 - h02 * h02, a12 = h01 * h02 - h00 * h12, a22 = h00 * h11 - h01 * h01;
+        reach_v4 det = h00 * a00 + h01 * a01 + h02 * a02, eps = 1e-12 * tr;
+        reach_m4 newton = (h00 > eps) & (a22 > eps * eps) & (det > eps * eps * eps);
+        reach_v4 ninv = 1.0 / det, ginv = 1.0 / tr;
+        reach_v4 n0 = (a00 * g0 + a01 * g1 + a02 * g2) * ninv, n1 = (a01 * g0 + a11 * g1 + a12 * g2) * ninv,
+                 n2 = (a02 * g0 + a12 * g1 + a22 * g2) * ninv;
+        reach_v4 d0 = SEL4(newton, n0, g0 * ginv), d1 = SEL4(newton, n1, g1 * ginv), d2 = SEL4(newton, n2, g2 * ginv);
+        reach_v4 gain = SEL4(newton, 0.5 * (g0 * d0 + g1 * d1 + g2 * d2), (reach_v4){0});
+        reach_v4 hx = 0.5 * d0, hy = 0.5 * d1, hz = 0.5 * d2;
+        reach_v4 w = q[0], x = q[1], y = q[2], z = q[3];
+        reach_v4 nq[4] = {w - (x * hx + y * hy + z * hz), x + w * hx + (y * hz - z * hy), y + w * hy + (z * hx - x * hz),
+                          z + w * hz + (x * hy - y * hx)};
+        reach_v4 il = nq[0] * nq[0] + nq[1] * nq[1] + nq[2] * nq[2] + nq[3] * nq[3];
+        sqrt4(&il);
+        il = 1.0 / il;
+        /* The step is taken where tr > 0 (else newton_step gives up before it). */
+        reach_m4 pos = tr > 0.0, go = run & pos;
+        gave_up |= run & ~pos;
+        q[0] = SEL4(go, nq[0] * il, q[0]), q[1] = SEL4(go, nq[1] * il, q[1]);
+        q[2] = SEL4(go, nq[2] * il, q[2]), q[3] = SEL4(go, nq[3] * il, q[3]);
+        w = q[0], x = q[1], y = q[2], z = q[3];
+        reach_v4 nr[9] = {1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z), 2.0 * (x * z - w * y),
+                          2.0 * (x * y - w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z + w * x),
+                          2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)};
+        for (int k = 0; k < 9; k++)
+            r[k] = SEL4(go, nr[k], r[k]);
+        reach_m4 done = go & (d0 * d0 + d1 * d1 + d2 * d2 <= tol2);
+        res = SEL4(done, tr + gain, res);
+        retrace |= done & ~(gain > 0.0);
+        run &= go & ~done;
+        long long any = 0;
+        for (int l = 0; l < REACH_LANES; l++)
+            any |= run[l];
+        if (!any)
+            break;
+    }
+    gave_up |= run; /* out of steps */
+    for (int l = 0; l < REACH_LANES; l++) {
+        double *rl = st->rot + 9 * (size_t)(c0 + l), *ql = st->quat + 4 * (size_t)(c0 + l), ml[9], g[3];
+        for (int k = 0; k < 9; k++)
+            rl[k] = r[k][l];
+        for (int k = 0; k < 4; k++)
+            ql[k] = q[k][l];
+        out[l] = res[l];
+        if (retrace[l] | gave_up[l]) {
+            for (int k = 0; k < 9; k++)
+                ml[k] = m[k][l];
+            out[l] = gave_up[l] ? rotation_fallback(st, c0 + l, ml) : trace_and_gradient(rl, ml, g);
+        }
+    }
+}
+
 /* Moves the cluster's rotation to the one closest to M, warm-started from
  * the last: Newton steps on SO(3) (newton_step), which from the previous
  * iteration's rotation converge quadratically -- two usually reach the
@@ -139,18 +280,9 @@ static double update_rotation(reach_state_t *st, uint32_t c, const double m[9])
         if (step <= REACH_ROT_TOL)
             return trace_and_gradient(r, m, g);
     }
-    double mt[9], tau = st->mp.tie[c];
-    for (int k = 0; k < 9; k++)
-        mt[k] = m[k] + tau * r[k];
-    polar3_rotation(mt, r, NULL);
-    reach_quat_from_matrix(r, q);
-    reach_matrix_from_quat(q, r);
-    st->polar_fallbacks++;
-    return trace_and_gradient(r, m, g);
+    return rotation_fallback(st, c, m);
 }
 
-/* Local step: every cluster's covariance from the current positions and its
- * rotation. Returns Σ_c tr(R_cᵀ M_c), the part of the energy that depends on R. */
 /* st->xi ← st->x interleaved, so that each gather of the local step and of
  * the edge pass touches one cache line. */
 static void interleave(reach_state_t *st)
@@ -164,30 +296,58 @@ static void interleave(reach_state_t *st)
     }
 }
 
-static double local_step(reach_state_t *st)
+/* The covariance of cluster c from the interleaved positions. Nine named
+ * accumulators, not an array: at -O2 the array stayed on the stack with a
+ * load and a store per term (perf annotate at ROI 10k). */
+static inline void covariance(const reach_maps_t *mp, const double *xi, uint32_t c, double m[9])
+{
+    const double *m0 = mp->cov0 + 9 * (size_t)c;
+    double a0 = m0[0], a1 = m0[1], a2 = m0[2], a3 = m0[3], a4 = m0[4], a5 = m0[5], a6 = m0[6], a7 = m0[7],
+           a8 = m0[8];
+    for (uint32_t e = mp->cov_off[c]; e < mp->cov_off[c + 1]; e++) {
+        const double *q = mp->cov_q + 3 * (size_t)e, *xr = xi + 3 * (size_t)mp->cov_row[e];
+        double x0 = xr[0], x1 = xr[1], x2 = xr[2], q0 = q[0], q1 = q[1], q2 = q[2];
+        a0 += x0 * q0, a1 += x1 * q0, a2 += x2 * q0;
+        a3 += x0 * q1, a4 += x1 * q1, a5 += x2 * q1;
+        a6 += x0 * q2, a7 += x1 * q2, a8 += x2 * q2;
+    }
+    m[0] = a0, m[1] = a1, m[2] = a2, m[3] = a3, m[4] = a4, m[5] = a5, m[6] = a6, m[7] = a7, m[8] = a8;
+}
+
+/* Local step: every cluster's covariance from the current positions and its
+ * rotation, four clusters at a time (rotations4). Returns Σ_c tr(R_cᵀ M_c),
+ * the part of the energy that depends on R. */
+REACH_CLONES static double local_pass(reach_state_t *st)
 {
     const reach_maps_t *mp = &st->mp;
-    interleave(st);
     const double *xi = st->xi;
     double trsum = 0.0;
-    for (uint32_t c = 0; c < mp->m; c++) {
-        /* Nine named accumulators, not an array: at -O2 the array stayed on
-         * the stack with a load and a store per term (perf annotate at ROI
-         * 10k); the sums and their order are the same, so are the bits. */
-        const double *m0 = mp->cov0 + 9 * (size_t)c;
-        double a0 = m0[0], a1 = m0[1], a2 = m0[2], a3 = m0[3], a4 = m0[4], a5 = m0[5], a6 = m0[6],
-               a7 = m0[7], a8 = m0[8];
-        for (uint32_t e = mp->cov_off[c]; e < mp->cov_off[c + 1]; e++) {
-            const double *q = mp->cov_q + 3 * (size_t)e, *xr = xi + 3 * (size_t)mp->cov_row[e];
-            double x0 = xr[0], x1 = xr[1], x2 = xr[2], q0 = q[0], q1 = q[1], q2 = q[2];
-            a0 += x0 * q0, a1 += x1 * q0, a2 += x2 * q0;
-            a3 += x0 * q1, a4 += x1 * q1, a5 += x2 * q1;
-            a6 += x0 * q2, a7 += x1 * q2, a8 += x2 * q2;
+    uint32_t c = 0;
+    for (; c + REACH_LANES <= mp->m; c += REACH_LANES) {
+        reach_v4 m[9];
+        double out[REACH_LANES];
+        for (int l = 0; l < REACH_LANES; l++) {
+            double ml[9];
+            covariance(mp, xi, c + (uint32_t)l, ml);
+            for (int k = 0; k < 9; k++)
+                m[k][l] = ml[k];
         }
-        const double m[9] = {a0, a1, a2, a3, a4, a5, a6, a7, a8};
+        rotations4(st, c, m, out);
+        for (int l = 0; l < REACH_LANES; l++)
+            trsum += out[l];
+    }
+    for (; c < mp->m; c++) {
+        double m[9];
+        covariance(mp, xi, c, m);
         trsum += update_rotation(st, c, m);
     }
     return trsum;
+}
+
+static double local_step(reach_state_t *st)
+{
+    interleave(st);
+    return local_pass(st);
 }
 
 /* b = b0 + Σ R_c u (the global step's right-hand side for the current rotations). */
