@@ -249,25 +249,34 @@ double reach_volume_of(reach_state_t *st, const double *v)
     return s / 6.0;
 }
 
+/* g += b × e */
+static inline void add_cross(double *g, const double *b, const double *e)
+{
+    g[0] += b[1] * e[2] - b[2] * e[1];
+    g[1] += b[2] * e[0] - b[0] * e[2];
+    g[2] += b[0] * e[1] - b[1] * e[0];
+}
+
 /* g ← (6 ∇V at pos) interleaved: ∂/∂x_a of x_a·(x_b × x_c) is x_b × x_c;
  * the fixed corners' share is dropped. */
-static void gradient6(reach_state_t *st, double *g)
+REACH_CLONES static void gradient6(reach_state_t *st, double *g)
 {
     uint32_t nu = st->nu;
     const double *p = st->vol.pos;
     memset(g, 0, sizeof(double) * 3 * nu);
     const uint32_t *sl = st->vol.slot;
-    for (uint32_t f = 0; f < st->vol.face_count; f++, sl += 3)
-        for (int k = 0; k < 3; k++) {
-            uint32_t r = sl[k];
-            if (r >= nu)
-                continue;
-            const double *b = p + 3 * (size_t)sl[(k + 1) % 3], *e = p + 3 * (size_t)sl[(k + 2) % 3];
-            double *gr = g + 3 * (size_t)r;
-            gr[0] += b[1] * e[2] - b[2] * e[1];
-            gr[1] += b[2] * e[0] - b[0] * e[2];
-            gr[2] += b[0] * e[1] - b[1] * e[0];
-        }
+    for (uint32_t f = 0; f < st->vol.face_count; f++, sl += 3) {
+        /* The three corners written out (a loop over k with (k + 1) % 3
+         * took twice the instructions); the same sums in the same order. */
+        uint32_t ra = sl[0], rb = sl[1], rc = sl[2];
+        const double *a = p + 3 * (size_t)ra, *b = p + 3 * (size_t)rb, *c = p + 3 * (size_t)rc;
+        if (ra < nu)
+            add_cross(g + 3 * (size_t)ra, b, c);
+        if (rb < nu)
+            add_cross(g + 3 * (size_t)rb, c, a);
+        if (rc < nu)
+            add_cross(g + 3 * (size_t)rc, a, b);
+    }
 }
 
 /* Column-major out ← interleaved g / 6. */
@@ -298,51 +307,16 @@ int reach_volume_prepare(reach_state_t *st, double *g)
     return 1;
 }
 
-int reach_volume_project(reach_state_t *st, double *y, double *Lx)
+/* 6 V(p − λq) = k[0] λ³ + k[1] λ² + k[2] λ + k[3] over the faces, p and q
+ * interleaved rows (fixed corners: q = 0):
+ *   k3 = Σ_f p_a·(p_b × p_c),  k2 = −Σ_f q_a·(p_b × p_c) + q_b·(p_c × p_a) + q_c·(p_a × p_b),
+ *   k1 = Σ_f p_a·(q_b × q_c) + p_b·(q_c × q_a) + p_c·(q_a × q_b),  k0 = −Σ_f q_a·(q_b × q_c):
+ * one pass (the exact expansion of the triple products). */
+REACH_CLONES static void cubic_of(const reach_state_t *st, const double *p, const double *q, double k[4])
 {
-    if (!st->vol.active)
-        return 0;
-    /* Inside the band nothing is done (the usual case: one pass over the faces). */
-    double band = st->par.volume_band * st->vol.scale, v = reach_volume_of(st, y), goal;
-    st->vol.hot = 0;
-    if (v > st->vol.rest + band)
-        goal = st->vol.rest + band;
-    else if (v < st->vol.rest - band)
-        goal = st->vol.rest - band;
-    else
-        return 0;
-    st->vol.hot = 1;
-    uint32_t nu = st->nu, nf = st->vol.face_count;
-    const lap_system_t *s = &st->sys;
-    const double *p = st->vol.pos; /* y about the centre, from reach_volume_of */
-    double *u = st->vol.u, *q = st->vol.dir;
-    if (Lx) {
-        memcpy(u, Lx, sizeof(double) * 3 * nu);
-    } else {
-        /* u = A⁻¹ ∇V(y): through L, then the handles' Woodbury correction. */
-        gradient6(st, st->vol.grad);
-        to_columns(nu, st->vol.grad, u);
-        mt_diag_t d;
-        if (sparse_factor_solve_rows(st->sys.ctx, st->sys.factor, u, u, 3, &d)) {
-            st->vol.skipped++;
-            return 0;
-        }
-    }
-    reach_woodbury_direction(st, u);
-    /* 6 V(y − λu) = k0 λ³ + k1 λ² + k2 λ + k3 with (fixed corners: u = 0)
-     *   k3 = 6 V(y),  k2 = −Σ_f u_a·(p_b × p_c) + u_b·(p_c × p_a) + u_c·(p_a × p_b),
-     *   k1 = Σ_f p_a·(u_b × u_c) + p_b·(u_c × u_a) + p_c·(u_a × u_b),
-     *   k0 = −Σ_f u_a·(u_b × u_c):
-     * one pass (the exact expansion of the triple products). */
-    double umax = 0.0;
-    for (uint32_t r = 0; r < nu; r++) {
-        double ux = u[r], uy = u[nu + r], uz = u[2 * (size_t)nu + r];
-        q[3 * (size_t)r] = ux, q[3 * (size_t)r + 1] = uy, q[3 * (size_t)r + 2] = uz;
-        umax = fmax(umax, ux * ux + uy * uy + uz * uz);
-    }
-    double k2 = 0.0, k1 = 0.0, k0 = 0.0;
+    double k3 = 0.0, k2 = 0.0, k1 = 0.0, k0 = 0.0;
     const uint32_t *sl = st->vol.slot;
-    for (uint32_t f = 0; f < nf; f++, sl += 3) {
+    for (uint32_t f = 0; f < st->vol.face_count; f++, sl += 3) {
         const double *pa = p + 3 * (size_t)sl[0], *pb = p + 3 * (size_t)sl[1], *pc = p + 3 * (size_t)sl[2];
         const double *qa = q + 3 * (size_t)sl[0], *qb = q + 3 * (size_t)sl[1], *qc = q + 3 * (size_t)sl[2];
         double bc[3] = {qb[1] * qc[2] - qb[2] * qc[1], qb[2] * qc[0] - qb[0] * qc[2], qb[0] * qc[1] - qb[1] * qc[0]};
@@ -352,9 +326,69 @@ int reach_volume_project(reach_state_t *st, double *y, double *Lx)
               pc[0] * ab[0] + pc[1] * ab[1] + pc[2] * ab[2];
         k0 -= qa[0] * bc[0] + qa[1] * bc[1] + qa[2] * bc[2];
         k2 -= triple(qa, pb, pc) + triple(qb, pc, pa) + triple(qc, pa, pb);
+        k3 += triple(pa, pb, pc);
+    }
+    k[0] = k0, k[1] = k1, k[2] = k2, k[3] = k3;
+}
+
+/* dir ← u interleaved (the fixed tail stays zero); returns max |u_r|². */
+static double gather_dir(reach_state_t *st, const double *u)
+{
+    uint32_t nu = st->nu;
+    double *q = st->vol.dir, umax = 0.0;
+    for (uint32_t r = 0; r < nu; r++) {
+        double ux = u[r], uy = u[nu + r], uz = u[2 * (size_t)nu + r];
+        q[3 * (size_t)r] = ux, q[3 * (size_t)r + 1] = uy, q[3 * (size_t)r + 2] = uz;
+        umax = fmax(umax, ux * ux + uy * uy + uz * uz);
+    }
+    return umax;
+}
+
+int reach_volume_project(reach_state_t *st, double *y, double *Lx)
+{
+    if (!st->vol.active)
+        return 0;
+    uint32_t nu = st->nu;
+    const lap_system_t *s = &st->sys;
+    double band = st->par.volume_band * st->vol.scale, k[4], v, goal, umax = 0.0, *u = Lx;
+    if (Lx) {
+        /* The direction came with the step (the projection acted on the
+         * last step and usually acts again): V(y) and the cubic along u in
+         * one pass over the faces, where a test of V(y) first and the cubic
+         * after took two (0.3 ms at ROI 10k). The Woodbury correction is
+         * then spent on the iterations that end inside the band too. */
+        reach_woodbury_direction(st, u);
+        gather(st, y);
+        umax = gather_dir(st, u);
+        cubic_of(st, st->vol.pos, st->vol.dir, k);
+        v = k[3] / 6.0;
+    } else {
+        v = reach_volume_of(st, y); /* inside the band nothing more is done: the usual case */
+    }
+    st->vol.hot = 0;
+    if (v > st->vol.rest + band)
+        goal = st->vol.rest + band;
+    else if (v < st->vol.rest - band)
+        goal = st->vol.rest - band;
+    else
+        return 0;
+    st->vol.hot = 1;
+    if (!Lx) {
+        /* u = A⁻¹ ∇V(y): through L, then the handles' Woodbury correction. */
+        u = st->vol.u;
+        gradient6(st, st->vol.grad);
+        to_columns(nu, st->vol.grad, u);
+        mt_diag_t d;
+        if (sparse_factor_solve_rows(st->sys.ctx, st->sys.factor, u, u, 3, &d)) {
+            st->vol.skipped++;
+            return 0;
+        }
+        reach_woodbury_direction(st, u);
+        umax = gather_dir(st, u);
+        cubic_of(st, st->vol.pos, st->vol.dir, k);
     }
     /* Outside the band: back to its nearer edge. */
-    double coef[4] = {k0, k1, k2, 6.0 * v - 6.0 * goal}, lambda = 0.0;
+    double coef[4] = {k[0], k[1], k[2], 6.0 * v - 6.0 * goal}, lambda = 0.0;
     if (cubic_smallest_real_root(coef, &lambda)) {
         st->vol.skipped++;
         return 0;
