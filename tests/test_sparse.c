@@ -474,6 +474,78 @@ static void test_sparse_csc_and_block_ordering(void **state)
     free(x);
 }
 
+static int create_reused(sparse_ctx_t *ctx, uint32_t g, double shift, sparse_factor_t **f)
+{
+    sparse_triplets_t t;
+    poisson(g, shift, &t, NULL);
+    mt_diag_t d = {{0}};
+    if (sparse_factor_create(ctx, &t, f, &d))
+        fail_msg("%s", d.msg);
+    sparse_triplets_free(&t);
+    sparse_factor_info_t info;
+    sparse_factor_get_info(*f, &info);
+    return info.analysis_reused;
+}
+
+/* A second factor of the same pattern and options reuses the kept symbolic
+ * analysis and is the same bits as a cold one; another pattern, other
+ * options, or a pattern pushed out by 8 newer ones are analysed afresh. */
+static void test_sparse_analysis_reused_same_bits(void **state)
+{
+    (void)state;
+    const uint32_t g = 20, n = g * g;
+    sparse_analysis_cache_clear();
+    sparse_ctx_t *ctx = NULL;
+    assert_int_equal(sparse_ctx_create(&ctx, NULL), 0);
+    static const sparse_options_t simplicial = {.kind = SPARSE_KIND_SIMPLICIAL};
+    assert_int_equal(sparse_ctx_set_options(ctx, &simplicial, NULL), 0);
+    sparse_factor_t *f1 = NULL, *f2 = NULL, *f3 = NULL;
+    assert_int_equal(create_reused(ctx, g, 0.0, &f1), 0);
+    assert_int_equal(create_reused(ctx, g, 0.5, &f2), 1); /* same pattern, other values */
+    sparse_analysis_cache_clear();
+    assert_int_equal(create_reused(ctx, g, 0.5, &f3), 0);
+    double *b = malloc(sizeof(double) * n), *x2 = malloc(sizeof(double) * n),
+           *x3 = malloc(sizeof(double) * n), *ref = malloc(sizeof(double) * n);
+    double *A = malloc(sizeof(double) * n * n);
+    for (uint32_t k = 0; k < n; k++)
+        b[k] = cos(0.21 * k) - 0.01 * k;
+    assert_int_equal(sparse_factor_solve(ctx, f2, b, x2, 1, NULL), 0);
+    assert_int_equal(sparse_factor_solve(ctx, f3, b, x3, 1, NULL), 0);
+    assert_memory_equal(x2, x3, sizeof(double) * n);
+    sparse_triplets_t t;
+    poisson(g, 0.5, &t, A);
+    sparse_triplets_free(&t);
+    dense_solve(A, n, b, ref);
+    assert_true(max_abs_diff(x2, ref, n) < 1e-11);
+    sparse_factor_info_t i2, i3;
+    sparse_factor_get_info(f2, &i2);
+    sparse_factor_get_info(f3, &i3);
+    assert_int_equal(i2.nonzeros, i3.nonzeros);
+    assert_string_equal(i2.ordering, i3.ordering);
+    sparse_factor_destroy(ctx, &f1);
+    sparse_factor_destroy(ctx, &f2);
+    sparse_factor_destroy(ctx, &f3);
+    /* Another pattern; the same pattern under other options. */
+    assert_int_equal(create_reused(ctx, g + 1, 0.5, &f1), 0);
+    sparse_factor_destroy(ctx, &f1);
+    sparse_options_t amd = {.ordering = SPARSE_ORDER_AMD, .kind = SPARSE_KIND_SIMPLICIAL};
+    assert_int_equal(sparse_ctx_set_options(ctx, &amd, NULL), 0);
+    assert_int_equal(create_reused(ctx, g, 0.5, &f1), 0);
+    sparse_factor_destroy(ctx, &f1);
+    /* Bounded: 8 newer patterns push the first out, the newest stays. */
+    for (uint32_t k = 2; k < 10; k++) {
+        assert_int_equal(create_reused(ctx, k, 0.0, &f1), 0);
+        sparse_factor_destroy(ctx, &f1);
+    }
+    assert_int_equal(create_reused(ctx, 9, 0.3, &f1), 1);
+    sparse_factor_destroy(ctx, &f1);
+    assert_int_equal(create_reused(ctx, g, 0.5, &f1), 0);
+    sparse_factor_destroy(ctx, &f1);
+    sparse_analysis_cache_clear();
+    sparse_ctx_destroy(&ctx);
+    free(b), free(x2), free(x3), free(ref), free(A);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -485,6 +557,7 @@ int main(void)
         cmocka_unit_test(test_sparse_bad_input),
         cmocka_unit_test(test_sparse_orderings_agree),
         cmocka_unit_test(test_sparse_csc_and_block_ordering),
+        cmocka_unit_test(test_sparse_analysis_reused_same_bits),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

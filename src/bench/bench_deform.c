@@ -10,6 +10,7 @@
 #include "mesh/mesh.h"
 #include "solver/registry.h"
 #include "solver/roi.h"
+#include "solver/sparse.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -439,6 +440,10 @@ static void bench_one_solver(const mt_solver_vtable_t *vt, const bench_roi_t *r,
         fprintf(stderr, "bench deform: %s: bind %u/%u\n", label, run + 1, runs);
         void *s = NULL;
         char err[512] = "";
+        /* A cold bind, as CGAL's preprocess that it is compared with: the
+         * runs bind the same pattern, whose kept symbolic analysis would
+         * otherwise be reused. */
+        sparse_analysis_cache_clear();
         double t0 = mt_now();
         int rc = vt->bind(&r->roi.view, &opt, &s, err, sizeof err);
         bind_s[run] = mt_now() - t0;

@@ -591,6 +591,149 @@ done:
     return rc;
 }
 
+/* ------------------------------------------------- symbolic analysis cache */
+
+/* The same part is often bound again with the same mesh connectivity: the
+ * prebinding's re-bind of a part after a grab, the deformed pose taken as
+ * the new rest shape, a solver switched. The ordering and the symbolic
+ * factorization depend only on the pattern and the options (AMD: about a
+ * fifth of an arap-reach bind, 27.5 of 140 M instructions at ROI 10k, 2.7 of
+ * 11.5 at 1k), so the last few symbolic factors are kept, process-wide
+ * (prebind jobs run on worker threads), keyed by the exact lower pattern and
+ * the options. A hit copies the symbolic factor: the numeric factorization
+ * that follows is the same arithmetic on the same structure, so the factor
+ * is the same bits as a fresh analysis would give. Bounded in entries and
+ * bytes, oldest out first. */
+enum { ANALYSIS_CACHE_ENTRIES = 8 };
+#define ANALYSIS_CACHE_BYTES ((size_t)32 << 20)
+
+typedef struct analysis_entry {
+    uint32_t n;
+    sparse_options_t opt;
+    int *pat_p, *pat_i; /* n+1 and pat_p[n] */
+    cholmod_factor *L;  /* symbolic (xtype pattern), allocated with g_cache_c */
+    size_t nonzeros, bytes;
+    double flops;
+    const char *ordering;
+    uint64_t used; /* g_cache_clock at the last hit or insert */
+} analysis_entry_t;
+
+static pthread_mutex_t g_cache_lock = PTHREAD_MUTEX_INITIALIZER;
+static analysis_entry_t g_cache[ANALYSIS_CACHE_ENTRIES];
+static size_t g_cache_bytes;
+static uint64_t g_cache_clock;
+static cholmod_common g_cache_c; /* only for the entries' own copies, under g_cache_lock */
+static int g_cache_started;      /* 1 started, -1 cholmod_start failed: no cache */
+
+static void entry_free(analysis_entry_t *e)
+{
+    if (e->L)
+        cholmod_free_factor(&e->L, &g_cache_c);
+    free(e->pat_p);
+    free(e->pat_i);
+    g_cache_bytes -= e->bytes;
+    memset(e, 0, sizeof *e);
+}
+
+void sparse_analysis_cache_clear(void)
+{
+    pthread_mutex_lock(&g_cache_lock);
+    for (int k = 0; k < ANALYSIS_CACHE_ENTRIES; k++)
+        if (g_cache[k].L)
+            entry_free(&g_cache[k]);
+    pthread_mutex_unlock(&g_cache_lock);
+}
+
+static int same_key(const analysis_entry_t *e, const sparse_factor_t *f, const sparse_options_t *opt)
+{
+    return e->L && e->n == f->n && e->opt.ordering == opt->ordering && e->opt.kind == opt->kind &&
+           e->opt.block == opt->block && e->pat_p[f->n] == f->pat_p[f->n] &&
+           memcmp(e->pat_p, f->pat_p, ((size_t)f->n + 1) * sizeof(int)) == 0 &&
+           memcmp(e->pat_i, f->pat_i, (size_t)f->pat_p[f->n] * sizeof(int)) == 0;
+}
+
+/* On a hit, f->L becomes a copy of the cached symbolic factor (1); 0 on a
+ * miss or when the copy fails (the caller then analyses). */
+static int cache_lookup(sparse_ctx_t *ctx, sparse_factor_t *f)
+{
+    int hit = 0;
+    pthread_mutex_lock(&g_cache_lock);
+    for (int k = 0; k < ANALYSIS_CACHE_ENTRIES && !hit; k++) {
+        analysis_entry_t *e = &g_cache[k];
+        if (!same_key(e, f, &ctx->opt))
+            continue;
+        f->L = cholmod_copy_factor(e->L, &ctx->c);
+        if (f->L) {
+            e->used = ++g_cache_clock;
+            f->info.nonzeros = e->nonzeros;
+            f->info.flops = e->flops;
+            f->info.ordering = e->ordering;
+            hit = 1;
+        }
+    }
+    pthread_mutex_unlock(&g_cache_lock);
+    if (!hit)
+        clear_last_error(&ctx->c); /* a failed copy is not this analysis' error */
+    return hit;
+}
+
+/* Keeps a copy of f's fresh symbolic factor (simplicial only: a
+ * supernodal symbolic factor is not worth the risk of a partial copy). A
+ * failure to keep it is not an error. */
+static void cache_insert(const sparse_ctx_t *ctx, const sparse_factor_t *f)
+{
+    if (f->L->is_super || f->L->xtype != CHOLMOD_PATTERN)
+        return;
+    size_t nnz = (size_t)f->pat_p[f->n];
+    size_t bytes = ((size_t)f->n + 1 + nnz) * sizeof(int) + (size_t)f->n * 4 * sizeof(int);
+    if (bytes > ANALYSIS_CACHE_BYTES)
+        return;
+    pthread_mutex_lock(&g_cache_lock);
+    if (!g_cache_started) {
+        g_cache_started = cholmod_start(&g_cache_c) ? 1 : -1;
+        g_cache_c.print = 0;
+        g_cache_c.error_handler = on_cholmod_error;
+    }
+    if (g_cache_started < 0)
+        goto out;
+    for (int k = 0; k < ANALYSIS_CACHE_ENTRIES; k++)
+        if (same_key(&g_cache[k], f, &ctx->opt)) /* another thread's, meanwhile */
+            goto out;
+    for (;;) { /* evict the least recently used until one slot and the bytes are free */
+        int oldest = -1, empty = -1;
+        for (int k = 0; k < ANALYSIS_CACHE_ENTRIES; k++) {
+            if (!g_cache[k].L)
+                empty = empty < 0 ? k : empty;
+            else if (oldest < 0 || g_cache[k].used < g_cache[oldest].used)
+                oldest = k;
+        }
+        if (empty >= 0 && g_cache_bytes + bytes <= ANALYSIS_CACHE_BYTES) {
+            analysis_entry_t *e = &g_cache[empty];
+            e->pat_p = malloc(((size_t)f->n + 1) * sizeof(int));
+            e->pat_i = malloc((nnz ? nnz : 1) * sizeof(int));
+            e->L = cholmod_copy_factor(f->L, &g_cache_c);
+            if (!e->pat_p || !e->pat_i || !e->L) {
+                entry_free(e);
+                goto out;
+            }
+            memcpy(e->pat_p, f->pat_p, ((size_t)f->n + 1) * sizeof(int));
+            memcpy(e->pat_i, f->pat_i, nnz * sizeof(int));
+            e->n = f->n;
+            e->opt = ctx->opt;
+            e->nonzeros = f->info.nonzeros;
+            e->flops = f->info.flops;
+            e->ordering = f->info.ordering;
+            e->bytes = bytes;
+            e->used = ++g_cache_clock;
+            g_cache_bytes += bytes;
+            goto out;
+        }
+        entry_free(&g_cache[oldest]);
+    }
+out:
+    pthread_mutex_unlock(&g_cache_lock);
+}
+
 /* Symbolic analysis: CHOLMOD's own ordering, or the block ordering given. */
 static int analyze(sparse_ctx_t *ctx, sparse_factor_t *f, cholmod_sparse *A, mt_diag_t *d)
 {
@@ -599,6 +742,11 @@ static int analyze(sparse_ctx_t *ctx, sparse_factor_t *f, cholmod_sparse *A, mt_
     int *perm = NULL;
     const char *perm_label = NULL;
     double t0 = mt_now();
+    if (cache_lookup(ctx, f)) {
+        f->info.analysis_reused = 1;
+        f->info.seconds_analyze = mt_now() - t0;
+        return 0;
+    }
     if (b > 1 && f->n % b == 0) {
         perm_label = ctx->opt.ordering == SPARSE_ORDER_METIS    ? "metis (node graph)"
                      : ctx->opt.ordering == SPARSE_ORDER_NESDIS ? "nesdis (node graph)"
@@ -631,6 +779,8 @@ static int analyze(sparse_ctx_t *ctx, sparse_factor_t *f, cholmod_sparse *A, mt_
     f->info.nonzeros = (size_t)c->lnz;
     f->info.flops = c->fl;
     f->info.ordering = perm_label ? perm_label : ordering_name(f->L->ordering);
+    f->info.analysis_reused = 0;
+    cache_insert(ctx, f);
     return 0;
 }
 

@@ -114,8 +114,16 @@ typedef struct sparse_factor_info {
     double seconds_convert;   /* input checks and conversion to CHOLMOD's matrix */
     double seconds_analyze;   /* last analysis (ordering + symbolic factorization) */
     double seconds_factorize; /* last numeric factorization */
+    int analysis_reused;      /* 1: the symbolic analysis was a cached one (same pattern and options) */
 } sparse_factor_info_t;
 void sparse_factor_get_info(const sparse_factor_t *f, sparse_factor_info_t *out);
+
+/* Factors created from a lower pattern already analysed with the same
+ * options reuse the kept symbolic analysis (the last 8 patterns, 32 MB at
+ * most, process-wide and thread-safe); the factor is the same bits. Clearing
+ * makes the next analyses cold again (benchmarks that compare a bind with
+ * another library's preprocess, tests). */
+void sparse_analysis_cache_clear(void);
 
 /* The BLAS that CHOLMOD's supernodal kernels call, as the dynamic linker
  * resolved it ("openblas", "reference", or "unknown"), for benchmark output. */
