@@ -489,7 +489,7 @@ static int create_reused(sparse_ctx_t *ctx, uint32_t g, double shift, sparse_fac
 
 /* A second factor of the same pattern and options reuses the kept symbolic
  * analysis and is the same bits as a cold one; another pattern, other
- * options, or a pattern pushed out by 8 newer ones are analysed afresh. */
+ * options, or a pattern pushed out by 32 newer ones are analysed afresh. */
 static void test_sparse_analysis_reused_same_bits(void **state)
 {
     (void)state;
@@ -532,12 +532,12 @@ static void test_sparse_analysis_reused_same_bits(void **state)
     assert_int_equal(sparse_ctx_set_options(ctx, &amd, NULL), 0);
     assert_int_equal(create_reused(ctx, g, 0.5, &f1), 0);
     sparse_factor_destroy(ctx, &f1);
-    /* Bounded: 8 newer patterns push the first out, the newest stays. */
-    for (uint32_t k = 2; k < 10; k++) {
+    /* Bounded: 32 newer patterns push the first out, the newest stays. */
+    for (uint32_t k = g + 2; k < g + 34; k++) { /* none of them g or g + 1 */
         assert_int_equal(create_reused(ctx, k, 0.0, &f1), 0);
         sparse_factor_destroy(ctx, &f1);
     }
-    assert_int_equal(create_reused(ctx, 9, 0.3, &f1), 1);
+    assert_int_equal(create_reused(ctx, g + 33, 0.3, &f1), 1);
     sparse_factor_destroy(ctx, &f1);
     assert_int_equal(create_reused(ctx, g, 0.5, &f1), 0);
     sparse_factor_destroy(ctx, &f1);

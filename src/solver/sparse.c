@@ -604,7 +604,9 @@ done:
  * that follows is the same arithmetic on the same structure, so the factor
  * is the same bits as a fresh analysis would give. Bounded in entries and
  * bytes, oldest out first. */
-enum { ANALYSIS_CACHE_ENTRIES = 8 };
+/* More entries than a figure has parts: re-prebinding every part in turn
+ * (the volume correction switched on) must not push each out before its turn. */
+enum { ANALYSIS_CACHE_ENTRIES = 32 };
 #define ANALYSIS_CACHE_BYTES ((size_t)32 << 20)
 
 typedef struct analysis_entry {

@@ -119,7 +119,7 @@ typedef struct sparse_factor_info {
 void sparse_factor_get_info(const sparse_factor_t *f, sparse_factor_info_t *out);
 
 /* Factors created from a lower pattern already analysed with the same
- * options reuse the kept symbolic analysis (the last 8 patterns, 32 MB at
+ * options reuse the kept symbolic analysis (the last 32 patterns, 32 MB at
  * most, process-wide and thread-safe); the factor is the same bits. Clearing
  * makes the next analyses cold again (benchmarks that compare a bind with
  * another library's preprocess, tests). */
