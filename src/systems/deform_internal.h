@@ -1,0 +1,62 @@
+/* The deform systems' shared inside: the binding (deform.c) and the prebound parts (deform_prebind.c). */
+#ifndef MT_SYSTEMS_DEFORM_INTERNAL_H
+#define MT_SYSTEMS_DEFORM_INTERNAL_H
+
+#include "systems/deform.h"
+
+#include "solver/roi.h"
+#include "solver/volume.h"
+
+/* A bound set of ROIs for one generation of the handle set. Built on the job
+ * thread, installed and used on the frame thread only. */
+struct deform_binding {
+    uint32_t generation;
+    const mt_solver_vtable_t *vt;
+    roi_set_t rois;
+    void **states;        /* rois.count solver states */
+    float **solved;       /* rois.count arrays of n×3 */
+    float **t_local;      /* rois.count arrays of handle_count×3 */
+    float *t_request;     /* handle requests ×3, request order */
+    ecs_entity_t *handle_of; /* handle request -> handle entity */
+    uint32_t *moves_seen; /* handle request -> its handle_t.moves at the last solve */
+    uint32_t handle_count;
+    roi_set_t *prebound;  /* rois.count: the ROI a prebound state was made from (zeroed if none) */
+    volume_state_t **vstates; /* rois.count, when bound with volume preservation */
+    volume_set_t *vset;
+    float **corrected;        /* rois.count arrays of n×3: v'' (never fed back to the solver) */
+    bool fresh;               /* `solved` holds this frame's solve; the volume system shows it */
+    uint32_t settle_left;     /* frames an iterative solver may still solve after the last move */
+    bool scaled;              /* the states know the closed mesh's volume (solver_set_volume_scale) */
+    float **previous;         /* rois.count arrays of n×3: the last solve, to tell a repeat (settling) */
+    float **t_solved;         /* rois.count arrays of handle_count×3: the translations of the last solve */
+    uint8_t *still;           /* rois.count: the last solve had nothing more to give for its translations */
+    double seconds_handles;   /* prebound: what set_handles took (wall), for the log */
+};
+
+/* Frees a binding and everything it owns (prebound states included: see
+ * prebind_retire for giving them back). NULL-safe. */
+void binding_free(deform_binding_t *b);
+/* Allocates the per-ROI buffers of a binding whose `rois` are built. */
+int binding_alloc(deform_binding_t *b, const ecs_entity_t *handles);
+/* The volume correction of one ROI, each vertex labelled with its part; any thread. */
+int roi_volume_bind(const volume_mesh_t *vm, const partition_result_t *parts, const roi_t *roi,
+                    volume_state_t **out, mt_diag_t *d);
+
+/* ---- deform_prebind.c ---- */
+
+/* The same-frame path: when every ROI of the new handle set is a prebound
+ * part, a binding made of those states (their handles not yet set); NULL if not. */
+deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, const ecs_entity_t *handles,
+                                     const mt_solver_vtable_t *vt);
+/* Adds the handle constraints to a binding's prebound states; any thread. */
+int prebound_set_handles(deform_binding_t *b, mt_diag_t *d);
+/* Whether prebound_set_handles of `b` fits in the frame that consumed the touch. */
+bool prebound_fits_frame(const deform_binding_t *b);
+/* Prebind (phase ROI_BIND, after bind): one part at a time on the job thread. */
+void prebind_system(ecs_world_t *w, void *user, double dt);
+/* Parts prebound and waiting for a grab (0 for NULL). */
+uint32_t prebind_count(const prebind_cache_t *c);
+/* Frees the prebound parts' cache of one model. */
+void prebind_destroy(prebind_cache_t **c);
+
+#endif

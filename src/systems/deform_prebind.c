@@ -1,0 +1,401 @@
+/* Prebinding (DESIGN §3.3): every part bound in the background with its ring fixed, so that a grab only adds its handles. */
+#include "systems/deform_internal.h"
+
+#include "systems/world.h"
+
+#include "core/clock.h"
+#include "core/log.h"
+#include "ecs/jobs.h"
+#include "solver/arap_reach.h"
+#include "solver/registry.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+
+/* Prebinding (DESIGN §3.3, issue 4 item 6): after load every part of the
+ * current k is bound on the job thread with only its boundary ring fixed
+ * (no handles), one part at a time, so that a grab on any single part only
+ * adds its handle constraints (set_handles: a Schur complement, no
+ * refactorization) and answers in the same frame. Memory is bounded by
+ * PREBIND_MAX_ENTRIES and PREBIND_MAX_VERTICES; beyond, the least recently
+ * used entry is evicted. A grabbed entry moves into the binding and its part
+ * is prebound again after release. */
+#define PREBIND_MAX_ENTRIES 32u
+#define PREBIND_MAX_VERTICES 400000u
+/* A grab on a prebound part adds its handles in the same frame when the
+ * estimated cost of set_handles (prebound_cost) stays under this, about 4 ms
+ * of CPU on this 2-core machine; beyond, on the job thread, so the frame never
+ * stalls (the last result stays on screen for the frame or two it takes). */
+#define PREBOUND_SYNC_BUDGET 3.0e6
+
+typedef struct prebound {
+    uint32_t part;
+    roi_set_t rois;   /* one ROI: the part and its ring */
+    void *state;      /* bound with no handles */
+    volume_state_t *vstate; /* the volume correction's, bound with no handles (Volume on), else NULL */
+    uint64_t used;    /* LRU clock */
+} prebound_t;
+
+struct prebind_cache {
+    uint32_t k;
+    uint32_t edit_generation; /* parts_t.edit_generation the entries and `attempted` are for */
+    const mt_solver_vtable_t *vt;
+    const volume_mesh_t *volume_mesh; /* the entries carry volume states for it (NULL: none) */
+    prebound_t entries[PREBIND_MAX_ENTRIES];
+    uint32_t count;
+    uint64_t clock;
+    uint64_t vertices;
+    uint8_t *attempted;   /* part_count flags for this k */
+    uint32_t part_count;
+    bool pending;
+};
+
+static void prebound_free(const mt_solver_vtable_t *vt, prebound_t *e)
+{
+    if (e->state)
+        vt->release(e->state);
+    volume_state_destroy(&e->vstate);
+    roi_set_free(&e->rois);
+    memset(e, 0, sizeof *e);
+}
+
+static void prebind_flush(prebind_cache_t *c)
+{
+    for (uint32_t i = 0; i < c->count; i++)
+        prebound_free(c->vt, &c->entries[i]);
+    c->count = 0;
+    c->vertices = 0;
+    free(c->attempted);
+    c->attempted = NULL;
+    c->part_count = 0;
+}
+
+/* Removes entry i (swap with the last). */
+static void prebind_take(prebind_cache_t *c, uint32_t i, prebound_t *out)
+{
+    *out = c->entries[i];
+    c->vertices -= out->rois.rois[0].n;
+    c->entries[i] = c->entries[--c->count];
+    memset(&c->entries[c->count], 0, sizeof c->entries[0]);
+}
+
+/* The parts changed by a hand edit (parts_t.edit_generation, issue 14): the
+ * entries of parts that are still exactly as they were stay (their ROI is the
+ * same vertex set, so the same factor) under their new part id; those of the
+ * parts the edit cut or joined go, and the changed parts are prebound again
+ * from scratch on the job thread. Returns MT_ERR_NOMEM (the cache is then
+ * flushed whole). */
+static int prebind_follow_edit(prebind_cache_t *c, const partition_result_t *res)
+{
+    uint32_t *size = calloc(res->part_count ? res->part_count : 1, sizeof *size);
+    uint8_t *attempted = calloc(res->part_count ? res->part_count : 1, 1);
+    if (!size || !attempted) {
+        free(size);
+        free(attempted);
+        prebind_flush(c);
+        return MT_ERR_NOMEM;
+    }
+    for (uint32_t v = 0; v < res->vertex_count; v++)
+        if (res->part_of_vertex[v] < res->part_count)
+            size[res->part_of_vertex[v]]++;
+    for (uint32_t i = 0; i < c->count;) {
+        const roi_t *r = &c->entries[i].rois.rois[0];
+        uint32_t part = r->vertex_count ? res->part_of_vertex[r->vertices[0]] : MESH_NONE;
+        bool same = part < res->part_count && size[part] == r->vertex_count;
+        for (uint32_t j = 0; same && j < r->vertex_count; j++)
+            same = res->part_of_vertex[r->vertices[j]] == part;
+        if (same) {
+            c->entries[i].part = part;
+            attempted[part] = 1;
+            i++;
+            continue;
+        }
+        prebound_t old;
+        prebind_take(c, i, &old);
+        prebound_free(c->vt, &old);
+    }
+    free(size);
+    free(c->attempted);
+    c->attempted = attempted;
+    c->part_count = res->part_count;
+    return 0;
+}
+
+/* ---- prebinding ---------------------------------------------------------- */
+
+typedef struct prebind_job {
+    ecs_world_t *world;
+    const scene_components_t *sc;
+    ecs_entity_t entity;
+    mesh_topology_t topology;
+    const float *rest;
+    const partition_result_t *parts;
+    const mt_solver_vtable_t *vt;
+    const volume_mesh_t *volume_mesh; /* non-NULL: prebind the volume correction too */
+    uint32_t k, part, vertex;
+    prebound_t result;
+    mt_diag_t diag;
+} prebind_job_t;
+
+static int prebind_job_run(void *user)
+{
+    prebind_job_t *job = user;
+    roi_handle_t h = {.vertex = job->vertex, .radius = ROI_HANDLE_VERTEX_ONLY};
+    roi_desc_t rd = {.topology = &job->topology, .positions = job->rest, .parts = job->parts,
+                     .handles = &h, .handle_count = 1};
+    int err = roi_set_build(&rd, &job->result.rois, &job->diag);
+    if (err)
+        return err;
+    roi_t *r = &job->result.rois.rois[0];
+    /* Only a plain part + ring can be matched by a later grab. */
+    if (job->result.rois.count != 1 || r->bounded_by_radius || r->grown_rings || r->part_count != 1)
+        return mt_diag_set(&job->diag, MT_ERR_UNSUPPORTED, "part %u is not a plain ROI", job->part);
+    for (uint32_t i = 0; i < r->n; i++) {
+        if (r->role[i] == MT_SOLVER_HANDLE)
+            r->role[i] = MT_SOLVER_FREE;
+        r->handle_of[i] = UINT32_MAX;
+    }
+    r->view.handle_count = 0;
+    mt_solver_options_t opt = {0};
+    if ((err = solver_bind_checked(job->vt, &r->view, &opt, &job->result.state, &job->diag))) {
+        mt_diag_prefix(&job->diag, "prebinding");
+        return err;
+    }
+    if (job->volume_mesh) {
+        /* With Volume on, a grab would otherwise bind the correction on
+         * the frame thread (measured at 20k: 22 ms of CPU for four parts). */
+        err = roi_volume_bind(job->volume_mesh, job->parts, r, &job->result.vstate, &job->diag);
+        if (err) {
+            mt_diag_prefix(&job->diag, "prebinding the volume correction");
+            return err;
+        }
+    }
+    job->result.part = job->part;
+    return 0;
+}
+
+static void prebind_job_done(void *user, int status)
+{
+    prebind_job_t *job = user;
+    deform_t *df = ecs_is_alive(job->world, job->entity) ? ecs_get(job->world, job->entity, job->sc->deform) : NULL;
+    prebind_cache_t *c = df ? df->prebind : NULL;
+    if (c)
+        c->pending = false;
+    if (c && status == 0 && c->k == job->k && c->vt == job->vt && c->volume_mesh == job->volume_mesh) {
+        uint32_t n = job->result.rois.rois[0].n;
+        /* Least recently used out until the new entry fits. */
+        while (c->count && (c->count == PREBIND_MAX_ENTRIES || c->vertices + n > PREBIND_MAX_VERTICES)) {
+            uint32_t lru = 0;
+            for (uint32_t i = 1; i < c->count; i++)
+                if (c->entries[i].used < c->entries[lru].used)
+                    lru = i;
+            prebound_t old;
+            prebind_take(c, lru, &old);
+            prebound_free(c->vt, &old);
+        }
+        job->result.used = ++c->clock;
+        c->entries[c->count++] = job->result;
+        c->vertices += n;
+        memset(&job->result, 0, sizeof job->result);
+    } else if (status != 0 && status != MT_ERR_UNSUPPORTED) {
+        MT_DEBUG("deform", "prebinding skipped: %s (%s)", job->diag.msg, mt_strerror(status));
+    }
+    if (job->result.state)
+        job->vt->release(job->result.state);
+    volume_state_destroy(&job->result.vstate);
+    roi_set_free(&job->result.rois);
+    free(job);
+}
+
+/* Prebind (phase ROI_BIND, after bind): one part at a time while the job
+ * thread has nothing better to do. */
+void prebind_system(ecs_world_t *w, void *user, double dt)
+{
+    const scene_components_t *sc = user;
+    jobs_resource_t *jr = world_resource(w, sc->jobs);
+    if (!jr || !jr->jobs)
+        return;
+    ecs_iter_t it;
+    ecs_query_iter(w, &(ecs_query_desc_t){.with = {sc->deform, sc->mesh, sc->parts}}, &it);
+    while (ecs_iter_next(&it)) {
+        deform_t *df = it.fields[0];
+        const mesh_component_t *mc = it.fields[1];
+        const parts_t *p = it.fields[2];
+        const mt_solver_vtable_t *vt = df->solver ? df->solver : solver_find(SOLVER_DEFAULT_NAME);
+        if (!p->seg || !vt || !vt->set_handles || df->bind_pending)
+            continue;
+        if (!df->prebind && !(df->prebind = calloc(1, sizeof *df->prebind)))
+            continue;
+        prebind_cache_t *c = df->prebind;
+        if (c->pending)
+            continue;
+        const partition_result_t *res = segment_result(p->seg, p->k);
+        if (c->k == p->k && c->vt == vt && c->attempted && c->edit_generation != p->edit_generation) {
+            c->edit_generation = p->edit_generation;
+            if (prebind_follow_edit(c, res))
+                continue;
+        }
+        /* Volume switched on: the parts are prebound again with their
+         * corrections (the grabs meanwhile bind on the job thread). */
+        const volume_mesh_t *vm = df->volume_on ? df->volume_mesh : NULL;
+        if (c->k != p->k || c->vt != vt || !c->attempted || (vm && c->volume_mesh != vm)) {
+            prebind_flush(c);
+            c->edit_generation = p->edit_generation;
+            c->k = p->k;
+            c->vt = vt;
+            c->volume_mesh = vm;
+            c->part_count = res->part_count;
+            c->attempted = calloc(res->part_count ? res->part_count : 1, 1);
+            if (!c->attempted)
+                continue;
+        }
+        uint32_t part = 0;
+        while (part < c->part_count && c->attempted[part])
+            part++;
+        if (part == c->part_count)
+            continue;
+        c->attempted[part] = 1;
+        uint32_t vertex = MESH_NONE;
+        for (uint32_t v = 0; v < res->vertex_count && vertex == MESH_NONE; v++)
+            if (res->part_of_vertex[v] == part && mc->topology.vf_offset[v + 1] > mc->topology.vf_offset[v])
+                vertex = v;
+        if (vertex == MESH_NONE)
+            continue;
+        prebind_job_t *job = calloc(1, sizeof *job);
+        if (!job)
+            continue;
+        *job = (prebind_job_t){.world = w, .sc = sc, .entity = it.entity, .topology = mc->topology,
+                               .rest = mc->rest.positions, .parts = res, .vt = vt, .volume_mesh = c->volume_mesh,
+                               .k = p->k, .part = part, .vertex = vertex};
+        if (jobs_submit(jr->jobs, prebind_job_run, prebind_job_done, job, NULL) != 0) {
+            free(job);
+            continue;
+        }
+        c->pending = true;
+    }
+}
+
+/* The same-frame path: when every ROI of the new handle set is a prebound
+ * part, take those states and add the handles (set_handles) right here. */
+deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, const ecs_entity_t *handles,
+                                     const mt_solver_vtable_t *vt)
+{
+    prebind_cache_t *c = df->prebind;
+    if (!c || c->vt != vt || !vt->set_handles || c->count == 0)
+        return NULL;
+    deform_binding_t *b = calloc(1, sizeof *b);
+    if (!b)
+        return NULL;
+    b->generation = df->generation;
+    b->vt = vt;
+    b->handle_count = rd->handle_count;
+    if (roi_set_build(rd, &b->rois, NULL) != 0) {
+        free(b);
+        return NULL;
+    }
+    uint32_t match[HANDLE_MAX];
+    bool all = b->rois.count <= HANDLE_MAX;
+    for (uint32_t r = 0; r < b->rois.count && all; r++) {
+        const roi_t *roi = &b->rois.rois[r];
+        match[r] = UINT32_MAX;
+        for (uint32_t i = 0; i < c->count && match[r] == UINT32_MAX; i++) {
+            const roi_t *pre = &c->entries[i].rois.rois[0];
+            /* The same vertices AND the same fixed ring: a grab whose disc
+             * reaches past the part can give the same vertex set with a
+             * ring vertex of the part moving, which the prebound factor
+             * holds fixed (its set_handles would refuse that handle). */
+            if (pre->n == roi->n && pre->boundary_count == roi->boundary_count &&
+                !memcmp(pre->welded, roi->welded, sizeof(uint32_t) * roi->n) &&
+                !memcmp(pre->boundary, roi->boundary, sizeof(uint32_t) * roi->boundary_count))
+                match[r] = i;
+        }
+        all = match[r] != UINT32_MAX;
+    }
+    if (!all || binding_alloc(b, handles) != 0 ||
+        !(b->vstates = calloc(b->rois.count ? b->rois.count : 1, sizeof *b->vstates))) {
+        binding_free(b);
+        return NULL;
+    }
+    /* Take the entries out (highest index first, so swaps don't move the others we need). */
+    for (uint32_t pass = 0; pass < b->rois.count; pass++) {
+        uint32_t best = UINT32_MAX, best_r = 0;
+        for (uint32_t r = 0; r < b->rois.count; r++)
+            if (!b->states[r] && (best == UINT32_MAX || match[r] > best))
+                best = match[r], best_r = r;
+        prebound_t e;
+        uint32_t moved_from = c->count - 1;
+        prebind_take(c, best, &e);
+        for (uint32_t r = 0; r < b->rois.count; r++)
+            if (!b->states[r] && match[r] == moved_from)
+                match[r] = best;
+        b->states[best_r] = e.state;
+        b->vstates[best_r] = e.vstate;
+        b->prebound[best_r] = e.rois;
+        if (c->attempted && e.part < c->part_count)
+            c->attempted[e.part] = 0; /* prebound again after release */
+    }
+    return b;
+}
+
+/* The handle constraints added to prebound states (a Schur complement per
+ * ROI: cost grows with handle vertices × ROI size). Safe on the job thread:
+ * it touches only `b`. */
+int prebound_set_handles(deform_binding_t *b, mt_diag_t *d)
+{
+    double t0 = mt_now();
+    for (uint32_t r = 0; r < b->rois.count; r++) {
+        const roi_t *roi = &b->rois.rois[r];
+        char msg[256] = "";
+        if (b->vt->set_handles(b->states[r], roi->handle_of, roi->view.handle_count, msg, sizeof msg) != 0)
+            return mt_diag_set(d, MT_ERR_INVALID, "adding handles to a prebound part failed: %s", msg);
+    }
+    b->seconds_handles = mt_now() - t0;
+    return 0;
+}
+
+/* Estimated cost of prebound_set_handles, in the units of PREBOUND_SYNC_BUDGET:
+ * the Schur path's own count (src/solver/laplacian.c, DESIGN §3.3), 3 solves
+ * per handle vertex m and per handle h, each ≈ 4 nnz(L), plus the (3m)³/3
+ * dense Cholesky. nnz(L) is the prebound factor's (the solver's stats); a
+ * solver that reports none gets 1.3 n^1.9, what the coupled 3n×3n factors of
+ * Spot's parts measure (n = 43..828: nnz(L) = 1.8k..339k). Measured, thread
+ * CPU on this busy 2-core machine: 0.3–1.2 ns per unit (Spot, n = 43..828,
+ * m = 1..10: 0.03–22 ms). The old estimate, handles × n, missed the
+ * superlinear factor: a grab of 10 fingers on Spot's 828-vertex body part
+ * counted 8280 < 12000 and ran 22–90 ms on the frame thread, which a busy
+ * machine stretched to the soak's 448–505 ms worst frames. */
+static double prebound_cost(const deform_binding_t *b)
+{
+    double c = 0.0;
+    for (uint32_t r = 0; r < b->rois.count; r++) {
+        const roi_t *roi = &b->rois.rois[r];
+        mt_solver_stats_t st = {0};
+        if (b->vt->stats && b->states[r])
+            b->vt->stats(b->states[r], &st);
+        double nnz = st.factor_nonzeros ? (double)st.factor_nonzeros : 1.3 * pow((double)roi->n, 1.9);
+        double m = roi->handle_vertex_count, h = roi->view.handle_count;
+        if (b->vt == solver_arap_reach())
+            /* One pull per handle (its disc's centroid) on a per-coordinate
+             * factor: a back substitution per handle (W = L⁻¹C) and the h×h
+             * Woodbury matrix (arap_reach.h). */
+            c += 4.0 * h * nnz + 2.0 * h * h * roi->n;
+        else
+            c += 12.0 * (m + h) * nnz + 9.0 * m * m * m;
+    }
+    return c;
+}
+
+bool prebound_fits_frame(const deform_binding_t *b) { return prebound_cost(b) <= PREBOUND_SYNC_BUDGET; }
+
+uint32_t prebind_count(const prebind_cache_t *c) { return c ? c->count : 0; }
+
+void prebind_destroy(prebind_cache_t **c)
+{
+    if (!c || !*c)
+        return;
+    prebind_flush(*c);
+    free(*c);
+    *c = NULL;
+}
