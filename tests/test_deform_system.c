@@ -710,6 +710,62 @@ static void test_deform_system_volume_refused_on_open_mesh(void **state)
     ecs_world_destroy(&w);
 }
 
+/* A grabbed part's prebound state is used, not bound again: while the finger
+ * holds it no prebinding job binds the same part (it competed with the grab
+ * frame's rendering), and on release the state goes back to the cache at
+ * once, its warm start rewound, so a second grab with the same drag shows the
+ * first grab's poses bit for bit. */
+static void test_deform_system_grabbed_part_goes_back_on_release(void **state)
+{
+    fixture_t *f = *state;
+    settle(f);
+    const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
+    const partition_result_t *r = segment_result(p->seg, 7);
+    const deform_t *df = prebind_all(f, r);
+    for (int i = 0; i < 20; i++) { /* every part that can be */
+        jobs_wait_idle(f->jobs);
+        assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    }
+    df = deform_of(f);
+    uint32_t before = df->prebound;
+    uint32_t best = MESH_NONE, best_size = 0;
+    for (uint32_t part = 0; part < r->part_count; part++) {
+        uint32_t size;
+        vertex_in_part(f, part, &size);
+        if (size > best_size)
+            best = part, best_size = size;
+    }
+    uint32_t v = vertex_in_part(f, best, NULL);
+    const mesh_component_t *mc = mesh_of(f);
+    size_t n3 = 3 * (size_t)mc->rest.vertex_count;
+    float *first = malloc(sizeof(float) * n3);
+    assert_non_null(first);
+    const float t[3] = {0.0f, 0.03f, 0.01f};
+    for (int round = 0; round < 2; round++) {
+        ecs_entity_t h = grab(f, 4, v);
+        assert_int_equal(handle_move(f->w, &f->sc, h, t), 0);
+        assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+        df = deform_of(f);
+        assert_true(df->last_bind_prebound);
+        assert_int_equal(df->prebound, before - 1);
+        for (int i = 0; i < 10; i++) { /* the job thread has all the time it wants */
+            jobs_wait_idle(f->jobs);
+            assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+            assert_int_equal(deform_of(f)->prebound, before - 1);
+        }
+        mc = mesh_of(f);
+        if (round == 0)
+            memcpy(first, mc->current, sizeof(float) * n3);
+        else
+            assert_memory_equal(first, mc->current, sizeof(float) * n3);
+        assert_int_equal(handle_release(f->w, &f->sc, h), 0);
+        assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+        assert_int_equal(deform_of(f)->prebound, before); /* back in the release frame, no job */
+        assert_int_equal(jobs_outstanding(f->jobs), 0);
+    }
+    free(first);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -726,6 +782,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_deform_system_default_still_part_is_not_solved_again, setup, teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_default_four_parts_with_volume_in_the_same_frame, setup,
                                         teardown),
+        cmocka_unit_test_setup_teardown(test_deform_system_grabbed_part_goes_back_on_release, setup, teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_volume_toggle, setup_laplacian, teardown),
         cmocka_unit_test(test_deform_system_volume_refused_on_open_mesh),
     };

@@ -58,10 +58,10 @@ void binding_free(deform_binding_t *b)
             free(b->previous[r]);
         if (b->t_solved)
             free(b->t_solved[r]);
-        if (b->prebound)
-            roi_set_free(&b->prebound[r]);
+        if (b->taken)
+            roi_set_free(&b->taken[r].rois);
     }
-    free(b->prebound);
+    free(b->taken);
     volume_set_destroy(&b->vset);
     for (uint32_t r = 0; r < b->rois.count; r++) {
         if (b->vstates)
@@ -113,14 +113,14 @@ int binding_alloc(deform_binding_t *b, const ecs_entity_t *handles)
     b->states = calloc(nr ? nr : 1, sizeof *b->states);
     b->solved = calloc(nr ? nr : 1, sizeof *b->solved);
     b->t_local = calloc(nr ? nr : 1, sizeof *b->t_local);
-    b->prebound = calloc(nr ? nr : 1, sizeof *b->prebound);
+    b->taken = calloc(nr ? nr : 1, sizeof *b->taken);
     b->previous = calloc(nr ? nr : 1, sizeof *b->previous);
     b->t_solved = calloc(nr ? nr : 1, sizeof *b->t_solved);
     b->still = calloc(nr ? nr : 1, 1);
     b->t_request = calloc(3 * (size_t)b->handle_count, sizeof *b->t_request);
     b->handle_of = malloc(sizeof(ecs_entity_t) * (b->handle_count ? b->handle_count : 1));
     b->moves_seen = calloc(b->handle_count ? b->handle_count : 1, sizeof(uint32_t));
-    if (!b->states || !b->solved || !b->t_local || !b->prebound || !b->previous || !b->t_solved || !b->still ||
+    if (!b->states || !b->solved || !b->t_local || !b->taken || !b->previous || !b->t_solved || !b->still ||
         !b->t_request || !b->handle_of || !b->moves_seen)
         return MT_ERR_NOMEM;
     memcpy(b->handle_of, handles, sizeof(ecs_entity_t) * b->handle_count);
@@ -237,7 +237,7 @@ static void bind_job_done(void *user, int status)
     if (df) {
         df->bind_pending = false;
         if (status == 0 && job->result->generation == df->generation) {
-            binding_free(df->bound);
+            prebind_retire(df, df->bound);
             df->bound = job->result;
             job->result = NULL;
             df->error = 0;
@@ -258,8 +258,13 @@ static void bind_job_done(void *user, int status)
         /* A stale result (the handles changed meanwhile) is dropped; the
          * bind system starts the next job. */
     }
-    binding_free(job->result);
-    binding_free(job->fast);
+    if (df) {
+        prebind_retire(df, job->result); /* stale */
+        prebind_drop(df, job->fast);     /* its set_handles failed */
+    } else {
+        binding_free(job->result);
+        binding_free(job->fast);
+    }
     free(job);
 }
 
@@ -365,7 +370,7 @@ static void bind_system(ecs_world_t *w, void *user, double dt)
         }
         if (n == 0) {
             if (df->bound) {
-                binding_free(df->bound);
+                prebind_retire(df, df->bound); /* released: its parts wait for the next grab */
                 df->bound = NULL;
                 df->dirty = true;
             }
@@ -398,6 +403,13 @@ static void bind_system(ecs_world_t *w, void *user, double dt)
         }
         roi_desc_t rd = {.topology = &mc->topology, .positions = mc->rest.positions, .parts = job->parts,
                          .handles = job->handles, .handle_count = job->handle_count};
+        if (df->bound && df->bound->generation != df->generation) {
+            /* Stale (never solved again; its last pose stays on screen until
+             * the new binding shows): its prebound parts go back now, so a
+             * finger added beside a held one can take them again. */
+            prebind_retire(df, df->bound);
+            df->bound = NULL;
+        }
         deform_binding_t *fast = job->vt ? bind_from_prebound(df, &rd, job->entities, job->vt) : NULL;
         if (fast && !prebound_fits_frame(fast)) {
             /* Too much for one frame (a big part, a dense mesh): the handles
@@ -405,7 +417,7 @@ static void bind_system(ecs_world_t *w, void *user, double dt)
             job->fast = fast;
             df->last_bind_prebound = true;
             if (jobs_submit(jr->jobs, bind_job_run, bind_job_done, job, NULL) != 0) {
-                binding_free(fast);
+                prebind_retire(df, fast);
                 free(job);
                 continue;
             }
@@ -415,16 +427,15 @@ static void bind_system(ecs_world_t *w, void *user, double dt)
         mt_diag_t fd = {{0}};
         if (fast && prebound_set_handles(fast, &fd)) {
             MT_WARN("deform", "%s", fd.msg);
-            binding_free(fast);
+            prebind_drop(df, fast);
             fast = NULL;
         }
         if (fast && job->volume_mesh && binding_attach_volume(fast, job->volume_mesh, job->parts, &fd)) {
             MT_WARN("deform", "%s", fd.msg);
-            binding_free(fast);
+            prebind_drop(df, fast);
             fast = NULL;
         }
         if (fast) {
-            binding_free(df->bound);
             df->bound = fast;
             df->dirty = true;
             df->error = 0;

@@ -7,6 +7,15 @@
 #include "solver/roi.h"
 #include "solver/volume.h"
 
+/* One part bound with only its ring fixed (no handles), waiting for a grab. */
+typedef struct prebound {
+    uint32_t part;
+    roi_set_t rois;   /* one ROI: the part and its ring */
+    void *state;      /* bound with no handles */
+    volume_state_t *vstate; /* the volume correction's, bound with no handles (Volume on), else NULL */
+    uint64_t used;    /* LRU clock */
+} prebound_t;
+
 /* A bound set of ROIs for one generation of the handle set. Built on the job
  * thread, installed and used on the frame thread only. */
 struct deform_binding {
@@ -20,7 +29,9 @@ struct deform_binding {
     ecs_entity_t *handle_of; /* handle request -> handle entity */
     uint32_t *moves_seen; /* handle request -> its handle_t.moves at the last solve */
     uint32_t handle_count;
-    roi_set_t *prebound;  /* rois.count: the ROI a prebound state was made from (zeroed if none) */
+    prebound_t *taken;    /* rois.count: the prebound entry a state came from (its part and ROI;
+                           * state/vstate NULL: they are states[r]/vstates[r]), zeroed if none */
+    uint32_t prebind_epoch; /* prebind_cache_t.epoch when they were taken */
     volume_state_t **vstates; /* rois.count, when bound with volume preservation */
     volume_set_t *vset;
     float **corrected;        /* rois.count arrays of n×3: v'' (never fed back to the solver) */
@@ -56,6 +67,14 @@ bool prebound_fits_frame(const deform_binding_t *b);
 void prebind_system(ecs_world_t *w, void *user, double dt);
 /* Parts prebound and waiting for a grab (0 for NULL). */
 uint32_t prebind_count(const prebind_cache_t *c);
+/* Done with binding `b` (released, replaced, stale): the prebound states it
+ * took go back to the cache, their warm start rewound, where the cache is
+ * still for them; the others are freed and their parts prebound anew. Then
+ * frees `b`. NULL-safe. Frame thread. */
+void prebind_retire(deform_t *df, deform_binding_t *b);
+/* The same, but nothing goes back (a set_handles that failed): the parts are
+ * prebound anew. */
+void prebind_drop(deform_t *df, deform_binding_t *b);
 /* Frees the prebound parts' cache of one model. */
 void prebind_destroy(prebind_cache_t **c);
 

@@ -20,8 +20,13 @@
  * adds its handle constraints (set_handles: a Schur complement, no
  * refactorization) and answers in the same frame. Memory is bounded by
  * PREBIND_MAX_ENTRIES and PREBIND_MAX_VERTICES; beyond, the least recently
- * used entry is evicted. A grabbed entry moves into the binding and its part
- * is prebound again after release. */
+ * used entry is evicted. A grabbed entry moves into the binding, and when the
+ * part is released it comes back (prebind_retire: its warm start rewound),
+ * so a part is bound once per load, not again after every grab: the rebind
+ * ran on the job thread in the very frame of the grab and took the core the
+ * renderer needed (bench frame at 20k, one finger on an 11.5k-vertex part:
+ * grab frame 95 ms of CPU against a 48 ms floor; the frame thread's own
+ * share of the grab was 12 ms). */
 #define PREBIND_MAX_ENTRIES 32u
 #define PREBIND_MAX_VERTICES 400000u
 /* A grab on a prebound part adds its handles in the same frame when the
@@ -30,16 +35,9 @@
  * stalls (the last result stays on screen for the frame or two it takes). */
 #define PREBOUND_SYNC_BUDGET 3.0e6
 
-typedef struct prebound {
-    uint32_t part;
-    roi_set_t rois;   /* one ROI: the part and its ring */
-    void *state;      /* bound with no handles */
-    volume_state_t *vstate; /* the volume correction's, bound with no handles (Volume on), else NULL */
-    uint64_t used;    /* LRU clock */
-} prebound_t;
-
 struct prebind_cache {
     uint32_t k;
+    uint32_t epoch;           /* bumped whenever part ids or entries' keys change (flush, edit) */
     uint32_t edit_generation; /* parts_t.edit_generation the entries and `attempted` are for */
     const mt_solver_vtable_t *vt;
     const volume_mesh_t *volume_mesh; /* the entries carry volume states for it (NULL: none) */
@@ -63,6 +61,7 @@ static void prebound_free(const mt_solver_vtable_t *vt, prebound_t *e)
 
 static void prebind_flush(prebind_cache_t *c)
 {
+    c->epoch++;
     for (uint32_t i = 0; i < c->count; i++)
         prebound_free(c->vt, &c->entries[i]);
     c->count = 0;
@@ -81,6 +80,25 @@ static void prebind_take(prebind_cache_t *c, uint32_t i, prebound_t *out)
     memset(&c->entries[c->count], 0, sizeof c->entries[0]);
 }
 
+/* Adds entry *e (moved: *e is zeroed), the least recently used out until it fits. */
+static void prebind_insert(prebind_cache_t *c, prebound_t *e)
+{
+    uint32_t n = e->rois.rois[0].n;
+    while (c->count && (c->count == PREBIND_MAX_ENTRIES || c->vertices + n > PREBIND_MAX_VERTICES)) {
+        uint32_t lru = 0;
+        for (uint32_t i = 1; i < c->count; i++)
+            if (c->entries[i].used < c->entries[lru].used)
+                lru = i;
+        prebound_t old;
+        prebind_take(c, lru, &old);
+        prebound_free(c->vt, &old);
+    }
+    e->used = ++c->clock;
+    c->entries[c->count++] = *e;
+    c->vertices += n;
+    memset(e, 0, sizeof *e);
+}
+
 /* The parts changed by a hand edit (parts_t.edit_generation, issue 14): the
  * entries of parts that are still exactly as they were stay (their ROI is the
  * same vertex set, so the same factor) under their new part id; those of the
@@ -89,6 +107,7 @@ static void prebind_take(prebind_cache_t *c, uint32_t i, prebound_t *out)
  * flushed whole). */
 static int prebind_follow_edit(prebind_cache_t *c, const partition_result_t *res)
 {
+    c->epoch++;
     uint32_t *size = calloc(res->part_count ? res->part_count : 1, sizeof *size);
     uint8_t *attempted = calloc(res->part_count ? res->part_count : 1, 1);
     if (!size || !attempted) {
@@ -134,7 +153,7 @@ typedef struct prebind_job {
     const partition_result_t *parts;
     const mt_solver_vtable_t *vt;
     const volume_mesh_t *volume_mesh; /* non-NULL: prebind the volume correction too */
-    uint32_t k, part, vertex;
+    uint32_t k, part, vertex, epoch;
     prebound_t result;
     mt_diag_t diag;
 } prebind_job_t;
@@ -183,22 +202,9 @@ static void prebind_job_done(void *user, int status)
     prebind_cache_t *c = df ? df->prebind : NULL;
     if (c)
         c->pending = false;
-    if (c && status == 0 && c->k == job->k && c->vt == job->vt && c->volume_mesh == job->volume_mesh) {
-        uint32_t n = job->result.rois.rois[0].n;
-        /* Least recently used out until the new entry fits. */
-        while (c->count && (c->count == PREBIND_MAX_ENTRIES || c->vertices + n > PREBIND_MAX_VERTICES)) {
-            uint32_t lru = 0;
-            for (uint32_t i = 1; i < c->count; i++)
-                if (c->entries[i].used < c->entries[lru].used)
-                    lru = i;
-            prebound_t old;
-            prebind_take(c, lru, &old);
-            prebound_free(c->vt, &old);
-        }
-        job->result.used = ++c->clock;
-        c->entries[c->count++] = job->result;
-        c->vertices += n;
-        memset(&job->result, 0, sizeof job->result);
+    if (c && status == 0 && c->epoch == job->epoch && c->k == job->k && c->vt == job->vt &&
+        c->volume_mesh == job->volume_mesh) {
+        prebind_insert(c, &job->result);
     } else if (status != 0 && status != MT_ERR_UNSUPPORTED) {
         MT_DEBUG("deform", "prebinding skipped: %s (%s)", job->diag.msg, mt_strerror(status));
     }
@@ -268,7 +274,7 @@ void prebind_system(ecs_world_t *w, void *user, double dt)
             continue;
         *job = (prebind_job_t){.world = w, .sc = sc, .entity = it.entity, .topology = mc->topology,
                                .rest = mc->rest.positions, .parts = res, .vt = vt, .volume_mesh = c->volume_mesh,
-                               .k = p->k, .part = part, .vertex = vertex};
+                               .k = p->k, .part = part, .vertex = vertex, .epoch = c->epoch};
         if (jobs_submit(jr->jobs, prebind_job_run, prebind_job_done, job, NULL) != 0) {
             free(job);
             continue;
@@ -332,11 +338,55 @@ deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, const e
                 match[r] = best;
         b->states[best_r] = e.state;
         b->vstates[best_r] = e.vstate;
-        b->prebound[best_r] = e.rois;
-        if (c->attempted && e.part < c->part_count)
-            c->attempted[e.part] = 0; /* prebound again after release */
+        b->taken[best_r] = (prebound_t){.part = e.part, .rois = e.rois};
     }
+    b->prebind_epoch = c->epoch;
     return b;
+}
+
+/* A prebound state made ready for its next grab: the pose of a warm-started
+ * solver back at rest (its next set_handles replaces the handles, and the
+ * volume state's too). Only the built-in solvers: what a plugin keeps between
+ * solves is not ours to know, so its parts are bound again instead. */
+static bool prebound_rewind(const mt_solver_vtable_t *vt, void *state)
+{
+    if (vt == solver_arap_reach()) {
+        arap_reach_reset(state);
+        return true;
+    }
+    return vt == solver_find("laplacian"); /* direct: nothing carries over between solves */
+}
+
+static void retire(deform_t *df, deform_binding_t *b, bool give_back)
+{
+    if (!b)
+        return;
+    prebind_cache_t *c = df->prebind;
+    bool ours = c && b->taken && c->epoch == b->prebind_epoch && c->vt == b->vt;
+    for (uint32_t r = 0; b->taken && r < b->rois.count; r++) {
+        prebound_t *t = &b->taken[r];
+        if (!t->rois.count)
+            continue;
+        bool keep = give_back && ours && b->states[r] && prebound_rewind(b->vt, b->states[r]);
+        if (keep && c->volume_mesh && !b->vstates[r])
+            keep = false; /* the cache's entries carry their volume states */
+        if (!keep) {
+            if (ours && c->attempted && t->part < c->part_count)
+                c->attempted[t->part] = 0; /* bound again, now that it is released */
+            continue;
+        }
+        prebound_t e = {.part = t->part, .rois = t->rois, .state = b->states[r]};
+        if (c->volume_mesh)
+            e.vstate = b->vstates[r];
+        else if (b->vstates)
+            volume_state_destroy(&b->vstates[r]); /* bound for this grab alone (Volume came on meanwhile) */
+        memset(t, 0, sizeof *t);
+        b->states[r] = NULL;
+        if (b->vstates)
+            b->vstates[r] = NULL;
+        prebind_insert(c, &e);
+    }
+    binding_free(b);
 }
 
 /* The handle constraints added to prebound states (a Schur complement per
@@ -399,3 +449,7 @@ void prebind_destroy(prebind_cache_t **c)
     free(*c);
     *c = NULL;
 }
+
+void prebind_retire(deform_t *df, deform_binding_t *b) { retire(df, b, true); }
+
+void prebind_drop(deform_t *df, deform_binding_t *b) { retire(df, b, false); }
