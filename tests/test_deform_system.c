@@ -710,6 +710,100 @@ static void test_deform_system_volume_refused_on_open_mesh(void **state)
     ecs_world_destroy(&w);
 }
 
+static void assert_roi_sets_equal(const roi_set_t *a, const roi_set_t *b)
+{
+    assert_int_equal(a->count, b->count);
+    assert_int_equal(a->welded_count, b->welded_count);
+    assert_int_equal(a->handle_count, b->handle_count);
+    assert_memory_equal(a->roi_of, b->roi_of, sizeof(uint32_t) * a->welded_count);
+    assert_memory_equal(a->local_of, b->local_of, sizeof(uint32_t) * a->welded_count);
+    assert_memory_equal(a->handle_roi, b->handle_roi, sizeof(uint32_t) * a->handle_count);
+    assert_memory_equal(a->handle_local, b->handle_local, sizeof(uint32_t) * a->handle_count);
+    assert_memory_equal(a->handle_size, b->handle_size, sizeof(uint32_t) * a->handle_count);
+    for (uint32_t k = 0; k < a->count; k++) {
+        const roi_t *x = &a->rois[k], *y = &b->rois[k];
+        assert_int_equal(x->n, y->n);
+        assert_int_equal(x->face_count, y->face_count);
+        assert_int_equal(x->handle_count, y->handle_count);
+        assert_int_equal(x->vertex_count, y->vertex_count);
+        assert_int_equal(x->boundary_count, y->boundary_count);
+        assert_int_equal(x->handle_vertex_count, y->handle_vertex_count);
+        assert_int_equal(x->free_count, y->free_count);
+        assert_int_equal(x->part_count, y->part_count);
+        assert_memory_equal(x->welded, y->welded, sizeof(uint32_t) * x->n);
+        assert_memory_equal(x->rest, y->rest, sizeof(float) * 3 * x->n);
+        assert_memory_equal(x->nbr_offset, y->nbr_offset, sizeof(uint32_t) * (x->n + 1));
+        assert_memory_equal(x->nbr, y->nbr, sizeof(uint32_t) * x->nbr_offset[x->n]);
+        assert_memory_equal(x->faces, y->faces, sizeof(uint32_t) * 3 * x->face_count);
+        assert_memory_equal(x->role, y->role, x->n);
+        assert_memory_equal(x->handle_of, y->handle_of, sizeof(uint32_t) * x->n);
+        assert_memory_equal(x->handle_request, y->handle_request, sizeof(uint32_t) * x->handle_count);
+        assert_memory_equal(x->vertices, y->vertices, sizeof(uint32_t) * x->vertex_count);
+        assert_memory_equal(x->boundary, y->boundary, sizeof(uint32_t) * x->boundary_count);
+        assert_memory_equal(x->handle_vertices, y->handle_vertices, sizeof(uint32_t) * x->handle_vertex_count);
+        assert_memory_equal(x->parts, y->parts, sizeof(uint32_t) * x->part_count);
+        assert_int_equal(x->view.n, y->view.n);
+        assert_int_equal(x->view.handle_count, y->view.handle_count);
+        assert_ptr_equal(x->view.role, x->role);
+        assert_ptr_equal(x->view.handle_of, x->handle_of);
+    }
+}
+
+/* roi_set_rehandle, the grab's ROI on a prebound part: on every part of Spot
+ * (k = 7), one and two fingers at every 23rd vertex and one wide disc, the part's own set (built
+ * and unhandled as the prebinding does) with the handles put on it is what
+ * roi_set_build gives for them, field for field; where it declines, roi_set_build
+ * gives another ROI (the disc reaches the ring or past the part). */
+static void test_deform_system_rehandled_part_is_what_roi_set_build_gives(void **state)
+{
+    fixture_t *f = *state;
+    settle(f);
+    const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
+    const partition_result_t *r = segment_result(p->seg, 7);
+    const mesh_component_t *mc = mesh_of(f);
+    uint32_t taken = 0, declined = 0;
+    for (uint32_t part = 0; part < r->part_count; part++) {
+        uint32_t list[4096], count = 0;
+        for (uint32_t v = 0; v < mc->topology.welded_count && count < 4096; v++)
+            if (r->part_of_vertex[v] == part && mc->topology.vf_offset[v + 1] > mc->topology.vf_offset[v])
+                list[count++] = v;
+        if (!count)
+            continue;
+        roi_handle_t one = {.vertex = list[0], .radius = ROI_HANDLE_VERTEX_ONLY};
+        roi_desc_t pd = {.topology = &mc->topology, .positions = mc->rest.positions, .parts = r, .handles = &one,
+                         .handle_count = 1};
+        for (uint32_t i = 0; i < count; i += 23) {
+            roi_handle_t h[2] = {{.vertex = list[i]}, {.vertex = list[(i + count / 2) % count]}};
+            for (uint32_t hc = 1; hc <= 3 && !(hc == 2 && h[0].vertex == h[1].vertex); hc++) {
+                if (hc == 3) /* one wide disc: it reaches past most parts */
+                    h[0].radius = 0.15f * (float)mesh_bbox_diagonal(mc->rest.positions, mc->rest.vertex_count);
+                roi_set_t pre, built;
+                assert_int_equal(roi_set_build(&pd, &pre, NULL), 0);
+                roi_set_unhandle(&pre);
+                roi_desc_t gd = {.topology = &mc->topology, .positions = mc->rest.positions, .parts = r,
+                                 .handles = h, .handle_count = hc == 3 ? 1 : hc};
+                int rc = roi_set_rehandle(&gd, &pre);
+                assert_int_equal(roi_set_build(&gd, &built, NULL), 0);
+                if (rc == 0) {
+                    assert_roi_sets_equal(&pre, &built);
+                    taken++;
+                } else {
+                    assert_int_equal(rc, MT_ERR_UNSUPPORTED);
+                    assert_true(built.count != 1 || built.rois[0].n != pre.rois[0].n ||
+                                built.rois[0].boundary_count != pre.rois[0].boundary_count ||
+                                built.rois[0].grown_rings > 0);
+                    declined++;
+                }
+                roi_set_free(&pre);
+                roi_set_free(&built);
+            }
+        }
+    }
+    print_message("  %u grabs took the part's own ROI, %u were built\n", taken, declined);
+    assert_true(taken > 20);
+    assert_true(declined > 0);
+}
+
 /* A grabbed part's prebound state is used, not bound again: while the finger
  * holds it no prebinding job binds the same part (it competed with the grab
  * frame's rendering), and on release the state goes back to the cache at
@@ -747,6 +841,7 @@ static void test_deform_system_grabbed_part_goes_back_on_release(void **state)
         assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
         df = deform_of(f);
         assert_true(df->last_bind_prebound);
+        assert_true(df->last_bind_rehandled); /* the part's own ROI: none built at the grab */
         assert_int_equal(df->prebound, before - 1);
         for (int i = 0; i < 10; i++) { /* the job thread has all the time it wants */
             jobs_wait_idle(f->jobs);
@@ -781,6 +876,8 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_deform_system_default_four_parts_in_the_same_frame, setup, teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_default_still_part_is_not_solved_again, setup, teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_default_four_parts_with_volume_in_the_same_frame, setup,
+                                        teardown),
+        cmocka_unit_test_setup_teardown(test_deform_system_rehandled_part_is_what_roi_set_build_gives, setup,
                                         teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_grabbed_part_goes_back_on_release, setup, teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_volume_toggle, setup_laplacian, teardown),

@@ -9,6 +9,7 @@ mt_sources += files(
   'solver_common.c',
   'roi.c',
   'roi_ball.c',
+  'roi_rehandle.c',
   'polar.c',
   'cotan.c',
   'arap.c',

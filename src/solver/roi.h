@@ -153,6 +153,24 @@ void roi_set_free(roi_set_t *s);
  * with roi_set_free) and zeroes *r; safe on NULL and zeroed ROIs. */
 void roi_free(roi_t *r);
 
+/* ---- new handles on a built part (roi_rehandle.c) ----------------------------
+ *
+ * A ROI set of one part (built by roi_set_build, handles removed by
+ * roi_set_unhandle) takes the handles of `desc` in place when roi_set_build
+ * would give that same part and ring for them: every handle's vertex in the
+ * part, every disc inside the part's moving vertices, each handle with a
+ * FREE neighbour. Then *s equals what roi_set_build(desc) returns, field for
+ * field (roles, handle_of, the handle lists and sizes, the view), at the
+ * cost of the discs' bounded Dijkstras instead of the part's assembly.
+ * Returns 0, MT_ERR_UNSUPPORTED (not such a case: build it with
+ * roi_set_build, which also names any error in desc; *s is unchanged) or
+ * MT_ERR_NOMEM (*s unchanged). */
+int roi_set_rehandle(const roi_desc_t *desc, roi_set_t *s);
+
+/* Every handle of every ROI of `s` removed: HANDLE vertices FREE again, no
+ * handle ids, handle counts 0 (the arrays stay allocated). NULL-safe. */
+void roi_set_unhandle(roi_set_t *s);
+
 /* ---- geodesic balls (roi_ball.c) -------------------------------------------
  *
  * An ROI of a chosen size rather than one made of parts: the vertices

@@ -410,7 +410,10 @@ static void bind_system(ecs_world_t *w, void *user, double dt)
             prebind_retire(df, df->bound);
             df->bound = NULL;
         }
+        double cpu0 = mt_thread_cpu_now();
         deform_binding_t *fast = job->vt ? bind_from_prebound(df, &rd, job->entities, job->vt) : NULL;
+        double cpu_match = mt_thread_cpu_now() - cpu0;
+        df->last_bind_rehandled = fast && fast->rehandled;
         if (fast && !prebound_fits_frame(fast)) {
             /* Too much for one frame (a big part, a dense mesh): the handles
              * are added on the job thread; the frame goes on meanwhile. */
@@ -441,8 +444,13 @@ static void bind_system(ecs_world_t *w, void *user, double dt)
             df->error = 0;
             df->last_bind_prebound = true;
             df->last_bind_wait = mt_now() - df->change_time;
-            MT_INFO("deform", "bound %u prebound ROI(s) for %u handle(s) in %.2f ms (set_handles %.2f ms)",
-                    fast->rois.count, fast->handle_count, 1e3 * df->last_bind_wait, 1e3 * fast->seconds_handles);
+            /* The frame thread's CPU apart from its wall time: on a busy
+             * machine the wall is what the scheduler gave, the CPU what the
+             * grab costs (ROI and match, then set_handles and volume). */
+            MT_INFO("deform", "bound %u prebound ROI(s) for %u handle(s) in %.2f ms (set_handles %.2f ms; frame "
+                    "thread CPU: ROI %.2f ms, handles %.2f ms)", fast->rois.count, fast->handle_count,
+                    1e3 * df->last_bind_wait, 1e3 * fast->seconds_handles, 1e3 * cpu_match,
+                    1e3 * (mt_thread_cpu_now() - cpu0 - cpu_match));
             free(job);
             continue;
         }
@@ -639,6 +647,7 @@ static void solve_system(ecs_world_t *w, void *user, double dt)
                     arap_reach_set_iterations(b->states[r], iters, ARAP_REACH_DEFAULT_TOLERANCE);
         }
         bool ok = true, more = false;
+        double cpu0 = all ? mt_thread_cpu_now() : 0.0;
         df->last_solves = 0;
         for (uint32_t r = 0; r < b->rois.count && ok; r++) {
             if (b->still[r])
@@ -663,6 +672,9 @@ static void solve_system(ecs_world_t *w, void *user, double dt)
             memset(b->still, 0, b->rois.count);
             continue;
         }
+        if (all)
+            MT_DEBUG("deform", "first solve of %u ROI(s): %.2f ms of the frame thread's CPU", df->last_solves,
+                     1e3 * (mt_thread_cpu_now() - cpu0));
         publish_reached(w, sc, b, mc);
         b->settle_left = !more ? 0 : moved || !settling ? SETTLE_MAX_FRAMES : b->settle_left - 1;
         if (!b->settle_left)

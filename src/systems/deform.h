@@ -51,6 +51,7 @@ typedef struct deform {
     char error_msg[600];
     double last_bind_wait;    /* seconds from the handle change to the bound result */
     bool last_bind_prebound;  /* the last bind took the prebound fast path */
+    bool last_bind_rehandled; /* ... and put the handles on the part's own ROI (no ROI built) */
     uint32_t last_solves;     /* ROIs solved in the last frame that solved (a still, settled part is not) */
     bool dirty;               /* the shown positions lag the handles: the solve runs this frame */
 

@@ -32,6 +32,8 @@ struct deform_binding {
     prebound_t *taken;    /* rois.count: the prebound entry a state came from (its part and ROI;
                            * state/vstate NULL: they are states[r]/vstates[r]), zeroed if none */
     uint32_t prebind_epoch; /* prebind_cache_t.epoch when they were taken */
+    bool rehandled;       /* `rois` is the prebound part's own set with the handles put on it
+                           * (roi_set_rehandle): it goes back with the state */
     volume_state_t **vstates; /* rois.count, when bound with volume preservation */
     volume_set_t *vset;
     float **corrected;        /* rois.count arrays of n×3: v'' (never fed back to the solver) */

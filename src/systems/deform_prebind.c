@@ -171,12 +171,7 @@ static int prebind_job_run(void *user)
     /* Only a plain part + ring can be matched by a later grab. */
     if (job->result.rois.count != 1 || r->bounded_by_radius || r->grown_rings || r->part_count != 1)
         return mt_diag_set(&job->diag, MT_ERR_UNSUPPORTED, "part %u is not a plain ROI", job->part);
-    for (uint32_t i = 0; i < r->n; i++) {
-        if (r->role[i] == MT_SOLVER_HANDLE)
-            r->role[i] = MT_SOLVER_FREE;
-        r->handle_of[i] = UINT32_MAX;
-    }
-    r->view.handle_count = 0;
+    roi_set_unhandle(&job->result.rois);
     mt_solver_options_t opt = {0};
     if ((err = solver_bind_checked(job->vt, &r->view, &opt, &job->result.state, &job->diag))) {
         mt_diag_prefix(&job->diag, "prebinding");
@@ -297,6 +292,32 @@ deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, const e
     b->generation = df->generation;
     b->vt = vt;
     b->handle_count = rd->handle_count;
+    /* Every handle on one prebound part, its disc inside: the part's own ROI
+     * takes the handles (roi_set_rehandle), nothing is built. */
+    uint32_t part = rd->parts && rd->handle_count && rd->handles[0].vertex < rd->parts->vertex_count
+                        ? rd->parts->part_of_vertex[rd->handles[0].vertex]
+                        : MESH_NONE;
+    for (uint32_t i = 0; part != MESH_NONE && i < c->count; i++) {
+        if (c->entries[i].part != part || roi_set_rehandle(rd, &c->entries[i].rois) != 0)
+            continue;
+        prebound_t e;
+        prebind_take(c, i, &e);
+        b->rois = e.rois;
+        b->rehandled = true;
+        if (binding_alloc(b, handles) != 0 || !(b->vstates = calloc(1, sizeof *b->vstates))) {
+            roi_set_unhandle(&b->rois);
+            e.rois = b->rois;
+            b->rois = (roi_set_t){0};
+            prebind_insert(c, &e);
+            binding_free(b);
+            return NULL;
+        }
+        b->states[0] = e.state;
+        b->vstates[0] = e.vstate;
+        b->taken[0] = (prebound_t){.part = e.part};
+        b->prebind_epoch = c->epoch;
+        return b;
+    }
     if (roi_set_build(rd, &b->rois, NULL) != 0) {
         free(b);
         return NULL;
@@ -363,6 +384,14 @@ static void retire(deform_t *df, deform_binding_t *b, bool give_back)
         return;
     prebind_cache_t *c = df->prebind;
     bool ours = c && b->taken && c->epoch == b->prebind_epoch && c->vt == b->vt;
+    if (b->rehandled && b->taken) {
+        /* The ROI is the part's own: back to it without the handles. */
+        roi_set_unhandle(&b->rois);
+        b->taken[0].rois = b->rois;
+        b->rois.rois = NULL; /* the arrays are the entry's now; the count stays for binding_free */
+        b->rois.roi_of = b->rois.local_of = b->rois.handle_roi = b->rois.handle_local = b->rois.handle_size = NULL;
+        b->rehandled = false;
+    }
     for (uint32_t r = 0; b->taken && r < b->rois.count; r++) {
         prebound_t *t = &b->taken[r];
         if (!t->rois.count)
@@ -437,7 +466,30 @@ static double prebound_cost(const deform_binding_t *b)
     return c;
 }
 
-bool prebound_fits_frame(const deform_binding_t *b) { return prebound_cost(b) <= PREBOUND_SYNC_BUDGET; }
+/* Within PREBOUND_SYNC_BUDGET, or for arap-reach within one iteration of the
+ * ROIs it binds: the frame that shows the new binding runs at least one
+ * iteration of each anyway (solve_system), and up to three pulls cost one
+ * 3-column back substitution (4 nnz(L) each), less than an iteration's
+ * 6-column solve and local step (12 nnz(L) and more: iteration_flops in
+ * arap_reach.c). So on a big part the grab costs the touch's frame at most
+ * about one more iteration and the part bends in that frame, rather than a
+ * frame or two later from the job thread (bench frame at 160k, one finger on
+ * a 27.8k-vertex part: set_handles went to the job thread and the part
+ * answered 250-420 ms after the touch, 1-2 frames of 160 ms of CPU). */
+bool prebound_fits_frame(const deform_binding_t *b)
+{
+    double budget = PREBOUND_SYNC_BUDGET;
+    if (b->vt == solver_arap_reach()) {
+        double iteration = 0.0;
+        for (uint32_t r = 0; r < b->rois.count; r++) {
+            arap_reach_info_t ai;
+            arap_reach_get_info(b->states[r], &ai);
+            iteration += ai.flops_per_iteration;
+        }
+        budget = fmax(budget, iteration);
+    }
+    return prebound_cost(b) <= budget;
+}
 
 uint32_t prebind_count(const prebind_cache_t *c) { return c ? c->count : 0; }
 
