@@ -40,7 +40,8 @@
  * wait for the job thread, which is idle in the measured frames. Only the
  * steady drag is measured: every measured frame has a MOVE on every active
  * finger; the warm-up (partition, background prebinding), the grab frame and
- * the re-prebinding right after a grab are left out (GRAB_SETTLE). The grab
+ * the frames right after it (a ROI that no prebound part is binds on the job
+ * thread then) are left out (GRAB_SETTLE). The grab
  * frame is reported on its own (grab_ms).
  *
  * Latency: for every drag frame, the number of frames until the shown
@@ -61,7 +62,7 @@
 #define FRAME_RUNS_MAX 64u
 #define FRAME_DEFAULT_MEASURED 120u
 #define WARMUP_STEPS 60u    /* partition + prebinding of every part (one job per step) */
-#define GRAB_SETTLE 20u     /* drag frames after a grab that are not measured (re-prebinding) */
+#define GRAB_SETTLE 20u     /* drag frames after a grab that are not measured (a bind job) */
 /* Frames after a release before the next case: the released handles ease
  * back for TOUCH_EASE_SECONDS and are only then dropped (a re-bind), so the
  * next case starts with no handle left and binds once. */
