@@ -19,8 +19,9 @@
 /*
  * Random drags (fixed seed) of 10%, 30% and 50% of the bounding-box diagonal
  * on every closed mesh of ../shared/assets/organic, each on the region the
- * app and `deform` use for it (the part of k = 7 under a handle of 2% of the
- * diagonal, roi_set_build), driven as `deform` drives it (solver_drive: the
+ * app and `deform` use for it (the automatic salient part under a handle of
+ * 2% of the diagonal: SEGMENT_GRAB_METHOD at PARTITION_K_AUTO, the app's and
+ * `deform`'s default level; roi_set_build), driven as `deform` drives it (solver_drive: the
  * drag in 10 solves, then until the pose settles). The reference is the
  * `arap` solver (Sorkine & Alexa 2007, hard constraints: ring and handle
  * vertices fixed; an implementation independent of arap-reach) on the same
@@ -39,7 +40,9 @@
  * Run with --all (the `slow` suite) for DRAGS_ALL drags per size and mesh;
  * the unit suite takes one per size and mesh, and under AddressSanitizer
  * only the meshes of at most ASAN_MAX_VERTICES (the big ones are covered by
- * the plain build).
+ * the plain build). File names after the options keep the sweep to those
+ * meshes (`test_posing --all horse.off camel.off`): each mesh draws its own
+ * sequence, so its drags are the same as in the whole sweep.
  */
 
 static const char *const organic_closed[] = {
@@ -78,6 +81,17 @@ static const char *const organic_closed[] = {
 #define UNIT_SETTLE_SOLVES 120u
 
 static int run_all;
+static char **only_meshes; /* argv's file names, NULL-terminated; NULL or empty: every mesh */
+
+static int mesh_selected(const char *name)
+{
+    if (!only_meshes || !only_meshes[0])
+        return 1;
+    for (char **p = only_meshes; *p; p++)
+        if (!strcmp(*p, name))
+            return 1;
+    return 0;
+}
 
 typedef struct sweep {
     uint32_t drags, followable, fails;
@@ -273,8 +287,8 @@ static void sweep_mesh(const char *name, uint32_t drags, sweep_t *sw)
                     v = (uint32_t)(urand() * t.welded_count);
                 while (t.component[v] == MESH_NONE);
                 roi_handle_t h = {.vertex = v};
-                roi_desc_t rd = {.topology = &t, .positions = m.positions, .parts = segment_result(&seg, 7),
-                                 .handles = &h, .handle_count = 1};
+                roi_desc_t rd = {.topology = &t, .positions = m.positions,
+                                 .parts = segment_result(&seg, PARTITION_K_AUTO), .handles = &h, .handle_count = 1};
                 roi_set_free(&rs);
                 if (roi_set_build(&rd, &rs, &d))
                     fail_msg("%s: vertex %u: %s", name, v, d.msg);
@@ -330,9 +344,9 @@ static void sweep_mesh(const char *name, uint32_t drags, sweep_t *sw)
             else if (follow && a.handle_error > 0.05 * drag)
                 why = "the handle is off the finger by more than 5% of the drag where ARAP follows";
             print_message("  %-28s %.1f v%-6u ROI %5u | ARAP p95 %.4f max %.3f | p95 %.4f (x%.2f) volume %+6.3f "
-                          "move %.2f handle %.3f (ARAP volume %+6.3f)%s%s%s\n",
+                          "move %.2f handle %.3f (ARAP volume %+6.3f move %.2f)%s%s%s\n",
                           name, sizes[si], v, roi->n, b.p95, b.max_strain, a.p95, ratio, a.volume,
-                          a.max_disp / drag, a.handle_error / drag, b.volume, follow ? " (followable)" : "",
+                          a.max_disp / drag, a.handle_error / drag, b.volume, b.max_disp / drag, follow ? " (followable)" : "",
                           why ? "  FAIL: " : "", why ? why : "");
             sw->drags++;
             sw->followable += follow;
@@ -357,7 +371,8 @@ static void test_posing_organic_drags(void **state)
     MT_REQUIRE_SHARED("assets/organic");
     sweep_t sw = {0};
     for (size_t k = 0; k < sizeof organic_closed / sizeof organic_closed[0]; k++)
-        sweep_mesh(organic_closed[k], run_all ? DRAGS_ALL : 1, &sw);
+        if (mesh_selected(organic_closed[k]))
+            sweep_mesh(organic_closed[k], run_all ? DRAGS_ALL : 1, &sw);
     assert_true(sw.drags > 0);
     qsort(sw.ratio50, sw.n50, sizeof(double), cmp_double);
     double median50 = sw.n50 ? sw.ratio50[sw.n50 / 2] : 0.0;
@@ -370,9 +385,11 @@ static void test_posing_organic_drags(void **state)
      * with the salient parts (2026-12-20): a 10% drag of the diagonal on a
      * leg, a head or a fin stretches even ARAP's pose past FOLLOW_P95, where
      * the thesis' k = 7 had parts of most of a model (Spot's: 775 of 829). */
-    if (run_all)
-        assert_true(sw.followable > 0);
-    assert_true(median50 <= 0.8);
+    if (!only_meshes[0]) { /* the whole sweep, not a few meshes picked on the command line */
+        if (run_all)
+            assert_true(sw.followable > 0);
+        assert_true(median50 <= 0.8);
+    }
 }
 
 /* Issue 13, item 2, on a real limb: Spot's lowest vertex (a hoof) pulled
@@ -398,8 +415,8 @@ static void test_posing_long_drag_on_a_leg(void **state)
         if (m.positions[3 * t.welded_rep[w] + 1] < m.positions[3 * t.welded_rep[low] + 1])
             low = w;
     roi_handle_t h = {.vertex = low};
-    roi_desc_t rd = {.topology = &t, .positions = m.positions, .parts = segment_result(&seg, 7), .handles = &h,
-                     .handle_count = 1};
+    roi_desc_t rd = {.topology = &t, .positions = m.positions, .parts = segment_result(&seg, PARTITION_K_AUTO),
+                     .handles = &h, .handle_count = 1};
     roi_set_t rs = {0};
     assert_int_equal(roi_set_build(&rd, &rs, &d), 0);
     const roi_t *roi = &rs.rois[0];
@@ -477,6 +494,7 @@ static void test_posing_default_is_arap_reach(void **state)
 int main(int argc, char **argv)
 {
     run_all = argc > 1 && !strcmp(argv[1], "--all");
+    only_meshes = argv + 1 + run_all;
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_posing_default_is_arap_reach),
         cmocka_unit_test(test_posing_long_drag_on_a_leg),

@@ -3,6 +3,7 @@
 
 #include "core/clock.h"
 #include "solver/arap_reach_internal.h"
+#include "solver/polar.h"
 
 #include <math.h>
 #include <stdarg.h>
@@ -52,6 +53,10 @@ static void free_handles(reach_state_t *st)
     free(st->hoff), free(st->hrow), free(st->hw), free(st->hrest), free(st->htarget), free(st->hpos);
     free(st->W), free(st->S), free(st->M), free(st->force), free(st->r0), free(st->reach), free(st->invw);
     free(st->hd), free(st->radius), free(st->hfinger);
+    free(st->col_handle), free(st->coff), free(st->crow), free(st->cw), free(st->otarget), free(st->cval);
+    st->col_handle = st->coff = st->crow = NULL;
+    st->cw = st->otarget = st->cval = NULL;
+    st->nc = 0;
     st->radius = st->hfinger = NULL;
     st->hoff = st->hrow = NULL;
     st->hw = st->hrest = st->htarget = st->hpos = st->W = st->S = st->M = NULL;
@@ -59,9 +64,113 @@ static void free_handles(reach_state_t *st)
     st->h = 0;
 }
 
-/* The new handle set: centroid weights, W = L⁻¹ C (3 columns per back
- * substitution, the width of every other solve, so CHOLMOD's workspace is
- * never reallocated), S = CᵀW and each pull's scales. Keeps the warm start. */
+/* The orientation columns of C (docs/deformation.md, "The handle's
+ * orientation"). For handle g with rest offsets q_i = p_i − c_g over its
+ * disc and area shares a_i (hw), the covariance K = Σ a_i q_i q_iᵀ =
+ * Σ λ_k v_k v_kᵀ; column (g, k) is d_k = a_i (q_i · v_k) / √λ_k with rest
+ * value √λ_k v_k, so that Σ_k |Xᵀd_k − √λ_k v_k|² is Σ_i a_i |(A − I) q_i|²
+ * along v_k for A the disc's least-squares linear map (Müller et al. 2005's
+ * A_pq K⁻¹): the part of per-vertex soft constraints Σ a_i |x_i − p_i − τ|²
+ * (τ the centroid's move) that sees the disc turn, translation-free
+ * (Σ a_i q_i = 0). The two largest directions span the disc, which pins all
+ * three of its rotations; the third (the normal) would only hold its
+ * cupping. A disc that spans fewer directions (one vertex, or a row of them,
+ * on a coarse mesh) has fewer modes, or none. Writes the modes' directions
+ * and spreads (2 per handle, λ = 0 where there is none); returns how many. */
+static uint32_t orientation_modes(const reach_state_t *st, double *dir, double *lam)
+{
+    const lap_system_t *s = &st->sys;
+    uint32_t count = 0;
+    for (uint32_t g = 0; g < st->h; g++) {
+        const double *c = st->hrest + 3 * g;
+        double k[9] = {0};
+        for (uint32_t e = st->hoff[g]; e < st->hoff[g + 1]; e++) {
+            const double *p = s->rest + 3 * (size_t)s->free_vertex[st->hrow[e]];
+            double q[3] = {p[0] - c[0], p[1] - c[1], p[2] - c[2]};
+            for (int i = 0; i < 3; i++)
+                for (int j = 0; j < 3; j++)
+                    k[3 * j + i] += st->hw[e] * q[i] * q[j];
+        }
+        double u[9], sv[3], v[9];
+        lam[2 * g] = lam[2 * g + 1] = 0.0;
+        if (st->par.no_orientation || polar3_svd(k, u, sv, v) < 0 || !(sv[0] > 0))
+            continue;
+        /* K is symmetric positive semi-definite: its singular vectors are
+         * its eigenvectors, its singular values its eigenvalues. */
+        for (int m = 0; m < 2; m++)
+            if (sv[m] >= ARAP_REACH_ORIENT_MIN_SPREAD * sv[0]) {
+                lam[2 * g + m] = sv[m];
+                memcpy(dir + 3 * (2 * g + m), v + 3 * m, sizeof(double) * 3);
+                count++;
+            }
+    }
+    return count;
+}
+
+/* C's columns: the centroids (the handles' own weights), then each handle's
+ * orientation modes over its disc, with their rest values. Returns 0 or
+ * MT_ERR_NOMEM. */
+static int build_columns(reach_state_t *st)
+{
+    const lap_system_t *s = &st->sys;
+    uint32_t hc = st->h;
+    size_t h1 = hc ? hc : 1;
+    double *dir = malloc(sizeof(double) * 6 * h1), *lam = malloc(sizeof(double) * 2 * h1);
+    if (!dir || !lam) {
+        free(dir), free(lam);
+        return MT_ERR_NOMEM;
+    }
+    uint32_t nc = hc + orientation_modes(st, dir, lam);
+    size_t entries = 0;
+    for (uint32_t g = 0; g < hc; g++)
+        entries += (size_t)(st->hoff[g + 1] - st->hoff[g]) * (1u + (lam[2 * g] > 0) + (lam[2 * g + 1] > 0));
+    size_t c1 = nc ? nc : 1;
+    st->nc = nc;
+    st->col_handle = malloc(sizeof(uint32_t) * c1);
+    st->coff = malloc(sizeof(uint32_t) * (c1 + 1));
+    st->crow = malloc(sizeof(uint32_t) * (entries ? entries : 1));
+    st->cw = malloc(sizeof(double) * (entries ? entries : 1));
+    st->otarget = calloc(3 * c1, sizeof(double));
+    st->cval = calloc(3 * c1, sizeof(double));
+    if (!st->col_handle || !st->coff || !st->crow || !st->cw || !st->otarget || !st->cval) {
+        free(dir), free(lam);
+        return MT_ERR_NOMEM;
+    }
+    uint32_t j = 0, at = 0;
+    for (uint32_t g = 0; g < hc; g++, j++) {
+        st->col_handle[j] = g;
+        st->coff[j] = at;
+        for (uint32_t e = st->hoff[g]; e < st->hoff[g + 1]; e++, at++)
+            st->crow[at] = st->hrow[e], st->cw[at] = st->hw[e];
+    }
+    for (uint32_t g = 0; g < hc; g++)
+        for (int m = 0; m < 2; m++) {
+            double l = lam[2 * g + m];
+            if (!(l > 0))
+                continue;
+            const double *v = dir + 3 * (2 * g + m), *c = st->hrest + 3 * g;
+            double sl = sqrt(l);
+            st->col_handle[j] = g;
+            st->coff[j] = at;
+            for (uint32_t e = st->hoff[g]; e < st->hoff[g + 1]; e++, at++) {
+                const double *p = s->rest + 3 * (size_t)s->free_vertex[st->hrow[e]];
+                double qv = (p[0] - c[0]) * v[0] + (p[1] - c[1]) * v[1] + (p[2] - c[2]) * v[2];
+                st->crow[at] = st->hrow[e];
+                st->cw[at] = st->hw[e] * qv / sl;
+            }
+            for (int q = 0; q < 3; q++)
+                st->otarget[3 * j + q] = sl * v[q];
+            j++;
+        }
+    st->coff[nc] = at;
+    free(dir), free(lam);
+    return 0;
+}
+
+/* The new handle set: centroid weights, C's columns (build_columns), W = L⁻¹ C
+ * (3 columns per back substitution, the width of every other solve, so
+ * CHOLMOD's workspace is never reallocated), S = CᵀW and each pull's
+ * scales. Keeps the warm start. */
 static int set_handles_impl(reach_state_t *st, const uint32_t *handle_of, uint32_t hc, char *err,
                             size_t err_len)
 {
@@ -109,10 +218,6 @@ static int set_handles_impl(reach_state_t *st, const uint32_t *handle_of, uint32
     st->hrest = calloc(3 * h1, sizeof(double));
     st->htarget = calloc(3 * h1, sizeof(double));
     st->hpos = calloc(3 * h1, sizeof(double));
-    st->hd = calloc(3 * h1, sizeof(double));
-    st->W = malloc(sizeof(double) * (size_t)nu * h1);
-    st->S = calloc(h1 * h1, sizeof(double));
-    st->M = calloc(h1 * h1, sizeof(double));
     st->force = calloc(h1, sizeof(double));
     st->r0 = calloc(h1, sizeof(double));
     st->reach = calloc(h1, sizeof(double));
@@ -120,8 +225,7 @@ static int set_handles_impl(reach_state_t *st, const uint32_t *handle_of, uint32
     st->hfinger = calloc(3 * h1, sizeof(double));
     st->radius = calloc(h1, sizeof(double));
     if (!st->hfinger || !st->radius || !st->hoff || !st->hrow || !st->hw || !st->hrest || !st->htarget ||
-        !st->hpos || !st->hd || !st->W ||
-        !st->S || !st->M || !st->force || !st->r0 || !st->reach || !st->invw) {
+        !st->hpos || !st->force || !st->r0 || !st->reach || !st->invw) {
         free(count);
         free_handles(st);
         return fail(err, err_len, MT_ERR_NOMEM, "arap-reach: out of memory for %u handles", hc);
@@ -155,27 +259,41 @@ static int set_handles_impl(reach_state_t *st, const uint32_t *handle_of, uint32
                 st->hrest[3 * g + q] += st->hw[e] * s->rest[3 * (size_t)v + q];
         }
     }
+    if (build_columns(st)) {
+        free_handles(st);
+        return fail(err, err_len, MT_ERR_NOMEM, "arap-reach: out of memory for %u handles", hc);
+    }
+    uint32_t nc = st->nc;
+    size_t c1 = nc ? nc : 1;
+    st->hd = calloc(3 * c1, sizeof(double));
+    st->W = malloc(sizeof(double) * (size_t)nu * c1);
+    st->S = calloc(c1 * c1, sizeof(double));
+    st->M = calloc(c1 * c1, sizeof(double));
+    if (!st->hd || !st->W || !st->S || !st->M) {
+        free_handles(st);
+        return fail(err, err_len, MT_ERR_NOMEM, "arap-reach: out of memory for %u handles", hc);
+    }
     mt_diag_t d = {{0}};
-    for (uint32_t g0 = 0; g0 < hc; g0 += 3) {
+    for (uint32_t j0 = 0; j0 < nc; j0 += 3) {
         memset(st->b, 0, sizeof(double) * 3 * nu);
-        for (uint32_t q = 0; q < 3 && g0 + q < hc; q++)
-            for (uint32_t e = st->hoff[g0 + q]; e < st->hoff[g0 + q + 1]; e++)
-                st->b[(size_t)q * nu + st->hrow[e]] = st->hw[e];
+        for (uint32_t q = 0; q < 3 && j0 + q < nc; q++)
+            for (uint32_t e = st->coff[j0 + q]; e < st->coff[j0 + q + 1]; e++)
+                st->b[(size_t)q * nu + st->crow[e]] = st->cw[e];
         /* The iteration's own 3-column solve (no CHOLMOD workspace to make). */
         int rc = sparse_factor_solve_rows(st->sys.ctx, st->sys.factor, st->b, st->b, 3, &d);
         if (rc) {
             free_handles(st);
             return fail(err, err_len, rc, "arap-reach: handle response: %s", d.msg);
         }
-        for (uint32_t q = 0; q < 3 && g0 + q < hc; q++)
-            memcpy(st->W + (size_t)(g0 + q) * nu, st->b + (size_t)q * nu, sizeof(double) * nu);
+        for (uint32_t q = 0; q < 3 && j0 + q < nc; q++)
+            memcpy(st->W + (size_t)(j0 + q) * nu, st->b + (size_t)q * nu, sizeof(double) * nu);
     }
-    for (uint32_t g = 0; g < hc; g++)
-        for (uint32_t k = 0; k < hc; k++) {
+    for (uint32_t j = 0; j < nc; j++)
+        for (uint32_t k = 0; k < nc; k++) {
             double v = 0.0;
-            for (uint32_t e = st->hoff[g]; e < st->hoff[g + 1]; e++)
-                v += st->hw[e] * st->W[(size_t)k * nu + st->hrow[e]];
-            st->S[(size_t)k * hc + g] = v;
+            for (uint32_t e = st->coff[j]; e < st->coff[j + 1]; e++)
+                v += st->cw[e] * st->W[(size_t)k * nu + st->crow[e]];
+            st->S[(size_t)k * nc + j] = v;
         }
     /* The pull's scales (arap_reach.h): ℓ the handle's distance to the ring
      * along the surface (at least a mean edge), a = S_gg its compliance. */
@@ -185,7 +303,7 @@ static int set_handles_impl(reach_state_t *st, const uint32_t *handle_of, uint32
             l += st->hw[e] * st->mp.ring_dist[s->free_vertex[st->hrow[e]]];
         if (!(l >= st->mp.edge_mean))
             l = st->mp.edge_mean > 0 ? st->mp.edge_mean : 1.0;
-        double a = st->S[(size_t)g * hc + g];
+        double a = st->S[(size_t)g * nc + g];
         st->reach[g] = l;
         st->force[g] = st->par.stretch * l / a;
         st->r0[g] = st->par.stretch * l / st->par.stiffness;
@@ -415,6 +533,12 @@ int arap_reach_bind(const mt_solver_roi_t *roi, const mt_solver_options_t *opt, 
         reach_release(st);
         return fail(err, err_len, rc, "arap-reach bind: %s", d.msg);
     }
+    /* The farthest vertex from the joint, for the swing limit (limit_reach). */
+    for (uint32_t i = 0; st->mp.loops == 1 && i < n; i++) {
+        const double *p = st->sys.rest + 3 * (size_t)i, *c = st->mp.loop_centre;
+        double r2 = (p[0] - c[0]) * (p[0] - c[0]) + (p[1] - c[1]) * (p[1] - c[1]) + (p[2] - c[2]) * (p[2] - c[2]);
+        st->swing_rmax = fmax(st->swing_rmax, sqrt(r2));
+    }
     size_t nu1 = st->nu ? st->nu : 1;
     st->x = malloc(sizeof(double) * 3 * nu1);
     st->xi = malloc(sizeof(double) * 3 * (n ? n : 1));
@@ -482,12 +606,53 @@ static void limit_reach(const reach_state_t *st, uint32_t g, const double *want,
      * (a body between its limbs) is limited by the strain limit alone. */
     if (st->par.no_reach || st->mp.loops != 1)
         return;
-    const double *p = st->mp.loop_centre;
+    const double *p = st->mp.loop_centre, *c = st->hrest + 3 * g;
     double r = st->radius[g], d[3] = {want[0] - p[0], want[1] - p[1], want[2] - p[2]};
     double l = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-    if (l > r)
-        for (int q = 0; q < 3; q++)
-            out[q] = p[q] + d[q] * (r / l);
+    if (!(l > r))
+        return;
+    for (int q = 0; q < 3; q++)
+        out[q] = p[q] + d[q] * (r / l);
+    /* The swing limit: past reach the part turns about the joint to point
+     * at the finger, and its farthest vertex (swing_rmax from the joint)
+     * moves by the chord 2 r_max sin(θ/2). A handle near the joint dragged
+     * past its short reach would turn the whole part by up to a half turn
+     * -- a tip far beyond the handle moving many times the drag (issue 13's
+     * first condition: no vertex more than twice the drag). So the turn is
+     * kept to the angle whose chord at r_max is ARAP_REACH_SWING_SHARE × the
+     * drag |t|: the target is turned back towards the handle's rest
+     * direction, on the same sphere. A long drag (Spot's leg pulled by twice
+     * its length) allows a half turn and is not limited. */
+    double t2 = 0.0, u0[3], u[3], e0 = 0.0;
+    for (int q = 0; q < 3; q++) {
+        t2 += (want[q] - c[q]) * (want[q] - c[q]);
+        u0[q] = c[q] - p[q];
+        e0 += u0[q] * u0[q];
+        u[q] = d[q] / l;
+    }
+    e0 = sqrt(e0);
+    double chord = ARAP_REACH_SWING_SHARE * sqrt(t2);
+    if (!(e0 > 0) || !(st->swing_rmax > 0) || chord >= 2.0 * st->swing_rmax)
+        return;
+    double cosang = 0.0;
+    for (int q = 0; q < 3; q++)
+        cosang += (u0[q] /= e0) * u[q];
+    double ang = acos(fmax(-1.0, fmin(1.0, cosang))), amax = 2.0 * asin(chord / (2.0 * st->swing_rmax));
+    if (!(ang > amax))
+        return;
+    /* slerp from u0 to u by amax; u's component orthogonal to u0 (a half
+     * turn exactly has none: any orthogonal direction would do, and the
+     * finger's own offset is taken). */
+    double w[3], wl = 0.0;
+    for (int q = 0; q < 3; q++) {
+        w[q] = u[q] - cosang * u0[q];
+        wl += w[q] * w[q];
+    }
+    wl = sqrt(wl);
+    if (!(wl > 1e-12))
+        return;
+    for (int q = 0; q < 3; q++)
+        out[q] = p[q] + r * (cos(amax) * u0[q] + sin(amax) * w[q] / wl);
 }
 
 static int reach_solve(void *state, const float *t, float *out, char *err, size_t err_len)
@@ -620,7 +785,7 @@ int arap_reach_get_handle(const void *state, uint32_t h, arap_reach_handle_info_
     memcpy(out->limited, st->htarget + 3 * h, sizeof out->limited);
     out->reach_length = st->reach[h];
     out->force = st->force[h];
-    out->compliance = st->S[(size_t)h * st->h + h];
+    out->compliance = st->S[(size_t)h * st->nc + h];
     return 0;
 }
 

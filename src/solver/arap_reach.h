@@ -91,6 +91,7 @@ typedef struct arap_reach_params {
     int no_volume;         /* 1: no volume term (tests compare) */
     double volume_band;    /* the part's volume may change by ± this share before the term acts */
     double max_strain;     /* stretch log(l'/l) an edge may reach before the pulls weaken; < 0 = none */
+    int no_orientation;    /* 1: the pull holds the disc's centroid only, not its orientation (tests compare) */
 } arap_reach_params_t;
 
 #define ARAP_REACH_DEFAULT_CLUSTER_SIZE 1u
@@ -121,7 +122,18 @@ typedef struct arap_reach_params {
 #define ARAP_REACH_FRAME_FLOPS 1.2e7
 #define ARAP_REACH_MAX_AUTO 8u
 #define ARAP_REACH_MAX_ITERATIONS 100000u
-/* Handles per ROI beyond which set_handles refuses (the Woodbury system is h×h). */
+/* Past reach, the turn of the part about its joint is kept to the angle
+ * that moves its farthest vertex by this share of the drag (limit_reach in
+ * arap_reach.c): under the twice the drag of issue 13, with room for the
+ * part's bending. */
+#define ARAP_REACH_SWING_SHARE 1.5
+/* A disc's orientation mode (its principal direction k, of spread λ_k in
+ * its area-weighted covariance) is held when λ_k is at least this share of
+ * the largest: a disc of one vertex, or of a row of vertices across its
+ * second direction, has no orientation to hold there. */
+#define ARAP_REACH_ORIENT_MIN_SPREAD 1e-3
+/* Handles per ROI beyond which set_handles refuses (the Woodbury system is
+ * at most 3h×3h: each handle's centroid and its two orientation modes). */
 #define ARAP_REACH_MAX_HANDLES 64u
 
 /* bind with explicit parameters (`params` may be NULL: defaults); the

@@ -121,13 +121,27 @@ typedef struct reach_state {
     double *hrest;       /* 3h: rest centroids */
     double *htarget;     /* 3h: targets of the current solve */
     double *hpos;        /* 3h: centroids of x */
-    double *W;           /* n_u×h: L⁻¹ C */
-    double *S;           /* h×h: Cᵀ L⁻¹ C */
-    double *M;           /* h×h: S + Ω⁻¹, factored in place per iteration */
+    /* The columns of C, the handle term's linear functionals (Woodbury's
+     * rank): the h centroids first (column g is handle g's c_h), then each
+     * handle's orientation modes (set_handles: up to two per handle, the
+     * disc's principal in-plane directions, Müller et al. 2005's moment
+     * matrix A_pq = Σ a_i x_i q_iᵀ projected on them), over the handle's
+     * disc. Column j is crow/cw[coff[j] .. coff[j+1]). */
+    uint32_t nc;
+    uint32_t *col_handle; /* nc: the handle whose pull (ω) the column shares */
+    uint32_t *coff;       /* nc+1 */
+    uint32_t *crow;       /* unknown row of each entry */
+    double *cw;           /* its weight */
+    double *otarget;      /* 3nc: rest values of the orientation columns (rows < 3h unused) */
+    double *cval;         /* 3nc: the columns' values at x (handle_weights) */
+    double *W;           /* n_u×nc: L⁻¹ C */
+    double *S;           /* nc×nc: Cᵀ L⁻¹ C */
+    double *M;           /* nc×nc: S + Ω⁻¹, factored in place per iteration */
     double *force, *r0, *reach, *invw; /* h each */
     double *radius;      /* h: how far each handle's centroid may go from the loop's centre (one loop) */
+    double swing_rmax;   /* the farthest ROI vertex from the loop's centre (one loop; the swing limit) */
     double *hfinger;     /* 3h: the targets asked for (rest centroid + t), before the reach limit */
-    double *hd;          /* 3h: G − Cᵀy, then M⁻¹ (G − Cᵀy) */
+    double *hd;          /* 3nc: G − Cᵀy, then M⁻¹ (G − Cᵀy) */
 
     /* Strain limit of the pull (arap_reach_solve.c): every handle's force is
      * scaled by pull_scale, lowered while some edge is stretched by more
@@ -174,6 +188,8 @@ int reach_volume_project(reach_state_t *st, double *y, double *Lx);
 double reach_volume_of(reach_state_t *st, const double *v);
 /* c_hᵀ v for every handle (v: n_u×3 column-major) into out (3h). */
 void reach_centroids(const reach_state_t *st, const double *v, double *out);
+/* Every column of C applied to v into out (3nc): the centroids, then the orientation modes. */
+void reach_columns(const reach_state_t *st, const double *v, double *out);
 /* q ← the rotation of the column-major matrix r (Shepperd's method). */
 void reach_quat_from_matrix(const double r[9], double q[4]);
 void reach_matrix_from_quat(const double q[4], double r[9]);

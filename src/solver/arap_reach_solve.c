@@ -382,16 +382,47 @@ void reach_centroids(const reach_state_t *st, const double *v, double *out)
     }
 }
 
+void reach_columns(const reach_state_t *st, const double *v, double *out)
+{
+    uint32_t nu = st->nu;
+    for (uint32_t j = 0; j < st->nc; j++) {
+        double s0 = 0, s1 = 0, s2 = 0;
+        for (uint32_t e = st->coff[j]; e < st->coff[j + 1]; e++) {
+            uint32_t r = st->crow[e];
+            double w = st->cw[e];
+            s0 += w * v[r], s1 += w * v[nu + r], s2 += w * v[2 * (size_t)nu + r];
+        }
+        out[3 * j] = s0, out[3 * j + 1] = s1, out[3 * j + 2] = s2;
+    }
+}
+
+/* The target of column j: its handle's (limited) target for a centroid,
+ * the rest value for an orientation mode (the disc keeps its rest
+ * orientation, translated with the pull, as a hard handle does). */
+static const double *column_target(const reach_state_t *st, uint32_t j)
+{
+    return j < st->h ? st->htarget + 3 * j : st->otarget + 3 * j;
+}
+
 /* Centroids of x, the pulls' energy Σ ρ_h, and the IRLS weights there:
- * ω = ρ'(r)/r = F / √(r² + r0²), stored as 1/ω (0 for hard handles). */
+ * ω = ρ'(r)/r = F / √(r² + r0²), stored as 1/ω (0 for hard handles), where
+ * r² = |c_hᵀx − g_h|² + Σ_k |Xᵀd_k − √λ_k v_k|² is the handle's residual
+ * over its columns: the disc's offset from its target and its turn, one
+ * pseudo-Huber over both, so the whole pull (the per-vertex constraints'
+ * sum) stays bounded by F. */
 static double handle_weights(reach_state_t *st)
 {
-    reach_centroids(st, st->x, st->hpos);
+    reach_columns(st, st->x, st->cval);
+    memcpy(st->hpos, st->cval, sizeof(double) * 3 * st->h);
+    double r2[ARAP_REACH_MAX_HANDLES] = {0};
+    for (uint32_t j = 0; j < st->nc; j++) {
+        const double *c = st->cval + 3 * j, *t = column_target(st, j);
+        double d0 = c[0] - t[0], d1 = c[1] - t[1], d2 = c[2] - t[2];
+        r2[st->col_handle[j]] += d0 * d0 + d1 * d1 + d2 * d2;
+    }
     double e = 0.0;
     for (uint32_t g = 0; g < st->h; g++) {
-        double d0 = st->hpos[3 * g] - st->htarget[3 * g], d1 = st->hpos[3 * g + 1] - st->htarget[3 * g + 1],
-               d2 = st->hpos[3 * g + 2] - st->htarget[3 * g + 2];
-        double s = sqrt(d0 * d0 + d1 * d1 + d2 * d2 + st->r0[g] * st->r0[g]);
+        double s = sqrt(r2[g] + st->r0[g] * st->r0[g]);
         double f = st->force[g] * st->pull_scale;
         st->invw[g] = st->par.hard ? 0.0 : s / f;
         e += st->par.hard ? 0.0 : f * (s - st->r0[g]);
@@ -439,23 +470,26 @@ static void small_cholesky_solve(const double *l, uint32_t k, double *x, uint32_
 }
 
 /* y ← y + W M⁻¹ (G − Cᵀy), M = S + Ω⁻¹: the exact solution of
- * (L + C Ω Cᵀ) x = b + C Ω G from y = L⁻¹ b (Woodbury). */
+ * (L + C Ω Cᵀ) x = b + C Ω G from y = L⁻¹ b (Woodbury), over C's nc
+ * columns (each with its handle's ω). */
 static int woodbury(reach_state_t *st, double *y)
 {
-    uint32_t h = st->h, nu = st->nu;
-    if (!h)
+    uint32_t nc = st->nc, nu = st->nu;
+    if (!nc)
         return 0;
-    for (uint32_t i = 0; i < h; i++)
-        for (uint32_t j = 0; j < h; j++)
-            st->M[(size_t)j * h + i] = st->S[(size_t)j * h + i] + (i == j ? st->invw[i] : 0.0);
-    if (small_cholesky(st->M, h))
+    for (uint32_t i = 0; i < nc; i++)
+        for (uint32_t j = 0; j < nc; j++)
+            st->M[(size_t)j * nc + i] =
+                st->S[(size_t)j * nc + i] + (i == j ? st->invw[st->col_handle[i]] : 0.0);
+    if (small_cholesky(st->M, nc))
         return MT_ERR_RANGE;
-    reach_centroids(st, y, st->hd);
-    for (uint32_t k = 0; k < 3 * h; k++)
-        st->hd[k] = st->htarget[k] - st->hd[k];
+    reach_columns(st, y, st->hd);
+    for (uint32_t j = 0; j < nc; j++)
+        for (int q = 0; q < 3; q++)
+            st->hd[3 * j + q] = column_target(st, j)[q] - st->hd[3 * j + q];
     for (int q = 0; q < 3; q++)
-        small_cholesky_solve(st->M, h, st->hd + q, 3);
-    for (uint32_t g = 0; g < h; g++) {
+        small_cholesky_solve(st->M, nc, st->hd + q, 3);
+    for (uint32_t g = 0; g < nc; g++) {
         const double *wc = st->W + (size_t)g * nu, *u = st->hd + 3 * g;
         for (uint32_t r = 0; r < nu; r++) {
             y[r] += wc[r] * u[0];
@@ -468,13 +502,13 @@ static int woodbury(reach_state_t *st, double *y)
 
 void reach_woodbury_direction(reach_state_t *st, double *u)
 {
-    uint32_t h = st->h, nu = st->nu;
-    if (!h)
+    uint32_t nc = st->nc, nu = st->nu;
+    if (!nc)
         return;
-    reach_centroids(st, u, st->hd);
+    reach_columns(st, u, st->hd);
     for (int q = 0; q < 3; q++)
-        small_cholesky_solve(st->M, h, st->hd + q, 3);
-    for (uint32_t g = 0; g < h; g++) {
+        small_cholesky_solve(st->M, nc, st->hd + q, 3);
+    for (uint32_t g = 0; g < nc; g++) {
         const double *wc = st->W + (size_t)g * nu, *z = st->hd + 3 * g;
         for (uint32_t r = 0; r < nu; r++) {
             u[r] -= wc[r] * z[0];
