@@ -51,7 +51,16 @@ static const float *wpos(const fixture_t *f, uint32_t w)
     return f->m.positions + 3 * (size_t)f->t.welded_rep[w];
 }
 
+/* The arm with the handle at the top of the arm (largest y) where x is
+ * `along` of the way from the cut to the tip (along < 0: the tip itself). */
+static void fixture_arm_at(fixture_t *f, uint32_t vertices, double along);
+
 static void fixture_arm(fixture_t *f, uint32_t vertices)
+{
+    fixture_arm_at(f, vertices, -1.0);
+}
+
+static void fixture_arm_at(fixture_t *f, uint32_t vertices, double along)
 {
     memset(f, 0, sizeof *f);
     assert_int_equal(mesh_generate_figure(vertices, &f->m, f->tips), 0);
@@ -69,6 +78,16 @@ static void fixture_arm(fixture_t *f, uint32_t vertices)
     f->parts.adjacency_count = 1;
     f->parts.adjacency[0] = 0, f->parts.adjacency[1] = 1;
     roi_handle_t h = {.vertex = f->t.weld[f->tips[MESH_FIGURE_ARM_POS_X]]};
+    if (along >= 0) {
+        /* The arm spans x in [ARM_CUT, tip]: the top vertex nearest the station. */
+        double x = ARM_CUT + along * (wpos(f, h.vertex)[0] - ARM_CUT), best = INFINITY;
+        for (uint32_t w = 0; w < nw; w++) {
+            const float *p = wpos(f, w);
+            double score = fabs(p[0] - x) - 0.5 * p[1];
+            if (p[0] >= ARM_CUT && score < best)
+                best = score, h.vertex = w;
+        }
+    }
     roi_desc_t rd = {.topology = &f->t, .positions = f->m.positions, .parts = &f->parts, .handles = &h,
                      .handle_count = 1};
     mt_diag_t d = {{0}};
@@ -317,6 +336,115 @@ static void test_arap_reach_follows_within_reach(void **state)
     print_message("  swing of %.0f°: handle %.1f%% of the drag off the finger, max strain %.3f\n",
                   atan2(up, len - back) * 180 / M_PI, 100 * err / drag_len, max_strain(f.roi, out));
     assert_true(err <= 0.05 * drag_len);
+    solver_arap_reach()->release(st);
+    free(out);
+    fixture_free(&f);
+}
+
+static double angle3(const double *a, const double *b)
+{
+    double d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    double la = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]), lb = sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
+    return acos(fmax(-1.0, fmin(1.0, d / (la * lb))));
+}
+
+static double max_move(const roi_t *roi, const float *out)
+{
+    return max_diff(roi->rest, out, roi->n);
+}
+
+/* The pendulum: the arm grabbed near its shoulder and dragged sideways by
+ * less than its reach. Pulling only the disc's centroid, the soft handle let
+ * the whole arm turn about the shoulder to put the centroid there, the hand
+ * moving more than the drag (on a horse's lower leg 2.8x, where issue 13's
+ * first condition allows 2x + 2% of the diagonal); holding the disc's
+ * orientation as a hard handle does, the arm bends at the finger and the
+ * hand moves less. The handle still ends on the finger. */
+static void test_arap_reach_handle_keeps_its_orientation(void **state)
+{
+    (void)state;
+    fixture_t f;
+    fixture_arm_at(&f, 3000, 0.3);
+    uint32_t n = f.roi->n, hv = 0;
+    for (uint32_t i = 0; i < n; i++)
+        hv += f.roi->role[i] == MT_SOLVER_HANDLE;
+    assert_true(hv >= 3); /* a disc with an orientation */
+    float *out = malloc(sizeof(float) * 3 * n), *free_turn = malloc(sizeof(float) * 3 * n);
+    assert_true(out && free_turn);
+    double c0[3], c1[3];
+    handle_centroid(f.roi, f.roi->rest, c0);
+    /* Sideways by a fifth of the handle's distance from the shoulder: within its reach. */
+    double drag_len = 0.2 * dist3(c0, f.ring_centre);
+    float t[3] = {0.0f, 0.0f, (float)drag_len};
+    arap_reach_params_t centroid_only = {.no_orientation = 1};
+    void *st = bind_ok(&f.roi->view, NULL), *sc = bind_ok(&f.roi->view, &centroid_only);
+    drag(st, t, 10, out, n, 1e-6, f.diag, 600);
+    drag(sc, t, 10, free_turn, n, 1e-6, f.diag, 600);
+    handle_centroid(f.roi, out, c1);
+    double want[3] = {c0[0], c0[1], c0[2] + t[2]};
+    double moved = max_move(f.roi, out) / drag_len, turned = max_move(f.roi, free_turn) / drag_len;
+    print_message("  arm grabbed near the shoulder, dragged sideways: the farthest vertex moves %.2f x the drag "
+                  "(%.2f x with the centroid pull alone); handle %.1f%% of the drag off\n",
+                  moved, turned, 100 * dist3(c1, want) / drag_len);
+    assert_true(moved <= 2.0);
+    /* The box arm is stiff at its shoulder, so its pendulum is milder than a
+     * leg's (the horse's 2.8x): the turn the orientation holds back is what
+     * is checked. */
+    assert_true(moved <= 0.85 * turned);
+    assert_true(dist3(c1, want) <= 0.05 * drag_len);
+    solver_arap_reach()->release(st);
+    solver_arap_reach()->release(sc);
+    free(out), free(free_turn);
+    fixture_free(&f);
+}
+
+/* Past reach with a short drag: the arm grabbed near its shoulder and
+ * pulled up (by 0.8 of the handle's distance from it), out of the short
+ * reach of a handle so close to its joint. Pointing the arm at the finger
+ * would turn it by 28°, a chord of 2.3× the drag at the hand; the swing
+ * limit turns the target back to what moves the farthest vertex by 1.5× the
+ * drag (checked on the target, arap_reach_get_handle), and the arm still
+ * turns towards the finger with no vertex moving more than twice the drag. */
+static void test_arap_reach_short_drag_past_reach_keeps_the_hand_near(void **state)
+{
+    (void)state;
+    fixture_t f;
+    fixture_arm_at(&f, 3000, 0.2);
+    uint32_t n = f.roi->n;
+    float *out = malloc(sizeof(float) * 3 * n);
+    assert_non_null(out);
+    double c0[3], c1[3];
+    handle_centroid(f.roi, f.roi->rest, c0);
+    double len = dist3(c0, f.ring_centre);
+    float t[3] = {0.0f, (float)(0.8 * len), 0.0f};
+    void *st = bind_ok(&f.roi->view, NULL);
+    drag(st, t, 10, out, n, 1e-6, f.diag, 600);
+    handle_centroid(f.roi, out, c1);
+    /* The limited target's turn about the joint: its chord at the farthest
+     * vertex is 1.5x the drag, where pointing at the finger would be more. */
+    arap_reach_handle_info_t hi;
+    assert_int_equal(arap_reach_get_handle(st, 0, &hi), 0);
+    double rmax = 0.0, u0[3], u[3], uf[3];
+    for (uint32_t i = 0; i < n; i++) {
+        double p[3] = {f.roi->rest[3 * i], f.roi->rest[3 * i + 1], f.roi->rest[3 * i + 2]};
+        rmax = fmax(rmax, dist3(p, f.ring_centre));
+    }
+    for (int q = 0; q < 3; q++) {
+        u0[q] = c0[q] - f.ring_centre[q];
+        u[q] = hi.limited[q] - f.ring_centre[q];
+        uf[q] = hi.target[q] - f.ring_centre[q];
+    }
+    double turn = angle3(u0, u), point = angle3(u0, uf);
+    double chord = 2 * rmax * sin(turn / 2) / t[1], chord_point = 2 * rmax * sin(point / 2) / t[1];
+    double moved = max_move(f.roi, out) / t[1], rise = (c1[1] - c0[1]) / t[1];
+    print_message("  short drag past reach: turn %.0f° (pointing at the finger: %.0f°), chord at the farthest vertex "
+                  "%.2f x the drag (%.2f); the farthest vertex moves %.2f x the drag, the handle rises %.2f of it\n",
+                  turn * 180 / M_PI, point * 180 / M_PI, chord, chord_point, moved, rise);
+    assert_true(chord_point > 2.0); /* the fixture needs the limit */
+    assert_true(chord <= ARAP_REACH_SWING_SHARE * (1 + 1e-6));
+    assert_true(turn > 0.5 * point * (ARAP_REACH_SWING_SHARE / chord_point)); /* it still turns towards the finger */
+    assert_true(moved <= 2.0);
+    assert_true(rise > 0.1);
     solver_arap_reach()->release(st);
     free(out);
     fixture_free(&f);
@@ -746,6 +874,8 @@ int main(void)
         cmocka_unit_test(test_arap_reach_prebound_set_handles_equals_bind),
         cmocka_unit_test(test_arap_reach_follows_within_reach),
         cmocka_unit_test(test_arap_reach_long_drag_swings_and_keeps_length),
+        cmocka_unit_test(test_arap_reach_handle_keeps_its_orientation),
+        cmocka_unit_test(test_arap_reach_short_drag_past_reach_keeps_the_hand_near),
         cmocka_unit_test(test_arap_reach_strain_limit),
         cmocka_unit_test(test_arap_reach_volume_band),
         cmocka_unit_test(test_arap_reach_energy_and_acceleration),

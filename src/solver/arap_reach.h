@@ -15,7 +15,7 @@
  * other vertex -- FREE and HANDLE alike -- an unknown):
  *
  *   E(x, R) = ¼ Σ_i Σ_{j∈N(i)} w_ij |(x_i − x_j) − R_c(i) (p_i − p_j)|²
- *           + Σ_h ρ_h(|c_hᵀx − g_h|)
+ *           + Σ_h ρ_h(√(|c_hᵀx − g_h|² + Σ_k |Xᵀd_hk − o_hk|²))
  *
  * The first term is ARAP (Sorkine & Alexa 2007) with cotangent weights
  * (cotan.h); c(i) is the rotation cluster of vertex i (one per vertex by
@@ -25,11 +25,20 @@
  * a spring κ times stiffer than the part for small r (r0_h = σ ℓ_h / κ), a
  * pull of at most F_h beyond (F_h = σ ℓ_h / a_h, with a_h = c_hᵀ L⁻¹ c_h the
  * handle's compliance in the linearised energy and ℓ_h its geodesic distance
- * to the fixed ring). Three limits keep a visitor from breaking the part:
+ * to the fixed ring). The residual also holds the disc's orientation: d_hk
+ * (k = 1, 2) are its two principal moment functionals and o_hk their rest
+ * values (arap_reach.c, orientation_modes), so that the pull is per-vertex
+ * soft constraints Σ a_i |x_i − p_i − τ|² on the disc's affine part, their
+ * sum still bounded by F_h: a grabbed disc keeps its rest orientation,
+ * translated, as a hard handle's does, instead of swinging a limb about its
+ * joint to put the centroid on the finger. Three limits keep a visitor from
+ * breaking the part:
  *   - reach: in a ROI whose ring is one loop (a part hanging from one joint),
  *     g_h is the finger moved into the ball around the loop's centre of
  *     radius (1 + s) × max(rest distance, 0.9 × distance along the surface):
- *     past reach the part swings to point at the finger and keeps its length;
+ *     past reach the part swings to point at the finger and keeps its length,
+ *     its turn kept to the angle that moves its farthest vertex by
+ *     ARAP_REACH_SWING_SHARE × the drag;
  *   - strain: while some edge is stretched by more than max_strain
  *     (log l'/l), every pull of the ROI is weakened (a controller acting
  *     once per solve; arap_reach_solve.c);
@@ -46,11 +55,12 @@
  *     (L + C Ω Cᵀ) x = b(R) + C Ω G
  * with L the per-coordinate cotangent Laplacian over the unknowns (one
  * simplicial CHOLMOD factor, three right-hand sides) and C the handles'
- * centroid weights. L is factored once per ROI and never again: the handle
- * term is a rank-h update solved by Woodbury, x = y + W M⁻¹ (G − Cᵀy) with
- * y = L⁻¹ b, W = L⁻¹ C (h back substitutions when the handles change) and
- * M = CᵀW + Ω⁻¹ (h×h). So a ROI bound with no handle ("prebound") takes
- * handles in set_handles without refactoring, in ~h/3 back substitutions.
+ * centroid and moment weights (up to 3 columns per handle). L is factored
+ * once per ROI and never again: the handle term is a rank-(≤ 3h) update
+ * solved by Woodbury, x = y + W M⁻¹ (G − Cᵀy) with y = L⁻¹ b, W = L⁻¹ C
+ * (one 3-column back substitution per handle when the handles change) and
+ * M = CᵀW + Ω⁻¹. So a ROI bound with no handle ("prebound") takes handles in
+ * set_handles without refactoring, in ~h back substitutions.
  * The iterations are accelerated by Anderson's method (Peng et al. 2018)
  * with their energy safeguard; without the volume projection and the strain
  * limit, E never rises.
