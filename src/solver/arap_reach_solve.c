@@ -368,24 +368,11 @@ static void assemble_rhs(reach_state_t *st)
     }
 }
 
-void reach_centroids(const reach_state_t *st, const double *v, double *out)
+/* Columns 0 .. count−1 of C applied to v (n_u×3 column-major) into out. */
+static void apply_columns(const reach_state_t *st, const double *v, double *out, uint32_t count)
 {
     uint32_t nu = st->nu;
-    for (uint32_t g = 0; g < st->h; g++) {
-        double s0 = 0, s1 = 0, s2 = 0;
-        for (uint32_t e = st->hoff[g]; e < st->hoff[g + 1]; e++) {
-            uint32_t r = st->hrow[e];
-            double w = st->hw[e];
-            s0 += w * v[r], s1 += w * v[nu + r], s2 += w * v[2 * (size_t)nu + r];
-        }
-        out[3 * g] = s0, out[3 * g + 1] = s1, out[3 * g + 2] = s2;
-    }
-}
-
-void reach_columns(const reach_state_t *st, const double *v, double *out)
-{
-    uint32_t nu = st->nu;
-    for (uint32_t j = 0; j < st->nc; j++) {
+    for (uint32_t j = 0; j < count; j++) {
         double s0 = 0, s1 = 0, s2 = 0;
         for (uint32_t e = st->coff[j]; e < st->coff[j + 1]; e++) {
             uint32_t r = st->crow[e];
@@ -394,6 +381,17 @@ void reach_columns(const reach_state_t *st, const double *v, double *out)
         }
         out[3 * j] = s0, out[3 * j + 1] = s1, out[3 * j + 2] = s2;
     }
+}
+
+/* The centroids are C's first h columns. */
+void reach_centroids(const reach_state_t *st, const double *v, double *out)
+{
+    apply_columns(st, v, out, st->h);
+}
+
+void reach_columns(const reach_state_t *st, const double *v, double *out)
+{
+    apply_columns(st, v, out, st->nc);
 }
 
 /* The target of column j: its handle's (limited) target for a centroid,
