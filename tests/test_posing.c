@@ -42,7 +42,10 @@
  * only the meshes of at most ASAN_MAX_VERTICES (the big ones are covered by
  * the plain build). File names after the options keep the sweep to those
  * meshes (`test_posing --all horse.off camel.off`): each mesh draws its own
- * sequence, so its drags are the same as in the whole sweep.
+ * sequence, so its drags are the same as in the whole sweep; `--parts K`
+ * (after --all) grabs with level K (5..9) instead of the app's automatic
+ * one, to reproduce figures measured with it (the suite grabbed with k = 7
+ * until 2026-12-20).
  */
 
 static const char *const organic_closed[] = {
@@ -82,6 +85,7 @@ static const char *const organic_closed[] = {
 
 static int run_all;
 static char **only_meshes; /* argv's file names, NULL-terminated; NULL or empty: every mesh */
+static uint32_t parts_level = PARTITION_K_AUTO; /* --parts K: another level than the app's */
 
 static int mesh_selected(const char *name)
 {
@@ -288,7 +292,7 @@ static void sweep_mesh(const char *name, uint32_t drags, sweep_t *sw)
                 while (t.component[v] == MESH_NONE);
                 roi_handle_t h = {.vertex = v};
                 roi_desc_t rd = {.topology = &t, .positions = m.positions,
-                                 .parts = segment_result(&seg, PARTITION_K_AUTO), .handles = &h, .handle_count = 1};
+                                 .parts = segment_result(&seg, parts_level), .handles = &h, .handle_count = 1};
                 roi_set_free(&rs);
                 if (roi_set_build(&rd, &rs, &d))
                     fail_msg("%s: vertex %u: %s", name, v, d.msg);
@@ -493,8 +497,14 @@ static void test_posing_default_is_arap_reach(void **state)
 
 int main(int argc, char **argv)
 {
-    run_all = argc > 1 && !strcmp(argv[1], "--all");
-    only_meshes = argv + 1 + run_all;
+    int a = 1;
+    run_all = a < argc && !strcmp(argv[a], "--all");
+    a += run_all;
+    if (a + 1 < argc && !strcmp(argv[a], "--parts")) {
+        parts_level = (uint32_t)strtoul(argv[a + 1], NULL, 10);
+        a += 2;
+    }
+    only_meshes = argv + a;
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_posing_default_is_arap_reach),
         cmocka_unit_test(test_posing_long_drag_on_a_leg),
