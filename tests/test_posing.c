@@ -350,7 +350,8 @@ static void sweep_mesh(const char *name, uint32_t drags, sweep_t *sw)
             print_message("  %-28s %.1f v%-6u ROI %5u | ARAP p95 %.4f max %.3f | p95 %.4f (x%.2f) volume %+6.3f "
                           "move %.2f handle %.3f (ARAP volume %+6.3f move %.2f)%s%s%s\n",
                           name, sizes[si], v, roi->n, b.p95, b.max_strain, a.p95, ratio, a.volume,
-                          a.max_disp / drag, a.handle_error / drag, b.volume, b.max_disp / drag, follow ? " (followable)" : "",
+                          a.max_disp / drag, a.handle_error / drag, b.volume, b.max_disp / drag,
+                          follow ? " (followable)" : "",
                           why ? "  FAIL: " : "", why ? why : "");
             sw->drags++;
             sw->followable += follow;
