@@ -156,13 +156,16 @@ static void test_sparse_multiple_rhs(void **state)
     free(X);
 }
 
-/* The one-pass solve of 3 or 6 columns (sparse_factor_solve_rows) against
- * the dense reference, on a simplicial factor (its own path) and a
- * supernodal one (CHOLMOD's solve), in place and not. */
+/* The one-pass solve of 1 to 12 columns (sparse_factor_solve_rows: rows of
+ * one, two or three 4-wide vectors, the padding included) against the dense
+ * reference, on a simplicial factor (its own path) and a supernodal one
+ * (CHOLMOD's solve), in place and not; on the simplicial path a column's
+ * bits do not depend on how many columns share the pass (set_handles solves
+ * twelve at once what it solved three at a time). */
 static void test_sparse_rows_solve_matches_dense(void **state)
 {
     (void)state;
-    const uint32_t g = 11, n = g * g;
+    const uint32_t g = 11, n = g * g, cols = 13;
     for (int kind = 0; kind < 2; kind++) {
         sparse_triplets_t t;
         double *A = malloc(sizeof(double) * n * n);
@@ -173,11 +176,12 @@ static void test_sparse_rows_solve_matches_dense(void **state)
         assert_int_equal(sparse_ctx_set_options(ctx, &o, NULL), 0);
         sparse_factor_t *f = NULL;
         assert_int_equal(sparse_factor_create(ctx, &t, &f, NULL), 0);
-        double *B = malloc(sizeof(double) * n * 6), *X = malloc(sizeof(double) * n * 6), ref[121];
-        for (uint32_t c = 0; c < 6; c++)
+        double *B = malloc(sizeof(double) * n * cols), *X = malloc(sizeof(double) * n * cols), ref[121];
+        double *Y = malloc(sizeof(double) * n * cols);
+        for (uint32_t c = 0; c < cols; c++)
             for (uint32_t r = 0; r < n; r++)
                 B[c * n + r] = sin(0.21 * r * (c + 1)) + 0.3 * c;
-        for (uint32_t k = 3; k <= 6; k += 3) {
+        for (uint32_t k = 1; k <= SPARSE_ROWS_MAX; k++) {
             assert_int_equal(sparse_factor_solve_rows(ctx, f, B, X, k, NULL), 0);
             for (uint32_t c = 0; c < k; c++) {
                 dense_solve(A, n, B + c * n, ref);
@@ -188,10 +192,17 @@ static void test_sparse_rows_solve_matches_dense(void **state)
             dense_solve(A, n, B + (k - 1) * n, ref);
             assert_true(max_abs_diff(X + (k - 1) * n, ref, n) < 1e-11);
         }
-        /* Another width goes to the general solve. */
-        assert_int_equal(sparse_factor_solve_rows(ctx, f, B, X, 2, NULL), 0);
-        dense_solve(A, n, B + n, ref);
-        assert_true(max_abs_diff(X + n, ref, n) < 1e-11);
+        if (kind == 0) {
+            assert_int_equal(sparse_factor_solve_rows(ctx, f, B, X, 12, NULL), 0);
+            for (uint32_t c = 0; c < 12; c += 3)
+                assert_int_equal(sparse_factor_solve_rows(ctx, f, B + c * n, Y + c * n, 3, NULL), 0);
+            assert_memory_equal(X, Y, sizeof(double) * n * 12);
+        }
+        /* A wider B goes to the general solve. */
+        assert_int_equal(sparse_factor_solve_rows(ctx, f, B, X, cols, NULL), 0);
+        dense_solve(A, n, B + (cols - 1) * n, ref);
+        assert_true(max_abs_diff(X + (cols - 1) * n, ref, n) < 1e-11);
+        free(Y);
         sparse_factor_destroy(ctx, &f);
         sparse_triplets_free(&t);
         sparse_ctx_destroy(&ctx);

@@ -168,9 +168,9 @@ static int build_columns(reach_state_t *st)
 }
 
 /* The new handle set: centroid weights, C's columns (build_columns), W = L⁻¹ C
- * (3 columns per back substitution, the width of every other solve, so
- * CHOLMOD's workspace is never reallocated), S = CᵀW and each pull's
- * scales. Keeps the warm start. */
+ * (up to 12 columns per pass over the factor, through the iterations' own
+ * workspace, so CHOLMOD's is never made), S = CᵀW and each pull's scales.
+ * Keeps the warm start. */
 static int set_handles_impl(reach_state_t *st, const uint32_t *handle_of, uint32_t hc, char *err,
                             size_t err_len)
 {
@@ -274,19 +274,20 @@ static int set_handles_impl(reach_state_t *st, const uint32_t *handle_of, uint32
         return fail(err, err_len, MT_ERR_NOMEM, "arap-reach: out of memory for %u handles", hc);
     }
     mt_diag_t d = {{0}};
-    for (uint32_t j0 = 0; j0 < nc; j0 += 3) {
-        memset(st->b, 0, sizeof(double) * 3 * nu);
-        for (uint32_t q = 0; q < 3 && j0 + q < nc; q++)
-            for (uint32_t e = st->coff[j0 + q]; e < st->coff[j0 + q + 1]; e++)
-                st->b[(size_t)q * nu + st->crow[e]] = st->cw[e];
-        /* The iteration's own 3-column solve (no CHOLMOD workspace to make). */
-        int rc = sparse_factor_solve_rows(st->sys.ctx, st->sys.factor, st->b, st->b, 3, &d);
+    memset(st->W, 0, sizeof(double) * (size_t)nu * nc);
+    for (uint32_t j = 0; j < nc; j++)
+        for (uint32_t e = st->coff[j]; e < st->coff[j + 1]; e++)
+            st->W[(size_t)j * nu + st->crow[e]] = st->cw[e];
+    /* In place, SPARSE_ROWS_MAX columns a pass over L (four handles' centroids
+     * and turns in one): the cost is streaming the factor, not the columns. */
+    for (uint32_t j0 = 0; j0 < nc; j0 += SPARSE_ROWS_MAX) {
+        uint32_t k = nc - j0 < SPARSE_ROWS_MAX ? nc - j0 : SPARSE_ROWS_MAX;
+        double *wj = st->W + (size_t)j0 * nu;
+        int rc = sparse_factor_solve_rows(st->sys.ctx, st->sys.factor, wj, wj, k, &d);
         if (rc) {
             free_handles(st);
             return fail(err, err_len, rc, "arap-reach: handle response: %s", d.msg);
         }
-        for (uint32_t q = 0; q < 3 && j0 + q < nc; q++)
-            memcpy(st->W + (size_t)(j0 + q) * nu, st->b + (size_t)q * nu, sizeof(double) * nu);
     }
     for (uint32_t j = 0; j < nc; j++)
         for (uint32_t k = 0; k < nc; k++) {

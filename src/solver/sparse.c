@@ -14,8 +14,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Doubles per row of sparse_factor_solve_rows's workspace: 6 columns padded to two 4-wide vectors. */
-#define SPARSE_ROWS_STRIDE 8
+/* Doubles per row of sparse_factor_solve_rows's workspace: SPARSE_ROWS_MAX (12) columns, three 4-wide vectors. */
+#define SPARSE_ROWS_STRIDE 12
 
 /* CHOLMOD's error handler has no user pointer, so the last message it reports
  * is kept per thread; a context is used by one thread at a time and the
@@ -464,7 +464,9 @@ static int factorize(sparse_ctx_t *ctx, sparse_factor_t *f, cholmod_sparse *A, m
     f->info.rcond = cholmod_rcond(f->L, &ctx->c);
     if (!f->L->is_super && f->L->is_ll && !f->rows) {
         /* At factorization, so that the per-frame solves allocate nothing. */
-        f->rows = aligned_alloc(64, sizeof(double) * SPARSE_ROWS_STRIDE * (f->n ? f->n : 1));
+        /* aligned_alloc wants a multiple of the alignment: 96-byte rows, rounded up. */
+        size_t bytes = sizeof(double) * SPARSE_ROWS_STRIDE * (f->n ? f->n : 1);
+        f->rows = aligned_alloc(64, (bytes + 63) / 64 * 64);
         f->slot = malloc(sizeof(uint32_t) * (f->n ? f->n : 1));
         if (!f->rows || !f->slot) {
             free(f->rows), free(f->slot);
@@ -938,15 +940,16 @@ int sparse_factor_solve(sparse_ctx_t *ctx, sparse_factor_t *f, const double *b, 
     return 0;
 }
 
-/* The two triangular solves of a simplicial L Lᵀ = A(P, P) on 3 or 6
+/* The two triangular solves of a simplicial L Lᵀ = A(P, P) on up to 12
  * columns interleaved row by row: one pass over L per triangle for all
  * columns, where cholmod_solve2 goes over L once per 4 columns and
  * transposes its input and output on the way. Column j of L: its diagonal
  * first, then the entries below it (CHOLMOD's simplicial layout).
  *
- * A row is one or two 4-wide vectors (GCC's vector extension): 3 columns
- * padded to 4, 6 to 8, so that a row is 32 or 64 bytes, aligned, and each
- * update of a row is one or two vector multiply-subtracts. Every column
+ * A row is one, two or three 4-wide vectors (GCC's vector extension): 3
+ * columns padded to 4, 6 to 8, 12 as three, so that a row is 32, 64 or 96
+ * bytes, aligned, and each update of a row is one to three vector
+ * multiply-subtracts. Every column
  * sees the same operations in the same order as a scalar loop (no
  * contraction in C11 mode), so the bits do not depend on the vector width;
  * with target_clones the same source runs as AVX2 where the CPU has it and
@@ -1012,14 +1015,46 @@ SPARSE_CLONES static void rows_solve(const cholmod_factor *L, rows_vec_t *restri
     }
 }
 
+/* The same for rows of three vectors (up to 12 columns): arap-reach's
+ * set_handles solves four handles' centroid and orientation columns in one
+ * pass over L instead of four. */
+SPARSE_CLONES static void rows_solve3(const cholmod_factor *L, rows_vec_t *restrict y)
+{
+    const int *lp = L->p, *li = L->i, *lnz = L->nz;
+    const double *lx = L->x;
+    int n = (int)L->n;
+    for (int j = 0; j < n; j++) {
+        int p = lp[j], e = p + lnz[j];
+        double inv = 1.0 / lx[p];
+        rows_vec_t a = y[3 * j] * inv, b = y[3 * j + 1] * inv, c = y[3 * j + 2] * inv;
+        y[3 * j] = a, y[3 * j + 1] = b, y[3 * j + 2] = c;
+        for (p++; p < e; p++) {
+            rows_vec_t *yi = y + 3 * (size_t)li[p];
+            double l = lx[p];
+            yi[0] -= l * a, yi[1] -= l * b, yi[2] -= l * c;
+        }
+    }
+    for (int j = n - 1; j >= 0; j--) {
+        int p = lp[j], e = p + lnz[j];
+        rows_vec_t a = y[3 * j], b = y[3 * j + 1], c = y[3 * j + 2];
+        double inv = 1.0 / lx[p];
+        for (int q = p + 1; q < e; q++) {
+            const rows_vec_t *yi = y + 3 * (size_t)li[q];
+            double l = lx[q];
+            a -= l * yi[0], b -= l * yi[1], c -= l * yi[2];
+        }
+        y[3 * j] = a * inv, y[3 * j + 1] = b * inv, y[3 * j + 2] = c * inv;
+    }
+}
+
 int sparse_factor_solve_rows(sparse_ctx_t *ctx, sparse_factor_t *f, const double *b, double *x, uint32_t nrhs,
                              mt_diag_t *d)
 {
-    if (!f || !f->L || !f->factored || !f->rows || !f->slot || (nrhs != 3 && nrhs != 6))
+    if (!f || !f->L || !f->factored || !f->rows || !f->slot || nrhs == 0 || nrhs > SPARSE_ROWS_MAX)
         return sparse_factor_solve(ctx, f, b, x, nrhs, d);
     if (!b || !x)
         return mt_diag_set(d, MT_ERR_INVALID, "sparse_factor_solve_rows: NULL vector");
-    uint32_t n = f->n, stride = nrhs == 3 ? 4 : 8;
+    uint32_t n = f->n, w = (nrhs + 3) / 4, stride = 4 * w;
     const uint32_t *slot = f->slot;
     double *y = f->rows;
     /* y = B(P, :) interleaved, the padding zero; X(P, :) = y after the
@@ -1034,7 +1069,10 @@ int sparse_factor_solve_rows(sparse_ctx_t *ctx, sparse_factor_t *f, const double
         for (uint32_t c = nrhs; c < stride; c++)
             yk[c] = 0.0;
     }
-    rows_solve(f->L, (rows_vec_t *)y, nrhs == 3 ? 1 : 2);
+    if (w == 3)
+        rows_solve3(f->L, (rows_vec_t *)y);
+    else
+        rows_solve(f->L, (rows_vec_t *)y, (int)w);
     for (uint32_t r = 0; r < n; r++) {
         const double *yk = y + (size_t)stride * slot[r];
         for (uint32_t c = 0; c < nrhs; c++)

@@ -47,11 +47,12 @@ int sparse_factor_update_values(sparse_ctx_t *ctx, sparse_factor_t *f,
  * b and x may alias. Returns 0, MT_ERR_USAGE (no factor) or a mapped CHOLMOD error. */
 int sparse_factor_solve(sparse_ctx_t *ctx, sparse_factor_t *f, const double *b, double *x,
                         uint32_t nrhs, mt_diag_t *d);
-/* The same for 3 or 6 columns (column-major in and out) with both
- * triangular solves in one pass over L for all columns; a simplicial LLᵀ
- * factor only (else, or for another width, it is sparse_factor_solve).
- * Results equal sparse_factor_solve's to rounding. No allocation. */
-#define SPARSE_ROWS_MAX 6
+/* The same for 1 to SPARSE_ROWS_MAX columns (column-major in and out) with
+ * both triangular solves in one pass over L for all columns (rows padded to
+ * 4, 8 or 12); a simplicial LLᵀ factor only (else, or for a wider B, it is
+ * sparse_factor_solve). Results equal sparse_factor_solve's to rounding.
+ * No allocation. */
+#define SPARSE_ROWS_MAX 12
 int sparse_factor_solve_rows(sparse_ctx_t *ctx, sparse_factor_t *f, const double *b, double *x, uint32_t nrhs,
                              mt_diag_t *d);
 uint32_t sparse_factor_size(const sparse_factor_t *f);   /* n */
