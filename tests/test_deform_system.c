@@ -861,6 +861,129 @@ static void test_deform_system_grabbed_part_goes_back_on_release(void **state)
     free(first);
 }
 
+/* A welded vertex of `part` whose default disc lies inside the part (its own
+ * ROI takes it: roi_set_rehandle), as an input vertex; MESH_NONE if none. */
+static uint32_t inner_vertex(fixture_t *f, const partition_result_t *r, uint32_t part)
+{
+    const mesh_component_t *mc = mesh_of(f);
+    uint32_t found = MESH_NONE, first = MESH_NONE;
+    for (uint32_t v = 0; v < mc->topology.welded_count && first == MESH_NONE; v++)
+        if (r->part_of_vertex[v] == part && mc->topology.vf_offset[v + 1] > mc->topology.vf_offset[v])
+            first = v;
+    if (first == MESH_NONE)
+        return MESH_NONE;
+    roi_handle_t one = {.vertex = first, .radius = ROI_HANDLE_VERTEX_ONLY};
+    roi_desc_t pd = {.topology = &mc->topology, .positions = mc->rest.positions, .parts = r, .handles = &one,
+                     .handle_count = 1};
+    roi_set_t pre;
+    if (roi_set_build(&pd, &pre, NULL))
+        return MESH_NONE;
+    roi_set_unhandle(&pre);
+    for (uint32_t v = 0; v < mc->topology.welded_count && found == MESH_NONE; v += 7) {
+        if (r->part_of_vertex[v] != part || mc->topology.vf_offset[v + 1] == mc->topology.vf_offset[v])
+            continue;
+        roi_handle_t h = {.vertex = v};
+        roi_desc_t gd = {.topology = &mc->topology, .positions = mc->rest.positions, .parts = r, .handles = &h,
+                         .handle_count = 1};
+        if (roi_set_rehandle(&gd, &pre) == 0)
+            found = mc->topology.welded_rep[v];
+        roi_set_unhandle(&pre);
+    }
+    roi_set_free(&pre);
+    return found;
+}
+
+/* Two fingers on two prebound parts that touch: Algorithm 3.1 makes one ROI
+ * of them, which no prebound part is, so it binds on the job thread. In the
+ * frame of the touch each part still bends under its finger (its prebound
+ * state on its own ROI); when the merged binding is ready it goes on from
+ * the pose shown (no vertex jumps by more than a small share of the drag in
+ * that frame), and the parts' states go back to the cache. */
+static void test_deform_system_default_touching_parts_bend_in_the_touch_frame(void **state)
+{
+    fixture_t *f = *state;
+    settle(f);
+    const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
+    const partition_result_t *r = segment_result(p->seg, 7);
+    const deform_t *df = prebind_all(f, r);
+    for (int i = 0; i < 20; i++) { /* every part that can be */
+        jobs_wait_idle(f->jobs);
+        assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    }
+    const mesh_component_t *mc = mesh_of(f);
+    uint32_t v[2] = {MESH_NONE, MESH_NONE};
+    for (uint32_t k = 0; k < r->adjacency_count && v[1] == MESH_NONE; k++) {
+        uint32_t a = inner_vertex(f, r, r->adjacency[2 * k]), b = inner_vertex(f, r, r->adjacency[2 * k + 1]);
+        if (a == MESH_NONE || b == MESH_NONE)
+            continue;
+        roi_handle_t h[2] = {{.vertex = mc->topology.weld[a]}, {.vertex = mc->topology.weld[b]}};
+        roi_desc_t rd = {.topology = &mc->topology, .positions = mc->rest.positions, .parts = r, .handles = h,
+                         .handle_count = 2};
+        roi_set_t s;
+        assert_int_equal(roi_set_build(&rd, &s, NULL), 0);
+        if (s.count == 1)
+            v[0] = a, v[1] = b;
+        roi_set_free(&s);
+    }
+    assert_true(v[1] != MESH_NONE); /* Spot at k = 7: a leg and the body */
+    df = deform_of(f);
+    uint32_t before = df->prebound;
+    const float t[2][3] = {{0.0f, 0.03f, 0.01f}, {0.02f, 0.0f, -0.01f}};
+    ecs_entity_t held[2];
+    for (int k = 0; k < 2; k++) {
+        held[k] = grab(f, (uint32_t)k, v[k]);
+        assert_int_equal(handle_move(f->w, &f->sc, held[k], t[k]), 0);
+    }
+    assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    df = deform_of(f);
+    mc = mesh_of(f);
+    assert_true(df->bind_pending); /* the merged ROI binds on the job thread */
+    assert_int_equal(df->last_interim, 2);
+    assert_int_equal(df->prebound, before - 2);
+    for (int k = 0; k < 2; k++) /* bent in the touch's frame, towards its finger */
+        for (int c = 0; c < 3; c++)
+            if (t[k][c] != 0.0f)
+                assert_true((mc->current[3 * v[k] + c] - mc->rest.positions[3 * v[k] + c]) * t[k][c] > 0.0f);
+    /* The fingers move on (the job done meanwhile); the hand-over frame and
+     * those after it. A merged binding that replaced the pose at once would
+     * move the seam between the parts by the whole difference between its
+     * pose and theirs in one frame (0.02 for a 0.032 drag: the interim
+     * parts hold the seam at rest); spread over the fade, every frame moves
+     * less than a quarter of the drag. */
+    size_t n3 = 3 * (size_t)mc->rest.vertex_count;
+    float *shown = malloc(sizeof(float) * n3);
+    assert_non_null(shown);
+    for (int k = 0; k < 2; k++)
+        assert_int_equal(handle_move(f->w, &f->sc, held[k], (float[3]){1.1f * t[k][0], 1.1f * t[k][1],
+                                                                      1.1f * t[k][2]}), 0);
+    jobs_wait_idle(f->jobs);
+    double worst = 0.0;
+    for (int frame = 0; frame < 8; frame++) {
+        memcpy(shown, mesh_of(f)->current, sizeof(float) * n3);
+        assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+        double jump = 0.0;
+        for (size_t i = 0; i < n3; i++)
+            jump = fmax(jump, fabs((double)mesh_of(f)->current[i] - shown[i]));
+        worst = fmax(worst, jump);
+    }
+    print_message("  hand-over: at most %.5f a frame (drag 0.032)\n", worst);
+    assert_true(worst < 0.008);
+    df = deform_of(f);
+    assert_false(df->bind_pending);
+    assert_int_equal(df->roi_count, 1);
+    assert_int_equal(df->interim_count, 0);
+    assert_int_equal(df->prebound, before); /* the interim parts' states are back */
+    for (int k = 0; k < 2; k++) /* the merged pose follows the fingers */
+        for (int c = 0; c < 3; c++)
+            if (t[k][c] != 0.0f)
+                assert_true((mesh_of(f)->current[3 * v[k] + c] - mc->rest.positions[3 * v[k] + c]) * t[k][c] > 0.0f);
+    for (int k = 0; k < 2; k++)
+        assert_int_equal(handle_release(f->w, &f->sc, held[k]), 0);
+    settle(f);
+    assert_int_equal(deform_of(f)->prebound, before);
+    free(shown);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -880,6 +1003,8 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_deform_system_rehandled_part_is_what_roi_set_build_gives, setup,
                                         teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_grabbed_part_goes_back_on_release, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_deform_system_default_touching_parts_bend_in_the_touch_frame, setup,
+                                        teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_volume_toggle, setup_laplacian, teardown),
         cmocka_unit_test(test_deform_system_volume_refused_on_open_mesh),
     };

@@ -364,6 +364,24 @@ void arap_reach_reset(void *state)
         reach_centroids(st, st->x, st->hpos);
 }
 
+/* The warm start put at a pose the host shows (a hand-over from other
+ * states, systems/deform.c): the free vertices at `positions` (n×3, the
+ * ROI's order), the rotations left for the next local step to fit. */
+void arap_reach_warm(void *state, const float *positions)
+{
+    reach_state_t *st = state;
+    if (!st || !positions)
+        return;
+    reach_aa_reset(st);
+    for (uint32_t r = 0; r < st->nu; r++) {
+        uint32_t v = st->sys.free_vertex[r];
+        for (int q = 0; q < 3; q++)
+            st->x[(size_t)q * st->nu + r] = positions[3 * (size_t)v + q];
+    }
+    if (st->h)
+        reach_centroids(st, st->x, st->hpos);
+}
+
 static void reach_release(void *state)
 {
     reach_state_t *st = state;

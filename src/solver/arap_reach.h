@@ -158,6 +158,9 @@ void arap_reach_set_iterations(void *state, uint32_t iterations, double toleranc
 
 /* Forget the warm start: rest positions, identity rotations. */
 void arap_reach_reset(void *state);
+/* Warm start from `positions` (n×3, ROI order; BOUNDARY entries unused):
+ * the free vertices there, the acceleration's history forgotten. NULL-safe. */
+void arap_reach_warm(void *state, const float *positions);
 
 /* The volume the band is a share of (arap_reach_params_t.volume_band): by
  * default the part's own (the ROI closed at its ring), which a host that

@@ -37,11 +37,17 @@
  * number of iterations (so they converge alike), as many as fit, at least
  * one. ROIs whose fingers did not move and whose last solve had converged
  * are not solved at all, so the budget goes to the parts still moving. */
+/* Frames over which the pose shown fades from the interim parts' to the
+ * merged binding's when it takes over (bind_job_done). */
+#define HANDOVER_FRAMES 4u
+
 #define SOLVE_FRAME_FLOPS ARAP_REACH_FRAME_FLOPS
 #define SOLVE_MAX_ITERATIONS ARAP_REACH_MAX_AUTO
 
 static bool solver_fallback(ecs_world_t *w, const scene_components_t *sc, deform_t *df,
                             const mt_solver_vtable_t *failed, const char *why);
+static void warm_from_shown(deform_binding_t *b, const mesh_component_t *mc);
+static void interim_retire(deform_t *df);
 
 void binding_free(deform_binding_t *b)
 {
@@ -78,6 +84,7 @@ void binding_free(deform_binding_t *b)
     free(b->t_solved);
     free(b->still);
     free(b->t_request);
+    free(b->blend_from);
     free(b->handle_of);
     free(b->moves_seen);
     roi_set_free(&b->rois);
@@ -237,6 +244,27 @@ static void bind_job_done(void *user, int status)
     if (df) {
         df->bind_pending = false;
         if (status == 0 && job->result->generation == df->generation) {
+            if (df->interim_count && df->interim[0]->generation == df->generation) {
+                /* The hand-over: the merged binding goes on from the
+                 * interim parts' pose shown, so nothing jumps. */
+                const mesh_component_t *mc = ecs_get(job->world, job->entity, job->sc->mesh);
+                if (mc)
+                if (mc) {
+                    warm_from_shown(job->result, mc);
+                    /* Its seams were held at rest by both interim rings and
+                     * are free now: the merged solve moves them by up to
+                     * about the drag at once (two fingers on Spot, 0.02 of a
+                     * 0.032 drag), so the pose shown fades from the interim's
+                     * to the merged binding's over HANDOVER_FRAMES. */
+                    size_t n3 = 3 * (size_t)mc->rest.vertex_count;
+                    job->result->blend_from = malloc(sizeof(float) * (n3 ? n3 : 1));
+                    if (job->result->blend_from) {
+                        memcpy(job->result->blend_from, mc->current, sizeof(float) * n3);
+                        job->result->blend_left = HANDOVER_FRAMES;
+                    }
+                }
+                interim_retire(df);
+            }
             prebind_retire(df, df->bound);
             df->bound = job->result;
             job->result = NULL;
@@ -347,6 +375,89 @@ static uint32_t gather_handles(ecs_world_t *w, const scene_components_t *sc, ecs
     return n;
 }
 
+/* A warm-started solver's states put at the pose shown (mc->current, the
+ * ROIs' vertices through their welded representatives), so that a binding
+ * taking over from others goes on from what the user sees. */
+static void warm_from_shown(deform_binding_t *b, const mesh_component_t *mc)
+{
+    if (b->vt != solver_arap_reach())
+        return;
+    for (uint32_t r = 0; r < b->rois.count; r++) {
+        const roi_t *roi = &b->rois.rois[r];
+        for (uint32_t i = 0; i < roi->n; i++)
+            memcpy(b->previous[r] + 3 * (size_t)i, mc->current + 3 * (size_t)mc->topology.welded_rep[roi->welded[i]],
+                   sizeof(float) * 3);
+        arap_reach_warm(b->states[r], b->previous[r]);
+    }
+}
+
+/* The interim parts back to the cache (their warm start rewound), as a
+ * release gives them; what they showed stays until the next show. */
+static void interim_retire(deform_t *df)
+{
+    for (uint32_t i = 0; i < df->interim_count; i++)
+        prebind_retire(df, df->interim[i]);
+    df->interim_count = 0;
+}
+
+/* Fingers on parts that touch make one ROI (Algorithm 3.1), which no
+ * prebound part is, so it binds on the job thread (at 20k, four fingers on
+ * the four parts of bench frame's figure: the fallback ball over the whole
+ * figure, 0.6-0.8 s under load). Meanwhile each prebound part under fingers
+ * takes its own fingers on its own ROI (bind_prebound_part: its ring held),
+ * in this frame, warm-started from the pose shown; the solve system shows
+ * them until the merged binding is ready. Their moving vertices are their
+ * parts' and so disjoint: each vertex has one writer, and a seam between two
+ * of them is held by both rings (it bends at the merged binding). */
+static void interim_start(deform_t *df, const mesh_component_t *mc, const partition_result_t *parts,
+                          const mt_solver_vtable_t *vt, const volume_mesh_t *vm, const roi_handle_t *handles,
+                          const ecs_entity_t *entities, uint32_t n)
+{
+    df->interim_generation = df->generation;
+    df->last_interim = 0;
+    if (!parts || !vt || !df->prebind)
+        return;
+    double cpu0 = mt_thread_cpu_now();
+    uint8_t done[HANDLE_MAX] = {0};
+    for (uint32_t i = 0; i < n && df->interim_count < HANDLE_MAX; i++) {
+        if (done[i] || handles[i].vertex >= parts->vertex_count)
+            continue;
+        uint32_t part = parts->part_of_vertex[handles[i].vertex];
+        roi_handle_t sub[HANDLE_MAX];
+        ecs_entity_t ent[HANDLE_MAX];
+        uint32_t m = 0;
+        for (uint32_t j = i; j < n; j++)
+            if (!done[j] && handles[j].vertex < parts->vertex_count && parts->part_of_vertex[handles[j].vertex] == part) {
+                sub[m] = handles[j];
+                ent[m++] = entities[j];
+                done[j] = 1;
+            }
+        roi_desc_t rd = {.topology = &mc->topology, .positions = mc->rest.positions, .parts = parts,
+                         .handles = sub, .handle_count = m};
+        deform_binding_t *b = bind_prebound_part(df, &rd, ent, vt);
+        if (!b)
+            continue;
+        if (!prebound_fits_frame(b)) {
+            prebind_retire(df, b);
+            continue;
+        }
+        mt_diag_t d = {{0}};
+        if (prebound_set_handles(b, &d) || (vm && binding_attach_volume(b, vm, parts, &d))) {
+            MT_WARN("deform", "%s", d.msg);
+            prebind_drop(df, b);
+            continue;
+        }
+        warm_from_shown(b, mc);
+        df->interim[df->interim_count++] = b;
+    }
+    df->last_interim = df->interim_count;
+    if (df->interim_count) {
+        df->dirty = true;
+        MT_INFO("deform", "%u prebound part(s) bend while the merged ROI binds (frame thread CPU %.2f ms)",
+                df->interim_count, 1e3 * (mt_thread_cpu_now() - cpu0));
+    }
+}
+
 /* Bind (phase ROI_BIND): applies the wanted state, notices a changed set of
  * handles, and when no job is running starts a bind job for it; the last
  * result stays on screen meanwhile. */
@@ -368,6 +479,8 @@ static void bind_system(ecs_world_t *w, void *user, double dt)
             df->handle_count = n;
             handles_changed(df);
         }
+        if (df->interim_count && df->interim[0]->generation != df->generation)
+            interim_retire(df); /* a finger came or went: bound anew below */
         if (n == 0) {
             if (df->bound) {
                 prebind_retire(df, df->bound); /* released: its parts wait for the next grab */
@@ -376,9 +489,32 @@ static void bind_system(ecs_world_t *w, void *user, double dt)
             }
             continue;
         }
+        if (df->bind_pending && df->interim_generation != df->generation) {
+            /* The job binds a handle set that changed meanwhile (a finger
+             * lifted or came): the parts under the fingers bend now, not
+             * when the stale job is done. */
+            const parts_t *p = world_get(w, it.entity, sc->parts);
+            roi_handle_t hs[HANDLE_MAX];
+            for (uint32_t i = 0; i < n; i++)
+                hs[i] = (roi_handle_t){.vertex = mc->topology.weld[vertex[i] < mc->rest.vertex_count ? vertex[i] : 0]};
+            if (p && !p->pending && p->seg)
+                interim_start(df, mc, segment_result(p->seg, p->k),
+                              df->solver ? df->solver : solver_find(SOLVER_DEFAULT_NAME),
+                              df->volume_on ? df->volume_mesh : NULL, hs, set, n);
+        }
         if (df->bind_pending || (df->bound && df->bound->generation == df->generation) ||
             df->error || !jr || !jr->jobs)
             continue;
+        if (df->interim_count == 1 && df->interim[0]->generation == df->generation &&
+            df->interim[0]->handle_count == n) {
+            /* The interim part is all the handle set needs (the fingers on
+             * other parts lifted): it stays, as the binding. */
+            prebind_retire(df, df->bound);
+            df->bound = df->interim[0];
+            df->interim_count = 0;
+            df->last_bind_prebound = df->last_bind_rehandled = true;
+            continue;
+        }
         /* Parts first: a grab during partitioning waits (the model shows that
          * its parts are still being prepared) rather than binding twice. */
         const parts_t *p = world_get(w, it.entity, sc->parts);
@@ -460,6 +596,9 @@ static void bind_system(ecs_world_t *w, void *user, double dt)
             continue;
         }
         df->bind_pending = true;
+        if (df->interim_generation != df->generation)
+            interim_start(df, mc, job->parts, job->vt, job->volume_mesh, job->handles, job->entities,
+                          job->handle_count);
     }
 }
 
@@ -504,13 +643,23 @@ static void publish(deform_t *df, const mesh_component_t *mc)
 /* Writes the shown positions of binding `b`: the ROIs' `shown` arrays over
  * rest. Vertices outside the ROIs stay at rest: they are reset only when the
  * ROIs changed (a released part's vertices go back), not every frame. */
-static void show(deform_t *df, mesh_component_t *mc, const deform_binding_t *b, const float *const *shown)
+static void show(deform_t *df, mesh_component_t *mc, deform_binding_t *b, const float *const *shown)
 {
     if (df->applied_generation != b->generation) {
         memcpy(mc->current, mc->rest.positions, sizeof(float) * 3 * mc->rest.vertex_count);
         df->applied_generation = b->generation;
     }
     roi_set_apply(&b->rois, &mc->topology, shown, mc->current);
+    if (b->blend_left) {
+        /* The hand-over from the interim parts (bind_job_done): the k-th
+         * frame shows k/HANDOVER_FRAMES of the way from the interim's last
+         * pose to this solve. */
+        float a = (float)(HANDOVER_FRAMES + 1 - b->blend_left) / (float)HANDOVER_FRAMES;
+        for (size_t i = 0; i < 3 * (size_t)mc->rest.vertex_count; i++)
+            mc->current[i] = b->blend_from[i] + a * (mc->current[i] - b->blend_from[i]);
+        if (--b->blend_left)
+            df->dirty = true; /* solved and shown again next frame, moved or not */
+    }
     mc->positions_dirty = true;
     mc->positions_version++;
 }
@@ -566,10 +715,113 @@ static bool solve_settled(const deform_binding_t *b, uint32_t r)
            !memcmp(b->previous[r], b->solved[r], sizeof(float) * 3 * (size_t)b->rois.rois[r].n);
 }
 
+/* Whether binding b has something to solve this frame: a handle of its
+ * moved, or its last solve was still settling. */
+static bool binding_moved(ecs_world_t *w, const scene_components_t *sc, const deform_binding_t *b)
+{
+    for (uint32_t h = 0; h < b->handle_count; h++) {
+        const handle_t *hh = world_get(w, b->handle_of[h], sc->handle);
+        if ((hh ? hh->moves : 0) != b->moves_seen[h])
+            return true;
+    }
+    return false;
+}
+
+/* Solves binding b for its handles' translations (every ROI when `all`,
+ * else those whose translations changed or that are settling) and shows
+ * the result, unless the volume system corrects it first. */
+static void solve_binding(ecs_world_t *w, const scene_components_t *sc, deform_t *df, mesh_component_t *mc,
+                          deform_binding_t *b, bool all, bool moved, bool settling, double flops_elsewhere)
+{
+    for (uint32_t h = 0; h < b->handle_count; h++) {
+        const handle_t *hh = world_get(w, b->handle_of[h], sc->handle);
+        for (int c = 0; c < 3; c++)
+            b->t_request[3 * h + c] = hh ? hh->t[c] : 0.0f;
+        b->moves_seen[h] = hh ? hh->moves : 0;
+    }
+    if (!b->scaled) {
+        /* A solver that keeps volume itself (arap-reach) bounds the whole
+         * closed mesh's change: it needs the mesh's volume, once per model. */
+        if (!df->closed_volume_known) {
+            df->closed_volume = mesh_topology_closed(&mc->topology)
+                                    ? fabs(mesh_signed_volume(mc->rest.positions, mc->rest.faces,
+                                                              mc->rest.face_count))
+                                    : 0.0;
+            df->closed_volume_known = true;
+        }
+        for (uint32_t r = 0; r < b->rois.count && df->closed_volume > 0; r++)
+            solver_set_volume_scale(b->vt, b->states[r], df->closed_volume);
+        b->scaled = true;
+    }
+    /* Which ROIs to solve: those whose translations changed, and those
+     * whose last solve still moved (settling); with their share of the
+     * frame's budget (SOLVE_FRAME_FLOPS). */
+    bool reach = b->vt == solver_arap_reach();
+    double flops = 0.0;
+    for (uint32_t r = 0; r < b->rois.count; r++) {
+        const roi_t *roi = &b->rois.rois[r];
+        roi_gather_translations(roi, b->t_request, b->t_local[r]);
+        size_t t3 = 3 * (size_t)roi->view.handle_count;
+        if (all || memcmp(b->t_local[r], b->t_solved[r], sizeof(float) * t3))
+            b->still[r] = 0;
+        if (reach && !b->still[r]) {
+            arap_reach_info_t ai;
+            arap_reach_get_info(b->states[r], &ai);
+            flops += ai.flops_per_iteration;
+        }
+    }
+    if (reach && flops > 0) {
+        double k = floor(SOLVE_FRAME_FLOPS / (flops + flops_elsewhere));
+        uint32_t iters = k < 1 ? 1u : k > SOLVE_MAX_ITERATIONS ? SOLVE_MAX_ITERATIONS : (uint32_t)k;
+        for (uint32_t r = 0; r < b->rois.count; r++)
+            if (!b->still[r])
+                arap_reach_set_iterations(b->states[r], iters, ARAP_REACH_DEFAULT_TOLERANCE);
+    }
+    bool ok = true, more = false;
+    double cpu0 = all ? mt_thread_cpu_now() : 0.0;
+    for (uint32_t r = 0; r < b->rois.count && ok; r++) {
+        if (b->still[r])
+            continue; /* its pose stays what it was: nothing changed for it */
+        df->last_solves++;
+        mt_diag_t sd = {{0}};
+        const roi_t *roi = &b->rois.rois[r];
+        size_t n3 = 3 * (size_t)roi->n;
+        memcpy(b->previous[r], b->solved[r], sizeof(float) * n3);
+        memcpy(b->t_solved[r], b->t_local[r], sizeof(float) * 3 * (size_t)roi->view.handle_count);
+        if (solver_solve_checked(b->vt, b->states[r], roi->n, b->t_local[r], b->solved[r], &sd)) {
+            if (!solver_fallback(w, sc, df, b->vt, sd.msg))
+                MT_WARN("deform", "ROI %u: %s", r, sd.msg);
+            ok = false; /* the last result stays on screen */
+            continue;
+        }
+        b->still[r] = solve_settled(b, r);
+        more = more || !b->still[r];
+    }
+    if (!ok) {
+        b->settle_left = 0;
+        memset(b->still, 0, b->rois.count);
+        return;
+    }
+    if (all)
+        MT_DEBUG("deform", "first solve of %u ROI(s): %.2f ms of the frame thread's CPU", df->last_solves,
+                 1e3 * (mt_thread_cpu_now() - cpu0));
+    publish_reached(w, sc, b, mc);
+    b->settle_left = !more ? 0 : moved || !settling ? SETTLE_MAX_FRAMES : b->settle_left - 1;
+    if (!b->settle_left)
+        for (uint32_t r = 0; r < b->rois.count; r++)
+            b->still[r] = !memcmp(b->t_local[r], b->t_solved[r],
+                                  sizeof(float) * 3 * (size_t)b->rois.rois[r].view.handle_count);
+    if (df->volume_on && b->vset)
+        b->fresh = true; /* the volume system corrects and shows it */
+    else
+        show(df, mc, b, (const float *const *)b->solved);
+}
+
 /* Solve (phase SOLVE): evaluates the bound solvers when a handle moved (or
  * the binding is new) and shows the result, unless the volume system
- * corrects it first. Per frame: no allocation (the binding holds every
- * buffer). */
+ * corrects it first; while a merged ROI binds, the interim parts under the
+ * fingers instead (deform.h `interim`). Per frame: no allocation (the
+ * bindings hold every buffer). */
 static void solve_system(ecs_world_t *w, void *user, double dt)
 {
     const scene_components_t *sc = user;
@@ -581,17 +833,18 @@ static void solve_system(ecs_world_t *w, void *user, double dt)
         publish(df, mc);
         deform_binding_t *b = df->bound;
         bool bound = b && b->generation == df->generation;
-        bool moved = false;
-        for (uint32_t h = 0; bound && h < b->handle_count && !moved; h++) {
-            const handle_t *hh = world_get(w, b->handle_of[h], sc->handle);
-            moved = (hh ? hh->moves : 0) != b->moves_seen[h];
-        }
-        bool settling = bound && b->settle_left > 0;
-        if (!df->dirty && !moved && !settling)
-            continue;
+        deform_binding_t **list = &df->bound;
+        uint32_t count = bound ? 1 : 0;
+        if (!bound && df->interim_count && df->interim[0]->generation == df->generation)
+            list = df->interim, count = df->interim_count;
         bool all = df->dirty; /* a new binding, or what is shown changed: every ROI */
+        bool any = all;
+        for (uint32_t i = 0; i < count && !any; i++)
+            any = list[i]->settle_left > 0 || binding_moved(w, sc, list[i]);
+        if (!any)
+            continue;
         df->dirty = false;
-        if (!bound) {
+        if (!count) {
             /* No handles: the rest shape. A re-bind in flight: keep the last result. */
             if (!b && df->handle_count == 0) {
                 memcpy(mc->current, mc->rest.positions, sizeof(float) * 3 * mc->rest.vertex_count);
@@ -602,89 +855,25 @@ static void solve_system(ecs_world_t *w, void *user, double dt)
             }
             continue;
         }
-        for (uint32_t h = 0; h < b->handle_count; h++) {
-            const handle_t *hh = world_get(w, b->handle_of[h], sc->handle);
-            for (int c = 0; c < 3; c++)
-                b->t_request[3 * h + c] = hh ? hh->t[c] : 0.0f;
-            b->moves_seen[h] = hh ? hh->moves : 0;
-        }
-        if (!b->scaled) {
-            /* A solver that keeps volume itself (arap-reach) bounds the whole
-             * closed mesh's change: it needs the mesh's volume, once per model. */
-            if (!df->closed_volume_known) {
-                df->closed_volume = mesh_topology_closed(&mc->topology)
-                                        ? fabs(mesh_signed_volume(mc->rest.positions, mc->rest.faces,
-                                                                  mc->rest.face_count))
-                                        : 0.0;
-                df->closed_volume_known = true;
-            }
-            for (uint32_t r = 0; r < b->rois.count && df->closed_volume > 0; r++)
-                solver_set_volume_scale(b->vt, b->states[r], df->closed_volume);
-            b->scaled = true;
-        }
-        /* Which ROIs to solve: those whose translations changed, and those
-         * whose last solve still moved (settling); with their share of the
-         * frame's budget (SOLVE_FRAME_FLOPS). */
-        bool reach = b->vt == solver_arap_reach();
-        double flops = 0.0;
-        for (uint32_t r = 0; r < b->rois.count; r++) {
-            const roi_t *roi = &b->rois.rois[r];
-            roi_gather_translations(roi, b->t_request, b->t_local[r]);
-            size_t t3 = 3 * (size_t)roi->view.handle_count;
-            if (all || memcmp(b->t_local[r], b->t_solved[r], sizeof(float) * t3))
-                b->still[r] = 0;
-            if (reach && !b->still[r]) {
+        /* The interim parts share one frame's budget, as the ROIs of one
+         * binding do (SOLVE_FRAME_FLOPS): each solved binding's iterations
+         * count the others' ROIs too. */
+        bool go[HANDLE_MAX] = {0}, moved[HANDLE_MAX] = {0};
+        double flops[HANDLE_MAX] = {0}, total = 0.0;
+        for (uint32_t i = 0; i < count; i++) {
+            moved[i] = binding_moved(w, sc, list[i]);
+            go[i] = all || moved[i] || list[i]->settle_left > 0;
+            for (uint32_t r = 0; go[i] && list[i]->vt == solver_arap_reach() && r < list[i]->rois.count; r++) {
                 arap_reach_info_t ai;
-                arap_reach_get_info(b->states[r], &ai);
-                flops += ai.flops_per_iteration;
+                arap_reach_get_info(list[i]->states[r], &ai);
+                flops[i] += ai.flops_per_iteration;
             }
+            total += flops[i];
         }
-        if (reach && flops > 0) {
-            double k = floor(SOLVE_FRAME_FLOPS / flops);
-            uint32_t iters = k < 1 ? 1u : k > SOLVE_MAX_ITERATIONS ? SOLVE_MAX_ITERATIONS : (uint32_t)k;
-            for (uint32_t r = 0; r < b->rois.count; r++)
-                if (!b->still[r])
-                    arap_reach_set_iterations(b->states[r], iters, ARAP_REACH_DEFAULT_TOLERANCE);
-        }
-        bool ok = true, more = false;
-        double cpu0 = all ? mt_thread_cpu_now() : 0.0;
         df->last_solves = 0;
-        for (uint32_t r = 0; r < b->rois.count && ok; r++) {
-            if (b->still[r])
-                continue; /* its pose stays what it was: nothing changed for it */
-            df->last_solves++;
-            mt_diag_t sd = {{0}};
-            const roi_t *roi = &b->rois.rois[r];
-            size_t n3 = 3 * (size_t)roi->n;
-            memcpy(b->previous[r], b->solved[r], sizeof(float) * n3);
-            memcpy(b->t_solved[r], b->t_local[r], sizeof(float) * 3 * (size_t)roi->view.handle_count);
-            if (solver_solve_checked(b->vt, b->states[r], roi->n, b->t_local[r], b->solved[r], &sd)) {
-                if (!solver_fallback(w, sc, df, b->vt, sd.msg))
-                    MT_WARN("deform", "ROI %u: %s", r, sd.msg);
-                ok = false; /* the last result stays on screen */
-                continue;
-            }
-            b->still[r] = solve_settled(b, r);
-            more = more || !b->still[r];
-        }
-        if (!ok) {
-            b->settle_left = 0;
-            memset(b->still, 0, b->rois.count);
-            continue;
-        }
-        if (all)
-            MT_DEBUG("deform", "first solve of %u ROI(s): %.2f ms of the frame thread's CPU", df->last_solves,
-                     1e3 * (mt_thread_cpu_now() - cpu0));
-        publish_reached(w, sc, b, mc);
-        b->settle_left = !more ? 0 : moved || !settling ? SETTLE_MAX_FRAMES : b->settle_left - 1;
-        if (!b->settle_left)
-            for (uint32_t r = 0; r < b->rois.count; r++)
-                b->still[r] = !memcmp(b->t_local[r], b->t_solved[r],
-                                      sizeof(float) * 3 * (size_t)b->rois.rois[r].view.handle_count);
-        if (df->volume_on && b->vset)
-            b->fresh = true; /* the volume system corrects and shows it */
-        else
-            show(df, mc, b, (const float *const *)b->solved);
+        for (uint32_t i = 0; i < count; i++)
+            if (go[i])
+                solve_binding(w, sc, df, mc, list[i], all, moved[i], list[i]->settle_left > 0, total - flops[i]);
     }
 }
 
@@ -699,18 +888,22 @@ static void volume_system(ecs_world_t *w, void *user, double dt)
     while (ecs_iter_next(&it)) {
         deform_t *df = it.fields[0];
         mesh_component_t *mc = it.fields[1];
-        deform_binding_t *b = df->bound;
-        if (!b || !b->fresh)
-            continue;
-        b->fresh = false;
-        const float *const *shown = (const float *const *)b->solved;
-        volume_report_t total;
-        if (volume_set_correct(b->vset, (const float *const *)b->solved, b->corrected, NULL, &total) == 0) {
-            shown = (const float *const *)b->corrected;
-            df->volume_shown = total.status == VOLUME_NO_ROOT ? total.before : total.after;
-            df->volume_status = total.status;
+        for (uint32_t i = 0; i <= df->interim_count; i++) {
+            deform_binding_t *b = i ? df->interim[i - 1] : df->bound;
+            if (!b || !b->fresh)
+                continue;
+            b->fresh = false;
+            const float *const *shown = (const float *const *)b->solved;
+            volume_report_t total;
+            /* Interim parts: each restores its own share (its λ); the
+             * volume shown is the last part's report. */
+            if (volume_set_correct(b->vset, (const float *const *)b->solved, b->corrected, NULL, &total) == 0) {
+                shown = (const float *const *)b->corrected;
+                df->volume_shown = total.status == VOLUME_NO_ROOT ? total.before : total.after;
+                df->volume_status = total.status;
+            }
+            show(df, mc, b, shown);
         }
-        show(df, mc, b, shown);
     }
 }
 
@@ -742,6 +935,9 @@ static void deform_remove(ecs_world_t *w, const scene_components_t *sc, ecs_enti
     deform_t *df = value;
     binding_free(df->bound);
     df->bound = NULL;
+    for (uint32_t i = 0; i < df->interim_count; i++)
+        binding_free(df->interim[i]);
+    df->interim_count = 0;
     prebind_destroy(&df->prebind);
     volume_mesh_t *vm = df->volume_mesh;
     volume_mesh_destroy(&vm);

@@ -53,6 +53,7 @@ typedef struct deform {
     bool last_bind_prebound;  /* the last bind took the prebound fast path */
     bool last_bind_rehandled; /* ... and put the handles on the part's own ROI (no ROI built) */
     uint32_t last_solves;     /* ROIs solved in the last frame that solved (a still, settled part is not) */
+    uint32_t last_interim;    /* parts the last grab bent in its frame while its merged ROI bound */
     bool dirty;               /* the shown positions lag the handles: the solve runs this frame */
 
     /* Volume preservation (issue 5, DESIGN §4): after every solve, one λ per
@@ -72,6 +73,12 @@ typedef struct deform {
     ecs_entity_t set[HANDLE_MAX]; /* the handle set seen last, in index order */
     deform_binding_t *bound;      /* ROIs + solver states for `bound->generation`, or NULL */
     prebind_cache_t *prebind;     /* single parts factored in the background */
+    /* While a merged ROI binds on the job thread (fingers on parts that touch,
+     * Algorithm 3.1 joins them): each prebound part under fingers, bound with
+     * its own fingers for the pending generation, solved and shown meanwhile. */
+    deform_binding_t *interim[HANDLE_MAX];
+    uint32_t interim_count;
+    uint32_t interim_generation; /* the generation the interim was last tried for */
     void *volume_mesh;            /* volume_mesh_t, made when first switched on */
     uint8_t *welded_mark;         /* topology.welded_count scratch for roi_mask */
     double closed_volume;         /* |V| of the rest mesh when closed, 0 when open; valid with closed_volume_known */

@@ -44,6 +44,8 @@ struct deform_binding {
     float **t_solved;         /* rois.count arrays of handle_count×3: the translations of the last solve */
     uint8_t *still;           /* rois.count: the last solve had nothing more to give for its translations */
     double seconds_handles;   /* prebound: what set_handles took (wall), for the log */
+    float *blend_from;        /* rest.vertex_count×3: the pose shown when it took over from interim parts */
+    uint32_t blend_left;      /* frames of the hand-over's fade still to show (deform.c show) */
 };
 
 /* Frees a binding and everything it owns (prebound states included: see
@@ -60,6 +62,10 @@ int roi_volume_bind(const volume_mesh_t *vm, const partition_result_t *parts, co
 /* The same-frame path: when every ROI of the new handle set is a prebound
  * part, a binding made of those states (their handles not yet set); NULL if not. */
 deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, const ecs_entity_t *handles,
+                                     const mt_solver_vtable_t *vt);
+/* Every handle of `rd` on one prebound part, each disc inside it: the part's
+ * state on its own ROI with the handles put on (roi_set_rehandle); NULL if not. */
+deform_binding_t *bind_prebound_part(deform_t *df, const roi_desc_t *rd, const ecs_entity_t *handles,
                                      const mt_solver_vtable_t *vt);
 /* Adds the handle constraints to a binding's prebound states; any thread. */
 int prebound_set_handles(deform_binding_t *b, mt_diag_t *d);

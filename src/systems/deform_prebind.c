@@ -278,9 +278,9 @@ void prebind_system(ecs_world_t *w, void *user, double dt)
     }
 }
 
-/* The same-frame path: when every ROI of the new handle set is a prebound
- * part, take those states and add the handles (set_handles) right here. */
-deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, const ecs_entity_t *handles,
+/* Every handle of `rd` on one prebound part, its disc inside: that part's
+ * state and its own ROI with the handles put on it, nothing built. */
+deform_binding_t *bind_prebound_part(deform_t *df, const roi_desc_t *rd, const ecs_entity_t *handles,
                                      const mt_solver_vtable_t *vt)
 {
     prebind_cache_t *c = df->prebind;
@@ -318,6 +318,24 @@ deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, const e
         b->prebind_epoch = c->epoch;
         return b;
     }
+    free(b);
+    return NULL;
+}
+
+/* The same-frame path: when every ROI of the new handle set is a prebound
+ * part, take those states and add the handles (set_handles) right here. */
+deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, const ecs_entity_t *handles,
+                                     const mt_solver_vtable_t *vt)
+{
+    deform_binding_t *b = bind_prebound_part(df, rd, handles, vt);
+    prebind_cache_t *c = df->prebind;
+    if (b || !c || c->vt != vt || !vt->set_handles || c->count == 0)
+        return b;
+    if (!(b = calloc(1, sizeof *b)))
+        return NULL;
+    b->generation = df->generation;
+    b->vt = vt;
+    b->handle_count = rd->handle_count;
     if (roi_set_build(rd, &b->rois, NULL) != 0) {
         free(b);
         return NULL;
