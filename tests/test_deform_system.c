@@ -893,25 +893,12 @@ static uint32_t inner_vertex(fixture_t *f, const partition_result_t *r, uint32_t
     return found;
 }
 
-/* Two fingers on two prebound parts that touch: Algorithm 3.1 makes one ROI
- * of them, which no prebound part is, so it binds on the job thread. In the
- * frame of the touch each part still bends under its finger (its prebound
- * state on its own ROI); when the merged binding is ready it goes on from
- * the pose shown (no vertex jumps by more than a small share of the drag in
- * that frame), and the parts' states go back to the cache. */
-static void test_deform_system_default_touching_parts_bend_in_the_touch_frame(void **state)
+/* Two input vertices, one inside each of two parts that touch, whose discs
+ * lie inside their parts but whose ROIs Algorithm 3.1 merges into one. */
+static void touching_pair(fixture_t *f, const partition_result_t *r, uint32_t v[2])
 {
-    fixture_t *f = *state;
-    settle(f);
-    const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
-    const partition_result_t *r = segment_result(p->seg, 7);
-    const deform_t *df = prebind_all(f, r);
-    for (int i = 0; i < 20; i++) { /* every part that can be */
-        jobs_wait_idle(f->jobs);
-        assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
-    }
     const mesh_component_t *mc = mesh_of(f);
-    uint32_t v[2] = {MESH_NONE, MESH_NONE};
+    v[0] = v[1] = MESH_NONE;
     for (uint32_t k = 0; k < r->adjacency_count && v[1] == MESH_NONE; k++) {
         uint32_t a = inner_vertex(f, r, r->adjacency[2 * k]), b = inner_vertex(f, r, r->adjacency[2 * k + 1]);
         if (a == MESH_NONE || b == MESH_NONE)
@@ -925,6 +912,32 @@ static void test_deform_system_default_touching_parts_bend_in_the_touch_frame(vo
             v[0] = a, v[1] = b;
         roi_set_free(&s);
     }
+}
+
+/* Two fingers on two prebound parts that touch: Algorithm 3.1 makes one ROI
+ * of them, which no prebound part is, so it binds on the job thread. In the
+ * frame of the touch each part still bends under its finger (its prebound
+ * state on its own ROI); when the merged binding is ready it goes on from
+ * the pose shown (no vertex jumps by more than a small share of the drag in
+ * that frame), and the parts' states go back to the cache. */
+static void touching_parts_bend_in_the_touch_frame(fixture_t *f, bool volume)
+{
+    settle(f);
+    if (volume) {
+        deform_of(f)->volume_want = true;
+        assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+        assert_true(deform_of(f)->volume_on);
+    }
+    const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
+    const partition_result_t *r = segment_result(p->seg, 7);
+    const deform_t *df = prebind_all(f, r);
+    for (int i = 0; i < 20; i++) { /* every part that can be */
+        jobs_wait_idle(f->jobs);
+        assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    }
+    const mesh_component_t *mc = mesh_of(f);
+    uint32_t v[2];
+    touching_pair(f, r, v);
     assert_true(v[1] != MESH_NONE); /* Spot at k = 7: a leg and the body */
     df = deform_of(f);
     uint32_t before = df->prebound;
@@ -984,6 +997,60 @@ static void test_deform_system_default_touching_parts_bend_in_the_touch_frame(vo
     free(shown);
 }
 
+static void test_deform_system_default_touching_parts_bend_in_the_touch_frame(void **state)
+{
+    touching_parts_bend_in_the_touch_frame(*state, false);
+}
+
+/* The same with Volume on: the parts come with their volume states. */
+static void test_deform_system_default_touching_parts_with_volume_bend_in_the_touch_frame(void **state)
+{
+    touching_parts_bend_in_the_touch_frame(*state, true);
+}
+
+/* One of the two fingers lifts before the merged binding is ready: the
+ * other's part bends on in the next frame (its own ROI again, not waiting
+ * for the stale job), and every state goes back when it lifts too. */
+static void test_deform_system_default_finger_lifts_before_the_merged_bind(void **state)
+{
+    fixture_t *f = *state;
+    settle(f);
+    const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
+    const partition_result_t *r = segment_result(p->seg, 7);
+    const deform_t *df = prebind_all(f, r);
+    for (int i = 0; i < 20; i++) {
+        jobs_wait_idle(f->jobs);
+        assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    }
+    uint32_t v[2];
+    touching_pair(f, r, v);
+    assert_true(v[1] != MESH_NONE);
+    uint32_t before = deform_of(f)->prebound;
+    const float t[3] = {0.0f, 0.03f, 0.01f};
+    ecs_entity_t held[2];
+    for (int k = 0; k < 2; k++) {
+        held[k] = grab(f, (uint32_t)k, v[k]);
+        assert_int_equal(handle_move(f->w, &f->sc, held[k], t), 0);
+    }
+    assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    assert_int_equal(deform_of(f)->last_interim, 2);
+    assert_int_equal(handle_release(f->w, &f->sc, held[0]), 0);
+    assert_int_equal(handle_move(f->w, &f->sc, held[1], (float[3]){0.0f, 0.04f, 0.01f}), 0);
+    assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    const mesh_component_t *mc = mesh_of(f);
+    assert_true(mc->current[3 * v[1] + 1] - mc->rest.positions[3 * v[1] + 1] > 0.0f);
+    settle(f);
+    df = deform_of(f);
+    assert_int_equal(df->interim_count, 0);
+    assert_int_equal(df->roi_count, 1);
+    assert_int_equal(df->prebound, before - 1); /* the held part's state alone is in use */
+    assert_int_equal(handle_release(f->w, &f->sc, held[1]), 0);
+    settle(f);
+    assert_int_equal(deform_of(f)->prebound, before);
+    assert_memory_equal(mesh_of(f)->current, mesh_of(f)->rest.positions,
+                        sizeof(float) * 3 * mesh_of(f)->rest.vertex_count);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1004,6 +1071,10 @@ int main(void)
                                         teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_grabbed_part_goes_back_on_release, setup, teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_default_touching_parts_bend_in_the_touch_frame, setup,
+                                        teardown),
+        cmocka_unit_test_setup_teardown(test_deform_system_default_touching_parts_with_volume_bend_in_the_touch_frame,
+                                        setup, teardown),
+        cmocka_unit_test_setup_teardown(test_deform_system_default_finger_lifts_before_the_merged_bind, setup,
                                         teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_volume_toggle, setup_laplacian, teardown),
         cmocka_unit_test(test_deform_system_volume_refused_on_open_mesh),
