@@ -952,6 +952,7 @@ static void touching_parts_bend_in_the_touch_frame(fixture_t *f, bool volume)
     mc = mesh_of(f);
     assert_true(df->bind_pending); /* the merged ROI binds on the job thread */
     assert_int_equal(df->last_interim, 2);
+    assert_int_equal(df->roi_count, 2); /* the parts' own ROIs, shown as the ROIs (the tint, the latency) */
     assert_int_equal(df->prebound, before - 2);
     for (int k = 0; k < 2; k++) /* bent in the touch's frame, towards its finger */
         for (int c = 0; c < 3; c++)

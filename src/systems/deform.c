@@ -608,11 +608,18 @@ static void bind_system(ecs_world_t *w, void *user, double dt)
  * per model. */
 static void publish(deform_t *df, const mesh_component_t *mc)
 {
-    const deform_binding_t *b = df->bound;
-    bool current = b && b->generation == df->generation;
-    df->roi_count = current ? b->rois.count : 0;
+    bool current = df->bound && df->bound->generation == df->generation;
+    deform_binding_t *const *list = &df->bound;
+    uint32_t count = current ? 1 : 0;
+    if (!current && df->interim_count && df->interim[0]->generation == df->generation)
+        list = df->interim, count = df->interim_count; /* the parts that stand in for it */
+    df->roi_count = 0;
+    for (uint32_t i = 0; i < count; i++)
+        df->roi_count += list[i]->rois.count;
     df->prebound = prebind_count(df->prebind);
-    uint32_t g = current && df->handle_count > 0 ? b->generation : 0;
+    /* The interim parts are other ROIs for the same generation: the top bit
+     * tells them apart (2^31 handle changes are not a session's). */
+    uint32_t g = count && df->handle_count > 0 ? list[0]->generation | (current ? 0u : 0x80000000u) : 0;
     if (g == df->roi_generation)
         return;
     df->roi_generation = g;
@@ -628,14 +635,19 @@ static void publish(deform_t *df, const mesh_component_t *mc)
     /* Welded marks first, then per input vertex (duplicates share a mark). */
     uint8_t *wm = df->welded_mark;
     memset(wm, 0, nw);
-    for (uint32_t r = 0; r < b->rois.count; r++) {
-        const roi_t *roi = &b->rois.rois[r];
-        for (uint32_t i = 0; i < roi->vertex_count; i++)
-            wm[roi->vertices[i]] = 1;
-        for (uint32_t i = 0; i < roi->boundary_count; i++)
-            if (!wm[roi->boundary[i]])
-                wm[roi->boundary[i]] = 2;
-    }
+    for (uint32_t k = 0; k < count; k++)
+        for (uint32_t r = 0; r < list[k]->rois.count; r++) {
+            const roi_t *roi = &list[k]->rois.rois[r];
+            for (uint32_t i = 0; i < roi->vertex_count; i++)
+                wm[roi->vertices[i]] = 1;
+        }
+    for (uint32_t k = 0; k < count; k++)
+        for (uint32_t r = 0; r < list[k]->rois.count; r++) {
+            const roi_t *roi = &list[k]->rois.rois[r];
+            for (uint32_t i = 0; i < roi->boundary_count; i++)
+                if (!wm[roi->boundary[i]])
+                    wm[roi->boundary[i]] = 2;
+        }
     for (uint32_t i = 0; i < n; i++)
         df->roi_mask[i] = wm[mc->topology.weld[i]];
 }

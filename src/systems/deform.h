@@ -42,8 +42,10 @@ typedef struct deform {
     int solver_error;         /* MT_ERR_INVALID when the last solver_want named no solver, else 0 */
     uint32_t handle_count;    /* the model's handles this frame */
     uint32_t generation;      /* bumps whenever the set of handles (or what it is bound with) changes */
-    uint32_t roi_generation;  /* the bound generation while handles are bound, else 0; changes with the ROIs */
-    uint32_t roi_count;       /* ROIs of the bound handle set (0 while nothing is bound or a bind is stale) */
+    uint32_t roi_generation;  /* the bound generation while handles are bound (| 1u << 31 while interim parts stand
+                               * in for a binding on the job thread), else 0; changes with the ROIs */
+    uint32_t roi_count;       /* ROIs of the bound handle set, or the interim parts' (0 while nothing is bound or a
+                               * bind is stale) */
     uint8_t *roi_mask;        /* rest.vertex_count: 1 moves, 2 fixed ring, 0 elsewhere, for roi_generation */
     uint32_t prebound;        /* parts prebound (factored with their boundary fixed, waiting for a grab) */
     bool bind_pending;        /* a bind job is running */
