@@ -2,6 +2,7 @@
 #include "helpers.h"
 
 #include "core/error.h"
+#include "mesh/geodesic.h"
 #include "mesh/io.h"
 #include "mesh/mesh.h"
 #include "mesh/segment.h"
@@ -486,6 +487,78 @@ static void test_posing_long_drag_on_a_leg(void **state)
     mesh_free(&m);
 }
 
+/* Issue 13, item 1, where a handle's radius holds one vertex: Blub's control
+ * mesh (a few hundred vertices, edges longer than 2% of the diagonal). A
+ * vertex alone holds no orientation, and a fin grabbed there swung about it,
+ * 5.3× a 10% drag (hard ARAP with that vertex alone 5.6×). Every such
+ * handle's disc spans a frame (three vertices off one line), and the slow
+ * suite's drags of this mesh (test_posing_organic_drags' sequence, every
+ * condition) pass, none moving a vertex more than 2× the drag + 2% of the
+ * diagonal. */
+static void test_posing_coarse_disc_holds_the_fin(void **state)
+{
+    (void)state;
+    MT_REQUIRE_SHARED("assets/organic/blub_fish_control_mesh.obj");
+    mesh_t m = {0};
+    mesh_topology_t t = {0};
+    segmentation_t seg = {0};
+    mt_diag_t d = {{0}};
+    if (mesh_load(mt_test_shared("assets/organic/blub_fish_control_mesh.obj"), &m, &d))
+        fail_msg("%s", d.msg);
+    assert_int_equal(mesh_topology_build(&m, &t), 0);
+    segment_desc_t sd = {.cache_dir = mt_test_tmpdir(), .method = SEGMENT_GRAB_METHOD};
+    assert_int_equal(segment_mesh(&m, &t, &sd, &seg, &d), 0);
+    const partition_result_t *parts = segment_result(&seg, PARTITION_K_AUTO);
+    double diag = mesh_bbox_diagonal(m.positions, m.vertex_count), radius = ROI_DEFAULT_HANDLE_RADIUS * diag;
+    double *dist = malloc(sizeof(double) * t.welded_count);
+    assert_non_null(dist);
+    uint32_t alone = 0;
+    for (uint32_t w = 0; w < t.welded_count; w++) {
+        assert_int_equal(geodesic_dijkstra(&t, m.positions, w, dist), 0);
+        uint32_t in = 0;
+        for (uint32_t u = 0; u < t.welded_count; u++)
+            in += dist[u] <= radius;
+        if (in != 1)
+            continue;
+        alone++;
+        roi_handle_t h = {.vertex = w};
+        roi_set_t rs = {0};
+        assert_int_equal(roi_set_build(&(roi_desc_t){.topology = &t, .positions = m.positions, .parts = parts,
+                                                     .handles = &h, .handle_count = 1},
+                                       &rs, &d),
+                         0);
+        const roi_t *r = &rs.rois[0];
+        /* Some two of the disc's offsets from the hit vertex are not parallel. */
+        const float *p = m.positions + 3 * t.welded_rep[w];
+        double best = 0, scale = 0;
+        for (uint32_t i = 0; i < r->handle_vertex_count; i++)
+            for (uint32_t j = 0; j < r->handle_vertex_count; j++) {
+                const float *a = m.positions + 3 * t.welded_rep[r->handle_vertices[i]];
+                const float *b = m.positions + 3 * t.welded_rep[r->handle_vertices[j]];
+                double e[3] = {a[0] - p[0], a[1] - p[1], a[2] - p[2]}, f[3] = {b[0] - p[0], b[1] - p[1], b[2] - p[2]};
+                double x = e[1] * f[2] - e[2] * f[1], y = e[2] * f[0] - e[0] * f[2], z = e[0] * f[1] - e[1] * f[0];
+                best = fmax(best, sqrt(x * x + y * y + z * z));
+                scale = fmax(scale, e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+            }
+        if (!(r->handle_vertex_count >= 3 && best > 0.05 * scale))
+            fail_msg("vertex %u: its disc of %u vertices spans no frame", w, r->handle_vertex_count);
+        roi_set_free(&rs);
+    }
+    assert_true(alone > 0); /* the mesh is as coarse as this test needs */
+    /* The slow suite's drags of this mesh (the fin's v97 at 10% swung 5.3×). */
+    sweep_t sw = {0};
+    sweep_mesh("blub_fish_control_mesh.obj", DRAGS_ALL, &sw);
+    print_message("  %u one-vertex radii, each a disc with a frame; %u drags, worst move %.2f x the drag past 2%% "
+                  "of the diagonal\n",
+                  alone, sw.drags, sw.worst_disp);
+    assert_int_equal(sw.drags, 3 * DRAGS_ALL);
+    assert_true(sw.worst_disp <= 2.0);
+    free(dist);
+    segmentation_free(&seg);
+    mesh_topology_free(&t);
+    mesh_free(&m);
+}
+
 /* The default is not the thesis' linearised solver again (issue 13: it
  * balloons parts on long drags), and it is the one these tests measure. */
 static void test_posing_default_is_arap_reach(void **state)
@@ -509,6 +582,7 @@ int main(int argc, char **argv)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_posing_default_is_arap_reach),
         cmocka_unit_test(test_posing_long_drag_on_a_leg),
+        cmocka_unit_test(test_posing_coarse_disc_holds_the_fin),
         cmocka_unit_test(test_posing_organic_drags),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -368,6 +368,82 @@ static void test_roi_handle_outside_its_part_extends_the_roi(void **state)
 
 /* ---- handle radius ------------------------------------------------------------ */
 
+/* The handle of `r` is c and the two other corners of a face of the mesh
+ * that uses c: three points not on one line, a frame. */
+static void assert_disc_is_a_face(const fixture_t *f, const roi_t *r, uint32_t c)
+{
+    assert_int_equal(r->handle_vertex_count, 3);
+    assert_true(contains(r->handle_vertices, 3, c));
+    bool face = false;
+    for (uint32_t k = 0; k < f->t.face_count && !face; k++) {
+        const uint32_t *q = f->t.faces + 3 * k;
+        face = contains(r->handle_vertices, 3, q[0]) && contains(r->handle_vertices, 3, q[1]) &&
+               contains(r->handle_vertices, 3, q[2]);
+    }
+    assert_true(face);
+    for (uint32_t k = 0; k < 3; k++)
+        assert_int_equal(r->role[roi_local_of(r, r->handle_vertices[k])], MT_SOLVER_HANDLE);
+}
+
+/* A frame needs three points off one line: a radius that holds the hit
+ * vertex alone, or a row of vertices (a grid three times taller than wide:
+ * radius 1.2 holds c and its two neighbours along x), adds a face of c, inside
+ * c's part (a radius that spans adds nothing:
+ * test_roi_handle_radius_selects_the_geodesic_ball), and
+ * ROI_HANDLE_VERTEX_ONLY stays one vertex. */
+static void test_roi_disc_always_spans_a_frame(void **state)
+{
+    (void)state;
+    fixture_t f;
+    memset(&f, 0, sizeof f);
+    f.nx = 9, f.ny = 3;
+    assert_int_equal(mesh_alloc(&f.m, 40, 54), 0);
+    mt_test_grid(9, 3, 1.0f, 3.0f, 0.0f, f.m.positions, f.m.faces, 0);
+    assert_int_equal(mesh_topology_build(&f.m, &f.t), 0);
+    uint32_t part[40];
+    for (uint32_t j = 0; j <= 3; j++)
+        for (uint32_t i = 0; i <= 9; i++)
+            part[vid(&f, i, j)] = i <= 2 ? 0 : i <= 5 ? 1 : 2;
+    set_parts(&f, part, 3);
+    uint32_t c = vid(&f, 4, 1);
+    roi_set_t s;
+    const float radii[] = {0.5f, 1.2f};
+    for (size_t k = 0; k < 2; k++) {
+        roi_handle_t h = {.vertex = c, .radius = radii[k]};
+        assert_int_equal(build(&f, true, &h, 1, &s, NULL), 0);
+        check_invariants(&f, &s);
+        const roi_t *r = &s.rois[0];
+        if (k == 0) {
+            assert_disc_is_a_face(&f, r, c);
+        } else {
+            /* The row (3,1) c (5,1) and the corners of a face of c off it. */
+            uint32_t n = r->handle_vertex_count;
+            assert_true(n == 4 || n == 5);
+            assert_true(contains(r->handle_vertices, n, vid(&f, 3, 1)));
+            assert_true(contains(r->handle_vertices, n, vid(&f, 5, 1)));
+            uint32_t off = 0;
+            for (uint32_t q = 0; q < n; q++)
+                off += r->handle_vertices[q] / (f.nx + 1) != 1;
+            assert_int_equal(off, n - 3);
+        }
+        for (uint32_t q = 0; q < r->handle_vertex_count; q++)
+            assert_int_equal(part[r->handle_vertices[q]], part[c]);
+        roi_set_free(&s);
+    }
+    /* (3,1) is at its part's edge: the face stays inside part 1. */
+    roi_handle_t e = {.vertex = vid(&f, 3, 1), .radius = 0.5f};
+    assert_int_equal(build(&f, true, &e, 1, &s, NULL), 0);
+    assert_int_equal(s.rois[0].handle_vertex_count, 3);
+    for (uint32_t q = 0; q < 3; q++)
+        assert_int_equal(part[s.rois[0].handle_vertices[q]], 1);
+    roi_set_free(&s);
+    roi_handle_t one = {.vertex = c, .radius = ROI_HANDLE_VERTEX_ONLY};
+    assert_int_equal(build(&f, true, &one, 1, &s, NULL), 0);
+    assert_int_equal(s.rois[0].handle_vertex_count, 1);
+    roi_set_free(&s);
+    fixture_free(&f);
+}
+
 static void test_roi_handle_radius_selects_the_geodesic_ball(void **state)
 {
     (void)state;
@@ -384,6 +460,16 @@ static void test_roi_handle_radius_selects_the_geodesic_ball(void **state)
         assert_int_equal(build(&f, true, &h, 1, &s, NULL), 0);
         check_invariants(&f, &s);
         const roi_t *r = &s.rois[0];
+        /* A radius that holds c alone spans no frame: the disc is c and the
+         * other corners of one of its faces (checked below). */
+        uint32_t alone = 0;
+        for (uint32_t v = 0; v < f.t.welded_count; v++)
+            alone += dist[v] <= (double)radii[k];
+        if (alone == 1) {
+            assert_disc_is_a_face(&f, r, c);
+            roi_set_free(&s);
+            continue;
+        }
         uint32_t want = 0;
         for (uint32_t v = 0; v < f.t.welded_count; v++) {
             bool in = dist[v] <= (double)radii[k];
@@ -401,11 +487,13 @@ static void test_roi_handle_radius_selects_the_geodesic_ball(void **state)
     assert_int_equal(build(&f, true, &h, 1, &s, NULL), 0);
     assert_int_equal(s.handle_size[0], 7);
     roi_set_free(&s);
-    /* The default, 2% of the diagonal (√90 · 0.02 ≈ 0.19), holds the vertex alone;
-     * so does ROI_HANDLE_VERTEX_ONLY. */
+    /* The default, 2% of the diagonal (√90 · 0.02 ≈ 0.19), holds the vertex
+     * alone, which spans no frame: the disc takes one of its faces;
+     * ROI_HANDLE_VERTEX_ONLY keeps the vertex alone. */
     h.radius = 0.0f;
     assert_int_equal(build(&f, true, &h, 1, &s, NULL), 0);
-    assert_int_equal(s.handle_size[0], 1);
+    assert_int_equal(s.handle_size[0], 3);
+    assert_disc_is_a_face(&f, &s.rois[0], c);
     assert_float_equal(s.handle_radius, 0.02f * sqrtf(90.0f), 1e-6f);
     roi_set_free(&s);
     h.radius = ROI_HANDLE_VERTEX_ONLY;
@@ -476,7 +564,9 @@ static void test_roi_whole_mesh_part_is_bounded_by_a_radius(void **state)
     uint32_t part[40] = {0};
     set_parts(&f, part, 1);
     uint32_t c = vid(&f, 4, 1);
-    roi_handle_t h = {.vertex = c};
+    /* The vertex alone, so that the ball is around c (a default disc would be
+     * c and a face's corners, and the ball around them). */
+    roi_handle_t h = {.vertex = c, .radius = ROI_HANDLE_VERTEX_ONLY};
     roi_set_t s;
     assert_int_equal(build(&f, true, &h, 1, &s, NULL), 0);
     check_invariants(&f, &s);
@@ -514,7 +604,8 @@ static void test_roi_without_parts_is_a_geodesic_ball(void **state)
     fixture_t f;
     strip3(&f);
     uint32_t c[2] = {vid(&f, 1, 1), vid(&f, 8, 2)};
-    roi_handle_t h[2] = {{.vertex = c[0]}, {.vertex = c[1]}};
+    roi_handle_t h[2] = {{.vertex = c[0], .radius = ROI_HANDLE_VERTEX_ONLY},
+                         {.vertex = c[1], .radius = ROI_HANDLE_VERTEX_ONLY}};
     roi_desc_t desc = {.topology = &f.t, .positions = f.m.positions, .handles = h,
                        .handle_count = 2, .fallback_radius = 2.0f};
     roi_set_t s;
@@ -556,7 +647,8 @@ static void test_roi_handles_on_two_components(void **state)
     set_parts(&f, part, 2);
     assert_int_equal(f.p.adjacency_count, 0);
     uint32_t c[2] = {12, 25 + 12};
-    roi_handle_t h[2] = {{.vertex = c[0]}, {.vertex = c[1]}};
+    roi_handle_t h[2] = {{.vertex = c[0], .radius = ROI_HANDLE_VERTEX_ONLY},
+                         {.vertex = c[1], .radius = ROI_HANDLE_VERTEX_ONLY}};
     roi_set_t s;
     assert_int_equal(build(&f, true, h, 2, &s, NULL), 0);
     check_invariants(&f, &s);
@@ -1116,6 +1208,7 @@ int main(void)
         cmocka_unit_test(test_roi_spilling_handles_merge_their_rois),
         cmocka_unit_test(test_roi_handle_outside_its_part_extends_the_roi),
         cmocka_unit_test(test_roi_handle_radius_selects_the_geodesic_ball),
+        cmocka_unit_test(test_roi_disc_always_spans_a_frame),
         cmocka_unit_test(test_roi_overlapping_handles_split_by_nearest),
         cmocka_unit_test(test_roi_whole_mesh_part_is_bounded_by_a_radius),
         cmocka_unit_test(test_roi_without_parts_is_a_geodesic_ball),

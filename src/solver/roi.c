@@ -105,13 +105,147 @@ static int ball(work_t *w, const uint32_t *src, uint32_t src_count, double radiu
 
 /* ---- handles --------------------------------------------------------------- */
 
-/* Each handle's vertex set: a ball of its radius around the hit vertex; a
- * vertex in several balls goes to the nearest hit vertex (ties: the lower
- * handle index, since handles are visited in order and only a strictly
- * smaller distance takes a vertex over). */
+static const float *pos_of(const roi_disc_t *c, uint32_t v)
+{
+    return c->positions + 3 * (size_t)c->topology->welded_rep[v];
+}
+
+static double dist2(const float *a, const float *b)
+{
+    double x = (double)a[0] - b[0], y = (double)a[1] - b[1], z = (double)a[2] - b[2];
+    return x * x + y * y + z * z;
+}
+
+/* Whether the ball's vertices span a frame: the farthest one from the hit
+ * vertex, a, sets the disc's length L; some vertex must lie at least
+ * ROI_DISC_MIN_HEIGHT × L off the line hit–a (|(b − p)×(a − p)| >= h L²).
+ * One vertex, two, or a row of them do not: a rigid motion that fixes them
+ * may still turn about their line, so the handle holds no orientation and a
+ * part grabbed there spins about it (docs/deformation.md, "The handle's disc"). */
+static bool disc_spans(const roi_disc_t *c)
+{
+    const dijkstra_t *dj = c->dj;
+    const float *p = pos_of(c, c->hit), *a = NULL;
+    double l2 = 0.0;
+    for (uint32_t i = 0; i < dj->settled_count; i++) {
+        uint32_t v = dj->settled[i];
+        double d2 = dist2(pos_of(c, v), p);
+        if (dj->dist[v] <= c->radius && d2 > l2)
+            l2 = d2, a = pos_of(c, v);
+    }
+    if (!a)
+        return false;
+    double e[3] = {(double)a[0] - p[0], (double)a[1] - p[1], (double)a[2] - p[2]};
+    double need = ROI_DISC_MIN_HEIGHT * ROI_DISC_MIN_HEIGHT * l2 * l2;
+    for (uint32_t i = 0; i < dj->settled_count; i++) {
+        uint32_t v = dj->settled[i];
+        if (!(dj->dist[v] <= c->radius))
+            continue;
+        const float *b = pos_of(c, v);
+        double f[3] = {(double)b[0] - p[0], (double)b[1] - p[1], (double)b[2] - p[2]};
+        double x = e[1] * f[2] - e[2] * f[1], y = e[2] * f[0] - e[0] * f[2], z = e[0] * f[1] - e[1] * f[0];
+        if (x * x + y * y + z * z >= need)
+            return true;
+    }
+    return false;
+}
+
+static bool in_part(const roi_disc_t *c, uint32_t home, uint32_t v)
+{
+    return home == MESH_NONE || c->part_of_vertex[v] == home;
+}
+
+/* The hit vertex's largest incident face with every corner in its part
+ * (ties: the first), MESH_NONE for none. */
+static uint32_t widest_face(const roi_disc_t *c, uint32_t home)
+{
+    const mesh_topology_t *t = c->topology;
+    uint32_t best = MESH_NONE;
+    double best_a = 0.0;
+    for (uint32_t e = t->vf_offset[c->hit]; e < t->vf_offset[c->hit + 1]; e++) {
+        const uint32_t *f = t->faces + 3 * (size_t)t->vf[e];
+        if (!in_part(c, home, f[0]) || !in_part(c, home, f[1]) || !in_part(c, home, f[2]))
+            continue;
+        const float *a = pos_of(c, f[0]), *b = pos_of(c, f[1]), *q = pos_of(c, f[2]);
+        double u[3] = {(double)b[0] - a[0], (double)b[1] - a[1], (double)b[2] - a[2]};
+        double w[3] = {(double)q[0] - a[0], (double)q[1] - a[1], (double)q[2] - a[2]};
+        double x = u[1] * w[2] - u[2] * w[1], y = u[2] * w[0] - u[0] * w[2], z = u[0] * w[1] - u[1] * w[0];
+        double area2 = x * x + y * y + z * z;
+        if (area2 > best_a)
+            best_a = area2, best = t->vf[e];
+    }
+    return best;
+}
+
+/* Whether face `f` leaves a vertex of the part beside it: otherwise (a part,
+ * or a small component, that is little more than the face) the disc would
+ * swallow what the handle pulls against. */
+static bool face_leaves_free(const roi_disc_t *c, uint32_t home, uint32_t f)
+{
+    const mesh_topology_t *t = c->topology;
+    const uint32_t *v = t->faces + 3 * (size_t)f;
+    for (int k = 0; k < 3; k++)
+        for (uint32_t j = t->vv_offset[v[k]]; j < t->vv_offset[v[k] + 1]; j++) {
+            uint32_t u = t->vv[j];
+            if (u != v[0] && u != v[1] && u != v[2] && in_part(c, home, u))
+                return true;
+        }
+    return false;
+}
+
+int roi__disc_visit(const roi_disc_t *c, int (*visit)(void *ctx, uint32_t v, double distance), void *ctx)
+{
+    const dijkstra_t *dj = c->dj;
+    int err = 0;
+    for (uint32_t i = 0; i < dj->settled_count && !err; i++) {
+        uint32_t v = dj->settled[i];
+        if (dj->dist[v] <= c->radius)
+            err = visit(ctx, v, dj->dist[v]);
+    }
+    if (err || !c->may_grow || disc_spans(c))
+        return err;
+    /* One face, not the whole one-ring: three points are held whole by the
+     * pull's centroid and its two orientation directions (9 = 3 + 2 × 3
+     * coordinates), where a one-ring's centre, off the plane of its ring,
+     * is free to sink along the normal (the disc's cupping, which the
+     * orientation term leaves to the energy; docs/deformation.md). */
+    uint32_t home = c->part_of_vertex ? c->part_of_vertex[c->hit] : MESH_NONE;
+    uint32_t f = widest_face(c, home);
+    if (f == MESH_NONE || !face_leaves_free(c, home, f))
+        return 0;
+    for (int k = 0; k < 3 && !err; k++) {
+        uint32_t v = c->topology->faces[3 * (size_t)f + k];
+        if (v != c->hit && !(dj->dist[v] <= c->radius))
+            err = visit(ctx, v, sqrt(dist2(pos_of(c, v), pos_of(c, c->hit))));
+    }
+    return err;
+}
+
+/* handles_build's visit: the nearer hit vertex takes a vertex. */
+typedef struct claim {
+    work_t *w;
+    uint32_t h;
+} claim_t;
+
+static int claim(void *ctx, uint32_t v, double distance)
+{
+    claim_t *c = ctx;
+    if (distance < c->w->best[v]) {
+        c->w->best[v] = distance;
+        c->w->owner[v] = c->h;
+    }
+    return 0;
+}
+
+/* Each handle's vertex set: a ball of its radius around the hit vertex,
+ * with a face of the hit vertex where the ball spans no frame
+ * (roi__disc_visit); a vertex in several discs goes to the nearest hit
+ * vertex (ties: the lower handle index, since handles are visited in order
+ * and only a strictly smaller distance takes a vertex over). */
 static int handles_build(work_t *w, const roi_desc_t *desc, double default_radius)
 {
     uint32_t n = w->n, hc = desc->handle_count;
+    const uint32_t *part_of_vertex = desc->parts ? desc->parts->part_of_vertex : NULL;
     for (uint32_t v = 0; v < n; v++) {
         w->best[v] = INFINITY;
         w->owner[v] = MESH_NONE;
@@ -123,6 +257,7 @@ static int handles_build(work_t *w, const roi_desc_t *desc, double default_radiu
         int err = ball(w, &rh->vertex, 1, r, &beyond);
         if (err)
             return err;
+        bool may_grow = rh->radius >= 0.0f;
         if (!beyond && w->dj.settled_count > 1) {
             /* The radius swallows the whole component (a small separate piece,
              * e.g. an eye): nothing would be left to deform. Keep the half of
@@ -131,14 +266,11 @@ static int handles_build(work_t *w, const roi_desc_t *desc, double default_radiu
             for (uint32_t i = 0; i < w->dj.settled_count; i++)
                 dmax = fmax(dmax, w->dj.dist[w->dj.settled[i]]);
             r = 0.5 * dmax;
+            may_grow = false;
         }
-        for (uint32_t i = 0; i < w->dj.settled_count; i++) {
-            uint32_t v = w->dj.settled[i];
-            if (w->dj.dist[v] <= r && w->dj.dist[v] < w->best[v]) {
-                w->best[v] = w->dj.dist[v];
-                w->owner[v] = h;
-            }
-        }
+        roi_disc_t disc = {.topology = w->t, .positions = w->pos, .part_of_vertex = part_of_vertex,
+                           .dj = &w->dj, .hit = rh->vertex, .radius = r, .may_grow = may_grow};
+        roi__disc_visit(&disc, claim, &(claim_t){.w = w, .h = h});
     }
     w->hv_offset = xcalloc((size_t)hc + 1, sizeof(uint32_t));
     if (!w->hv_offset)

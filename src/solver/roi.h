@@ -19,7 +19,16 @@
  *  - A handle is its hit vertex plus every vertex within a geodesic radius of
  *    it (shortest paths through mesh edges, a bounded Dijkstra); a radius that
  *    covers the hit vertex's whole component is cut to half the largest
- *    distance, so that something is left to deform. A vertex
+ *    distance, so that something is left to deform. A disc always holds an
+ *    orientation: a frame needs three points that are not on one line, so
+ *    when the radius catches fewer (one vertex on a coarse mesh, or a row of
+ *    them: no vertex of the disc is ROI_DISC_MIN_HEIGHT × the disc's length
+ *    off the line from the hit vertex to its farthest vertex), the disc also
+ *    takes the other corners of the hit vertex's largest face inside its
+ *    part, a triangle the pull holds whole (docs/deformation.md, "The
+ *    handle's disc"). Not for ROI_HANDLE_VERTEX_ONLY, a radius halved on a
+ *    small component, or a face that would leave the part no vertex beside
+ *    the disc. A vertex
  *    within the radius of two handles goes to the nearer one (ties: the lower
  *    handle index); a hit vertex always belongs to its own handle.
  *  - Handles whose parts are equal or touch (adjacent in the part adjacency:
@@ -61,7 +70,12 @@
 #define ROI_DEFAULT_HANDLE_RADIUS 0.02   /* × bounding-box diagonal */
 #define ROI_DEFAULT_FALLBACK_RADIUS 0.25 /* × bounding-box diagonal */
 #define ROI_MAX_GROW_RINGS 4u
-/* roi_handle_t.radius: the hit vertex alone. */
+/* A disc spans a frame when one of its vertices lies this fraction of the
+ * disc's length (hit vertex to its farthest vertex) off the line between
+ * them: the orientation term (arap_reach.h) then sees two directions whose
+ * spreads differ by less than 16:1, not a sliver. */
+#define ROI_DISC_MIN_HEIGHT 0.25
+/* roi_handle_t.radius: the hit vertex alone (no face added). */
 #define ROI_HANDLE_VERTEX_ONLY (-1.0f)
 
 /* One grabbed point. */

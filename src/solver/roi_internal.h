@@ -4,6 +4,8 @@
 
 #include "solver/roi.h"
 
+#include "mesh/dijkstra.h"
+
 /* An ROI as sets of welded vertices. */
 typedef struct roi_sets {
     const uint32_t *s; /* the ROI's vertices (FREE + HANDLE), any order, no repeats */
@@ -29,6 +31,29 @@ typedef struct roi_sets {
  * that is not a member); on failure `r` holds what was allocated (roi_free). */
 int roi__assemble(const mesh_topology_t *t, const float *positions, const roi_sets_t *sets,
                   uint32_t *lmap, roi_t *r);
+
+/* One handle's disc after its ball (dijkstra_run from `hit` within `radius`,
+ * the radius already halved where it swallowed the component). */
+typedef struct roi_disc {
+    const mesh_topology_t *topology;
+    const float *positions;
+    const uint32_t *part_of_vertex; /* welded_count, or NULL: no partition */
+    const dijkstra_t *dj;           /* the ball's search */
+    uint32_t hit;
+    double radius;
+    bool may_grow; /* false: the hit vertex alone was asked for, or the radius was halved */
+} roi_disc_t;
+
+/* Calls visit(ctx, v, distance) for every vertex of the disc: the ball's
+ * vertices (distance <= radius, their geodesic distance) and, when they do
+ * not span a frame (ROI_DISC_MIN_HEIGHT) and the disc may grow, the other
+ * corners of the hit vertex's largest face with every corner in its part
+ * (distance: the straight line to the hit vertex, longer than the radius),
+ * unless that face leaves the part no vertex beside it. Stops at, and
+ * returns, the first non-zero return of visit. roi.c's handles_build and
+ * roi_rehandle.c's discs both take their discs from here, so that a
+ * rehandled part equals roi_set_build's. */
+int roi__disc_visit(const roi_disc_t *disc, int (*visit)(void *ctx, uint32_t v, double distance), void *ctx);
 
 /* r->view from r's arrays and counts (after they change). */
 void roi__refresh_view(roi_t *r);

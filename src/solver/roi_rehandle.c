@@ -37,10 +37,35 @@ void roi_set_unhandle(roi_set_t *s)
         s->handle_count = 0;
 }
 
-/* The discs of desc's handles as roi.c's handles_build makes them (nearest hit
- * vertex wins, ties to the lower handle), as owners of `r`'s local vertices;
- * MT_ERR_UNSUPPORTED where a disc leaves the part's moving vertices (roi_set_build
- * would extend the ROI) or covers its whole component. */
+/* discs' visit: a disc vertex's local id in the part, the nearer hit vertex
+ * taking it; MT_ERR_UNSUPPORTED where it leaves the part's moving vertices. */
+typedef struct claim {
+    const roi_set_t *s;
+    const roi_t *r;
+    double *best;
+    uint32_t *owner;
+    uint32_t h;
+} claim_t;
+
+static int claim(void *ctx, uint32_t v, double distance)
+{
+    claim_t *c = ctx;
+    uint32_t l = c->s->roi_of[v] == 0 ? c->s->local_of[v] : MESH_NONE;
+    if (l == MESH_NONE || c->r->role[l] == MT_SOLVER_BOUNDARY)
+        return MT_ERR_UNSUPPORTED; /* the disc reaches the ring or past the part */
+    if (distance < c->best[l]) {
+        c->best[l] = distance;
+        c->owner[l] = c->h;
+    }
+    return 0;
+}
+
+/* The discs of desc's handles as roi.c's handles_build makes them (the same
+ * roi__disc_visit: the ball, and a face of the hit vertex where it spans no frame;
+ * nearest hit vertex wins, ties to the lower handle), as owners of `r`'s
+ * local vertices; MT_ERR_UNSUPPORTED where a disc leaves the part's moving
+ * vertices (roi_set_build would extend the ROI) or covers its whole
+ * component. */
 static int discs(const roi_desc_t *desc, const roi_set_t *s, const roi_t *r, double default_radius, double *best,
                  uint32_t *owner)
 {
@@ -64,18 +89,10 @@ static int discs(const roi_desc_t *desc, const roi_set_t *s, const roi_t *r, dou
             err = MT_ERR_UNSUPPORTED; /* roi.c halves such a radius */
             break;
         }
-        for (uint32_t k = 0; k < dj.settled_count && !err; k++) {
-            uint32_t v = dj.settled[k];
-            if (!(dj.dist[v] <= rad))
-                continue;
-            uint32_t l = s->roi_of[v] == 0 ? s->local_of[v] : MESH_NONE;
-            if (l == MESH_NONE || r->role[l] == MT_SOLVER_BOUNDARY)
-                err = MT_ERR_UNSUPPORTED; /* the disc reaches the ring or past the part */
-            else if (dj.dist[v] < best[l]) {
-                best[l] = dj.dist[v];
-                owner[l] = h;
-            }
-        }
+        roi_disc_t disc = {.topology = t, .positions = desc->positions,
+                           .part_of_vertex = desc->parts->part_of_vertex, .dj = &dj, .hit = rh->vertex,
+                           .radius = rad, .may_grow = rh->radius >= 0.0f};
+        err = roi__disc_visit(&disc, claim, &(claim_t){.s = s, .r = r, .best = best, .owner = owner, .h = h});
     }
     dijkstra_free(&dj);
     return err;
