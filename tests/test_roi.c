@@ -55,14 +55,15 @@ static void set_parts(fixture_t *f, const uint32_t *part_of_welded, uint32_t par
     free(touch);
 }
 
-/* A 9×3 grid (10×4 vertices) split into three parts in a row by column:
- * part 0 = columns 0..2, part 1 = columns 3..5, part 2 = columns 6..9. */
-static void strip3(fixture_t *f)
+/* A 9×3 grid (10×4 vertices, rows `sy` apart) split into three parts in a
+ * row by column: part 0 = columns 0..2, part 1 = columns 3..5, part 2 =
+ * columns 6..9. strip3: the unit grid. */
+static void strip3_spaced(fixture_t *f, float sy)
 {
     memset(f, 0, sizeof *f);
     f->nx = 9, f->ny = 3;
     assert_int_equal(mesh_alloc(&f->m, 40, 54), 0);
-    mt_test_grid(9, 3, 1.0f, 1.0f, 0.0f, f->m.positions, f->m.faces, 0);
+    mt_test_grid(9, 3, 1.0f, sy, 0.0f, f->m.positions, f->m.faces, 0);
     assert_int_equal(mesh_topology_build(&f->m, &f->t), 0);
     uint32_t part[40];
     for (uint32_t j = 0; j <= 3; j++)
@@ -70,6 +71,8 @@ static void strip3(fixture_t *f)
             part[vid(f, i, j)] = i <= 2 ? 0 : i <= 5 ? 1 : 2;
     set_parts(f, part, 3);
 }
+
+static void strip3(fixture_t *f) { strip3_spaced(f, 1.0f); }
 
 static void fixture_free(fixture_t *f)
 {
@@ -395,16 +398,8 @@ static void test_roi_disc_always_spans_a_frame(void **state)
 {
     (void)state;
     fixture_t f;
-    memset(&f, 0, sizeof f);
-    f.nx = 9, f.ny = 3;
-    assert_int_equal(mesh_alloc(&f.m, 40, 54), 0);
-    mt_test_grid(9, 3, 1.0f, 3.0f, 0.0f, f.m.positions, f.m.faces, 0);
-    assert_int_equal(mesh_topology_build(&f.m, &f.t), 0);
-    uint32_t part[40];
-    for (uint32_t j = 0; j <= 3; j++)
-        for (uint32_t i = 0; i <= 9; i++)
-            part[vid(&f, i, j)] = i <= 2 ? 0 : i <= 5 ? 1 : 2;
-    set_parts(&f, part, 3);
+    strip3_spaced(&f, 3.0f);
+    const uint32_t *part = f.p.part_of_vertex;
     uint32_t c = vid(&f, 4, 1);
     roi_set_t s;
     const float radii[] = {0.5f, 1.2f};
