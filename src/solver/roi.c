@@ -152,7 +152,7 @@ static bool disc_spans(const roi_disc_t *c)
 
 static bool in_part(const roi_disc_t *c, uint32_t home, uint32_t v)
 {
-    return home == MESH_NONE || c->part_of_vertex[v] == home;
+    return c->parts->part_of_vertex[v] == home;
 }
 
 /* The hit vertex's largest incident face with every corner in its part
@@ -209,8 +209,13 @@ int roi__disc_visit(const roi_disc_t *c, int (*visit)(void *ctx, uint32_t v, dou
      * coordinates), where a one-ring's centre, off the plane of its ring,
      * is free to sink along the normal (the disc's cupping, which the
      * orientation term leaves to the energy; docs/deformation.md). */
-    uint32_t home = c->part_of_vertex ? c->part_of_vertex[c->hit] : MESH_NONE;
-    uint32_t f = widest_face(c, home);
+    if (!c->parts)
+        return 0;
+    uint32_t home = c->parts->part_of_vertex[c->hit];
+    bool touches = false;
+    for (uint32_t k = 0; k < 2 * c->parts->adjacency_count && !touches; k++)
+        touches = c->parts->adjacency[k] == home;
+    uint32_t f = touches ? widest_face(c, home) : MESH_NONE;
     if (f == MESH_NONE || !face_leaves_free(c, home, f))
         return 0;
     for (int k = 0; k < 3 && !err; k++) {
@@ -245,7 +250,6 @@ static int claim(void *ctx, uint32_t v, double distance)
 static int handles_build(work_t *w, const roi_desc_t *desc, double default_radius)
 {
     uint32_t n = w->n, hc = desc->handle_count;
-    const uint32_t *part_of_vertex = desc->parts ? desc->parts->part_of_vertex : NULL;
     for (uint32_t v = 0; v < n; v++) {
         w->best[v] = INFINITY;
         w->owner[v] = MESH_NONE;
@@ -268,7 +272,7 @@ static int handles_build(work_t *w, const roi_desc_t *desc, double default_radiu
             r = 0.5 * dmax;
             may_grow = false;
         }
-        roi_disc_t disc = {.topology = w->t, .positions = w->pos, .part_of_vertex = part_of_vertex,
+        roi_disc_t disc = {.topology = w->t, .positions = w->pos, .parts = desc->parts,
                            .dj = &w->dj, .hit = rh->vertex, .radius = r, .may_grow = may_grow};
         roi__disc_visit(&disc, claim, &(claim_t){.w = w, .h = h});
     }

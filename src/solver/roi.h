@@ -27,8 +27,9 @@
  *    takes the other corners of the hit vertex's largest face inside its
  *    part, a triangle the pull holds whole (docs/deformation.md, "The
  *    handle's disc"). Not for ROI_HANDLE_VERTEX_ONLY, a radius halved on a
- *    small component, or a face that would leave the part no vertex beside
- *    the disc. A vertex
+ *    small component, a face that would leave the part no vertex beside
+ *    the disc, a part that touches no other (a whole component, which the
+ *    fallback ball bounds) or a handle without a partition. A vertex
  *    within the radius of two handles goes to the nearer one (ties: the lower
  *    handle index); a hit vertex always belongs to its own handle.
  *  - Handles whose parts are equal or touch (adjacent in the part adjacency:

@@ -37,7 +37,7 @@ int roi__assemble(const mesh_topology_t *t, const float *positions, const roi_se
 typedef struct roi_disc {
     const mesh_topology_t *topology;
     const float *positions;
-    const uint32_t *part_of_vertex; /* welded_count, or NULL: no partition */
+    const partition_result_t *parts; /* or NULL: no partition */
     const dijkstra_t *dj;           /* the ball's search */
     uint32_t hit;
     double radius;
@@ -49,7 +49,9 @@ typedef struct roi_disc {
  * not span a frame (ROI_DISC_MIN_HEIGHT) and the disc may grow, the other
  * corners of the hit vertex's largest face with every corner in its part
  * (distance: the straight line to the hit vertex, longer than the radius),
- * unless that face leaves the part no vertex beside it. Stops at, and
+ * unless that face leaves the part no vertex beside it, or the part touches
+ * no other (a whole component, bounded by the fallback ball instead; so is
+ * a handle without a partition). Stops at, and
  * returns, the first non-zero return of visit. roi.c's handles_build and
  * roi_rehandle.c's discs both take their discs from here, so that a
  * rehandled part equals roi_set_build's. */

@@ -90,7 +90,7 @@ static int discs(const roi_desc_t *desc, const roi_set_t *s, const roi_t *r, dou
             break;
         }
         roi_disc_t disc = {.topology = t, .positions = desc->positions,
-                           .part_of_vertex = desc->parts->part_of_vertex, .dj = &dj, .hit = rh->vertex,
+                           .parts = desc->parts, .dj = &dj, .hit = rh->vertex,
                            .radius = rad, .may_grow = rh->radius >= 0.0f};
         err = roi__disc_visit(&disc, claim, &(claim_t){.s = s, .r = r, .best = best, .owner = owner, .h = h});
     }
