@@ -325,7 +325,8 @@ static void test_cli_safety_lifted_finger_is_released_after_a_burst(void **state
 
 /* Item 7: a displacement too large for the volume computation gets a message,
  * not an empty line (the thesis' solver: its hard constraint puts the handle
- * at 1e20). The default's force-limited pull keeps the shape finite instead:
+ * at 1e30, whose volume overflows; at 1e20 a handle disc of one face still
+ * gives a finite, if absurd, volume). The default's force-limited pull keeps the shape finite instead:
  * the part leans towards the finger and the volume is kept. */
 static void test_cli_safety_huge_displacement_says_why(void **state)
 {
@@ -340,7 +341,7 @@ static void test_cli_safety_huge_displacement_says_why(void **state)
     assert_null(strstr(obj, "inf"));
     free(obj);
     mt_test_run_free(&d);
-    mt_test_run_t r = run("deform spot.obj --handle 10:1e20,0,0 --volume --solver laplacian");
+    mt_test_run_t r = run("deform spot.obj --handle 10:1e30,0,0 --volume --solver laplacian");
     assert_int_equal(r.status, 1);
     assert_int_equal(mt_test_count_lines(r.err), 1);
     const char *after = strstr(r.err, "spot.obj: ");
