@@ -30,6 +30,7 @@ unit_test_depends = {
 # name : dependencies (each test is tests/test_<name>.c). One line per test.
 # test_volume's meshes, ROIs and checks, in a file of their own.
 volume_fixtures_dep = declare_dependency(sources : files('volume_fixtures.c'))
+roi_fixtures_dep = declare_dependency(sources : files('roi_fixtures.c'))
 
 unit_tests = {
   'bvh' : [],
@@ -52,7 +53,8 @@ unit_tests = {
   'geodesic' : [],
   'dijkstra' : [],
   'registry' : [],
-  'roi' : [],
+  'roi' : [roi_fixtures_dep],
+  'roi_ball' : [roi_fixtures_dep],
   'solver_common' : [],
   'sparse' : [],
   'laplacian' : [],
