@@ -582,6 +582,7 @@ int arap_reach_bind(const mt_solver_roi_t *roi, const mt_solver_options_t *opt, 
         reach_release(st);
         return fail(err, err_len, rc, "arap-reach bind: %s", d.msg);
     }
+    lap_system_free_faces(&st->sys); /* the passes over the faces are done */
     st->info.volume = st->vol.active;
     st->info.seconds_clusters = mt_now() - t0;
     if ((rc = set_handles_impl(st, roi->handle_of, roi->handle_count, err, err_len))) {

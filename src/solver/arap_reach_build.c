@@ -41,8 +41,8 @@ void reach_maps_free(reach_maps_t *mp)
  * for the source s whose path reaches v, recovered in settle order from a
  * neighbour u with dist[u] + |uv| == dist[v] exactly (the sum the search
  * itself formed), the first in CSR order on a tie. Bind time only. */
-int reach_dijkstra(const lap_system_t *s, const uint8_t *src, const uint32_t *owner_seed, double *dist,
-                   uint32_t *owner)
+int reach_dijkstra(const lap_system_t *s, const double *len, const uint8_t *src, const uint32_t *owner_seed,
+                   double *dist, uint32_t *owner)
 {
     uint32_t n = s->n, count = 0;
     uint32_t *sources = malloc(sizeof(uint32_t) * (n ? n : 1));
@@ -52,7 +52,7 @@ int reach_dijkstra(const lap_system_t *s, const uint8_t *src, const uint32_t *ow
         if (src[i])
             sources[count++] = i;
     dijkstra_t ws = {0};
-    const dijkstra_graph_t g = {n, s->nbr_offset, s->nbr, NULL, s->rest_f, NULL};
+    const dijkstra_graph_t g = {n, s->nbr_offset, s->nbr, len, s->rest_f, NULL};
     int rc = dijkstra_reserve(&ws, n, (size_t)s->nbr_offset[n] + count + 1);
     if (!rc)
         rc = dijkstra_run(&ws, &g, sources, count, NULL);
@@ -158,7 +158,7 @@ static int build_clusters(reach_maps_t *mp, const lap_system_t *s, uint32_t size
         if (tile_size[c] >= min_seed)
             src[centre[c]] = 1;
     /* owner_seed: the seed's own tile id. */
-    if ((rc = reach_dijkstra(s, src, tile, dist, owner)))
+    if ((rc = reach_dijkstra(s, NULL, src, tile, dist, owner)))
         goto out;
     /* Compact numbering in order of first appearance. */
     for (uint32_t c = 0; c < tiles; c++)
@@ -381,22 +381,35 @@ static int build_rhs(reach_maps_t *mp, const lap_system_t *s)
 }
 
 /* Barycentric areas (a third of each ROI triangle to each corner) and the
- * mean edge length; degenerate or out-of-range triangles add nothing. */
-static int build_areas(reach_maps_t *mp, const lap_system_t *s, const mt_solver_roi_t *roi)
+ * mean edge length; degenerate or out-of-range triangles add nothing. The
+ * triangle's area comes from the cotangent pass when it kept it (the same
+ * cross product, bit for bit: (c0−c2)×(c1−c0) there is (c1−c0)×(c2−c0)
+ * with both factors' signs flipped, which IEEE products and differences
+ * keep exact). `len` (nnz) receives each CSR entry's length, for the ring's
+ * distances: the same sums as mesh/dijkstra.h's length of the float
+ * positions, so the search finds the same distances without a square root
+ * per relaxation. */
+static int build_areas(reach_maps_t *mp, const lap_system_t *s, const mt_solver_roi_t *roi, double *len_out)
 {
     uint32_t n = s->n;
     mp->area = calloc(n, sizeof(double));
     if (!mp->area)
         return MT_ERR_NOMEM;
+    const double *area2 = s->face_area2 && s->face_count == roi->face_count ? s->face_area2 : NULL;
     for (uint32_t f = 0; f < roi->face_count; f++) {
         const uint32_t *c = roi->faces + 3 * (size_t)f;
         if (c[0] >= n || c[1] >= n || c[2] >= n || c[0] == c[1] || c[1] == c[2] || c[0] == c[2])
             continue;
-        const double *a = s->rest + 3 * (size_t)c[0], *b = s->rest + 3 * (size_t)c[1],
-                     *d = s->rest + 3 * (size_t)c[2];
-        double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, v[3] = {d[0] - a[0], d[1] - a[1], d[2] - a[2]};
-        double x = u[1] * v[2] - u[2] * v[1], y = u[2] * v[0] - u[0] * v[2], z = u[0] * v[1] - u[1] * v[0];
-        double third = sqrt(x * x + y * y + z * z) / 6.0;
+        double third;
+        if (area2) {
+            third = area2[f] / 6.0;
+        } else {
+            const double *a = s->rest + 3 * (size_t)c[0], *b = s->rest + 3 * (size_t)c[1],
+                         *d = s->rest + 3 * (size_t)c[2];
+            double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, v[3] = {d[0] - a[0], d[1] - a[1], d[2] - a[2]};
+            double x = u[1] * v[2] - u[2] * v[1], y = u[2] * v[0] - u[0] * v[2], z = u[0] * v[1] - u[1] * v[0];
+            third = sqrt(x * x + y * y + z * z) / 6.0;
+        }
         if (!isfinite(third))
             continue;
         for (int k = 0; k < 3; k++)
@@ -406,15 +419,20 @@ static int build_areas(reach_maps_t *mp, const lap_system_t *s, const mt_solver_
     uint32_t nnz = s->nbr_offset[n];
     for (uint32_t i = 0; i < n; i++)
         for (uint32_t k = s->nbr_offset[i]; k < s->nbr_offset[i + 1]; k++) {
-            const double *pi = s->rest + 3 * (size_t)i, *pj = s->rest + 3 * (size_t)s->nbr[k];
+            uint32_t j = s->nbr[k];
+            if (j < i && s->rev[k] != UINT32_MAX) { /* |p_j − p_i|, summed in the same order */
+                len += len_out[k] = len_out[s->rev[k]];
+                continue;
+            }
+            const double *pi = s->rest + 3 * (size_t)i, *pj = s->rest + 3 * (size_t)j;
             double dx = pi[0] - pj[0], dy = pi[1] - pj[1], dz = pi[2] - pj[2];
-            len += sqrt(dx * dx + dy * dy + dz * dz);
+            len += len_out[k] = sqrt(dx * dx + dy * dy + dz * dz);
         }
     mp->edge_mean = nnz ? len / nnz : 0.0;
     return 0;
 }
 
-static int build_ring_distance(reach_maps_t *mp, const lap_system_t *s)
+static int build_ring_distance(reach_maps_t *mp, const lap_system_t *s, const double *len)
 {
     uint32_t n = s->n;
     uint8_t *src = malloc(n);
@@ -425,7 +443,7 @@ static int build_ring_distance(reach_maps_t *mp, const lap_system_t *s)
     }
     for (uint32_t i = 0; i < n; i++)
         src[i] = s->role[i] == MT_SOLVER_BOUNDARY;
-    int rc = reach_dijkstra(s, src, NULL, mp->ring_dist, NULL);
+    int rc = reach_dijkstra(s, len, src, NULL, mp->ring_dist, NULL);
     free(src);
     return rc;
 }
@@ -477,15 +495,17 @@ int reach_maps_build(reach_maps_t *mp, const lap_system_t *s, const mt_solver_ro
                      uint32_t cluster_size, mt_diag_t *d)
 {
     memset(mp, 0, sizeof *mp);
-    int rc = build_clusters(mp, s, cluster_size);
+    double *len = malloc(sizeof(double) * (s->nbr_offset[s->n] ? s->nbr_offset[s->n] : 1));
+    int rc = len ? build_clusters(mp, s, cluster_size) : MT_ERR_NOMEM;
     if (!rc)
         rc = build_cov(mp, s);
     if (!rc)
         rc = build_rhs(mp, s);
     if (!rc)
-        rc = build_areas(mp, s, roi);
+        rc = build_areas(mp, s, roi, len);
     if (!rc)
-        rc = build_ring_distance(mp, s);
+        rc = build_ring_distance(mp, s, len);
+    free(len);
     if (!rc)
         rc = build_loops(mp, s);
     if (rc) {

@@ -57,10 +57,11 @@ void reach_maps_free(reach_maps_t *mp);
 /* Multi-source Dijkstra (mesh/dijkstra.h) over the ROI's edges: dist (n)
  * from the nearest vertex with src[i] != 0 (INFINITY where unreachable),
  * and when `owner` is given, owner[i] = owner_seed[that source] (owner_seed
- * NULL: the source's own id). Allocates (bind time only). Returns 0 or
- * MT_ERR_NOMEM. */
-int reach_dijkstra(const lap_system_t *s, const uint8_t *src, const uint32_t *owner_seed, double *dist,
-                   uint32_t *owner);
+ * NULL: the source's own id). `len` (may be NULL: from the positions) holds
+ * each CSR entry's length as mesh/dijkstra.h computes it from rest_f.
+ * Allocates (bind time only). Returns 0 or MT_ERR_NOMEM. */
+int reach_dijkstra(const lap_system_t *s, const double *len, const uint8_t *src, const uint32_t *owner_seed,
+                   double *dist, uint32_t *owner);
 
 /* Anderson acceleration (Peng et al. 2018) of the fixed-point map
  * x → G(x) = global(local(x)): the last `m` differences of G and of the

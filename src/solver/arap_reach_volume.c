@@ -62,8 +62,11 @@ static uint32_t row_find(const lap_system_t *s, uint32_t i, uint32_t j)
 
 /* Is the moving region closed against the ring? Every edge of the ROI's
  * faces with a moving end must be walked exactly once in each direction (a
- * consistently oriented manifold there): one count per directed CSR entry. */
-static int moving_region_closed(const reach_state_t *st, const uint32_t *faces, uint32_t nf, int *closed)
+ * consistently oriented manifold there): one count per directed CSR entry.
+ * `slots` (3 per face, may be NULL: searched) are the faces' directed edges'
+ * CSR entries as the cotangent pass found them (lap_system_t.face_slot). */
+static int moving_region_closed(const reach_state_t *st, const uint32_t *faces, const uint32_t *slots, uint32_t nf,
+                                int *closed)
 {
     const lap_system_t *s = &st->sys;
     uint32_t nnz = s->nbr_offset[s->n];
@@ -73,7 +76,7 @@ static int moving_region_closed(const reach_state_t *st, const uint32_t *faces, 
     *closed = 1;
     for (uint32_t f = 0; f < nf && *closed; f++)
         for (int k = 0; k < 3; k++) {
-            uint32_t a = faces[3 * f + k], b = faces[3 * f + (k + 1) % 3], e = row_find(s, a, b);
+            uint32_t e = slots ? slots[3 * f + k] : row_find(s, faces[3 * f + k], faces[3 * f + (k + 1) % 3]);
             if (e == REACH_NONE || walked[e]++) /* an edge the CSR lacks, or walked twice one way */
                 *closed = 0;
         }
@@ -116,8 +119,12 @@ int reach_volume_bind(reach_state_t *st, const mt_solver_roi_t *roi, mt_diag_t *
     if (st->par.no_volume || !nu || !roi->faces)
         return 0;
     uint32_t *faces = malloc(sizeof(uint32_t) * 3 * (size_t)(roi->face_count ? roi->face_count : 1));
-    if (!faces)
+    const uint32_t *face_slot = st->sys.face_slot && st->sys.face_count == roi->face_count ? st->sys.face_slot : NULL;
+    uint32_t *slots = face_slot ? malloc(sizeof(uint32_t) * 3 * (size_t)roi->face_count) : NULL;
+    if (!faces || (face_slot && !slots)) {
+        free(faces), free(slots);
         return mt_diag_set(d, MT_ERR_NOMEM, "out of memory for the volume term");
+    }
     for (uint32_t f = 0; f < roi->face_count; f++) {
         const uint32_t *c = roi->faces + 3 * (size_t)f;
         if (c[0] >= n || c[1] >= n || c[2] >= n || c[0] == c[1] || c[1] == c[2] || c[0] == c[2])
@@ -125,10 +132,13 @@ int reach_volume_bind(reach_state_t *st, const mt_solver_roi_t *roi, mt_diag_t *
         if (st->sys.free_index[c[0]] == UINT32_MAX && st->sys.free_index[c[1]] == UINT32_MAX &&
             st->sys.free_index[c[2]] == UINT32_MAX)
             continue; /* a ring face never changes */
+        if (slots)
+            memcpy(slots + 3 * (size_t)nf, face_slot + 3 * (size_t)f, sizeof(uint32_t) * 3);
         memcpy(faces + 3 * (size_t)nf++, c, sizeof(uint32_t) * 3);
     }
     int closed = 0;
-    int rc = moving_region_closed(st, faces, nf, &closed);
+    int rc = moving_region_closed(st, faces, slots, nf, &closed);
+    free(slots);
     if (rc || !closed || !nf) {
         free(faces);
         return rc ? mt_diag_set(d, rc, "out of memory for the volume term") : 0;
@@ -188,17 +198,9 @@ int reach_volume_bind(reach_state_t *st, const mt_solver_roi_t *roi, mt_diag_t *
         if (fixed_of[i] != REACH_NONE)
             corner(st, NULL, i, st->vol.pos + 3 * ((size_t)nu + fixed_of[i]));
     free(fixed_of);
-    double v0 = 0.0;
-    for (uint32_t f = 0; f < nf; f++) {
-        const uint32_t *t = faces + 3 * (size_t)f;
-        double p[3][3];
-        for (int k = 0; k < 3; k++)
-            corner(st, NULL, t[k], p[k]);
-        v0 += triple(p[0], p[1], p[2]) / 6.0;
-    }
-    st->vol.rest = v0;
     /* The part's own volume, the scale of the band: the patch closed by cones
-     * from the centre of its ring (for one ring loop, nearly the flat cap). */
+     * from the centre of its ring (for one ring loop, nearly the flat cap);
+     * summed in the same pass over the faces as the rest volume. */
     double ring_c[3] = {0, 0, 0}, vp = 0.0;
     uint32_t rn = 0;
     for (uint32_t i = 0; i < n; i++)
@@ -209,13 +211,19 @@ int reach_volume_bind(reach_state_t *st, const mt_solver_roi_t *roi, mt_diag_t *
         }
     for (int q = 0; q < 3; q++)
         ring_c[q] = rn ? ring_c[q] / rn : c[q];
+    double v0 = 0.0;
     for (uint32_t f = 0; f < nf; f++) {
-        double p[3][3];
-        for (int k = 0; k < 3; k++)
-            for (int q = 0; q < 3; q++)
-                p[k][q] = st->sys.rest[3 * (size_t)faces[3 * f + k] + q] - ring_c[q];
-        vp += triple(p[0], p[1], p[2]) / 6.0;
+        const uint32_t *t = faces + 3 * (size_t)f;
+        double p[3][3], pr[3][3];
+        for (int k = 0; k < 3; k++) /* corner() at rest, written out: as calls they were a fifth of this bind */
+            for (int q = 0; q < 3; q++) {
+                p[k][q] = st->sys.rest[3 * (size_t)t[k] + q] - c[q];
+                pr[k][q] = st->sys.rest[3 * (size_t)t[k] + q] - ring_c[q];
+            }
+        v0 += triple(p[0], p[1], p[2]) / 6.0;
+        vp += triple(pr[0], pr[1], pr[2]) / 6.0;
     }
+    st->vol.rest = v0;
     free(faces);
     st->vol.part = fabs(vp);
     st->vol.scale = st->vol.part;

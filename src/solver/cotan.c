@@ -17,10 +17,24 @@ static uint32_t csr_find(const uint32_t *off, const uint32_t *nbr, uint32_t i, u
     return sort_find_u32(nbr, off[i], off[i + 1], j);
 }
 
+/* The same by a forward scan: a mesh row holds about six entries, where the
+ * scan's loop of a compare and an increment costs fewer instructions than the
+ * binary search's halvings (its row lookups were a quarter of the weights at
+ * ROI 10k). */
+static inline uint32_t row_scan(const uint32_t *off, const uint32_t *nbr, uint32_t i, uint32_t j)
+{
+    uint32_t k = off[i], end = off[i + 1];
+    while (k < end && nbr[k] < j)
+        k++;
+    return k < end && nbr[k] == j ? k : UINT32_MAX;
+}
+
 /* cotan_weights, with the reverse of each CSR entry when the caller has it
- * (lap_system_bind: half the binary searches). */
+ * (lap_system_bind: half the row searches). With `slot_out` / `area2_out`
+ * (cotan kind only) it also keeps what it found per ROI face for the later
+ * passes of a bind over the same faces (lap_system_t.face_slot, face_area2). */
 static int weights_with_rev(const mt_solver_roi_t *roi, uint32_t kind, const uint32_t *rev,
-                            double *w_out, cotan_weight_info_t *info)
+                            double *w_out, cotan_weight_info_t *info, uint32_t *slot_out, double *area2_out)
 {
     cotan_weight_info_t in = {0};
     uint32_t n = roi->n, m = roi->nbr_offset[n];
@@ -37,10 +51,21 @@ static int weights_with_rev(const mt_solver_roi_t *roi, uint32_t kind, const uin
         w_out[k] = 0.0;
     for (uint32_t f = 0; f < roi->face_count; f++) {
         const uint32_t *c = roi->faces + 3 * f;
+        if (slot_out)
+            slot_out[3 * (size_t)f] = slot_out[3 * (size_t)f + 1] = slot_out[3 * (size_t)f + 2] = UINT32_MAX;
+        if (area2_out)
+            area2_out[f] = NAN;
         if (c[0] >= n || c[1] >= n || c[2] >= n || c[0] == c[1] || c[1] == c[2] || c[0] == c[2]) {
             in.degenerate_faces++;
             continue;
         }
+        /* The directed edges c0→c1, c1→c2, c2→c0; corner a's edge is the one
+         * after it (c[a+1]→c[a+2]). */
+        const uint32_t fk[3] = {row_scan(roi->nbr_offset, roi->nbr, c[0], c[1]),
+                                row_scan(roi->nbr_offset, roi->nbr, c[1], c[2]),
+                                row_scan(roi->nbr_offset, roi->nbr, c[2], c[0])};
+        if (slot_out)
+            memcpy(slot_out + 3 * (size_t)f, fk, sizeof fk);
         /* Written out per corner (the loops over a with (a + 1) % 3 stayed
          * loops at -O2: a tenth of the bind at ROI 10k); the same operations
          * in the same order as the loops were, so the same bits. */
@@ -58,7 +83,13 @@ static int weights_with_rev(const mt_solver_roi_t *roi, uint32_t kind, const uin
         double cy = e1[2] * e2[0] - e1[0] * e2[2];
         double cz = e1[0] * e2[1] - e1[1] * e2[0];
         double area2 = sqrt(cx * cx + cy * cy + cz * cz); /* twice the area */
-        double lmax2 = fmax(l0, fmax(l1, l2));
+        if (area2_out)
+            area2_out[f] = area2;
+        /* Plain compares, not fmax calls: a NaN length comes only from a
+         * NaN corner, which makes area2 NaN too, so the test below drops the
+         * face either way. */
+        double lmax2 = l1 > l2 ? l1 : l2;
+        lmax2 = l0 > lmax2 ? l0 : lmax2;
         if (!isfinite(area2) || !isfinite(lmax2) || !(area2 > COTAN_DEGENERATE * lmax2)) {
             in.degenerate_faces++;
             continue;
@@ -75,9 +106,8 @@ static int weights_with_rev(const mt_solver_roi_t *roi, uint32_t kind, const uin
                          (pb[2] - pa[2]) * (pq[2] - pa[2]);
             double half_cot = 0.5 * dot / area2;
             uint32_t i = c[b], j = c[q];
-            uint32_t kij = csr_find(roi->nbr_offset, roi->nbr, i, j);
-            uint32_t kji = rev && kij != UINT32_MAX ? rev[kij]
-                                                     : csr_find(roi->nbr_offset, roi->nbr, j, i);
+            uint32_t kij = fk[b];
+            uint32_t kji = rev && kij != UINT32_MAX ? rev[kij] : row_scan(roi->nbr_offset, roi->nbr, j, i);
             if (kij == UINT32_MAX || kji == UINT32_MAX) {
                 in.unmatched_face_edges++;
                 continue;
@@ -109,7 +139,7 @@ static int weights_with_rev(const mt_solver_roi_t *roi, uint32_t kind, const uin
 int cotan_weights(const mt_solver_roi_t *roi, uint32_t kind, double *w_out,
                   cotan_weight_info_t *info)
 {
-    return weights_with_rev(roi, kind, NULL, w_out, info);
+    return weights_with_rev(roi, kind, NULL, w_out, info, NULL, NULL);
 }
 
 void lap_system_free(lap_system_t *s)
@@ -130,7 +160,17 @@ void lap_system_free(lap_system_t *s)
     free(s->free_vertex);
     free(s->rest_f);
     free(s->rest);
+    lap_system_free_faces(s);
     memset(s, 0, sizeof *s);
+}
+
+void lap_system_free_faces(lap_system_t *s)
+{
+    free(s->face_slot);
+    free(s->face_area2);
+    s->face_slot = NULL;
+    s->face_area2 = NULL;
+    s->face_count = 0;
 }
 
 /* The CSR offsets, before anything is sized from them. */
@@ -337,7 +377,16 @@ int lap_system_bind_with(lap_system_t *s, const mt_solver_roi_t *roi, uint32_t w
         lap_system_free(s);
         return rc;
     }
-    weights_with_rev(roi, weights, s->rev, s->w, &s->weight_info);
+    if (weights == MT_SOLVER_WEIGHTS_COTAN && roi->face_count) {
+        s->face_count = roi->face_count;
+        s->face_slot = malloc(sizeof(uint32_t) * 3 * (size_t)roi->face_count);
+        s->face_area2 = malloc(sizeof(double) * roi->face_count);
+        if (!s->face_slot || !s->face_area2) {
+            lap_system_free(s);
+            return mt_diag_set(d, MT_ERR_NOMEM, "out of memory for the faces of a ROI of %u vertices", n);
+        }
+    }
+    weights_with_rev(roi, weights, s->rev, s->w, &s->weight_info, s->face_slot, s->face_area2);
 
     rc = sparse_ctx_create(&s->ctx, d);
     if (!rc && sparse)

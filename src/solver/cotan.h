@@ -78,6 +78,16 @@ typedef struct lap_system {
     uint32_t *free_vertex; /* n_free: ROI vertex of each row */
     float *rest_f;         /* n×3: the rest positions as given (exact outputs for constraints) */
     double *rest;          /* n×3 */
+    /* Bind time, cotangent weights only (else NULL), until lap_system_free_faces:
+     * what the weights found per ROI face f, for later passes of a bind over
+     * the same faces (the volume term's closedness, the vertex areas).
+     * face_slot[3f+k] is the CSR entry of the directed edge c[k]→c[k+1]
+     * (UINT32_MAX: not in the CSR, or a face with a repeated or out-of-range
+     * corner); face_area2[f] twice its area, sqrt(|(c1−c0)×(c2−c0)|²) in
+     * doubles (NAN for such a face). */
+    uint32_t face_count;
+    uint32_t *face_slot;
+    double *face_area2;
     double diagonal;       /* rest bounding-box diagonal of the ROI (0 for a point) */
     sparse_ctx_t *ctx;
     sparse_factor_t *factor; /* NULL when n_free = 0 */
@@ -103,6 +113,8 @@ int lap_system_bind(lap_system_t *s, const mt_solver_roi_t *roi, uint32_t weight
 int lap_system_bind_with(lap_system_t *s, const mt_solver_roi_t *roi, uint32_t weights,
                          const sparse_options_t *sparse, int rows_only, mt_diag_t *d);
 void lap_system_free(lap_system_t *s);
+/* Frees face_slot / face_area2 (once the bind's passes over the faces are done). */
+void lap_system_free_faces(lap_system_t *s);
 
 /* Positions of the constrained vertices in x (n×3 interleaved doubles):
  * BOUNDARY at rest, HANDLE at rest + t[handle_of] (t: handle_count×3).
