@@ -205,8 +205,10 @@ static void cov_per_vertex(reach_maps_t *mp, const lap_system_t *s)
             const double *pj = s->rest + 3 * (size_t)s->nbr[k];
             double w = s->w[k], e[3] = {pi[0] - pj[0], pi[1] - pj[1], pi[2] - pj[2]};
             tau += w * (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
-            for (int q = 0; q < 3; q++)
-                qi[q] += w * e[q];
+            /* Written out, here and in build_rhs: -O2 kept the loops over q. */
+            qi[0] += w * e[0];
+            qi[1] += w * e[1];
+            qi[2] += w * e[2];
         }
         mp->tie[i] = REACH_TIE_BREAK * tau;
         if (s->free_index[i] == UINT32_MAX) {
@@ -355,8 +357,10 @@ static int build_rhs(reach_maps_t *mp, const lap_system_t *s)
             const double *pj = s->rest + 3 * (size_t)j;
             double w = s->w[e], h[3] = {0.5 * w * (pk[0] - pj[0]), 0.5 * w * (pk[1] - pj[1]),
                                         0.5 * w * (pk[2] - pj[2])};
-            for (int q = 0; q < 3; q++)
-                mp->rhs_u[3 * first + q] += h[q];
+            double *uf = mp->rhs_u + 3 * first;
+            uf[0] += h[0];
+            uf[1] += h[1];
+            uf[2] += h[2];
             uint32_t cj = mp->cluster_of[j];
             size_t slot = first;
             if (identity) /* cj = j: new in this row, and not k's own */
@@ -369,11 +373,15 @@ static int build_rhs(reach_maps_t *mp, const lap_system_t *s)
                 mp->rhs_u[3 * at] = mp->rhs_u[3 * at + 1] = mp->rhs_u[3 * at + 2] = 0.0;
                 at++;
             }
-            for (int q = 0; q < 3; q++)
-                mp->rhs_u[3 * slot + q] += h[q];
-            if (s->role[j] == MT_SOLVER_BOUNDARY)
-                for (int q = 0; q < 3; q++)
-                    mp->b0[(size_t)q * nu + r] += w * pj[q];
+            double *us = mp->rhs_u + 3 * slot;
+            us[0] += h[0];
+            us[1] += h[1];
+            us[2] += h[2];
+            if (s->role[j] == MT_SOLVER_BOUNDARY) {
+                mp->b0[r] += w * pj[0];
+                mp->b0[(size_t)nu + r] += w * pj[1];
+                mp->b0[2 * (size_t)nu + r] += w * pj[2];
+            }
         }
     }
     mp->rhs_off[nu] = (uint32_t)at;

@@ -213,13 +213,16 @@ int reach_volume_bind(reach_state_t *st, const mt_solver_roi_t *roi, mt_diag_t *
         ring_c[q] = rn ? ring_c[q] / rn : c[q];
     double v0 = 0.0;
     for (uint32_t f = 0; f < nf; f++) {
-        const uint32_t *t = faces + 3 * (size_t)f;
-        double p[3][3], pr[3][3];
-        for (int k = 0; k < 3; k++) /* corner() at rest, written out: as calls they were a fifth of this bind */
-            for (int q = 0; q < 3; q++) {
-                p[k][q] = st->sys.rest[3 * (size_t)t[k] + q] - c[q];
-                pr[k][q] = st->sys.rest[3 * (size_t)t[k] + q] - ring_c[q];
-            }
+        /* corner() at rest, written out (as calls and loops over the
+         * coordinates they were half of this bind). */
+        const double *a = st->sys.rest + 3 * (size_t)faces[3 * f], *b = st->sys.rest + 3 * (size_t)faces[3 * f + 1],
+                     *e = st->sys.rest + 3 * (size_t)faces[3 * f + 2];
+        const double p[3][3] = {{a[0] - c[0], a[1] - c[1], a[2] - c[2]},
+                                {b[0] - c[0], b[1] - c[1], b[2] - c[2]},
+                                {e[0] - c[0], e[1] - c[1], e[2] - c[2]}};
+        const double pr[3][3] = {{a[0] - ring_c[0], a[1] - ring_c[1], a[2] - ring_c[2]},
+                                 {b[0] - ring_c[0], b[1] - ring_c[1], b[2] - ring_c[2]},
+                                 {e[0] - ring_c[0], e[1] - ring_c[1], e[2] - ring_c[2]}};
         v0 += triple(p[0], p[1], p[2]) / 6.0;
         vp += triple(pr[0], pr[1], pr[2]) / 6.0;
     }

@@ -29,6 +29,24 @@ static inline uint32_t row_scan(const uint32_t *off, const uint32_t *nbr, uint32
     return k < end && nbr[k] == j ? k : UINT32_MAX;
 }
 
+/* Corner a of a face (pb, pq the next corners): half its cotangent added to
+ * the edge (i, j) = (c[b], c[q]) opposite it, both directions; kij is the
+ * entry of i→j (UINT32_MAX: absent). Returns 1 for an edge the CSR lacks. */
+static inline uint32_t corner_add(const mt_solver_roi_t *roi, const uint32_t *rev, double *w_out, const double *pa,
+                                  const double *pb, const double *pq, double area2, uint32_t kij, uint32_t i,
+                                  uint32_t j)
+{
+    double dot = (pb[0] - pa[0]) * (pq[0] - pa[0]) + (pb[1] - pa[1]) * (pq[1] - pa[1]) +
+                 (pb[2] - pa[2]) * (pq[2] - pa[2]);
+    double half_cot = 0.5 * dot / area2;
+    uint32_t kji = rev && kij != UINT32_MAX ? rev[kij] : row_scan(roi->nbr_offset, roi->nbr, j, i);
+    if (kij == UINT32_MAX || kji == UINT32_MAX)
+        return 1;
+    w_out[kij] += half_cot;
+    w_out[kji] += half_cot;
+    return 0;
+}
+
 /* cotan_weights, with the reverse of each CSR entry when the caller has it
  * (lap_system_bind: half the row searches). With `slot_out` / `area2_out`
  * (cotan kind only) it also keeps what it found per ROI face for the later
@@ -96,25 +114,11 @@ static int weights_with_rev(const mt_solver_roi_t *roi, uint32_t kind, const uin
         }
         /* Corner a sits between edges e[b] and e[q] (pointing away from and
          * towards it): cot a = (u·v)/|u×v| with u = p[b]-p[a], v = p[q]-p[a],
-         * and |u×v| is twice the area for every corner. */
-        const double *pc[3] = {p0, p1, p2};
-        for (int a = 0; a < 3; a++) {
-            static const int next[3] = {1, 2, 0}, prev[3] = {2, 0, 1};
-            int b = next[a], q = prev[a];
-            const double *pa = pc[a], *pb = pc[b], *pq = pc[q];
-            double dot = (pb[0] - pa[0]) * (pq[0] - pa[0]) + (pb[1] - pa[1]) * (pq[1] - pa[1]) +
-                         (pb[2] - pa[2]) * (pq[2] - pa[2]);
-            double half_cot = 0.5 * dot / area2;
-            uint32_t i = c[b], j = c[q];
-            uint32_t kij = fk[b];
-            uint32_t kji = rev && kij != UINT32_MAX ? rev[kij] : row_scan(roi->nbr_offset, roi->nbr, j, i);
-            if (kij == UINT32_MAX || kji == UINT32_MAX) {
-                in.unmatched_face_edges++;
-                continue;
-            }
-            w_out[kij] += half_cot;
-            w_out[kji] += half_cot;
-        }
+         * and |u×v| is twice the area for every corner. Corners 0, 1, 2 in
+         * order, written out (as a loop it was a tenth of the weights). */
+        in.unmatched_face_edges += corner_add(roi, rev, w_out, p0, p1, p2, area2, fk[1], c[1], c[2]);
+        in.unmatched_face_edges += corner_add(roi, rev, w_out, p1, p2, p0, area2, fk[2], c[2], c[0]);
+        in.unmatched_face_edges += corner_add(roi, rev, w_out, p2, p0, p1, area2, fk[0], c[0], c[1]);
     }
     /* An edge without a face keeps 0 and is raised like a negative one; so
      * is the diagonal of a split axis-aligned square (two right angles). */
