@@ -359,6 +359,50 @@ static void test_arap_cotan_weights(void **st)
     test_mesh_free(&tm);
 }
 
+/* The per-face data a cotangent bind keeps for the bind's later passes:
+ * each face's directed edges found in the CSR, and twice its area (for the
+ * unit equilateral triangle √3/2). */
+static void test_arap_bind_face_data(void **st)
+{
+    (void)st;
+    float pos[] = {0, 0, 0, 1, 0, 0, 0.5f, (float)(sqrt(3) / 2), 0, 0.5f, (float)(-sqrt(3) / 2), 0};
+    uint32_t faces[] = {0, 1, 2, 1, 0, 3};
+    test_mesh_t tm = {0};
+    assert_int_equal(mesh_alloc(&tm.m, 4, 2), 0);
+    memcpy(tm.m.positions, pos, sizeof pos);
+    memcpy(tm.m.faces, faces, sizeof faces);
+    test_mesh_finish(&tm);
+    uint8_t role[4] = {MT_SOLVER_FREE, MT_SOLVER_BOUNDARY, MT_SOLVER_BOUNDARY, MT_SOLVER_BOUNDARY};
+    test_roi_t r;
+    test_roi_build(&r, &tm.t, tm.wpos, role);
+    lap_system_t s;
+    mt_diag_t d = {{0}};
+    assert_int_equal(lap_system_bind(&s, &r.roi, MT_SOLVER_WEIGHTS_COTAN, &d), 0);
+    assert_int_equal(s.face_count, r.roi.face_count);
+    assert_non_null(s.face_slot);
+    assert_non_null(s.face_area2);
+    for (uint32_t f = 0; f < r.roi.face_count; f++) {
+        const uint32_t *c = r.roi.faces + 3 * f;
+        for (int k = 0; k < 3; k++) {
+            uint32_t e = s.face_slot[3 * f + k];
+            assert_true(e >= r.off[c[k]] && e < r.off[c[k] + 1]); /* in the row of c[k] */
+            assert_int_equal(r.nbr[e], c[(k + 1) % 3]);          /* pointing at c[k+1] */
+        }
+        assert_true(fabs(s.face_area2[f] - sqrt(3.0) / 2) < 1e-6);
+    }
+    lap_system_free_faces(&s);
+    assert_null(s.face_slot);
+    assert_null(s.face_area2);
+    lap_system_free(&s);
+    /* Uniform weights keep none. */
+    assert_int_equal(lap_system_bind(&s, &r.roi, MT_SOLVER_WEIGHTS_UNIFORM, &d), 0);
+    assert_null(s.face_slot);
+    assert_null(s.face_area2);
+    lap_system_free(&s);
+    test_roi_free(&r);
+    test_mesh_free(&tm);
+}
+
 /* ---- rest and rigid motions ------------------------------------------------ */
 
 static void check_rest_and_translation(const mt_solver_vtable_t *vt, test_roi_t *r)
@@ -892,6 +936,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_arap_cotan_weights),
+        cmocka_unit_test(test_arap_bind_face_data),
         cmocka_unit_test(test_arap_rest_and_translation),
         cmocka_unit_test(test_arap_constraints_exact),
         cmocka_unit_test(test_arap_rotation_30_converges),
