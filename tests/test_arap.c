@@ -309,21 +309,28 @@ static void solve_ok(const mt_solver_vtable_t *vt, void *st, const float *t, flo
 
 /* ---- cotan.c ------------------------------------------------------------------ */
 
+/* Two unit equilateral triangles sharing edge 0-1; vertex 0 free, the rest its ring. */
+static void equilateral_pair(test_mesh_t *tm, test_roi_t *r)
+{
+    float pos[] = {0, 0, 0, 1, 0, 0, 0.5f, (float)(sqrt(3) / 2), 0, 0.5f, (float)(-sqrt(3) / 2), 0};
+    uint32_t faces[] = {0, 1, 2, 1, 0, 3};
+    *tm = (test_mesh_t){0};
+    assert_int_equal(mesh_alloc(&tm->m, 4, 2), 0);
+    memcpy(tm->m.positions, pos, sizeof pos);
+    memcpy(tm->m.faces, faces, sizeof faces);
+    test_mesh_finish(tm);
+    uint8_t role[4] = {MT_SOLVER_FREE, MT_SOLVER_BOUNDARY, MT_SOLVER_BOUNDARY, MT_SOLVER_BOUNDARY};
+    test_roi_build(r, &tm->t, tm->wpos, role);
+}
+
 static void test_arap_cotan_weights(void **st)
 {
     (void)st;
     /* Equilateral triangle pair: every cotangent is 1/√3. The shared edge
      * has two faces (w = 1/√3), the outer edges one (w = 1/(2√3)). */
-    float pos[] = {0, 0, 0, 1, 0, 0, 0.5f, (float)(sqrt(3) / 2), 0, 0.5f, (float)(-sqrt(3) / 2), 0};
-    uint32_t faces[] = {0, 1, 2, 1, 0, 3};
-    test_mesh_t tm = {0};
-    assert_int_equal(mesh_alloc(&tm.m, 4, 2), 0);
-    memcpy(tm.m.positions, pos, sizeof pos);
-    memcpy(tm.m.faces, faces, sizeof faces);
-    test_mesh_finish(&tm);
-    uint8_t role[4] = {MT_SOLVER_FREE, MT_SOLVER_BOUNDARY, MT_SOLVER_BOUNDARY, MT_SOLVER_BOUNDARY};
+    test_mesh_t tm;
     test_roi_t r;
-    test_roi_build(&r, &tm.t, tm.wpos, role);
+    equilateral_pair(&tm, &r);
     double w[16];
     cotan_weight_info_t info;
     assert_int_equal(cotan_weights(&r.roi, MT_SOLVER_WEIGHTS_COTAN, w, &info), 0);
@@ -365,16 +372,9 @@ static void test_arap_cotan_weights(void **st)
 static void test_arap_bind_face_data(void **st)
 {
     (void)st;
-    float pos[] = {0, 0, 0, 1, 0, 0, 0.5f, (float)(sqrt(3) / 2), 0, 0.5f, (float)(-sqrt(3) / 2), 0};
-    uint32_t faces[] = {0, 1, 2, 1, 0, 3};
-    test_mesh_t tm = {0};
-    assert_int_equal(mesh_alloc(&tm.m, 4, 2), 0);
-    memcpy(tm.m.positions, pos, sizeof pos);
-    memcpy(tm.m.faces, faces, sizeof faces);
-    test_mesh_finish(&tm);
-    uint8_t role[4] = {MT_SOLVER_FREE, MT_SOLVER_BOUNDARY, MT_SOLVER_BOUNDARY, MT_SOLVER_BOUNDARY};
+    test_mesh_t tm;
     test_roi_t r;
-    test_roi_build(&r, &tm.t, tm.wpos, role);
+    equilateral_pair(&tm, &r);
     lap_system_t s;
     mt_diag_t d = {{0}};
     assert_int_equal(lap_system_bind(&s, &r.roi, MT_SOLVER_WEIGHTS_COTAN, &d), 0);
