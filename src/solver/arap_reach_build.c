@@ -420,8 +420,9 @@ static int build_areas(reach_maps_t *mp, const lap_system_t *s, const mt_solver_
         }
         if (!isfinite(third))
             continue;
-        for (int k = 0; k < 3; k++)
-            mp->area[c[k]] += third;
+        mp->area[c[0]] += third;
+        mp->area[c[1]] += third;
+        mp->area[c[2]] += third;
     }
     double len = 0.0;
     uint32_t nnz = s->nbr_offset[n];

@@ -250,10 +250,9 @@ static int check_roi(const mt_solver_roi_t *roi, lap_system_t *s, mt_diag_t *d)
         if (r == MT_SOLVER_HANDLE && roi->handle_of[i] >= roi->handle_count)
             return mt_diag_set(d, MT_ERR_RANGE, "roi.handle_of[%u] = %u, but handle_count is %u", i,
                                roi->handle_of[i], roi->handle_count);
-        for (int k = 0; k < 3; k++)
-            if (!isfinite(roi->rest[3 * i + k]))
-                return mt_diag_set(d, MT_ERR_INVALID,
-                                   "roi.rest: vertex %u has a non-finite coordinate", i);
+        const float *p = roi->rest + 3 * (size_t)i;
+        if (!isfinite(p[0]) || !isfinite(p[1]) || !isfinite(p[2]))
+            return mt_diag_set(d, MT_ERR_INVALID, "roi.rest: vertex %u has a non-finite coordinate", i);
     }
     if (roi->face_count > 0 && !roi->faces)
         return mt_diag_set(d, MT_ERR_INVALID, "roi.faces is NULL with face_count %u",
@@ -353,12 +352,16 @@ int lap_system_bind_with(lap_system_t *s, const mt_solver_roi_t *roi, uint32_t w
     memcpy(s->handle_of, roi->handle_of, sizeof(uint32_t) * n);
     memcpy(s->rest_f, roi->rest, sizeof(float) * 3 * n);
     double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
-    for (uint32_t i = 0; i < n; i++)
-        for (int k = 0; k < 3; k++) { /* finite (check_roi): plain compares, no fmin calls */
-            double v = s->rest[3 * (size_t)i + k] = roi->rest[3 * (size_t)i + k];
-            lo[k] = v < lo[k] ? v : lo[k];
-            hi[k] = v > hi[k] ? v : hi[k];
-        }
+    /* Finite (check_roi): plain compares, no fmin calls; the coordinates
+     * written out (-O2 kept the loop over them). */
+    for (uint32_t i = 0; i < n; i++) {
+        const float *p = roi->rest + 3 * (size_t)i;
+        double *q = s->rest + 3 * (size_t)i;
+        q[0] = p[0], q[1] = p[1], q[2] = p[2];
+        lo[0] = q[0] < lo[0] ? q[0] : lo[0], hi[0] = q[0] > hi[0] ? q[0] : hi[0];
+        lo[1] = q[1] < lo[1] ? q[1] : lo[1], hi[1] = q[1] > hi[1] ? q[1] : hi[1];
+        lo[2] = q[2] < lo[2] ? q[2] : lo[2], hi[2] = q[2] > hi[2] ? q[2] : hi[2];
+    }
     s->diagonal = sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +
                        (hi[2] - lo[2]) * (hi[2] - lo[2]));
     for (uint32_t i = 0; i < n; i++) {
