@@ -118,3 +118,4 @@ if get_option('tests').allowed() and cmocka_dep.found()
   subdir('tests')
 endif
 subdir('tests/fuzz')
+subdir('tools')

@@ -1,5 +1,6 @@
 /* `morphtable bench deform`: bind and per-frame times of every solver on geodesic-ball ROIs, and distortion on fixed drags. */
 #include "bench/bench.h"
+#include "bench/bench_deform_case.h"
 #include "cli/cli.h"
 
 #include "core/clock.h"
@@ -67,8 +68,6 @@ static bool listed(const char *list, const char *name)
 }
 static const uint32_t deform_handle_counts[] = {1, 4};
 
-#define DRAG_COUNT 3
-#define DRAG_STEPS 10
 #define FRAME_WARMUP 3
 #define FRAME_MIN 10
 #define FRAME_MAX 200
@@ -107,17 +106,8 @@ static const deform_target_t deform_targets[] = {
 #define CONVERGE_REF_SOLVES 1500
 #define CONVERGE_MAX_SOLVES 600
 
-/* One ROI: roi.h's geodesic ball of about roi_target vertices around a
- * fixed vertex (its 1-ring outside fixed), and what the drags need. */
-typedef struct bench_roi {
-    roi_t roi;
-    uint32_t centre;  /* welded id */
-    double radius;    /* geodesic distance of the farthest ball vertex */
-    double drag_unit; /* L: Euclidean radius of the ball, at most DRAG_UNIT_MAX × diagonal */
-    double *dist;     /* welded_count: distance from the centre (ball vertices), INFINITY elsewhere */
-} bench_roi_t;
 
-static void bench_roi_free(bench_roi_t *r)
+void bench_roi_free(bench_roi_t *r)
 {
     roi_free(&r->roi);
     free(r->dist);
@@ -144,7 +134,7 @@ static double dist3(const float *a, const float *b)
 }
 
 /* The ball of `target` vertices around welded vertex `centre` and its ring. */
-static int bench_roi_build(const mesh_topology_t *t, const float *pos, uint32_t centre, uint32_t target,
+int bench_roi_build(const mesh_topology_t *t, const float *pos, uint32_t centre, uint32_t target,
                            double diagonal, bench_roi_t *r)
 {
     *r = (bench_roi_t){.centre = centre};
@@ -174,7 +164,7 @@ static int bench_roi_build(const mesh_topology_t *t, const float *pos, uint32_t 
  * farthest-point sampling over the ball's vertices at 0.5–0.7 of its radius.
  * Each handle is the nearest (geodesically) still-free ball vertices around
  * its centre (roi_ball_set_handles). */
-static int bench_roi_set_handles(bench_roi_t *r, uint32_t count)
+int bench_roi_set_handles(bench_roi_t *r, uint32_t count)
 {
     roi_t *b = &r->roi;
     uint32_t per = b->vertex_count / 100 ? b->vertex_count / 100 : 1;
@@ -218,7 +208,7 @@ static int bench_roi_set_handles(bench_roi_t *r, uint32_t count)
 
 /* The welded vertex nearest to the centroid of the vertices: on the torso of
  * a figure, and the same vertex every run. */
-static uint32_t central_vertex(const mesh_topology_t *t, const float *pos)
+uint32_t bench_central_vertex(const mesh_topology_t *t, const float *pos)
 {
     double c[3] = {0, 0, 0};
     uint32_t used = 0;
@@ -245,7 +235,7 @@ static uint32_t central_vertex(const mesh_topology_t *t, const float *pos)
 /* The drags, per handle, in a frame of the ball: n points from the boundary
  * ring's centroid to the centre (outwards on a convex patch), u is tangent;
  * lengths in units of L = drag_unit. */
-static void drag_set(const bench_roi_t *r, float drags[DRAG_COUNT][4][3])
+void bench_drag_set(const bench_roi_t *r, float drags[DRAG_COUNT][4][3])
 {
     const roi_t *b = &r->roi;
     const float *c = b->rest + 3 * (size_t)roi_local_of(b, r->centre);
@@ -278,7 +268,7 @@ static void drag_set(const bench_roi_t *r, float drags[DRAG_COUNT][4][3])
 }
 
 /* Targets of frame f: every handle on its own small loop of 0.2 L. */
-static void frame_targets(uint32_t f, uint32_t handles, double R, float *t)
+void bench_frame_targets(uint32_t f, uint32_t handles, double R, float *t)
 {
     for (uint32_t h = 0; h < handles; h++) {
         double p = 2.0 * M_PI * (double)f / 50.0 + 1.7 * h;
@@ -470,7 +460,7 @@ static void bench_one_solver(const mt_solver_vtable_t *vt, const bench_roi_t *r,
     /* Distortion: the drags in order, each approached in DRAG_STEPS frames. */
     fprintf(stderr, "bench deform: %s: distortion on %d drags\n", label, DRAG_COUNT);
     float drags[DRAG_COUNT][4][3], prev[12] = {0}, tr[12];
-    drag_set(r, drags);
+    bench_drag_set(r, drags);
     char err[512] = "";
     for (int dgi = 0; dgi < DRAG_COUNT; dgi++) {
         for (int step = 1; step <= DRAG_STEPS; step++) {
@@ -494,7 +484,7 @@ static void bench_one_solver(const mt_solver_vtable_t *vt, const bench_roi_t *r,
     double spent = 0, iters = 0;
     uint32_t f = 0;
     for (uint32_t w = 0; w < FRAME_WARMUP + FRAME_MAX; w++) {
-        frame_targets(w, r->roi.handle_count, r->drag_unit, tr);
+        bench_frame_targets(w, r->roi.handle_count, r->drag_unit, tr);
         double t0 = mt_now(), c0 = mt_cpu_now();
         int rc = vt->solve(state, tr, out, err, sizeof err);
         double dt = mt_now() - t0, dc = mt_cpu_now() - c0;
@@ -747,7 +737,7 @@ int bench_deform(bool json, uint32_t runs, const char *only_solver, const char *
             v0 = mesh_signed_volume(m.positions, m.faces, m.face_count);
         }
         bench_roi_t r;
-        uint32_t centre = central_vertex(&t, m.positions);
+        uint32_t centre = bench_central_vertex(&t, m.positions);
         if (bench_roi_build(&t, m.positions, centre, dc->roi_target, mesh_bbox_diagonal(m.positions, m.vertex_count),
                             &r)) {
             fprintf(stderr, "bench deform: skipping ROI %u on %s: could not build the ball\n", dc->roi_target, name);
