@@ -467,12 +467,50 @@ static void small_cholesky_solve(const double *l, uint32_t k, double *x, uint32_
     }
 }
 
+/* v ← v + sign Σ_g W_g z_g (v n_u×3 column-major, z 3 per column of C,
+ * sign ±1). Why a kernel: with four handles C has 12 columns (centroids and
+ * orientation modes), and the column-by-column loop read and wrote all of v
+ * once per column, scalar: 2.3 million instructions each for the step and
+ * the volume direction at ROI 10k (callgrind). Here four rows at a time
+ * stay in registers over every column (one load of W, three products and
+ * three sums per column), and each entry still sees v + w z_0 + w z_1 ...
+ * in the columns' order, so the bits are the loop's (sign −1: v + w(−z) is
+ * v − wz exactly). */
+/* C's columns at most: each handle's centroid and up to two orientation modes (arap_reach.c). */
+#define REACH_MAX_COLUMNS (3 * ARAP_REACH_MAX_HANDLES)
+REACH_CLONES static void add_w_columns(const reach_state_t *st, double *v, const double *z, double sign)
+{
+    uint32_t nc = st->nc, nu = st->nu;
+    double *vx = v, *vy = v + nu, *vz = v + 2 * (size_t)nu;
+    reach_v4 zb[3 * REACH_MAX_COLUMNS];
+    for (uint32_t k = 0; k < 3 * nc; k++) {
+        double c = sign * z[k];
+        zb[k] = (reach_v4){c, c, c, c};
+    }
+    uint32_t r = 0;
+    for (; r + REACH_LANES <= nu; r += REACH_LANES) {
+        reach_v4 a, b, c;
+        memcpy(&a, vx + r, sizeof a), memcpy(&b, vy + r, sizeof b), memcpy(&c, vz + r, sizeof c);
+        for (uint32_t g = 0; g < nc; g++) {
+            reach_v4 w;
+            memcpy(&w, st->W + (size_t)g * nu + r, sizeof w);
+            a += w * zb[3 * g], b += w * zb[3 * g + 1], c += w * zb[3 * g + 2];
+        }
+        memcpy(vx + r, &a, sizeof a), memcpy(vy + r, &b, sizeof b), memcpy(vz + r, &c, sizeof c);
+    }
+    for (; r < nu; r++)
+        for (uint32_t g = 0; g < nc; g++) {
+            double w = st->W[(size_t)g * nu + r];
+            vx[r] += w * zb[3 * g][0], vy[r] += w * zb[3 * g + 1][0], vz[r] += w * zb[3 * g + 2][0];
+        }
+}
+
 /* y ← y + W M⁻¹ (G − Cᵀy), M = S + Ω⁻¹: the exact solution of
  * (L + C Ω Cᵀ) x = b + C Ω G from y = L⁻¹ b (Woodbury), over C's nc
  * columns (each with its handle's ω). */
 static int woodbury(reach_state_t *st, double *y)
 {
-    uint32_t nc = st->nc, nu = st->nu;
+    uint32_t nc = st->nc;
     if (!nc)
         return 0;
     for (uint32_t i = 0; i < nc; i++)
@@ -487,33 +525,19 @@ static int woodbury(reach_state_t *st, double *y)
             st->hd[3 * j + q] = column_target(st, j)[q] - st->hd[3 * j + q];
     for (int q = 0; q < 3; q++)
         small_cholesky_solve(st->M, nc, st->hd + q, 3);
-    for (uint32_t g = 0; g < nc; g++) {
-        const double *wc = st->W + (size_t)g * nu, *u = st->hd + 3 * g;
-        for (uint32_t r = 0; r < nu; r++) {
-            y[r] += wc[r] * u[0];
-            y[nu + r] += wc[r] * u[1];
-            y[2 * (size_t)nu + r] += wc[r] * u[2];
-        }
-    }
+    add_w_columns(st, y, st->hd, 1.0);
     return 0;
 }
 
 void reach_woodbury_direction(reach_state_t *st, double *u)
 {
-    uint32_t nc = st->nc, nu = st->nu;
+    uint32_t nc = st->nc;
     if (!nc)
         return;
     reach_columns(st, u, st->hd);
     for (int q = 0; q < 3; q++)
         small_cholesky_solve(st->M, nc, st->hd + q, 3);
-    for (uint32_t g = 0; g < nc; g++) {
-        const double *wc = st->W + (size_t)g * nu, *z = st->hd + 3 * g;
-        for (uint32_t r = 0; r < nu; r++) {
-            u[r] -= wc[r] * z[0];
-            u[nu + r] -= wc[r] * z[1];
-            u[2 * (size_t)nu + r] -= wc[r] * z[2];
-        }
-    }
+    add_w_columns(st, u, st->hd, -1.0);
 }
 
 /* ---- energy ----------------------------------------------------------------------- */
