@@ -172,6 +172,38 @@ __attribute__((always_inline)) static inline void sqrt4(reach_v4 *v)
 #endif
 }
 
+/* The four rows of a 4×4 block to its four columns (out[i] lane l = row
+ * l's entry i): two rounds of shuffles in registers. Vectors pass by
+ * pointer (see SEL4). */
+#define SHUF4(a, b, ...) __builtin_shuffle((a), (b), (reach_m4){__VA_ARGS__})
+__attribute__((always_inline)) static inline void transpose4(const reach_v4 in[4], reach_v4 out[4])
+{
+    reach_v4 a = in[0], b = in[1], c = in[2], d = in[3];
+    reach_v4 t0 = SHUF4(a, b, 0, 4, 2, 6), t1 = SHUF4(a, b, 1, 5, 3, 7);
+    reach_v4 t2 = SHUF4(c, d, 0, 4, 2, 6), t3 = SHUF4(c, d, 1, 5, 3, 7);
+    out[0] = SHUF4(t0, t2, 0, 1, 4, 5), out[1] = SHUF4(t1, t3, 0, 1, 4, 5);
+    out[2] = SHUF4(t0, t2, 2, 3, 6, 7), out[3] = SHUF4(t1, t3, 2, 3, 6, 7);
+}
+
+/* Four doubles from memory without an alignment (the vector extension's
+ * loads and stores assume one). */
+__attribute__((always_inline)) static inline void load4(reach_v4 *v, const double *p)
+{
+    memcpy(v, p, sizeof *v);
+}
+
+/* r ← the rotation of q, lane by lane: reach_matrix_from_quat's
+ * expressions in its order, so the bits are the stored matrix's (every
+ * write of st->rot is reach_matrix_from_quat of st->quat, or the identity
+ * of the unit quaternion). */
+__attribute__((always_inline)) static inline void matrix4_from_quat(const reach_v4 q[4], reach_v4 r[9])
+{
+    reach_v4 w = q[0], x = q[1], y = q[2], z = q[3];
+    r[0] = 1.0 - 2.0 * (y * y + z * z), r[1] = 2.0 * (x * y + w * z), r[2] = 2.0 * (x * z - w * y);
+    r[3] = 2.0 * (x * y - w * z), r[4] = 1.0 - 2.0 * (x * x + z * z), r[5] = 2.0 * (y * z + w * x);
+    r[6] = 2.0 * (x * z + w * y), r[7] = 2.0 * (y * z - w * x), r[8] = 1.0 - 2.0 * (x * x + y * y);
+}
+
 /* Clusters c0..c0+3 towards the maxima of tr(RᵀM_l), M given as 9 vectors
  * (entry k of lane l: m[k][l]); what update_rotation does for one, lane by
  * lane, except that a step counts as converged by |δ|² <= tol² (the same
@@ -179,14 +211,14 @@ __attribute__((always_inline)) static inline void sqrt4(reach_v4 *v)
 __attribute__((always_inline)) static inline void rotations4(reach_state_t *st, uint32_t c0, const reach_v4 m[9],
                                                             double out[REACH_LANES])
 {
+    /* The quaternions as four vectors and a transpose; R from them (the
+     * stored R is that function of q), not 52 doubles moved one by one. */
     reach_v4 r[9], q[4], res = {0};
-    for (int l = 0; l < REACH_LANES; l++) {
-        const double *rl = st->rot + 9 * (size_t)(c0 + l), *ql = st->quat + 4 * (size_t)(c0 + l);
-        for (int k = 0; k < 9; k++)
-            r[k][l] = rl[k];
-        for (int k = 0; k < 4; k++)
-            q[k][l] = ql[k];
-    }
+    reach_v4 in[4];
+    for (int l = 0; l < REACH_LANES; l++)
+        load4(in + l, st->quat + 4 * (size_t)(c0 + l));
+    transpose4(in, q);
+    matrix4_from_quat(q, r);
     /* run: lanes still stepping; gave_up: lanes for the polar fallback;
      * retrace: converged lanes whose last step was not Newton's (their
      * trace is taken afresh, as update_rotation does). */
@@ -242,12 +274,21 @@ __attribute__((always_inline)) static inline void rotations4(reach_state_t *st, 
             break;
     }
     gave_up |= run; /* out of steps */
+    /* Back by transposes too: q whole, R's entries 0-3 and 4-7 as two
+     * blocks, entry 8 one lane at a time. */
+    reach_v4 t[4];
+    double *qo = st->quat + 4 * (size_t)c0, *ro = st->rot + 9 * (size_t)c0;
+    transpose4(q, t);
+    for (int l = 0; l < REACH_LANES; l++)
+        memcpy(qo + 4 * l, t + l, sizeof t[l]);
+    transpose4(r, t);
+    for (int l = 0; l < REACH_LANES; l++)
+        memcpy(ro + 9 * l, t + l, sizeof t[l]);
+    transpose4(r + 4, t);
+    for (int l = 0; l < REACH_LANES; l++)
+        memcpy(ro + 9 * l + 4, t + l, sizeof t[l]), ro[9 * l + 8] = r[8][l];
     for (int l = 0; l < REACH_LANES; l++) {
-        double *rl = st->rot + 9 * (size_t)(c0 + l), *ql = st->quat + 4 * (size_t)(c0 + l), ml[9], g[3];
-        for (int k = 0; k < 9; k++)
-            rl[k] = r[k][l];
-        for (int k = 0; k < 4; k++)
-            ql[k] = q[k][l];
+        double *rl = st->rot + 9 * (size_t)(c0 + l), ml[9], g[3];
         out[l] = res[l];
         if (retrace[l] | gave_up[l]) {
             for (int k = 0; k < 9; k++)
@@ -314,6 +355,33 @@ static inline void covariance(const reach_maps_t *mp, const double *xi, uint32_t
     m[0] = a0, m[1] = a1, m[2] = a2, m[3] = a3, m[4] = a4, m[5] = a5, m[6] = a6, m[7] = a7, m[8] = a8;
 }
 
+/* The covariances of clusters c..c+3 as rotations4 takes them (entry k of
+ * lane l in m[k][l]). Each entry adds x_r q_jᵀ to column j: the row x_r is
+ * one vector, so a column is one product and one sum per entry (nine named
+ * scalars took three times the instructions, with the shuffles GCC made of
+ * them), and three transposes hand the columns to the lanes. Every entry of
+ * M sees the same sum in the same order as covariance(): the same bits. */
+__attribute__((always_inline)) static inline void covariance4(const reach_maps_t *mp, const double *xi, uint32_t c,
+                                                              reach_v4 m[9])
+{
+    reach_v4 col[3][REACH_LANES]; /* col[j][l]: column j of lane l's M */
+    for (int l = 0; l < REACH_LANES; l++) {
+        const double *m0 = mp->cov0 + 9 * (size_t)(c + (uint32_t)l);
+        reach_v4 a = {m0[0], m0[1], m0[2], 0.0}, b = {m0[3], m0[4], m0[5], 0.0}, d = {m0[6], m0[7], m0[8], 0.0};
+        for (uint32_t e = mp->cov_off[c + (uint32_t)l]; e < mp->cov_off[c + (uint32_t)l + 1]; e++) {
+            const double *q = mp->cov_q + 3 * (size_t)e, *xr = xi + 3 * (size_t)mp->cov_row[e];
+            reach_v4 x = {xr[0], xr[1], xr[2], 0.0};
+            a += x * q[0], b += x * q[1], d += x * q[2];
+        }
+        col[0][l] = a, col[1][l] = b, col[2][l] = d;
+    }
+    reach_v4 t[4];
+    for (int j = 0; j < 3; j++) {
+        transpose4(col[j], t);
+        m[3 * j] = t[0], m[3 * j + 1] = t[1], m[3 * j + 2] = t[2];
+    }
+}
+
 /* Local step: every cluster's covariance from the current positions and its
  * rotation, four clusters at a time (rotations4). Returns Σ_c tr(R_cᵀ M_c),
  * the part of the energy that depends on R. */
@@ -326,12 +394,7 @@ REACH_CLONES static double local_pass(reach_state_t *st)
     for (; c + REACH_LANES <= mp->m; c += REACH_LANES) {
         reach_v4 m[9];
         double out[REACH_LANES];
-        for (int l = 0; l < REACH_LANES; l++) {
-            double ml[9];
-            covariance(mp, xi, c + (uint32_t)l, ml);
-            for (int k = 0; k < 9; k++)
-                m[k][l] = ml[k];
-        }
+        covariance4(mp, xi, c, m);
         rotations4(st, c, m, out);
         for (int l = 0; l < REACH_LANES; l++)
             trsum += out[l];
