@@ -1,5 +1,6 @@
 /* arap-reach per iteration: warm-started rotations, the Woodbury global step, the energy and Anderson acceleration. */
 #include "solver/arap_reach_internal.h"
+#include "solver/arap_reach_lanes.h"
 
 #include "core/clock.h"
 #include "solver/polar.h"
@@ -148,15 +149,6 @@ static double rotation_fallback(reach_state_t *st, uint32_t c, const double m[9]
  * one (measured: the same poses). A lane that has converged
  * keeps its values while the others go on; a lane that needs the scalar
  * path's tail (a final trace, the polar fallback) is finished by it. */
-#define REACH_LANES 4
-typedef double reach_v4 __attribute__((vector_size(8 * REACH_LANES)));
-typedef long long reach_m4 __attribute__((vector_size(8 * REACH_LANES)));
-
-/* Lane by lane, k ? a : b (k: all ones or zero per lane). A macro, as
- * no vector crosses a call (GCC and clang warn that the AVX and the
- * baseline calling conventions pass them differently). */
-#define SEL4(k, a, b) ((reach_v4)(((reach_m4)(a) & (k)) | ((reach_m4)(b) & ~(k))))
-
 /* Square roots of four lanes: two SSE2 square roots (baseline x86-64, and
  * exact like sqrt) where there is SSE2, else one lane at a time. */
 __attribute__((always_inline)) static inline void sqrt4(reach_v4 *v)
@@ -170,26 +162,6 @@ __attribute__((always_inline)) static inline void sqrt4(reach_v4 *v)
     for (int l = 0; l < REACH_LANES; l++)
         (*v)[l] = sqrt((*v)[l]);
 #endif
-}
-
-/* The four rows of a 4×4 block to its four columns (out[i] lane l = row
- * l's entry i): two rounds of shuffles in registers. Vectors pass by
- * pointer (see SEL4). */
-#define SHUF4(a, b, ...) __builtin_shuffle((a), (b), (reach_m4){__VA_ARGS__})
-__attribute__((always_inline)) static inline void transpose4(const reach_v4 in[4], reach_v4 out[4])
-{
-    reach_v4 a = in[0], b = in[1], c = in[2], d = in[3];
-    reach_v4 t0 = SHUF4(a, b, 0, 4, 2, 6), t1 = SHUF4(a, b, 1, 5, 3, 7);
-    reach_v4 t2 = SHUF4(c, d, 0, 4, 2, 6), t3 = SHUF4(c, d, 1, 5, 3, 7);
-    out[0] = SHUF4(t0, t2, 0, 1, 4, 5), out[1] = SHUF4(t1, t3, 0, 1, 4, 5);
-    out[2] = SHUF4(t0, t2, 2, 3, 6, 7), out[3] = SHUF4(t1, t3, 2, 3, 6, 7);
-}
-
-/* Four doubles from memory without an alignment (the vector extension's
- * loads and stores assume one). */
-__attribute__((always_inline)) static inline void load4(reach_v4 *v, const double *p)
-{
-    memcpy(v, p, sizeof *v);
 }
 
 /* r ← the rotation of q, lane by lane: reach_matrix_from_quat's
@@ -215,6 +187,7 @@ __attribute__((always_inline)) static inline void rotations4(reach_state_t *st, 
      * stored R is that function of q), not 52 doubles moved one by one. */
     reach_v4 r[9], q[4], res = {0};
     reach_v4 in[4];
+#pragma GCC unroll 4
     for (int l = 0; l < REACH_LANES; l++)
         load4(in + l, st->quat + 4 * (size_t)(c0 + l));
     transpose4(in, q);
@@ -279,14 +252,17 @@ __attribute__((always_inline)) static inline void rotations4(reach_state_t *st, 
     reach_v4 t[4];
     double *qo = st->quat + 4 * (size_t)c0, *ro = st->rot + 9 * (size_t)c0;
     transpose4(q, t);
+#pragma GCC unroll 4
     for (int l = 0; l < REACH_LANES; l++)
-        memcpy(qo + 4 * l, t + l, sizeof t[l]);
+        store4(qo + 4 * l, t + l);
     transpose4(r, t);
+#pragma GCC unroll 4
     for (int l = 0; l < REACH_LANES; l++)
-        memcpy(ro + 9 * l, t + l, sizeof t[l]);
+        store4(ro + 9 * l, t + l);
     transpose4(r + 4, t);
+#pragma GCC unroll 4
     for (int l = 0; l < REACH_LANES; l++)
-        memcpy(ro + 9 * l + 4, t + l, sizeof t[l]), ro[9 * l + 8] = r[8][l];
+        store4(ro + 9 * l + 4, t + l), ro[9 * l + 8] = r[8][l];
     for (int l = 0; l < REACH_LANES; l++) {
         double *rl = st->rot + 9 * (size_t)(c0 + l), ml[9], g[3];
         out[l] = res[l];
@@ -553,13 +529,13 @@ REACH_CLONES static void add_w_columns(const reach_state_t *st, double *v, const
     uint32_t r = 0;
     for (; r + REACH_LANES <= nu; r += REACH_LANES) {
         reach_v4 a, b, c;
-        memcpy(&a, vx + r, sizeof a), memcpy(&b, vy + r, sizeof b), memcpy(&c, vz + r, sizeof c);
+        load4(&a, vx + r), load4(&b, vy + r), load4(&c, vz + r);
         for (uint32_t g = 0; g < nc; g++) {
             reach_v4 w;
-            memcpy(&w, st->W + (size_t)g * nu + r, sizeof w);
+            load4(&w, st->W + (size_t)g * nu + r);
             a += w * zb[3 * g], b += w * zb[3 * g + 1], c += w * zb[3 * g + 2];
         }
-        memcpy(vx + r, &a, sizeof a), memcpy(vy + r, &b, sizeof b), memcpy(vz + r, &c, sizeof c);
+        store4(vx + r, &a), store4(vy + r, &b), store4(vz + r, &c);
     }
     for (; r < nu; r++)
         for (uint32_t g = 0; g < nc; g++) {

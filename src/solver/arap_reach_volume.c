@@ -1,6 +1,7 @@
 /* arap-reach volume term: each global step projected back onto the ROI's rest volume along an ARAP-smooth field. */
 #include "core/sort.h"
 #include "solver/arap_reach_internal.h"
+#include "solver/arap_reach_lanes.h"
 
 #include "solver/volume.h"
 
@@ -187,8 +188,10 @@ int reach_volume_bind(reach_state_t *st, const mt_solver_roi_t *roi, mt_diag_t *
     size_t rows = (size_t)nu + fixed;
     st->vol.u = malloc(sizeof(double) * 3 * nu);
     st->vol.grad = malloc(sizeof(double) * 3 * nu);
-    st->vol.pos = malloc(sizeof(double) * 3 * rows);
-    st->vol.dir = calloc(3 * rows, sizeof(double));
+    /* One double past the last row: the kernels load a row's three as one
+     * 4-wide vector (cubic_of). */
+    st->vol.pos = calloc(3 * rows + 1, sizeof(double));
+    st->vol.dir = calloc(3 * rows + 1, sizeof(double));
     if (!st->vol.u || !st->vol.grad || !st->vol.pos || !st->vol.dir) {
         free(fixed_of), free(faces);
         reach_volume_free(st);
@@ -323,21 +326,64 @@ int reach_volume_prepare(reach_state_t *st, double *g)
  *   k3 = Σ_f p_a·(p_b × p_c),  k2 = −Σ_f q_a·(p_b × p_c) + q_b·(p_c × p_a) + q_c·(p_a × p_b),
  *   k1 = Σ_f p_a·(q_b × q_c) + p_b·(q_c × q_a) + p_c·(q_a × q_b),  k0 = −Σ_f q_a·(q_b × q_c):
  * one pass (the exact expansion of the triple products). */
+#define CROSS(o, a, b)                                                                                         \
+    ((o)[0] = (a)[1] * (b)[2] - (a)[2] * (b)[1], (o)[1] = (a)[2] * (b)[0] - (a)[0] * (b)[2],                   \
+     (o)[2] = (a)[0] * (b)[1] - (a)[1] * (b)[0])
+#define DOT(a, b) ((a)[0] * (b)[0] + (a)[1] * (b)[1] + (a)[2] * (b)[2])
+/* triple() written for scalars and lanes alike. */
+#define TRIPLE(a, b, c)                                                                                        \
+    ((a)[0] * ((b)[1] * (c)[2] - (b)[2] * (c)[1]) + (a)[1] * ((b)[2] * (c)[0] - (b)[0] * (c)[2]) +             \
+     (a)[2] * ((b)[0] * (c)[1] - (b)[1] * (c)[0]))
+/* One face's four terms, t[0] for k0 (to subtract) ... t[3] for k3, from
+ * corners pa..qc (3 scalars or 3 lanes each): the same expressions for
+ * one face and for four. */
+#define CUBIC_TERMS(T, t, pa, pb, pc, qa, qb, qc)                                                              \
+    do {                                                                                                       \
+        T bc[3], ca[3], ab[3];                                                                                 \
+        CROSS(bc, qb, qc), CROSS(ca, qc, qa), CROSS(ab, qa, qb);                                               \
+        t[1] = pa[0] * bc[0] + pa[1] * bc[1] + pa[2] * bc[2] + pb[0] * ca[0] + pb[1] * ca[1] + pb[2] * ca[2] + \
+               pc[0] * ab[0] + pc[1] * ab[1] + pc[2] * ab[2]; /* one sum of nine, left to right, as before */     \
+        t[0] = DOT(qa, bc);                                                                                    \
+        t[2] = TRIPLE(qa, pb, pc) + TRIPLE(qb, pc, pa) + TRIPLE(qc, pa, pb);                                   \
+        t[3] = TRIPLE(pa, pb, pc);                                                                             \
+    } while (0)
+
+/* Corner k of faces sl[0..3] (slots of 3 per face) from rows of v, as three
+ * lanes (x, y, z): four row loads and a transpose (each row one 4-wide load:
+ * the arrays have a double of padding past the last row). */
+__attribute__((always_inline)) static inline void corners4(const double *v, const uint32_t *sl, int k, reach_v4 out[3])
+{
+    reach_v4 in[4], t[4];
+#pragma GCC unroll 4
+    for (int l = 0; l < REACH_LANES; l++)
+        load4(in + l, v + 3 * (size_t)sl[3 * l + k]);
+    transpose4(in, t);
+    out[0] = t[0], out[1] = t[1], out[2] = t[2];
+}
+
+/* Four faces at a time in lanes: 150 instructions a face scalar (the
+ * products waiting on one another), about a third in lanes at ROI 10k. The
+ * four faces' terms are added to the sums one face after another, in the
+ * faces' order, as the scalar loop does: the same bits. */
 REACH_CLONES static void cubic_of(const reach_state_t *st, const double *p, const double *q, double k[4])
 {
     double k3 = 0.0, k2 = 0.0, k1 = 0.0, k0 = 0.0;
     const uint32_t *sl = st->vol.slot;
-    for (uint32_t f = 0; f < st->vol.face_count; f++, sl += 3) {
+    uint32_t f = 0, nf = st->vol.face_count;
+    for (; f + REACH_LANES <= nf; f += REACH_LANES, sl += 3 * REACH_LANES) {
+        reach_v4 pa[3], pb[3], pc[3], qa[3], qb[3], qc[3], t[4];
+        corners4(p, sl, 0, pa), corners4(p, sl, 1, pb), corners4(p, sl, 2, pc);
+        corners4(q, sl, 0, qa), corners4(q, sl, 1, qb), corners4(q, sl, 2, qc);
+        CUBIC_TERMS(reach_v4, t, pa, pb, pc, qa, qb, qc);
+        for (int l = 0; l < REACH_LANES; l++)
+            k1 += t[1][l], k0 -= t[0][l], k2 -= t[2][l], k3 += t[3][l];
+    }
+    for (; f < nf; f++, sl += 3) {
         const double *pa = p + 3 * (size_t)sl[0], *pb = p + 3 * (size_t)sl[1], *pc = p + 3 * (size_t)sl[2];
         const double *qa = q + 3 * (size_t)sl[0], *qb = q + 3 * (size_t)sl[1], *qc = q + 3 * (size_t)sl[2];
-        double bc[3] = {qb[1] * qc[2] - qb[2] * qc[1], qb[2] * qc[0] - qb[0] * qc[2], qb[0] * qc[1] - qb[1] * qc[0]};
-        double ca[3] = {qc[1] * qa[2] - qc[2] * qa[1], qc[2] * qa[0] - qc[0] * qa[2], qc[0] * qa[1] - qc[1] * qa[0]};
-        double ab[3] = {qa[1] * qb[2] - qa[2] * qb[1], qa[2] * qb[0] - qa[0] * qb[2], qa[0] * qb[1] - qa[1] * qb[0]};
-        k1 += pa[0] * bc[0] + pa[1] * bc[1] + pa[2] * bc[2] + pb[0] * ca[0] + pb[1] * ca[1] + pb[2] * ca[2] +
-              pc[0] * ab[0] + pc[1] * ab[1] + pc[2] * ab[2];
-        k0 -= qa[0] * bc[0] + qa[1] * bc[1] + qa[2] * bc[2];
-        k2 -= triple(qa, pb, pc) + triple(qb, pc, pa) + triple(qc, pa, pb);
-        k3 += triple(pa, pb, pc);
+        double t[4];
+        CUBIC_TERMS(double, t, pa, pb, pc, qa, qb, qc);
+        k1 += t[1], k0 -= t[0], k2 -= t[2], k3 += t[3];
     }
     k[0] = k0, k[1] = k1, k[2] = k2, k[3] = k3;
 }
