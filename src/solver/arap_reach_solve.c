@@ -389,21 +389,26 @@ static double local_step(reach_state_t *st)
     return local_pass(st);
 }
 
-/* b = b0 + Σ R_c u (the global step's right-hand side for the current rotations). */
-static void assemble_rhs(reach_state_t *st)
+/* b = b0 + Σ R_c u (the global step's right-hand side for the current
+ * rotations). A row's three sums are one vector: R's columns are three
+ * loads (the third from R + 5 turned by a lane), each entry two products
+ * and sums of them, as the scalar bx += R0 u0 + R3 u1 + R6 u2 in that order:
+ * the same bits, about half the instructions. */
+REACH_CLONES static void assemble_rhs(reach_state_t *st)
 {
     const reach_maps_t *mp = &st->mp;
     uint32_t nu = st->nu;
     double *b = st->b;
     for (uint32_t r = 0; r < nu; r++) {
-        double bx = mp->b0[r], by = mp->b0[nu + r], bz = mp->b0[2 * (size_t)nu + r];
+        reach_v4 acc = {mp->b0[r], mp->b0[nu + r], mp->b0[2 * (size_t)nu + r], 0.0};
         for (uint32_t e = mp->rhs_off[r]; e < mp->rhs_off[r + 1]; e++) {
             const double *R = st->rot + 9 * (size_t)mp->rhs_cl[e], *u = mp->rhs_u + 3 * (size_t)e;
-            bx += R[0] * u[0] + R[3] * u[1] + R[6] * u[2];
-            by += R[1] * u[0] + R[4] * u[1] + R[7] * u[2];
-            bz += R[2] * u[0] + R[5] * u[1] + R[8] * u[2];
+            reach_v4 c0, c1, c2;
+            load4(&c0, R), load4(&c1, R + 3), load4(&c2, R + 5);
+            c2 = SHUF4(c2, c2, 1, 2, 3, 0);
+            acc += c0 * u[0] + c1 * u[1] + c2 * u[2];
         }
-        b[r] = bx, b[nu + r] = by, b[2 * (size_t)nu + r] = bz;
+        b[r] = acc[0], b[nu + r] = acc[1], b[2 * (size_t)nu + r] = acc[2];
     }
 }
 
