@@ -187,7 +187,7 @@ int reach_volume_bind(reach_state_t *st, const mt_solver_roi_t *roi, mt_diag_t *
     memcpy(st->vol.centre, c, sizeof c);
     size_t rows = (size_t)nu + fixed;
     st->vol.u = malloc(sizeof(double) * 3 * nu);
-    st->vol.grad = malloc(sizeof(double) * 3 * nu);
+    st->vol.grad = malloc(sizeof(double) * (3 * (size_t)nu + 1)); /* a double of padding: gradient6's row stores */
     /* One double past the last row: the kernels load a row's three as one
      * 4-wide vector (cubic_of). */
     st->vol.pos = calloc(3 * rows + 1, sizeof(double));
@@ -263,6 +263,41 @@ double reach_volume_of(reach_state_t *st, const double *v)
     return s / 6.0;
 }
 
+/* Three-vectors of scalars or of lanes alike: o = a × b, a·b, a·(b × c) (triple()). */
+#define CROSS(o, a, b)                                                                                         \
+    ((o)[0] = (a)[1] * (b)[2] - (a)[2] * (b)[1], (o)[1] = (a)[2] * (b)[0] - (a)[0] * (b)[2],                   \
+     (o)[2] = (a)[0] * (b)[1] - (a)[1] * (b)[0])
+#define DOT(a, b) ((a)[0] * (b)[0] + (a)[1] * (b)[1] + (a)[2] * (b)[2])
+#define TRIPLE(a, b, c)                                                                                        \
+    ((a)[0] * ((b)[1] * (c)[2] - (b)[2] * (c)[1]) + (a)[1] * ((b)[2] * (c)[0] - (b)[0] * (c)[2]) +             \
+     (a)[2] * ((b)[0] * (c)[1] - (b)[1] * (c)[0]))
+/* One face's four terms, t[0] for k0 (to subtract) ... t[3] for k3, from
+ * corners pa..qc (3 scalars or 3 lanes each): the same expressions for
+ * one face and for four. */
+#define CUBIC_TERMS(T, t, pa, pb, pc, qa, qb, qc)                                                              \
+    do {                                                                                                       \
+        T bc[3], ca[3], ab[3];                                                                                 \
+        CROSS(bc, qb, qc), CROSS(ca, qc, qa), CROSS(ab, qa, qb);                                               \
+        t[1] = pa[0] * bc[0] + pa[1] * bc[1] + pa[2] * bc[2] + pb[0] * ca[0] + pb[1] * ca[1] + pb[2] * ca[2] + \
+               pc[0] * ab[0] + pc[1] * ab[1] + pc[2] * ab[2]; /* one sum of nine, left to right, as before */     \
+        t[0] = DOT(qa, bc);                                                                                    \
+        t[2] = TRIPLE(qa, pb, pc) + TRIPLE(qb, pc, pa) + TRIPLE(qc, pa, pb);                                   \
+        t[3] = TRIPLE(pa, pb, pc);                                                                             \
+    } while (0)
+
+/* Corner k of faces sl[0..3] (slots of 3 per face) from rows of v, as three
+ * lanes (x, y, z): four row loads and a transpose (each row one 4-wide load:
+ * the arrays have a double of padding past the last row). */
+__attribute__((always_inline)) static inline void corners4(const double *v, const uint32_t *sl, int k, reach_v4 out[3])
+{
+    reach_v4 in[4], t[4];
+#pragma GCC unroll 4
+    for (int l = 0; l < REACH_LANES; l++)
+        load4(in + l, v + 3 * (size_t)sl[3 * l + k]);
+    transpose4(in, t);
+    out[0] = t[0], out[1] = t[1], out[2] = t[2];
+}
+
 /* g += b × e */
 static inline void add_cross(double *g, const double *b, const double *e)
 {
@@ -272,14 +307,40 @@ static inline void add_cross(double *g, const double *b, const double *e)
 }
 
 /* g ← (6 ∇V at pos) interleaved: ∂/∂x_a of x_a·(x_b × x_c) is x_b × x_c;
- * the fixed corners' share is dropped. */
+ * the fixed corners' share is dropped. Four faces at a time: the corners
+ * gathered as rows and transposed into lanes, the crosses there, and back
+ * to rows by a transpose whose fourth column is −0 (x + −0 = x, so a row's
+ * 4-wide add leaves the next row's first double as it is: g has a double of
+ * padding past its last row). The rows are added face by face in the
+ * faces' order, a, b, c, as the scalar loop does: the same bits. */
 REACH_CLONES static void gradient6(reach_state_t *st, double *g)
 {
-    uint32_t nu = st->nu;
+    uint32_t nu = st->nu, nf = st->vol.face_count, f = 0;
     const double *p = st->vol.pos;
-    memset(g, 0, sizeof(double) * 3 * nu);
+    memset(g, 0, sizeof(double) * (3 * (size_t)nu + 1));
     const uint32_t *sl = st->vol.slot;
-    for (uint32_t f = 0; f < st->vol.face_count; f++, sl += 3) {
+    const reach_v4 nz = {-0.0, -0.0, -0.0, -0.0};
+    for (; f + REACH_LANES <= nf; f += REACH_LANES, sl += 3 * REACH_LANES) {
+        reach_v4 a[3], b[3], c[3], x[3][4], rows[3][4];
+        corners4(p, sl, 0, a), corners4(p, sl, 1, b), corners4(p, sl, 2, c);
+        CROSS(x[0], b, c), CROSS(x[1], c, a), CROSS(x[2], a, b);
+        for (int k = 0; k < 3; k++) {
+            x[k][3] = nz;
+            transpose4(x[k], rows[k]);
+        }
+#pragma GCC unroll 4
+        for (int l = 0; l < REACH_LANES; l++)
+            for (int k = 0; k < 3; k++) {
+                uint32_t r = sl[3 * l + k];
+                if (r < nu) {
+                    reach_v4 v;
+                    load4(&v, g + 3 * (size_t)r);
+                    v += rows[k][l];
+                    store4(g + 3 * (size_t)r, &v);
+                }
+            }
+    }
+    for (; f < nf; f++, sl += 3) {
         /* The three corners written out (a loop over k with (k + 1) % 3
          * took twice the instructions); the same sums in the same order. */
         uint32_t ra = sl[0], rb = sl[1], rc = sl[2];
@@ -292,7 +353,6 @@ REACH_CLONES static void gradient6(reach_state_t *st, double *g)
             add_cross(g + 3 * (size_t)rc, a, b);
     }
 }
-
 /* Column-major out ← interleaved g / 6. */
 static void to_columns(uint32_t nu, const double *g, double *out)
 {
@@ -325,44 +385,10 @@ int reach_volume_prepare(reach_state_t *st, double *g)
  * interleaved rows (fixed corners: q = 0):
  *   k3 = Σ_f p_a·(p_b × p_c),  k2 = −Σ_f q_a·(p_b × p_c) + q_b·(p_c × p_a) + q_c·(p_a × p_b),
  *   k1 = Σ_f p_a·(q_b × q_c) + p_b·(q_c × q_a) + p_c·(q_a × q_b),  k0 = −Σ_f q_a·(q_b × q_c):
- * one pass (the exact expansion of the triple products). */
-#define CROSS(o, a, b)                                                                                         \
-    ((o)[0] = (a)[1] * (b)[2] - (a)[2] * (b)[1], (o)[1] = (a)[2] * (b)[0] - (a)[0] * (b)[2],                   \
-     (o)[2] = (a)[0] * (b)[1] - (a)[1] * (b)[0])
-#define DOT(a, b) ((a)[0] * (b)[0] + (a)[1] * (b)[1] + (a)[2] * (b)[2])
-/* triple() written for scalars and lanes alike. */
-#define TRIPLE(a, b, c)                                                                                        \
-    ((a)[0] * ((b)[1] * (c)[2] - (b)[2] * (c)[1]) + (a)[1] * ((b)[2] * (c)[0] - (b)[0] * (c)[2]) +             \
-     (a)[2] * ((b)[0] * (c)[1] - (b)[1] * (c)[0]))
-/* One face's four terms, t[0] for k0 (to subtract) ... t[3] for k3, from
- * corners pa..qc (3 scalars or 3 lanes each): the same expressions for
- * one face and for four. */
-#define CUBIC_TERMS(T, t, pa, pb, pc, qa, qb, qc)                                                              \
-    do {                                                                                                       \
-        T bc[3], ca[3], ab[3];                                                                                 \
-        CROSS(bc, qb, qc), CROSS(ca, qc, qa), CROSS(ab, qa, qb);                                               \
-        t[1] = pa[0] * bc[0] + pa[1] * bc[1] + pa[2] * bc[2] + pb[0] * ca[0] + pb[1] * ca[1] + pb[2] * ca[2] + \
-               pc[0] * ab[0] + pc[1] * ab[1] + pc[2] * ab[2]; /* one sum of nine, left to right, as before */     \
-        t[0] = DOT(qa, bc);                                                                                    \
-        t[2] = TRIPLE(qa, pb, pc) + TRIPLE(qb, pc, pa) + TRIPLE(qc, pa, pb);                                   \
-        t[3] = TRIPLE(pa, pb, pc);                                                                             \
-    } while (0)
-
-/* Corner k of faces sl[0..3] (slots of 3 per face) from rows of v, as three
- * lanes (x, y, z): four row loads and a transpose (each row one 4-wide load:
- * the arrays have a double of padding past the last row). */
-__attribute__((always_inline)) static inline void corners4(const double *v, const uint32_t *sl, int k, reach_v4 out[3])
-{
-    reach_v4 in[4], t[4];
-#pragma GCC unroll 4
-    for (int l = 0; l < REACH_LANES; l++)
-        load4(in + l, v + 3 * (size_t)sl[3 * l + k]);
-    transpose4(in, t);
-    out[0] = t[0], out[1] = t[1], out[2] = t[2];
-}
-
-/* Four faces at a time in lanes: 150 instructions a face scalar (the
- * products waiting on one another), about a third in lanes at ROI 10k. The
+ * one pass (the exact expansion of the triple products).
+ *
+ * Four faces at a time in lanes: 150 instructions a face scalar (the
+ * products waiting on one another), 55 in lanes at ROI 10k. The
  * four faces' terms are added to the sums one face after another, in the
  * faces' order, as the scalar loop does: the same bits. */
 REACH_CLONES static void cubic_of(const reach_state_t *st, const double *p, const double *q, double k[4])
