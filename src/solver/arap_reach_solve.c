@@ -1,6 +1,6 @@
 /* arap-reach per iteration: warm-started rotations, the Woodbury global step, the energy and Anderson acceleration. */
 #include "solver/arap_reach_internal.h"
-#include "solver/arap_reach_lanes.h"
+#include "solver/lanes4.h"
 
 #include "core/clock.h"
 #include "solver/polar.h"
@@ -151,15 +151,15 @@ static double rotation_fallback(reach_state_t *st, uint32_t c, const double m[9]
  * path's tail (a final trace, the polar fallback) is finished by it. */
 /* Square roots of four lanes: two SSE2 square roots (baseline x86-64, and
  * exact like sqrt) where there is SSE2, else one lane at a time. */
-__attribute__((always_inline)) static inline void sqrt4(reach_v4 *v)
+__attribute__((always_inline)) static inline void sqrt4(v4d_t *v)
 {
 #if defined(__SSE2__)
-    for (int l = 0; l < REACH_LANES; l += 2) {
+    for (int l = 0; l < LANES4; l += 2) {
         __m128d p = _mm_sqrt_pd(_mm_set_pd((*v)[l + 1], (*v)[l]));
         (*v)[l] = _mm_cvtsd_f64(p), (*v)[l + 1] = _mm_cvtsd_f64(_mm_unpackhi_pd(p, p));
     }
 #else
-    for (int l = 0; l < REACH_LANES; l++)
+    for (int l = 0; l < LANES4; l++)
         (*v)[l] = sqrt((*v)[l]);
 #endif
 }
@@ -168,9 +168,9 @@ __attribute__((always_inline)) static inline void sqrt4(reach_v4 *v)
  * expressions in its order, so the bits are the stored matrix's (every
  * write of st->rot is reach_matrix_from_quat of st->quat, or the identity
  * of the unit quaternion). */
-__attribute__((always_inline)) static inline void matrix4_from_quat(const reach_v4 q[4], reach_v4 r[9])
+__attribute__((always_inline)) static inline void matrix4_from_quat(const v4d_t q[4], v4d_t r[9])
 {
-    reach_v4 w = q[0], x = q[1], y = q[2], z = q[3];
+    v4d_t w = q[0], x = q[1], y = q[2], z = q[3];
     r[0] = 1.0 - 2.0 * (y * y + z * z), r[1] = 2.0 * (x * y + w * z), r[2] = 2.0 * (x * z - w * y);
     r[3] = 2.0 * (x * y - w * z), r[4] = 1.0 - 2.0 * (x * x + z * z), r[5] = 2.0 * (y * z + w * x);
     r[6] = 2.0 * (x * z + w * y), r[7] = 2.0 * (y * z - w * x), r[8] = 1.0 - 2.0 * (x * x + y * y);
@@ -180,68 +180,68 @@ __attribute__((always_inline)) static inline void matrix4_from_quat(const reach_
  * (entry k of lane l: m[k][l]); what update_rotation does for one, lane by
  * lane, except that a step counts as converged by |δ|² <= tol² (the same
  * test but for the rounding of one square root). out[l] = tr(R_lᵀ M_l). */
-__attribute__((always_inline)) static inline void rotations4(reach_state_t *st, uint32_t c0, const reach_v4 m[9],
-                                                            double out[REACH_LANES])
+__attribute__((always_inline)) static inline void rotations4(reach_state_t *st, uint32_t c0, const v4d_t m[9],
+                                                            double out[LANES4])
 {
     /* The quaternions as four vectors and a transpose; R from them (the
      * stored R is that function of q), not 52 doubles moved one by one. */
-    reach_v4 r[9], q[4], res = {0};
-    reach_v4 in[4];
+    v4d_t r[9], q[4], res = {0};
+    v4d_t in[4];
 #pragma GCC unroll 4
-    for (int l = 0; l < REACH_LANES; l++)
+    for (int l = 0; l < LANES4; l++)
         load4(in + l, st->quat + 4 * (size_t)(c0 + l));
     transpose4(in, q);
     matrix4_from_quat(q, r);
     /* run: lanes still stepping; gave_up: lanes for the polar fallback;
      * retrace: converged lanes whose last step was not Newton's (their
      * trace is taken afresh, as update_rotation does). */
-    const reach_m4 none = {0};
-    reach_m4 run = ~none, gave_up = none, retrace = none;
+    const v4m_t none = {0};
+    v4m_t run = ~none, gave_up = none, retrace = none;
     const double tol2 = REACH_ROT_TOL * REACH_ROT_TOL;
     for (int it = 0; it < REACH_ROT_MAX_INNER; it++) {
-        reach_v4 S[3][3];
+        v4d_t S[3][3];
 #pragma GCC unroll 3
         for (int i = 0; i < 3; i++)
 #pragma GCC unroll 3
             for (int j = 0; j < 3; j++)
                 S[i][j] = r[3 * i] * m[3 * j] + r[3 * i + 1] * m[3 * j + 1] + r[3 * i + 2] * m[3 * j + 2];
-        reach_v4 tr = S[0][0] + S[1][1] + S[2][2];
-        reach_v4 g0 = S[2][1] - S[1][2], g1 = S[0][2] - S[2][0], g2 = S[1][0] - S[0][1];
-        reach_v4 h00 = tr - S[0][0], h11 = tr - S[1][1], h22 = tr - S[2][2];
-        reach_v4 h01 = -0.5 * (S[0][1] + S[1][0]), h02 = -0.5 * (S[0][2] + S[2][0]), h12 = -0.5 * (S[1][2] + S[2][1]);
-        reach_v4 a00 = h11 * h22 - h12 * h12, a01 = h02 * h12 - h01 * h22, a02 = h01 * h12 - h02 * h11;
-        reach_v4 a11 = h00 * h22 - h02 * h02, a12 = h01 * h02 - h00 * h12, a22 = h00 * h11 - h01 * h01;
-        reach_v4 det = h00 * a00 + h01 * a01 + h02 * a02, eps = 1e-12 * tr;
-        reach_m4 newton = (h00 > eps) & (a22 > eps * eps) & (det > eps * eps * eps);
-        reach_v4 ninv = 1.0 / det, ginv = 1.0 / tr;
-        reach_v4 n0 = (a00 * g0 + a01 * g1 + a02 * g2) * ninv, n1 = (a01 * g0 + a11 * g1 + a12 * g2) * ninv,
+        v4d_t tr = S[0][0] + S[1][1] + S[2][2];
+        v4d_t g0 = S[2][1] - S[1][2], g1 = S[0][2] - S[2][0], g2 = S[1][0] - S[0][1];
+        v4d_t h00 = tr - S[0][0], h11 = tr - S[1][1], h22 = tr - S[2][2];
+        v4d_t h01 = -0.5 * (S[0][1] + S[1][0]), h02 = -0.5 * (S[0][2] + S[2][0]), h12 = -0.5 * (S[1][2] + S[2][1]);
+        v4d_t a00 = h11 * h22 - h12 * h12, a01 = h02 * h12 - h01 * h22, a02 = h01 * h12 - h02 * h11;
+        v4d_t a11 = h00 * h22 - h02 * h02, a12 = h01 * h02 - h00 * h12, a22 = h00 * h11 - h01 * h01;
+        v4d_t det = h00 * a00 + h01 * a01 + h02 * a02, eps = 1e-12 * tr;
+        v4m_t newton = (h00 > eps) & (a22 > eps * eps) & (det > eps * eps * eps);
+        v4d_t ninv = 1.0 / det, ginv = 1.0 / tr;
+        v4d_t n0 = (a00 * g0 + a01 * g1 + a02 * g2) * ninv, n1 = (a01 * g0 + a11 * g1 + a12 * g2) * ninv,
                  n2 = (a02 * g0 + a12 * g1 + a22 * g2) * ninv;
-        reach_v4 d0 = SEL4(newton, n0, g0 * ginv), d1 = SEL4(newton, n1, g1 * ginv), d2 = SEL4(newton, n2, g2 * ginv);
-        reach_v4 gain = SEL4(newton, 0.5 * (g0 * d0 + g1 * d1 + g2 * d2), (reach_v4){0});
-        reach_v4 hx = 0.5 * d0, hy = 0.5 * d1, hz = 0.5 * d2;
-        reach_v4 w = q[0], x = q[1], y = q[2], z = q[3];
-        reach_v4 nq[4] = {w - (x * hx + y * hy + z * hz), x + w * hx + (y * hz - z * hy), y + w * hy + (z * hx - x * hz),
+        v4d_t d0 = SEL4(newton, n0, g0 * ginv), d1 = SEL4(newton, n1, g1 * ginv), d2 = SEL4(newton, n2, g2 * ginv);
+        v4d_t gain = SEL4(newton, 0.5 * (g0 * d0 + g1 * d1 + g2 * d2), (v4d_t){0});
+        v4d_t hx = 0.5 * d0, hy = 0.5 * d1, hz = 0.5 * d2;
+        v4d_t w = q[0], x = q[1], y = q[2], z = q[3];
+        v4d_t nq[4] = {w - (x * hx + y * hy + z * hz), x + w * hx + (y * hz - z * hy), y + w * hy + (z * hx - x * hz),
                           z + w * hz + (x * hy - y * hx)};
-        reach_v4 il = nq[0] * nq[0] + nq[1] * nq[1] + nq[2] * nq[2] + nq[3] * nq[3];
+        v4d_t il = nq[0] * nq[0] + nq[1] * nq[1] + nq[2] * nq[2] + nq[3] * nq[3];
         sqrt4(&il);
         il = 1.0 / il;
         /* The step is taken where tr > 0 (else newton_step gives up before it). */
-        reach_m4 pos = tr > 0.0, go = run & pos;
+        v4m_t pos = tr > 0.0, go = run & pos;
         gave_up |= run & ~pos;
         q[0] = SEL4(go, nq[0] * il, q[0]), q[1] = SEL4(go, nq[1] * il, q[1]);
         q[2] = SEL4(go, nq[2] * il, q[2]), q[3] = SEL4(go, nq[3] * il, q[3]);
         w = q[0], x = q[1], y = q[2], z = q[3];
-        reach_v4 nr[9] = {1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z), 2.0 * (x * z - w * y),
+        v4d_t nr[9] = {1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z), 2.0 * (x * z - w * y),
                           2.0 * (x * y - w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z + w * x),
                           2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)};
         for (int k = 0; k < 9; k++)
             r[k] = SEL4(go, nr[k], r[k]);
-        reach_m4 done = go & (d0 * d0 + d1 * d1 + d2 * d2 <= tol2);
+        v4m_t done = go & (d0 * d0 + d1 * d1 + d2 * d2 <= tol2);
         res = SEL4(done, tr + gain, res);
         retrace |= done & ~(gain > 0.0);
         run &= go & ~done;
         long long any = 0;
-        for (int l = 0; l < REACH_LANES; l++)
+        for (int l = 0; l < LANES4; l++)
             any |= run[l];
         if (!any)
             break;
@@ -249,21 +249,21 @@ __attribute__((always_inline)) static inline void rotations4(reach_state_t *st, 
     gave_up |= run; /* out of steps */
     /* Back by transposes too: q whole, R's entries 0-3 and 4-7 as two
      * blocks, entry 8 one lane at a time. */
-    reach_v4 t[4];
+    v4d_t t[4];
     double *qo = st->quat + 4 * (size_t)c0, *ro = st->rot + 9 * (size_t)c0;
     transpose4(q, t);
 #pragma GCC unroll 4
-    for (int l = 0; l < REACH_LANES; l++)
+    for (int l = 0; l < LANES4; l++)
         store4(qo + 4 * l, t + l);
     transpose4(r, t);
 #pragma GCC unroll 4
-    for (int l = 0; l < REACH_LANES; l++)
+    for (int l = 0; l < LANES4; l++)
         store4(ro + 9 * l, t + l);
     transpose4(r + 4, t);
 #pragma GCC unroll 4
-    for (int l = 0; l < REACH_LANES; l++)
+    for (int l = 0; l < LANES4; l++)
         store4(ro + 9 * l + 4, t + l), ro[9 * l + 8] = r[8][l];
-    for (int l = 0; l < REACH_LANES; l++) {
+    for (int l = 0; l < LANES4; l++) {
         double *rl = st->rot + 9 * (size_t)(c0 + l), ml[9], g[3];
         out[l] = res[l];
         if (retrace[l] | gave_up[l]) {
@@ -338,20 +338,20 @@ static inline void covariance(const reach_maps_t *mp, const double *xi, uint32_t
  * them), and three transposes hand the columns to the lanes. Every entry of
  * M sees the same sum in the same order as covariance(): the same bits. */
 __attribute__((always_inline)) static inline void covariance4(const reach_maps_t *mp, const double *xi, uint32_t c,
-                                                              reach_v4 m[9])
+                                                              v4d_t m[9])
 {
-    reach_v4 col[3][REACH_LANES]; /* col[j][l]: column j of lane l's M */
-    for (int l = 0; l < REACH_LANES; l++) {
+    v4d_t col[3][LANES4]; /* col[j][l]: column j of lane l's M */
+    for (int l = 0; l < LANES4; l++) {
         const double *m0 = mp->cov0 + 9 * (size_t)(c + (uint32_t)l);
-        reach_v4 a = {m0[0], m0[1], m0[2], 0.0}, b = {m0[3], m0[4], m0[5], 0.0}, d = {m0[6], m0[7], m0[8], 0.0};
+        v4d_t a = {m0[0], m0[1], m0[2], 0.0}, b = {m0[3], m0[4], m0[5], 0.0}, d = {m0[6], m0[7], m0[8], 0.0};
         for (uint32_t e = mp->cov_off[c + (uint32_t)l]; e < mp->cov_off[c + (uint32_t)l + 1]; e++) {
             const double *q = mp->cov_q + 3 * (size_t)e, *xr = xi + 3 * (size_t)mp->cov_row[e];
-            reach_v4 x = {xr[0], xr[1], xr[2], 0.0};
+            v4d_t x = {xr[0], xr[1], xr[2], 0.0};
             a += x * q[0], b += x * q[1], d += x * q[2];
         }
         col[0][l] = a, col[1][l] = b, col[2][l] = d;
     }
-    reach_v4 t[4];
+    v4d_t t[4];
     for (int j = 0; j < 3; j++) {
         transpose4(col[j], t);
         m[3 * j] = t[0], m[3 * j + 1] = t[1], m[3 * j + 2] = t[2];
@@ -367,12 +367,12 @@ REACH_CLONES static double local_pass(reach_state_t *st)
     const double *xi = st->xi;
     double trsum = 0.0;
     uint32_t c = 0;
-    for (; c + REACH_LANES <= mp->m; c += REACH_LANES) {
-        reach_v4 m[9];
-        double out[REACH_LANES];
+    for (; c + LANES4 <= mp->m; c += LANES4) {
+        v4d_t m[9];
+        double out[LANES4];
         covariance4(mp, xi, c, m);
         rotations4(st, c, m, out);
-        for (int l = 0; l < REACH_LANES; l++)
+        for (int l = 0; l < LANES4; l++)
             trsum += out[l];
     }
     for (; c < mp->m; c++) {
@@ -400,10 +400,10 @@ REACH_CLONES static void assemble_rhs(reach_state_t *st)
     uint32_t nu = st->nu;
     double *b = st->b;
     for (uint32_t r = 0; r < nu; r++) {
-        reach_v4 acc = {mp->b0[r], mp->b0[nu + r], mp->b0[2 * (size_t)nu + r], 0.0};
+        v4d_t acc = {mp->b0[r], mp->b0[nu + r], mp->b0[2 * (size_t)nu + r], 0.0};
         for (uint32_t e = mp->rhs_off[r]; e < mp->rhs_off[r + 1]; e++) {
             const double *R = st->rot + 9 * (size_t)mp->rhs_cl[e], *u = mp->rhs_u + 3 * (size_t)e;
-            reach_v4 c0, c1, c2;
+            v4d_t c0, c1, c2;
             load4(&c0, R), load4(&c1, R + 3), load4(&c2, R + 5);
             c2 = SHUF4(c2, c2, 1, 2, 3, 0);
             acc += c0 * u[0] + c1 * u[1] + c2 * u[2];
@@ -526,17 +526,17 @@ REACH_CLONES static void add_w_columns(const reach_state_t *st, double *v, const
 {
     uint32_t nc = st->nc, nu = st->nu;
     double *vx = v, *vy = v + nu, *vz = v + 2 * (size_t)nu;
-    reach_v4 zb[3 * REACH_MAX_COLUMNS];
+    v4d_t zb[3 * REACH_MAX_COLUMNS];
     for (uint32_t k = 0; k < 3 * nc; k++) {
         double c = sign * z[k];
-        zb[k] = (reach_v4){c, c, c, c};
+        zb[k] = (v4d_t){c, c, c, c};
     }
     uint32_t r = 0;
-    for (; r + REACH_LANES <= nu; r += REACH_LANES) {
-        reach_v4 a, b, c;
+    for (; r + LANES4 <= nu; r += LANES4) {
+        v4d_t a, b, c;
         load4(&a, vx + r), load4(&b, vy + r), load4(&c, vz + r);
         for (uint32_t g = 0; g < nc; g++) {
-            reach_v4 w;
+            v4d_t w;
             load4(&w, st->W + (size_t)g * nu + r);
             a += w * zb[3 * g], b += w * zb[3 * g + 1], c += w * zb[3 * g + 2];
         }

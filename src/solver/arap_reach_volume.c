@@ -1,7 +1,7 @@
 /* arap-reach volume term: each global step projected back onto the ROI's rest volume along an ARAP-smooth field. */
 #include "core/sort.h"
 #include "solver/arap_reach_internal.h"
-#include "solver/arap_reach_lanes.h"
+#include "solver/lanes4.h"
 
 #include "solver/volume.h"
 
@@ -288,11 +288,11 @@ double reach_volume_of(reach_state_t *st, const double *v)
 /* Corner k of faces sl[0..3] (slots of 3 per face) from rows of v, as three
  * lanes (x, y, z): four row loads and a transpose (each row one 4-wide load:
  * the arrays have a double of padding past the last row). */
-__attribute__((always_inline)) static inline void corners4(const double *v, const uint32_t *sl, int k, reach_v4 out[3])
+__attribute__((always_inline)) static inline void corners4(const double *v, const uint32_t *sl, int k, v4d_t out[3])
 {
-    reach_v4 in[4], t[4];
+    v4d_t in[4], t[4];
 #pragma GCC unroll 4
-    for (int l = 0; l < REACH_LANES; l++)
+    for (int l = 0; l < LANES4; l++)
         load4(in + l, v + 3 * (size_t)sl[3 * l + k]);
     transpose4(in, t);
     out[0] = t[0], out[1] = t[1], out[2] = t[2];
@@ -319,9 +319,9 @@ REACH_CLONES static void gradient6(reach_state_t *st, double *g)
     const double *p = st->vol.pos;
     memset(g, 0, sizeof(double) * (3 * (size_t)nu + 1));
     const uint32_t *sl = st->vol.slot;
-    const reach_v4 nz = {-0.0, -0.0, -0.0, -0.0};
-    for (; f + REACH_LANES <= nf; f += REACH_LANES, sl += 3 * REACH_LANES) {
-        reach_v4 a[3], b[3], c[3], x[3][4], rows[3][4];
+    const v4d_t nz = {-0.0, -0.0, -0.0, -0.0};
+    for (; f + LANES4 <= nf; f += LANES4, sl += 3 * LANES4) {
+        v4d_t a[3], b[3], c[3], x[3][4], rows[3][4];
         corners4(p, sl, 0, a), corners4(p, sl, 1, b), corners4(p, sl, 2, c);
         CROSS(x[0], b, c), CROSS(x[1], c, a), CROSS(x[2], a, b);
         for (int k = 0; k < 3; k++) {
@@ -329,11 +329,11 @@ REACH_CLONES static void gradient6(reach_state_t *st, double *g)
             transpose4(x[k], rows[k]);
         }
 #pragma GCC unroll 4
-        for (int l = 0; l < REACH_LANES; l++)
+        for (int l = 0; l < LANES4; l++)
             for (int k = 0; k < 3; k++) {
                 uint32_t r = sl[3 * l + k];
                 if (r < nu) {
-                    reach_v4 v;
+                    v4d_t v;
                     load4(&v, g + 3 * (size_t)r);
                     v += rows[k][l];
                     store4(g + 3 * (size_t)r, &v);
@@ -396,12 +396,12 @@ REACH_CLONES static void cubic_of(const reach_state_t *st, const double *p, cons
     double k3 = 0.0, k2 = 0.0, k1 = 0.0, k0 = 0.0;
     const uint32_t *sl = st->vol.slot;
     uint32_t f = 0, nf = st->vol.face_count;
-    for (; f + REACH_LANES <= nf; f += REACH_LANES, sl += 3 * REACH_LANES) {
-        reach_v4 pa[3], pb[3], pc[3], qa[3], qb[3], qc[3], t[4];
+    for (; f + LANES4 <= nf; f += LANES4, sl += 3 * LANES4) {
+        v4d_t pa[3], pb[3], pc[3], qa[3], qb[3], qc[3], t[4];
         corners4(p, sl, 0, pa), corners4(p, sl, 1, pb), corners4(p, sl, 2, pc);
         corners4(q, sl, 0, qa), corners4(q, sl, 1, qb), corners4(q, sl, 2, qc);
-        CUBIC_TERMS(reach_v4, t, pa, pb, pc, qa, qb, qc);
-        for (int l = 0; l < REACH_LANES; l++)
+        CUBIC_TERMS(v4d_t, t, pa, pb, pc, qa, qb, qc);
+        for (int l = 0; l < LANES4; l++)
             k1 += t[1][l], k0 -= t[0][l], k2 -= t[2][l], k3 += t[3][l];
     }
     for (; f < nf; f++, sl += 3) {

@@ -4,6 +4,7 @@
 #include "solver/sparse.h"
 
 #include "core/clock.h"
+#include "solver/lanes4.h"
 
 #include <cholmod.h>
 #include <dlfcn.h>
@@ -1047,6 +1048,66 @@ SPARSE_CLONES static void rows_solve3(const cholmod_factor *L, rows_vec_t *restr
     }
 }
 
+/* y = B(P, :) interleaved, the padding zero: by rows of B in order, each
+ * to its row of y (the columns of B read in sequence, each row of y one
+ * cache line; by rows of y through L->Perm the six scattered columns cost
+ * 0.5 ms of the 2 ms six-column solve at ROI 10k). Four rows at a time:
+ * four columns of each as vectors, a transpose, four aligned row stores
+ * (one double at a time took 1.0 million instructions of the six-column
+ * solve at ROI 10k, in and out). */
+SPARSE_CLONES static void rows_in(const double *b, uint32_t n, uint32_t nrhs, uint32_t stride, const uint32_t *slot,
+                                  double *y)
+{
+    uint32_t r = 0;
+    for (; r + LANES4 <= n; r += LANES4)
+        for (uint32_t c0 = 0; c0 < stride; c0 += LANES4) {
+            v4d_t in[LANES4], t[LANES4];
+            const v4d_t zero = {0.0, 0.0, 0.0, 0.0};
+            /* Columns past nrhs are the padding: zero, never read. */
+#pragma GCC unroll 4
+            for (uint32_t l = 0; l < LANES4; l++) {
+                in[l] = zero;
+                if (c0 + l < nrhs)
+                    load4(in + l, b + (size_t)(c0 + l) * n + r);
+            }
+            transpose4(in, t);
+#pragma GCC unroll 4
+            for (uint32_t l = 0; l < LANES4; l++)
+                *(v4d_t *)(y + (size_t)stride * slot[r + l] + c0) = t[l];
+        }
+    for (; r < n; r++) {
+        double *yk = y + (size_t)stride * slot[r];
+        for (uint32_t c = 0; c < nrhs; c++)
+            yk[c] = b[(size_t)c * n + r];
+        for (uint32_t c = nrhs; c < stride; c++)
+            yk[c] = 0.0;
+    }
+}
+
+/* X(P, :) = y, the other way. */
+SPARSE_CLONES static void rows_out(const double *y, uint32_t n, uint32_t nrhs, uint32_t stride, const uint32_t *slot,
+                                   double *x)
+{
+    uint32_t r = 0;
+    for (; r + LANES4 <= n; r += LANES4)
+        for (uint32_t c0 = 0; c0 < nrhs; c0 += LANES4) {
+            v4d_t in[LANES4], t[LANES4];
+#pragma GCC unroll 4
+            for (uint32_t l = 0; l < LANES4; l++)
+                in[l] = *(const v4d_t *)(y + (size_t)stride * slot[r + l] + c0);
+            transpose4(in, t);
+#pragma GCC unroll 4
+            for (uint32_t l = 0; l < LANES4; l++)
+                if (c0 + l < nrhs)
+                    store4(x + (size_t)(c0 + l) * n + r, t + l);
+        }
+    for (; r < n; r++) {
+        const double *yk = y + (size_t)stride * slot[r];
+        for (uint32_t c = 0; c < nrhs; c++)
+            x[(size_t)c * n + r] = yk[c];
+    }
+}
+
 int sparse_factor_solve_rows(sparse_ctx_t *ctx, sparse_factor_t *f, const double *b, double *x, uint32_t nrhs,
                              mt_diag_t *d)
 {
@@ -1055,29 +1116,12 @@ int sparse_factor_solve_rows(sparse_ctx_t *ctx, sparse_factor_t *f, const double
     if (!b || !x)
         return mt_diag_set(d, MT_ERR_INVALID, "sparse_factor_solve_rows: NULL vector");
     uint32_t n = f->n, w = (nrhs + 3) / 4, stride = 4 * w;
-    const uint32_t *slot = f->slot;
-    double *y = f->rows;
-    /* y = B(P, :) interleaved, the padding zero; X(P, :) = y after the
-     * solves. By rows of B in order, each to its row of y: the columns of B
-     * are read in sequence and each row of y is one cache line (by rows of
-     * y, through L->Perm, the six scattered columns cost 0.5 ms of the
-     * 2 ms six-column solve at ROI 10k). */
-    for (uint32_t r = 0; r < n; r++) {
-        double *yk = y + (size_t)stride * slot[r];
-        for (uint32_t c = 0; c < nrhs; c++)
-            yk[c] = b[(size_t)c * n + r];
-        for (uint32_t c = nrhs; c < stride; c++)
-            yk[c] = 0.0;
-    }
+    rows_in(b, n, nrhs, stride, f->slot, f->rows);
     if (w == 3)
-        rows_solve3(f->L, (rows_vec_t *)y);
+        rows_solve3(f->L, (rows_vec_t *)f->rows);
     else
-        rows_solve(f->L, (rows_vec_t *)y, (int)w);
-    for (uint32_t r = 0; r < n; r++) {
-        const double *yk = y + (size_t)stride * slot[r];
-        for (uint32_t c = 0; c < nrhs; c++)
-            x[(size_t)c * n + r] = yk[c];
-    }
+        rows_solve(f->L, (rows_vec_t *)f->rows, (int)w);
+    rows_out(f->rows, n, nrhs, stride, f->slot, x);
     return 0;
 }
 
