@@ -230,12 +230,9 @@ __attribute__((always_inline)) static inline void rotations4(reach_state_t *st, 
         gave_up |= run & ~pos;
         q[0] = SEL4(go, nq[0] * il, q[0]), q[1] = SEL4(go, nq[1] * il, q[1]);
         q[2] = SEL4(go, nq[2] * il, q[2]), q[3] = SEL4(go, nq[3] * il, q[3]);
-        w = q[0], x = q[1], y = q[2], z = q[3];
-        v4d_t nr[9] = {1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z), 2.0 * (x * z - w * y),
-                          2.0 * (x * y - w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z + w * x),
-                          2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)};
-        for (int k = 0; k < 9; k++)
-            r[k] = SEL4(go, nr[k], r[k]);
+        /* R of the new q; a lane that did not step keeps its q, and R of
+         * it is the R it had (R is that function of q): no select. */
+        matrix4_from_quat(q, r);
         v4m_t done = go & (d0 * d0 + d1 * d1 + d2 * d2 <= tol2);
         res = SEL4(done, tr + gain, res);
         retrace |= done & ~(gain > 0.0);
