@@ -586,17 +586,39 @@ void reach_woodbury_direction(reach_state_t *st, double *u)
 /* Σ over edges with an unknown end of w |x_i − x_j|², each edge once; on
  * the way, the largest stretch log(l'/l) of the judged edges into
  * st->strain. Stretch only: what a pull tears is stretched; a squeeze is the
- * inside of a bend, which ARAP makes at every joint that turns. */
-static double edge_term(reach_state_t *st)
+ * inside of a bend, which ARAP makes at every joint that turns. Four edges
+ * at a time: their differences as rows, transposed into lanes for |d|²;
+ * the weighted lengths are added to the sum edge by edge in order (the same
+ * bits as one at a time), the largest ratio kept per lane (a maximum is
+ * the same in any order). */
+REACH_CLONES static double edge_term(reach_state_t *st)
 {
     const double *x = st->xi; /* interleaved by the local step just before */
     const uint32_t *end = st->edge_end;
     double e = 0.0, r2max = 1.0;
-    for (uint32_t k = 0; k < st->edges; k++) {
+    v4d_t m4 = {1.0, 1.0, 1.0, 1.0};
+    uint32_t k = 0;
+    for (; k + LANES4 <= st->edges; k += LANES4) {
+        v4d_t d[LANES4], t[LANES4], w, il;
+#pragma GCC unroll 4
+        for (int l = 0; l < LANES4; l++) {
+            const double *a = x + 3 * (size_t)end[2 * (k + l)], *b = x + 3 * (size_t)end[2 * (k + l) + 1];
+            d[l] = (v4d_t){a[0], a[1], a[2], 0.0} - (v4d_t){b[0], b[1], b[2], 0.0};
+        }
+        transpose4(d, t);
+        v4d_t l2 = t[0] * t[0] + t[1] * t[1] + t[2] * t[2];
+        load4(&w, st->edge_w + k), load4(&il, st->edge_il + k);
+        v4d_t we = w * l2, r2 = l2 * il; /* il: 0 for edges too short to judge */
+        e += we[0], e += we[1], e += we[2], e += we[3];
+        m4 = SEL4(r2 > m4, r2, m4);
+    }
+    for (int l = 0; l < LANES4; l++)
+        r2max = m4[l] > r2max ? m4[l] : r2max;
+    for (; k < st->edges; k++) {
         const double *a = x + 3 * (size_t)end[2 * k], *b = x + 3 * (size_t)end[2 * k + 1];
         double d0 = a[0] - b[0], d1 = a[1] - b[1], d2 = a[2] - b[2], l2 = d0 * d0 + d1 * d1 + d2 * d2;
         e += st->edge_w[k] * l2;
-        double r2 = l2 * st->edge_il[k]; /* 0 for edges too short to judge */
+        double r2 = l2 * st->edge_il[k];
         r2max = r2 > r2max ? r2 : r2max;
     }
     st->strain = 0.5 * log(r2max);
