@@ -560,7 +560,7 @@ int arap_reach_bind(const mt_solver_roi_t *roi, const mt_solver_options_t *opt, 
     }
     size_t nu1 = st->nu ? st->nu : 1;
     st->x = malloc(sizeof(double) * 3 * nu1);
-    st->xi = malloc(sizeof(double) * 3 * (n ? n : 1));
+    st->xi = calloc(3 * (size_t)n + 1, sizeof(double)); /* a double past the last row: 4-wide row loads */
     st->b = malloc(sizeof(double) * 6 * nu1); /* 3 columns, and 3 for the volume direction (reach_iterate) */
     st->rot = malloc(sizeof(double) * 9 * (st->mp.m ? st->mp.m : 1));
     st->quat = malloc(sizeof(double) * 4 * (st->mp.m ? st->mp.m : 1));

@@ -342,8 +342,9 @@ __attribute__((always_inline)) static inline void covariance4(const reach_maps_t
         const double *m0 = mp->cov0 + 9 * (size_t)(c + (uint32_t)l);
         v4d_t a = {m0[0], m0[1], m0[2], 0.0}, b = {m0[3], m0[4], m0[5], 0.0}, d = {m0[6], m0[7], m0[8], 0.0};
         for (uint32_t e = mp->cov_off[c + (uint32_t)l]; e < mp->cov_off[c + (uint32_t)l + 1]; e++) {
-            const double *q = mp->cov_q + 3 * (size_t)e, *xr = xi + 3 * (size_t)mp->cov_row[e];
-            v4d_t x = {xr[0], xr[1], xr[2], 0.0};
+            const double *q = mp->cov_q + 3 * (size_t)e;
+            v4d_t x; /* lane 3 the next row's x (xi has a double of padding): summed into lane 3, unused */
+            load4(&x, xi + 3 * (size_t)mp->cov_row[e]);
             a += x * q[0], b += x * q[1], d += x * q[2];
         }
         col[0][l] = a, col[1][l] = b, col[2][l] = d;
@@ -602,8 +603,9 @@ REACH_CLONES static double edge_term(reach_state_t *st)
         v4d_t d[LANES4], t[LANES4], w, il;
 #pragma GCC unroll 4
         for (int l = 0; l < LANES4; l++) {
-            const double *a = x + 3 * (size_t)end[2 * (k + l)], *b = x + 3 * (size_t)end[2 * (k + l) + 1];
-            d[l] = (v4d_t){a[0], a[1], a[2], 0.0} - (v4d_t){b[0], b[1], b[2], 0.0};
+            v4d_t a, b; /* lane 3 unused (xi has a double of padding) */
+            load4(&a, x + 3 * (size_t)end[2 * (k + l)]), load4(&b, x + 3 * (size_t)end[2 * (k + l) + 1]);
+            d[l] = a - b;
         }
         transpose4(d, t);
         v4d_t l2 = t[0] * t[0] + t[1] * t[1] + t[2] * t[2];

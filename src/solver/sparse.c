@@ -997,6 +997,7 @@ SPARSE_CLONES static void rows_solve(const cholmod_factor *L, rows_vec_t *restri
         double inv = 1.0 / lx[p];
         rows_vec_t a = y[2 * j] * inv, b = y[2 * j + 1] * inv;
         y[2 * j] = a, y[2 * j + 1] = b;
+#pragma GCC unroll 2
         for (p++; p < e; p++) {
             rows_vec_t *yi = y + 2 * (size_t)li[p];
             double l = lx[p];
@@ -1007,6 +1008,7 @@ SPARSE_CLONES static void rows_solve(const cholmod_factor *L, rows_vec_t *restri
         int p = lp[j], e = p + lnz[j];
         rows_vec_t a = y[2 * j], b = y[2 * j + 1];
         double inv = 1.0 / lx[p];
+#pragma GCC unroll 2
         for (int q = p + 1; q < e; q++) {
             const rows_vec_t *yi = y + 2 * (size_t)li[q];
             double l = lx[q];
