@@ -299,11 +299,17 @@ static double update_rotation(reach_state_t *st, uint32_t c, const double m[9])
 
 /* st->xi ← st->x interleaved, so that each gather of the local step and of
  * the edge pass touches one cache line. */
-static void interleave(reach_state_t *st)
+REACH_CLONES static void interleave(reach_state_t *st)
 {
-    uint32_t nu = st->nu;
+    uint32_t nu = st->nu, r = 0;
     double *xi = st->xi;
-    for (uint32_t r = 0; r < nu; r++) {
+    /* Four rows at a time while a row of x follows (store_rows4). */
+    for (; r + LANES4 < nu; r += LANES4) {
+        v4d_t c[3];
+        load4(c, st->x + r), load4(c + 1, st->x + nu + r), load4(c + 2, st->x + 2 * (size_t)nu + r);
+        store_rows4(c, xi + 3 * (size_t)r);
+    }
+    for (; r < nu; r++) {
         xi[3 * (size_t)r] = st->x[r];
         xi[3 * (size_t)r + 1] = st->x[nu + r];
         xi[3 * (size_t)r + 2] = st->x[2 * (size_t)nu + r];

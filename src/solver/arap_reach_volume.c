@@ -238,12 +238,22 @@ int reach_volume_bind(reach_state_t *st, const mt_solver_roi_t *roi, mt_diag_t *
 }
 
 /* pos ← v about the centre, interleaved (the fixed tail stays). */
-static void gather(reach_state_t *st, const double *v)
+REACH_CLONES static void gather(reach_state_t *st, const double *v)
 {
-    uint32_t nu = st->nu;
+    uint32_t nu = st->nu, r = 0;
     double *p = st->vol.pos;
     const double *c = st->vol.centre;
-    for (uint32_t r = 0; r < nu; r++) {
+    /* Four rows at a time while a row follows (store_rows4: the fixed tail must not be touched). */
+    for (; r + LANES4 < nu; r += LANES4) {
+        v4d_t col[3];
+#pragma GCC unroll 3
+        for (int k = 0; k < 3; k++) {
+            load4(col + k, v + (size_t)k * nu + r);
+            col[k] -= c[k];
+        }
+        store_rows4(col, p + 3 * (size_t)r);
+    }
+    for (; r < nu; r++) {
         p[3 * (size_t)r] = v[r] - c[0];
         p[3 * (size_t)r + 1] = v[nu + r] - c[1];
         p[3 * (size_t)r + 2] = v[2 * (size_t)nu + r] - c[2];
@@ -354,9 +364,19 @@ REACH_CLONES static void gradient6(reach_state_t *st, double *g)
     }
 }
 /* Column-major out ← interleaved g / 6. */
-static void to_columns(uint32_t nu, const double *g, double *out)
+REACH_CLONES static void to_columns(uint32_t nu, const double *g, double *out)
 {
-    for (uint32_t r = 0; r < nu; r++) {
+    uint32_t r = 0;
+    for (; r + LANES4 <= nu; r += LANES4) { /* g has a double of padding */
+        v4d_t col[3];
+        load_rows4(g + 3 * (size_t)r, col);
+#pragma GCC unroll 3
+        for (int k = 0; k < 3; k++) {
+            col[k] /= 6.0;
+            store4(out + (size_t)k * nu + r, col + k);
+        }
+    }
+    for (; r < nu; r++) {
         out[r] = g[3 * (size_t)r] / 6.0;
         out[nu + r] = g[3 * (size_t)r + 1] / 6.0;
         out[2 * (size_t)nu + r] = g[3 * (size_t)r + 2] / 6.0;
@@ -415,11 +435,21 @@ REACH_CLONES static void cubic_of(const reach_state_t *st, const double *p, cons
 }
 
 /* dir ← u interleaved (the fixed tail stays zero); returns max |u_r|². */
-static double gather_dir(reach_state_t *st, const double *u)
+REACH_CLONES static double gather_dir(reach_state_t *st, const double *u)
 {
-    uint32_t nu = st->nu;
+    uint32_t nu = st->nu, r = 0;
     double *q = st->vol.dir, umax = 0.0;
-    for (uint32_t r = 0; r < nu; r++) {
+    v4d_t m = {0.0, 0.0, 0.0, 0.0};
+    for (; r + LANES4 < nu; r += LANES4) { /* as gather() */
+        v4d_t col[3];
+        load4(col, u + r), load4(col + 1, u + nu + r), load4(col + 2, u + 2 * (size_t)nu + r);
+        store_rows4(col, q + 3 * (size_t)r);
+        v4d_t s2 = col[0] * col[0] + col[1] * col[1] + col[2] * col[2];
+        m = SEL4(s2 > m, s2, m); /* fmax's choice: a NaN is passed over */
+    }
+    for (int l = 0; l < LANES4; l++)
+        umax = fmax(umax, m[l]);
+    for (; r < nu; r++) {
         double ux = u[r], uy = u[nu + r], uz = u[2 * (size_t)nu + r];
         q[3 * (size_t)r] = ux, q[3 * (size_t)r + 1] = uy, q[3 * (size_t)r + 2] = uz;
         umax = fmax(umax, ux * ux + uy * uy + uz * uz);

@@ -46,4 +46,30 @@ __attribute__((always_inline)) static inline void store4(double *p, const v4d_t 
     *(v4u_t *)p = *v;
 }
 
+/* Rows r..r+3 of three columns (c[k] lane l = column k of row r + l) as
+ * interleaved rows of three at rows (rows + 3 (r + l)): a transpose and
+ * four 4-wide stores, in order, each writing its row's three and the next
+ * row's first double, which the next store (or the caller's next row)
+ * overwrites -- so the row after r + 3 must be one the caller writes after. */
+__attribute__((always_inline)) static inline void store_rows4(const v4d_t c[3], double *rows)
+{
+    v4d_t in[4] = {c[0], c[1], c[2], {0.0, 0.0, 0.0, 0.0}}, t[4];
+    transpose4(in, t);
+#pragma GCC unroll 4
+    for (int l = 0; l < LANES4; l++)
+        store4(rows + 3 * l, t + l);
+}
+
+/* The other way: four interleaved rows of three (a double readable past
+ * the fourth) to three column vectors. */
+__attribute__((always_inline)) static inline void load_rows4(const double *rows, v4d_t c[3])
+{
+    v4d_t in[4], t[4];
+#pragma GCC unroll 4
+    for (int l = 0; l < LANES4; l++)
+        load4(in + l, rows + 3 * l);
+    transpose4(in, t);
+    c[0] = t[0], c[1] = t[1], c[2] = t[2];
+}
+
 #endif
