@@ -397,26 +397,6 @@ static void reach_release(void *state)
     free(st);
 }
 
-/* The constant parts of the energy (reach_energy): Σ_i Σ_j w |p_i − p_j|²
- * and the undirected sum over edges between two fixed vertices. */
-static void rest_energies(reach_state_t *st)
-{
-    const lap_system_t *s = &st->sys;
-    double all = 0.0, fixed = 0.0;
-    for (uint32_t i = 0; i < s->n; i++)
-        for (uint32_t k = s->nbr_offset[i]; k < s->nbr_offset[i + 1]; k++) {
-            uint32_t j = s->nbr[k];
-            const double *pi = s->rest + 3 * (size_t)i, *pj = s->rest + 3 * (size_t)j;
-            double d0 = pi[0] - pj[0], d1 = pi[1] - pj[1], d2 = pi[2] - pj[2];
-            double e = s->w[k] * (d0 * d0 + d1 * d1 + d2 * d2);
-            all += e;
-            if (j > i && s->free_index[i] == UINT32_MAX && s->free_index[j] == UINT32_MAX)
-                fixed += e;
-        }
-    st->rest_energy = all;
-    st->fixed_energy = fixed;
-}
-
 /* The ring's rows of xi (its rest positions, never moved) and the list of
  * edges with an unknown end, each once, for the energy and strain pass: a
  * tight loop over contiguous data instead of the CSR with its row lookups.
@@ -571,7 +551,8 @@ int arap_reach_bind(const mt_solver_roi_t *roi, const mt_solver_options_t *opt, 
     }
     for (uint32_t i = 0; i < n; i++)
         st->handle_of[i] = REACH_NONE;
-    rest_energies(st);
+    st->rest_energy = st->mp.rest_energy; /* summed with the covariance map (reach_maps_build) */
+    st->fixed_energy = st->mp.fixed_energy;
     if (build_edges(st)) {
         reach_release(st);
         return fail(err, err_len, MT_ERR_NOMEM, "arap-reach bind: out of memory for a ROI of %u vertices", n);

@@ -189,22 +189,49 @@ static int per_vertex(const reach_maps_t *mp, uint32_t n)
     return 1;
 }
 
+/* The energy's constants (reach_maps_t) in vertex order, for the general
+ * clusters; cov_per_vertex sums them in the same order inside its pass. */
+static void rest_energies(reach_maps_t *mp, const lap_system_t *s)
+{
+    double all = 0.0, fixed = 0.0;
+    for (uint32_t i = 0; i < s->n; i++)
+        for (uint32_t k = s->nbr_offset[i]; k < s->nbr_offset[i + 1]; k++) {
+            uint32_t j = s->nbr[k];
+            const double *pi = s->rest + 3 * (size_t)i, *pj = s->rest + 3 * (size_t)j;
+            double d0 = pi[0] - pj[0], d1 = pi[1] - pj[1], d2 = pi[2] - pj[2];
+            double e = s->w[k] * (d0 * d0 + d1 * d1 + d2 * d2);
+            all += e;
+            if (j > i && s->free_index[i] == UINT32_MAX && s->free_index[j] == UINT32_MAX)
+                fixed += e;
+        }
+    mp->rest_energy = all;
+    mp->fixed_energy = fixed;
+}
+
 /* build_cov for one rotation per vertex: cluster i touches i (q_i = Σ_j w e)
  * and each neighbour j once (q_j = −w e), in the general loop's order
  * (i first, then the CSR row), each sum formed as there, so the same bits;
  * without its stamps and scatter (a fifth of the maps' time at ROI 10k).
- * Two passes over the row: q_i is needed first. */
+ * Two passes over the row: q_i is needed first. The energy's constants
+ * come with the first (a pass of their own was 1.2% of the bind at 10k),
+ * each term and sum formed as rest_energies does: the same bits. */
 static void cov_per_vertex(reach_maps_t *mp, const lap_system_t *s)
 {
     size_t at = 0;
+    double all = 0.0, fixed = 0.0;
     for (uint32_t i = 0; i < s->n; i++) {
         const double *pi = s->rest + 3 * (size_t)i;
         double qi[3] = {0.0, 0.0, 0.0}, tau = 0.0, *c0 = mp->cov0 + 9 * (size_t)i;
+        int fixed_i = s->free_index[i] == UINT32_MAX;
         mp->cov_off[i] = (uint32_t)at;
         for (uint32_t k = s->nbr_offset[i]; k < s->nbr_offset[i + 1]; k++) {
             const double *pj = s->rest + 3 * (size_t)s->nbr[k];
             double w = s->w[k], e[3] = {pi[0] - pj[0], pi[1] - pj[1], pi[2] - pj[2]};
-            tau += w * (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+            double we2 = w * (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+            tau += we2;
+            all += we2;
+            if (fixed_i && s->nbr[k] > i && s->free_index[s->nbr[k]] == UINT32_MAX)
+                fixed += we2;
             /* Written out, here and in build_rhs: -O2 kept the loops over q. */
             qi[0] += w * e[0];
             qi[1] += w * e[1];
@@ -237,6 +264,8 @@ static void cov_per_vertex(reach_maps_t *mp, const lap_system_t *s)
         }
     }
     mp->cov_off[s->n] = (uint32_t)at;
+    mp->rest_energy = all;
+    mp->fixed_energy = fixed;
 }
 
 /* Cluster c's covariance M_c = Σ_{i∈c} Σ_j w_ij (x_i − x_j) e_ijᵀ, e_ij = p_i − p_j,
@@ -320,6 +349,7 @@ static int build_cov(reach_maps_t *mp, const lap_system_t *s)
         }
     }
     mp->cov_off[m] = (uint32_t)at;
+    rest_energies(mp, s);
     rc = 0;
 out:
     free(member_off), free(member), free(fill), free(stamp), free(touched), free(acc);

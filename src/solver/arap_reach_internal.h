@@ -32,6 +32,9 @@ typedef struct reach_maps {
     double *cov_q;        /* 3 per entry */
     double *cov0;         /* 9 per cluster: the fixed (boundary) vertices' part, column-major */
     double *tie;          /* per cluster: τ_c, the tie-break weight (arap.c's ARAP_TIE_BREAK) */
+    /* The constant parts of the energy (reach_energy): Σ_i Σ_j w_ij |p_i − p_j|²
+     * and the undirected sum over edges between two fixed vertices. */
+    double rest_energy, fixed_energy;
     /* Right-hand side of unknown row r: b_r = b0_r + Σ_e R_{cl e} u_e. */
     uint32_t *rhs_off;    /* n_u+1 */
     uint32_t *rhs_cl;     /* cluster of each entry */
