@@ -12,9 +12,11 @@
 #include "systems/world.h"
 
 #include <math.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 typedef struct fixture {
     ecs_world_t *w;
@@ -1009,6 +1011,91 @@ static void test_deform_system_default_touching_parts_with_volume_bend_in_the_to
     touching_parts_bend_in_the_touch_frame(*state, true);
 }
 
+/* A finger down where it touched (no move yet) on a prebound part: rest is
+ * the solve's answer, so the touch's frame shows rest and solves nothing;
+ * the first move solves and bends the part. */
+static void test_deform_system_default_unmoved_finger_is_not_solved(void **state)
+{
+    fixture_t *f = *state;
+    settle(f);
+    const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
+    const partition_result_t *r = segment_result(p->seg, 7);
+    prebind_all(f, r);
+    uint32_t part;
+    assert_int_equal(separate_parts(f, r, 1, &part), 1);
+    uint32_t v = vertex_in_part(f, part, NULL);
+    ecs_entity_t held = grab(f, 0, v);
+    assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    const mesh_component_t *mc = mesh_of(f);
+    assert_true(deform_of(f)->last_bind_prebound);
+    assert_int_equal(deform_of(f)->roi_count, 1);
+    assert_int_equal(deform_of(f)->last_solves, 0);
+    assert_memory_equal(mc->current, mc->rest.positions, sizeof(float) * 3 * mc->rest.vertex_count);
+    assert_int_equal(handle_move(f->w, &f->sc, held, (float[3]){0.0f, 0.02f, 0.01f}), 0);
+    assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    mc = mesh_of(f);
+    assert_int_equal(deform_of(f)->last_solves, 1);
+    assert_true(mc->current[3 * v + 1] - mc->rest.positions[3 * v + 1] > 0.0f);
+    assert_int_equal(handle_release(f->w, &f->sc, held), 0);
+    settle(f);
+}
+
+/* Holds the only worker until cleared, so that a test sees jobs queued. */
+static atomic_int g_hold_worker;
+
+static int hold_worker(void *user)
+{
+    (void)user;
+    while (atomic_load(&g_hold_worker))
+        nanosleep(&(struct timespec){.tv_nsec = 1000000}, NULL);
+    return 0;
+}
+
+/* Two fingers down on two parts that touch, not moved yet: the interim
+ * parts' handles are added on the job thread (ahead of the merged bind), the
+ * touch's frame shows rest; while that job waits they are not solved; one
+ * finger lifts meanwhile and the other moves: when the jobs are done every
+ * state is back in the cache or in use, and the held part bends. */
+static void test_deform_system_default_unmoved_touching_parts_get_handles_on_the_job_thread(void **state)
+{
+    fixture_t *f = *state;
+    settle(f);
+    const parts_t *p = ecs_get(f->w, f->model, f->sc.parts);
+    const partition_result_t *r = segment_result(p->seg, 7);
+    prebind_all(f, r);
+    uint32_t v[2];
+    touching_pair(f, r, v);
+    assert_true(v[1] != MESH_NONE);
+    uint32_t before = deform_of(f)->prebound;
+    atomic_store(&g_hold_worker, 1);
+    assert_int_equal(jobs_submit(f->jobs, hold_worker, NULL, NULL, NULL), 0);
+    ecs_entity_t held[2] = {grab(f, 0, v[0]), grab(f, 1, v[1])};
+    assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    const mesh_component_t *mc = mesh_of(f);
+    size_t bytes = sizeof(float) * 3 * mc->rest.vertex_count;
+    assert_true(deform_of(f)->bind_pending);
+    assert_int_equal(deform_of(f)->last_interim, 2);
+    assert_int_equal(deform_of(f)->last_interim_deferred, 2);
+    assert_int_equal(deform_of(f)->last_solves, 0);
+    assert_memory_equal(mc->current, mc->rest.positions, bytes);
+    assert_int_equal(handle_move(f->w, &f->sc, held[0], (float[3]){0.0f, 0.02f, 0.01f}), 0);
+    assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    assert_memory_equal(mesh_of(f)->current, mesh_of(f)->rest.positions, bytes); /* its handles are not there yet */
+    assert_int_equal(handle_release(f->w, &f->sc, held[1]), 0);
+    assert_int_equal(handle_move(f->w, &f->sc, held[0], (float[3]){0.0f, 0.03f, 0.01f}), 0);
+    assert_int_equal(ecs_progress(f->w, 1.0 / 60.0), 0);
+    atomic_store(&g_hold_worker, 0);
+    settle(f);
+    mc = mesh_of(f);
+    assert_int_equal(deform_of(f)->interim_count, 0);
+    assert_int_equal(deform_of(f)->roi_count, 1);
+    assert_int_equal(deform_of(f)->prebound, before - 1); /* the held part's state alone is in use */
+    assert_true(mc->current[3 * v[0] + 1] - mc->rest.positions[3 * v[0] + 1] > 0.0f);
+    assert_int_equal(handle_release(f->w, &f->sc, held[0]), 0);
+    settle(f);
+    assert_int_equal(deform_of(f)->prebound, before);
+}
+
 /* One of the two fingers lifts before the merged binding is ready: the
  * other's part bends on in the next frame (its own ROI again, not waiting
  * for the stale job), and every state goes back when it lifts too. */
@@ -1077,6 +1164,9 @@ int main(void)
                                         setup, teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_default_finger_lifts_before_the_merged_bind, setup,
                                         teardown),
+        cmocka_unit_test_setup_teardown(test_deform_system_default_unmoved_finger_is_not_solved, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_deform_system_default_unmoved_touching_parts_get_handles_on_the_job_thread,
+                                        setup, teardown),
         cmocka_unit_test_setup_teardown(test_deform_system_volume_toggle, setup_laplacian, teardown),
         cmocka_unit_test(test_deform_system_volume_refused_on_open_mesh),
     };

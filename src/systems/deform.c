@@ -46,8 +46,6 @@
 
 static bool solver_fallback(ecs_world_t *w, const scene_components_t *sc, deform_t *df,
                             const mt_solver_vtable_t *failed, const char *why);
-static void warm_from_shown(deform_binding_t *b, const mesh_component_t *mc);
-static void interim_retire(deform_t *df);
 
 void binding_free(deform_binding_t *b)
 {
@@ -131,6 +129,7 @@ int binding_alloc(deform_binding_t *b, const ecs_entity_t *handles)
         !b->t_request || !b->handle_of || !b->moves_seen)
         return MT_ERR_NOMEM;
     memcpy(b->handle_of, handles, sizeof(ecs_entity_t) * b->handle_count);
+    b->unmoved = true; /* bound, or taken from the cache rewound (prebind_retire) */
     for (uint32_t r = 0; r < nr; r++) {
         const roi_t *roi = &b->rois.rois[r];
         b->solved[r] = malloc(sizeof(float) * solver_result_floats(roi->n)); /* + guard: solver_solve_checked */
@@ -159,7 +158,7 @@ int roi_volume_bind(const volume_mesh_t *vm, const partition_result_t *parts, co
 }
 
 /* Volume states for every ROI of `b` (any thread: the volume mesh is read-only). */
-static int binding_attach_volume(deform_binding_t *b, const volume_mesh_t *vm, const partition_result_t *parts,
+int binding_attach_volume(deform_binding_t *b, const volume_mesh_t *vm, const partition_result_t *parts,
                                  mt_diag_t *d)
 {
     uint32_t nr = b->rois.count;
@@ -378,7 +377,7 @@ static uint32_t gather_handles(ecs_world_t *w, const scene_components_t *sc, ecs
 /* A warm-started solver's states put at the pose shown (mc->current, the
  * ROIs' vertices through their welded representatives), so that a binding
  * taking over from others goes on from what the user sees. */
-static void warm_from_shown(deform_binding_t *b, const mesh_component_t *mc)
+void warm_from_shown(deform_binding_t *b, const mesh_component_t *mc)
 {
     if (b->vt != solver_arap_reach())
         return;
@@ -388,73 +387,8 @@ static void warm_from_shown(deform_binding_t *b, const mesh_component_t *mc)
             memcpy(b->previous[r] + 3 * (size_t)i, mc->current + 3 * (size_t)mc->topology.welded_rep[roi->welded[i]],
                    sizeof(float) * 3);
         arap_reach_warm(b->states[r], b->previous[r]);
-    }
-}
-
-/* The interim parts back to the cache (their warm start rewound), as a
- * release gives them; what they showed stays until the next show. */
-static void interim_retire(deform_t *df)
-{
-    for (uint32_t i = 0; i < df->interim_count; i++)
-        prebind_retire(df, df->interim[i]);
-    df->interim_count = 0;
-}
-
-/* Fingers on parts that touch make one ROI (Algorithm 3.1), which no
- * prebound part is, so it binds on the job thread (at 20k, four fingers on
- * the four parts of bench frame's figure: the fallback ball over the whole
- * figure, 0.6-0.8 s under load). Meanwhile each prebound part under fingers
- * takes its own fingers on its own ROI (bind_prebound_part: its ring held),
- * in this frame, warm-started from the pose shown; the solve system shows
- * them until the merged binding is ready. Their moving vertices are their
- * parts' and so disjoint: each vertex has one writer, and a seam between two
- * of them is held by both rings (it bends at the merged binding). */
-static void interim_start(deform_t *df, const mesh_component_t *mc, const partition_result_t *parts,
-                          const mt_solver_vtable_t *vt, const volume_mesh_t *vm, const roi_handle_t *handles,
-                          const ecs_entity_t *entities, uint32_t n)
-{
-    df->interim_generation = df->generation;
-    df->last_interim = 0;
-    if (!parts || !vt || !df->prebind)
-        return;
-    double cpu0 = mt_thread_cpu_now();
-    uint8_t done[HANDLE_MAX] = {0};
-    for (uint32_t i = 0; i < n && df->interim_count < HANDLE_MAX; i++) {
-        if (done[i] || handles[i].vertex >= parts->vertex_count)
-            continue;
-        uint32_t part = parts->part_of_vertex[handles[i].vertex];
-        roi_handle_t sub[HANDLE_MAX];
-        ecs_entity_t ent[HANDLE_MAX];
-        uint32_t m = 0;
-        for (uint32_t j = i; j < n; j++)
-            if (!done[j] && handles[j].vertex < parts->vertex_count && parts->part_of_vertex[handles[j].vertex] == part) {
-                sub[m] = handles[j];
-                ent[m++] = entities[j];
-                done[j] = 1;
-            }
-        roi_desc_t rd = {.topology = &mc->topology, .positions = mc->rest.positions, .parts = parts,
-                         .handles = sub, .handle_count = m};
-        deform_binding_t *b = bind_prebound_part(df, &rd, ent, vt);
-        if (!b)
-            continue;
-        if (!prebound_fits_frame(b)) {
-            prebind_retire(df, b);
-            continue;
-        }
-        mt_diag_t d = {{0}};
-        if (prebound_set_handles(b, &d) || (vm && binding_attach_volume(b, vm, parts, &d))) {
-            MT_WARN("deform", "%s", d.msg);
-            prebind_drop(df, b);
-            continue;
-        }
-        warm_from_shown(b, mc);
-        df->interim[df->interim_count++] = b;
-    }
-    df->last_interim = df->interim_count;
-    if (df->interim_count) {
-        df->dirty = true;
-        MT_INFO("deform", "%u prebound part(s) bend while the merged ROI binds (frame thread CPU %.2f ms)",
-                df->interim_count, 1e3 * (mt_thread_cpu_now() - cpu0));
+        if (b->unmoved && memcmp(b->previous[r], roi->rest, sizeof(float) * 3 * (size_t)roi->n))
+            b->unmoved = false;
     }
 }
 
@@ -498,7 +432,7 @@ static void bind_system(ecs_world_t *w, void *user, double dt)
             for (uint32_t i = 0; i < n; i++)
                 hs[i] = (roi_handle_t){.vertex = mc->topology.weld[vertex[i] < mc->rest.vertex_count ? vertex[i] : 0]};
             if (p && !p->pending && p->seg)
-                interim_start(df, mc, segment_result(p->seg, p->k),
+                interim_start(w, sc, df, it.entity, mc, segment_result(p->seg, p->k),
                               df->solver ? df->solver : solver_find(SOLVER_DEFAULT_NAME),
                               df->volume_on ? df->volume_mesh : NULL, hs, set, n);
         }
@@ -507,6 +441,8 @@ static void bind_system(ecs_world_t *w, void *user, double dt)
             continue;
         if (df->interim_count == 1 && df->interim[0]->generation == df->generation &&
             df->interim[0]->handle_count == n) {
+            if (df->interim[0]->handles_pending)
+                continue; /* its handles are still being added: it stays when they are */
             /* The interim part is all the handle set needs (the fingers on
              * other parts lifted): it stays, as the binding. */
             prebind_retire(df, df->bound);
@@ -591,14 +527,20 @@ static void bind_system(ecs_world_t *w, void *user, double dt)
             continue;
         }
         df->last_bind_prebound = false;
-        if (!job->vt || jobs_submit(jr->jobs, bind_job_run, bind_job_done, job, NULL) != 0) {
+        if (!job->vt) {
+            free(job);
+            continue;
+        }
+        /* The interim parts first: the handles they leave to the job thread
+         * go ahead of the merged bind (interim_start). */
+        if (df->interim_generation != df->generation)
+            interim_start(w, sc, df, it.entity, mc, job->parts, job->vt, job->volume_mesh, job->handles,
+                          job->entities, job->handle_count);
+        if (jobs_submit(jr->jobs, bind_job_run, bind_job_done, job, NULL) != 0) {
             free(job);
             continue;
         }
         df->bind_pending = true;
-        if (df->interim_generation != df->generation)
-            interim_start(df, mc, job->parts, job->vt, job->volume_mesh, job->handles, job->entities,
-                          job->handle_count);
     }
 }
 
@@ -739,6 +681,15 @@ static bool binding_moved(ecs_world_t *w, const scene_components_t *sc, const de
     return false;
 }
 
+/* Whether a ROI's handles ask for no translation at all (each exactly 0). */
+static bool at_rest_request(const float *t, uint32_t handle_count)
+{
+    for (uint32_t i = 0; i < 3 * handle_count; i++)
+        if (t[i] != 0.0f)
+            return false;
+    return true;
+}
+
 /* Solves binding b for its handles' translations (every ROI when `all`,
  * else those whose translations changed or that are settling) and shows
  * the result, unless the volume system corrects it first. */
@@ -794,9 +745,22 @@ static void solve_binding(ecs_world_t *w, const scene_components_t *sc, deform_t
     for (uint32_t r = 0; r < b->rois.count && ok; r++) {
         if (b->still[r])
             continue; /* its pose stays what it was: nothing changed for it */
+        const roi_t *roi = &b->rois.rois[r];
+        if (reach && b->unmoved && at_rest_request(b->t_local[r], roi->view.handle_count)) {
+            /* The touch's own frame: the fingers are down where they
+             * touched and the state is at rest. Rest is then the solve's
+             * answer (the ARAP energy, the pulls and the volume term are
+             * all zero there), so it is shown without solving: one
+             * iteration of every part under a finger cost that frame 14 ms
+             * of the frame thread's CPU at 20k (four fingers) and 107 ms at
+             * 160k. The state is left as it was; the first move solves. */
+            memcpy(b->solved[r], roi->rest, sizeof(float) * 3 * (size_t)roi->n);
+            memset(b->t_solved[r], 0, sizeof(float) * 3 * (size_t)roi->view.handle_count);
+            b->still[r] = 1;
+            continue;
+        }
         df->last_solves++;
         mt_diag_t sd = {{0}};
-        const roi_t *roi = &b->rois.rois[r];
         size_t n3 = 3 * (size_t)roi->n;
         memcpy(b->previous[r], b->solved[r], sizeof(float) * n3);
         memcpy(b->t_solved[r], b->t_local[r], sizeof(float) * 3 * (size_t)roi->view.handle_count);
@@ -808,6 +772,7 @@ static void solve_binding(ecs_world_t *w, const scene_components_t *sc, deform_t
         }
         b->still[r] = solve_settled(b, r);
         more = more || !b->still[r];
+        b->unmoved = false;
     }
     if (!ok) {
         b->settle_left = 0;
@@ -874,7 +839,8 @@ static void solve_system(ecs_world_t *w, void *user, double dt)
         double flops[HANDLE_MAX] = {0}, total = 0.0;
         for (uint32_t i = 0; i < count; i++) {
             moved[i] = binding_moved(w, sc, list[i]);
-            go[i] = all || moved[i] || list[i]->settle_left > 0;
+            /* An interim part whose handles the job thread adds waits. */
+            go[i] = !list[i]->handles_pending && (all || moved[i] || list[i]->settle_left > 0);
             for (uint32_t r = 0; go[i] && list[i]->vt == solver_arap_reach() && r < list[i]->rois.count; r++) {
                 arap_reach_info_t ai;
                 arap_reach_get_info(list[i]->states[r], &ai);
@@ -948,7 +914,8 @@ static void deform_remove(ecs_world_t *w, const scene_components_t *sc, ecs_enti
     binding_free(df->bound);
     df->bound = NULL;
     for (uint32_t i = 0; i < df->interim_count; i++)
-        binding_free(df->interim[i]);
+        if (!df->interim[i]->handles_pending) /* else the job's done frees it */
+            binding_free(df->interim[i]);
     df->interim_count = 0;
     prebind_destroy(&df->prebind);
     volume_mesh_t *vm = df->volume_mesh;

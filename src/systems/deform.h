@@ -56,6 +56,7 @@ typedef struct deform {
     bool last_bind_rehandled; /* ... and put the handles on the part's own ROI (no ROI built) */
     uint32_t last_solves;     /* ROIs solved in the last frame that solved (a still, settled part is not) */
     uint32_t last_interim;    /* parts the last grab bent in its frame while its merged ROI bound */
+    uint32_t last_interim_deferred; /* ... of which the job thread added the handles (the fingers had not moved) */
     bool dirty;               /* the shown positions lag the handles: the solve runs this frame */
 
     /* Volume preservation (issue 5, DESIGN §4): after every solve, one λ per

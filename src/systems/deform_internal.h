@@ -44,6 +44,11 @@ struct deform_binding {
     float **t_solved;         /* rois.count arrays of handle_count×3: the translations of the last solve */
     uint8_t *still;           /* rois.count: the last solve had nothing more to give for its translations */
     double seconds_handles;   /* prebound: what set_handles took (wall), for the log */
+    bool handles_pending;     /* an interim part whose set_handles runs on the job thread (deform_interim.c):
+                               * the frame thread neither solves nor frees it until the job's done */
+    bool retire_when_done;    /* ... retired meanwhile: the job's done gives it back */
+    bool unmoved;             /* every state is at its rest pose (bound, or rewound and warm-started from rest)
+                               * and none was solved since: a solve for zero translations would give rest */
     float *blend_from;        /* rest.vertex_count×3: the pose shown when it took over from interim parts */
     uint32_t blend_left;      /* frames of the hand-over's fade still to show (deform.c show) */
 };
@@ -57,7 +62,29 @@ int binding_alloc(deform_binding_t *b, const ecs_entity_t *handles);
 int roi_volume_bind(const volume_mesh_t *vm, const partition_result_t *parts, const roi_t *roi,
                     volume_state_t **out, mt_diag_t *d);
 
+/* A warm-started solver's states put at the pose shown (clears `unmoved`
+ * where that pose is not the ROI's rest). */
+void warm_from_shown(deform_binding_t *b, const mesh_component_t *mc);
+/* Volume states for every ROI of `b` (any thread). */
+int binding_attach_volume(deform_binding_t *b, const volume_mesh_t *vm, const partition_result_t *parts,
+                          mt_diag_t *d);
+
+/* ---- deform_interim.c ---- */
+
+/* Each prebound part under the fingers of a handle set whose merged ROI
+ * binds on the job thread bends on its own ROI meanwhile (df->interim). */
+void interim_start(ecs_world_t *w, const scene_components_t *sc, deform_t *df, ecs_entity_t entity,
+                   const mesh_component_t *mc, const partition_result_t *parts, const mt_solver_vtable_t *vt,
+                   const volume_mesh_t *vm, const roi_handle_t *handles, const ecs_entity_t *entities, uint32_t n);
+/* The interim parts back to the cache (their warm start rewound), as a
+ * release gives them; one whose handles the job thread still adds goes back
+ * when that job is done. What they showed stays until the next show. */
+void interim_retire(deform_t *df);
+
 /* ---- deform_prebind.c ---- */
+
+/* A part's prebinding is in flight on the job thread. */
+bool prebind_busy(const prebind_cache_t *c);
 
 /* The same-frame path: when every ROI of the new handle set is a prebound
  * part, a binding made of those states (their handles not yet set); NULL if not. */

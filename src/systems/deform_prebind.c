@@ -322,6 +322,36 @@ deform_binding_t *bind_prebound_part(deform_t *df, const roi_desc_t *rd, const e
     return NULL;
 }
 
+/* Whether two handles of `rd` lie on two parts that touch (the partition's
+ * adjacency). Algorithm 3.1 (roi_set_build) puts such handles in one ROI,
+ * which holds both parts' vertices and so is no prebound part (a prebound
+ * ROI is one part and its ring): the merged ROI need not be built on the
+ * frame thread to learn that (at 20k, four fingers on the four parts of
+ * bench frame's figure: 5 ms of CPU in the touch's frame, a 11.6k-vertex
+ * ROI built and dropped). Pairs of handles × the adjacency's pairs: both
+ * are small (HANDLE_MAX; one pair per touching couple of parts). */
+static bool handles_on_touching_parts(const roi_desc_t *rd)
+{
+    const partition_result_t *p = rd->parts;
+    if (!p || !p->adjacency)
+        return false;
+    for (uint32_t h = 0; h < rd->handle_count; h++)
+        for (uint32_t g = 0; g < h; g++) {
+            uint32_t vh = rd->handles[h].vertex, vg = rd->handles[g].vertex;
+            if (vh >= p->vertex_count || vg >= p->vertex_count)
+                continue;
+            uint32_t a = p->part_of_vertex[vg], b = p->part_of_vertex[vh];
+            if (a == b || a >= p->part_count || b >= p->part_count)
+                continue;
+            for (uint32_t k = 0; k < p->adjacency_count; k++) {
+                uint32_t x = p->adjacency[2 * k], y = p->adjacency[2 * k + 1];
+                if ((x == a && y == b) || (x == b && y == a))
+                    return true;
+            }
+        }
+    return false;
+}
+
 /* The same-frame path: when every ROI of the new handle set is a prebound
  * part, take those states and add the handles (set_handles) right here. */
 deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, const ecs_entity_t *handles,
@@ -329,7 +359,7 @@ deform_binding_t *bind_from_prebound(deform_t *df, const roi_desc_t *rd, const e
 {
     deform_binding_t *b = bind_prebound_part(df, rd, handles, vt);
     prebind_cache_t *c = df->prebind;
-    if (b || !c || c->vt != vt || !vt->set_handles || c->count == 0)
+    if (b || !c || c->vt != vt || !vt->set_handles || c->count == 0 || handles_on_touching_parts(rd))
         return b;
     if (!(b = calloc(1, sizeof *b)))
         return NULL;
@@ -510,6 +540,8 @@ bool prebound_fits_frame(const deform_binding_t *b)
 }
 
 uint32_t prebind_count(const prebind_cache_t *c) { return c ? c->count : 0; }
+
+bool prebind_busy(const prebind_cache_t *c) { return c && c->pending; }
 
 void prebind_destroy(prebind_cache_t **c)
 {
