@@ -132,7 +132,9 @@ int binding_alloc(deform_binding_t *b, const ecs_entity_t *handles)
     b->unmoved = true; /* bound, or taken from the cache rewound (prebind_retire) */
     for (uint32_t r = 0; r < nr; r++) {
         const roi_t *roi = &b->rois.rois[r];
-        b->solved[r] = malloc(sizeof(float) * solver_result_floats(roi->n)); /* + guard: solver_solve_checked */
+        /* + guard: solver_solve_checked; zeroed, so that the first solve of a
+         * direct solver compares its answer with something defined (solve_settled) */
+        b->solved[r] = calloc(solver_result_floats(roi->n), sizeof(float));
         b->t_local[r] = calloc(3 * (size_t)(roi->view.handle_count ? roi->view.handle_count : 1), sizeof(float));
         b->previous[r] = malloc(sizeof(float) * 3 * (size_t)(roi->n ? roi->n : 1));
         b->t_solved[r] = calloc(3 * (size_t)(roi->view.handle_count ? roi->view.handle_count : 1), sizeof(float));
