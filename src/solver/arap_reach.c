@@ -685,8 +685,19 @@ static int reach_solve(void *state, const float *t, float *out, char *err, size_
     uint32_t it = 0;
     mt_diag_t d = {{0}};
     const double *shown = st->x;
+    /* The strain limit's controller acts at the first iteration after the
+     * targets moved and otherwise every REACH_STRAIN_PERIOD iterations,
+     * counted across solves, not at the start of every solve: with one
+     * iteration a solve (ROI 10k) it used to act at every iteration, before
+     * the strain had answered its last cut, and wound the pulls down past
+     * what the limit needs (bench deform's far pull with four handles: the
+     * scale 1 → 0.30 in 15 iterations, the strain then 1.04 against the
+     * limit 1.2, in the controller's dead band for good; 303 solves to that
+     * pose). Counted across solves it settles at the limit (scale 0.39,
+     * strain 1.200) in 211; with eight iterations a solve it acts where it
+     * did (docs/deformation.md, "Fewer solves to the converged pose"). */
     while (st->nu && it < st->iterations) {
-        int rc = reach_iterate(st, it == 0, &step, &t_local, &t_global, &d);
+        int rc = reach_iterate(st, it == 0 && moved, &step, &t_local, &t_global, &d);
         if (rc)
             return fail(err, err_len, rc, "arap-reach solve: %s", d.msg);
         shown = st->b; /* G of the last iterate: a global solution, not an extrapolation */

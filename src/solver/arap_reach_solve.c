@@ -795,9 +795,10 @@ static void aa_step(reach_state_t *st)
  * strain is below 80% of the limit, it is raised in proportion (by at most
  * half) back towards full force; in between it stays, so it settles. Every
  * change of the scale is a new fixed-point map (the acceleration starts
- * again), so it acts once every REACH_STRAIN_PERIOD iterations and at the
- * first of every solve -- in the app, once a frame. Returns 1 when the scale
- * changed. */
+ * again), so it acts once every REACH_STRAIN_PERIOD iterations, counted
+ * across solves, and at the first iteration after the targets moved
+ * (`first`; arap_reach.c's reach_solve) -- in the app, once a frame while a
+ * finger moves. Returns 1 when the scale changed. */
 #define REACH_STRAIN_PERIOD 8u
 static int strain_control(reach_state_t *st, int first)
 {
