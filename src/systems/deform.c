@@ -42,6 +42,14 @@
 #define HANDOVER_FRAMES 4u
 
 #define SOLVE_FRAME_FLOPS ARAP_REACH_FRAME_FLOPS
+/* While the fingers hold still (settling), a frame answers no touch: its
+ * solve may take twice the budget, so that the pose reaches where it goes
+ * in half the frames (issue 13: within 10 frames of the finger stopping;
+ * `bench frame` at 20k, one finger on an 11.3k-vertex ROI, one iteration a
+ * frame: 18 frames, 9 with two). The cost is the settle's frames only, one
+ * more iteration each (about 5 ms of CPU at ROI 10k on the shared 2-core
+ * machine), and the cap SOLVE_MAX_ITERATIONS still holds. */
+#define SETTLE_BUDGET_SHARE 2.0
 #define SOLVE_MAX_ITERATIONS ARAP_REACH_MAX_AUTO
 
 static bool solver_fallback(ecs_world_t *w, const scene_components_t *sc, deform_t *df,
@@ -736,7 +744,8 @@ static void solve_binding(ecs_world_t *w, const scene_components_t *sc, deform_t
         }
     }
     if (reach && flops > 0) {
-        double k = floor(SOLVE_FRAME_FLOPS / (flops + flops_elsewhere));
+        double budget = SOLVE_FRAME_FLOPS * (!moved && settling ? SETTLE_BUDGET_SHARE : 1.0);
+        double k = floor(budget / (flops + flops_elsewhere));
         uint32_t iters = k < 1 ? 1u : k > SOLVE_MAX_ITERATIONS ? SOLVE_MAX_ITERATIONS : (uint32_t)k;
         for (uint32_t r = 0; r < b->rois.count; r++)
             if (!b->still[r])
