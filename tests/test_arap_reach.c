@@ -522,6 +522,46 @@ static void test_arap_reach_strain_limit(void **state)
     fixture_free(&f);
 }
 
+/* The strain limit's controller acts on the iterations, not on how the host
+ * splits them into solves: the same jump of the target past the limit,
+ * solved 800 times with one iteration (ROI 10k in the app: one a frame) or
+ * 100 times with eight, ends in the same pose, bit for bit, at the same
+ * pull scale. It used to act at the start of every solve: with one
+ * iteration a solve it cut at every iteration, before the strain had
+ * answered the last cut, and wound the pull down further than eight
+ * iterations a solve did. */
+static void test_arap_reach_strain_limit_ignores_how_iterations_split_into_solves(void **state)
+{
+    (void)state;
+    fixture_t f;
+    fixture_arm(&f, 3000);
+    uint32_t n = f.roi->n;
+    float *a_out = malloc(sizeof(float) * 3 * n), *b_out = malloc(sizeof(float) * 3 * n);
+    assert_non_null(a_out);
+    assert_non_null(b_out);
+    float t[3] = {0.6f, 0.0f, 0.0f};
+    arap_reach_params_t one = {.no_reach = 1, .max_strain = 0.3, .iterations = 1, .tolerance = -1},
+                        eight = {.no_reach = 1, .max_strain = 0.3, .iterations = 8, .tolerance = -1};
+    void *a = bind_ok(&f.roi->view, &one), *b = bind_ok(&f.roi->view, &eight);
+    for (int k = 0; k < 800; k++)
+        solve_ok(a, t, a_out);
+    for (int k = 0; k < 100; k++)
+        solve_ok(b, t, b_out);
+    arap_reach_info_t ia, ib;
+    arap_reach_get_info(a, &ia);
+    arap_reach_get_info(b, &ib);
+    print_message("  one iteration a solve: pull scale %.4f, strain %.4f; eight: %.4f, %.4f; largest difference %.3g\n",
+                  ia.pull_scale, ia.strain, ib.pull_scale, ib.strain, max_diff(a_out, b_out, n));
+    assert_true(ib.pull_scale < 1.0); /* the limit acted */
+    assert_true(ia.pull_scale == ib.pull_scale);
+    assert_memory_equal(a_out, b_out, sizeof(float) * 3 * n);
+    solver_arap_reach()->release(a);
+    solver_arap_reach()->release(b);
+    free(a_out);
+    free(b_out);
+    fixture_free(&f);
+}
+
 /* The volume term keeps the arm's volume inside its band: with a band of
  * 0.1% the whole mesh's volume after a strong bend is V0 within 0.1% of the
  * arm's volume; with no term it is not. An open patch gets no term. */
@@ -877,6 +917,7 @@ int main(void)
         cmocka_unit_test(test_arap_reach_handle_keeps_its_orientation),
         cmocka_unit_test(test_arap_reach_short_drag_past_reach_keeps_the_hand_near),
         cmocka_unit_test(test_arap_reach_strain_limit),
+        cmocka_unit_test(test_arap_reach_strain_limit_ignores_how_iterations_split_into_solves),
         cmocka_unit_test(test_arap_reach_volume_band),
         cmocka_unit_test(test_arap_reach_energy_and_acceleration),
         cmocka_unit_test(test_arap_reach_maps_reproduce_the_rest_sums),
