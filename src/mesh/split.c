@@ -254,6 +254,32 @@ void mesh_normal_groups_free(mesh_normal_groups_t *g)
     memset(g, 0, sizeof *g);
 }
 
+/* (b−a)×(c−a) of face f: |cross| is twice the area (Max 1999). One
+ * function for the full and the incremental evaluation, so both give the
+ * same bits. */
+static inline void face_cross(const float *pos, const uint32_t *f, float out[3])
+{
+    const float *pa = pos + 3 * (size_t)f[0], *pb = pos + 3 * (size_t)f[1], *pc = pos + 3 * (size_t)f[2];
+    float e1x = pb[0] - pa[0], e1y = pb[1] - pa[1], e1z = pb[2] - pa[2];
+    float e2x = pc[0] - pa[0], e2y = pc[1] - pa[1], e2z = pc[2] - pa[2];
+    out[0] = e1y * e2z - e1z * e2y;
+    out[1] = e1z * e2x - e1x * e2z;
+    out[2] = e1x * e2y - e1y * e2x;
+}
+
+/* The unit normal of the sum s, or (0,0,0) when there is none. */
+static inline void store_normal(const float s[3], float *o)
+{
+    float mx = fmaxf(fabsf(s[0]), fmaxf(fabsf(s[1]), fabsf(s[2])));
+    if (mx > 0.0f && isfinite(mx) && !isnan(s[0]) && !isnan(s[1]) && !isnan(s[2])) {
+        float x = s[0] / mx, y = s[1] / mx, z = s[2] / mx;
+        float inv = 1.0f / sqrtf(x * x + y * y + z * z);
+        o[0] = x * inv, o[1] = y * inv, o[2] = z * inv;
+    } else {
+        o[0] = o[1] = o[2] = 0.0f;
+    }
+}
+
 void mesh_normal_groups_eval(const mesh_normal_groups_t *g, const float *pos, const uint32_t *faces,
                              const uint32_t *which, uint32_t n, float *normals)
 {
@@ -267,27 +293,165 @@ void mesh_normal_groups_eval(const mesh_normal_groups_t *g, const float *pos, co
         float s[3] = {0.0f, 0.0f, 0.0f};
         for (uint32_t j = g->face_offset[gi]; j < g->face_offset[gi + 1]; j++) {
             const uint32_t *f = faces + 3 * (size_t)g->faces[j];
-            const float *pa = pos + 3 * (size_t)f[0], *pb = pos + 3 * (size_t)f[1], *pc = pos + 3 * (size_t)f[2];
-            float e1x = pb[0] - pa[0], e1y = pb[1] - pa[1], e1z = pb[2] - pa[2];
-            float e2x = pc[0] - pa[0], e2y = pc[1] - pa[1], e2z = pc[2] - pa[2];
-            float cx = e1y * e2z - e1z * e2y, cy = e1z * e2x - e1x * e2z, cz = e1x * e2y - e1y * e2x;
+            float c[3];
+            face_cross(pos, f, c);
             int times = 0;
-            for (int c = 0; c < 3; c++)
-                times += g->of_vertex[f[c]] == gi;
+            for (int k3 = 0; k3 < 3; k3++)
+                times += g->of_vertex[f[k3]] == gi;
             for (int t = 0; t < times; t++) {
-                s[0] += cx;
-                s[1] += cy;
-                s[2] += cz;
+                s[0] += c[0];
+                s[1] += c[1];
+                s[2] += c[2];
             }
         }
-        float *o = normals + 3 * (size_t)gi;
-        float mx = fmaxf(fabsf(s[0]), fmaxf(fabsf(s[1]), fabsf(s[2])));
-        if (mx > 0.0f && isfinite(mx) && !isnan(s[0]) && !isnan(s[1]) && !isnan(s[2])) {
-            float x = s[0] / mx, y = s[1] / mx, z = s[2] / mx;
-            float inv = 1.0f / sqrtf(x * x + y * y + z * z);
-            o[0] = x * inv, o[1] = y * inv, o[2] = z * inv;
-        } else {
-            o[0] = o[1] = o[2] = 0.0f;
+        store_normal(s, normals + 3 * (size_t)gi);
+    }
+}
+
+/* ---- the incremental evaluation ------------------------------------------------ */
+
+void mesh_normal_cache_free(mesh_normal_cache_t *c)
+{
+    if (!c)
+        return;
+    free(c->vf_offset);
+    free(c->vf);
+    free(c->gf_offset);
+    free(c->gf);
+    free(c->cross);
+    free(c->face_mark);
+    free(c->group_mark);
+    free(c->face_list);
+    free(c->group_list);
+    memset(c, 0, sizeof *c);
+}
+
+int mesh_normal_cache_build(const mesh_normal_groups_t *g, const uint32_t *faces, uint32_t nf, const float *pos,
+                            mesh_normal_cache_t *c, float *normals)
+{
+    memset(c, 0, sizeof *c);
+    uint32_t nv = g->vertex_count, ng = g->count;
+    size_t gf_total = 0;
+    for (uint32_t gi = 0; gi < ng; gi++)
+        for (uint32_t j = g->face_offset[gi]; j < g->face_offset[gi + 1]; j++)
+            for (int k = 0; k < 3; k++)
+                gf_total += g->of_vertex[faces[3 * (size_t)g->faces[j] + k]] == gi;
+    c->vertex_count = nv;
+    c->face_count = nf;
+    c->group_count = ng;
+    c->vf_offset = calloc((size_t)nv + 1, sizeof(uint32_t));
+    c->vf = malloc(sizeof(uint32_t) * (3 * (size_t)nf + 1));
+    c->gf_offset = malloc(sizeof(uint32_t) * ((size_t)ng + 1));
+    c->gf = malloc(sizeof(uint32_t) * (gf_total + 1));
+    c->cross = malloc(sizeof(float) * (3 * (size_t)nf + 1));
+    c->face_mark = calloc((size_t)nf + 1, 1);
+    c->group_mark = calloc((size_t)ng + 1, 1);
+    c->face_list = malloc(sizeof(uint32_t) * ((size_t)nf + 1));
+    c->group_list = malloc(sizeof(uint32_t) * ((size_t)ng + 1));
+    if (!c->vf_offset || !c->vf || !c->gf_offset || !c->gf || !c->cross || !c->face_mark || !c->group_mark ||
+        !c->face_list || !c->group_list) {
+        mesh_normal_cache_free(c);
+        return MT_ERR_NOMEM;
+    }
+    /* Vertex -> incident faces, ascending, a face once per distinct corner. */
+    for (uint32_t f = 0; f < nf; f++)
+        for (int k = 0; k < 3; k++) {
+            const uint32_t *t = faces + 3 * (size_t)f;
+            if ((k > 0 && t[k] == t[0]) || (k > 1 && t[k] == t[1]))
+                continue;
+            c->vf_offset[t[k] + 1]++;
+        }
+    for (uint32_t v = 0; v < nv; v++)
+        c->vf_offset[v + 1] += c->vf_offset[v];
+    for (uint32_t f = 0; f < nf; f++)
+        for (int k = 0; k < 3; k++) {
+            const uint32_t *t = faces + 3 * (size_t)f;
+            if ((k > 0 && t[k] == t[0]) || (k > 1 && t[k] == t[1]))
+                continue;
+            c->vf[c->vf_offset[t[k]]++] = f;
+        }
+    for (uint32_t v = nv; v > 0; v--)
+        c->vf_offset[v] = c->vf_offset[v - 1];
+    c->vf_offset[0] = 0;
+    /* Group -> faces in mesh_normal_groups_eval's order, a face repeated once
+     * per corner in the group: summing the list is eval's sum, term by term. */
+    size_t at = 0;
+    for (uint32_t gi = 0; gi < ng; gi++) {
+        c->gf_offset[gi] = (uint32_t)at;
+        for (uint32_t j = g->face_offset[gi]; j < g->face_offset[gi + 1]; j++)
+            for (int k = 0; k < 3; k++)
+                if (g->of_vertex[faces[3 * (size_t)g->faces[j] + k]] == gi)
+                    c->gf[at++] = g->faces[j];
+    }
+    c->gf_offset[ng] = (uint32_t)at;
+    for (uint32_t f = 0; f < nf; f++)
+        face_cross(pos, faces + 3 * (size_t)f, c->cross + 3 * (size_t)f);
+    for (uint32_t gi = 0; gi < ng; gi++) {
+        float s[3] = {0.0f, 0.0f, 0.0f};
+        for (uint32_t j = c->gf_offset[gi]; j < c->gf_offset[gi + 1]; j++) {
+            const float *x = c->cross + 3 * (size_t)c->gf[j];
+            s[0] += x[0];
+            s[1] += x[1];
+            s[2] += x[2];
+        }
+        store_normal(s, normals + 3 * (size_t)gi);
+    }
+    return 0;
+}
+
+uint32_t mesh_normal_cache_update(mesh_normal_cache_t *c, const mesh_normal_groups_t *g, const uint32_t *faces,
+                                  const float *pos, const uint32_t *moved, uint32_t n, float *normals,
+                                  const uint32_t **changed)
+{
+    uint32_t nfd = 0, ngd = 0;
+    uint8_t *fm = c->face_mark, *gm = c->group_mark;
+    uint32_t *fl = c->face_list, *gl = c->group_list;
+    const uint32_t *of = g->of_vertex;
+    /* 1. The faces around the moved vertices; a moved vertex's own group
+     * changes even when no face has area (its position is drawn). */
+    for (uint32_t k = 0; k < n; k++) {
+        uint32_t v = moved[k];
+        if (!gm[of[v]]) {
+            gm[of[v]] = 1;
+            gl[ngd++] = of[v];
+        }
+        for (uint32_t j = c->vf_offset[v]; j < c->vf_offset[v + 1]; j++) {
+            uint32_t f = c->vf[j];
+            if (!fm[f]) {
+                fm[f] = 1;
+                fl[nfd++] = f;
+            }
         }
     }
+    /* 2. Their cross products once each, and the groups of their corners
+     * (every group whose sum has one of these faces in it). */
+    for (uint32_t k = 0; k < nfd; k++) {
+        uint32_t f = fl[k];
+        const uint32_t *t = faces + 3 * (size_t)f;
+        fm[f] = 0;
+        face_cross(pos, t, c->cross + 3 * (size_t)f);
+        for (int i = 0; i < 3; i++) {
+            uint32_t gi = of[t[i]];
+            if (!gm[gi]) {
+                gm[gi] = 1;
+                gl[ngd++] = gi;
+            }
+        }
+    }
+    /* 3. Those groups' sums, term by term as mesh_normal_groups_eval. */
+    for (uint32_t k = 0; k < ngd; k++) {
+        uint32_t gi = gl[k];
+        gm[gi] = 0;
+        float s[3] = {0.0f, 0.0f, 0.0f};
+        for (uint32_t j = c->gf_offset[gi]; j < c->gf_offset[gi + 1]; j++) {
+            const float *x = c->cross + 3 * (size_t)c->gf[j];
+            s[0] += x[0];
+            s[1] += x[1];
+            s[2] += x[2];
+        }
+        store_normal(s, normals + 3 * (size_t)gi);
+    }
+    if (changed)
+        *changed = gl;
+    return ngd;
 }

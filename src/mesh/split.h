@@ -57,4 +57,35 @@ void mesh_normal_groups_free(mesh_normal_groups_t *g);
 void mesh_normal_groups_eval(const mesh_normal_groups_t *g, const float *positions, const uint32_t *faces,
                              const uint32_t *which, uint32_t n, float *normals);
 
+/* Normals of a deforming mesh, kept up to date from the vertices that moved
+ * (the renderer's per-frame update): each face's cross product is cached,
+ * and a moved vertex recomputes only its faces and the groups of their
+ * corners. The sums are mesh_normal_groups_eval's, term by term in the same
+ * order, so the normals are bit-identical to a full evaluation at the same
+ * positions. Owns its arrays; `g` and `faces` are the caller's and must
+ * outlive it. */
+typedef struct mesh_normal_cache {
+    uint32_t vertex_count, face_count, group_count;
+    uint32_t *vf_offset, *vf;   /* CSR vertex -> incident faces */
+    uint32_t *gf_offset, *gf;   /* CSR group -> its faces, one entry per corner in the group */
+    float *cross;               /* face_count×3: (b−a)×(c−a) at the positions last seen */
+    uint8_t *face_mark, *group_mark; /* scratch, zero between calls */
+    uint32_t *face_list, *group_list;
+} mesh_normal_cache_t;
+
+/* Builds the cache over g (from `faces`, nf×3 < g->vertex_count) at `pos`
+ * and writes every group's normal into normals (g->count×3). Returns 0 or
+ * MT_ERR_NOMEM (*c zeroed). */
+int mesh_normal_cache_build(const mesh_normal_groups_t *g, const uint32_t *faces, uint32_t nf, const float *pos,
+                            mesh_normal_cache_t *c, float *normals);
+/* The vertices in `moved` (n, distinct, < vertex_count) are at new `pos`:
+ * recomputes the normals of every group they change (the moved vertices'
+ * own groups and the groups of every face around them) into normals.
+ * Returns how many, with *changed (if not NULL) listing them (valid until the
+ * next call). No allocation; O(the moved vertices' neighbourhood). */
+uint32_t mesh_normal_cache_update(mesh_normal_cache_t *c, const mesh_normal_groups_t *g, const uint32_t *faces,
+                                  const float *pos, const uint32_t *moved, uint32_t n, float *normals,
+                                  const uint32_t **changed);
+void mesh_normal_cache_free(mesh_normal_cache_t *c);
+
 #endif

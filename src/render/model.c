@@ -214,8 +214,11 @@ int render__white_create(render_t *r, mt_diag_t *d)
 
 void render__model_release(render_t *r)
 {
-    for (uint32_t i = 0; i < RENDER_FRAMES_IN_FLIGHT; i++)
+    for (uint32_t i = 0; i < RENDER_FRAMES_IN_FLIGHT; i++) {
         render__buffer_destroy(r, &r->slots[i].verts);
+        free(r->slots[i].stale);
+        r->slots[i].stale = NULL;
+    }
     render__buffer_destroy(r, &r->index_buf);
     render__buffer_destroy(r, &r->static_buf);
     render__buffer_destroy(r, &r->dummy);
@@ -233,15 +236,17 @@ void render__model_release(render_t *r)
     free(r->tint);
     free(r->faces_src);
     free(r->group_nrm);
-    free(r->group_dirty);
-    free(r->dirty_list);
+    free(r->moved);
+    free(r->gd_offset);
+    free(r->gd);
+    mesh_normal_cache_free(&r->ncache);
     mesh_normal_groups_free(&r->groups);
     r->textures = NULL;
     r->mats = NULL;
     r->draws = NULL;
-    r->src_of = r->faces_src = r->dirty_list = NULL;
+    r->src_of = r->faces_src = r->moved = r->gd_offset = r->gd = NULL;
     r->src_pos = r->draw_pos = r->draw_nrm = r->tint = r->group_nrm = NULL;
-    r->group_dirty = NULL;
+    r->stale_words = 0;
     r->texture_count = r->mat_count = r->draw_count = 0;
     r->nsrc = r->nv = r->nf = 0;
     r->has_uv = r->has_color = r->tint_on = false;
@@ -424,12 +429,33 @@ static int static_streams_create(render_t *r, const render_mesh_desc_t *m, mt_di
 
 static void mark_all_dirty(render_t *r)
 {
+    uint32_t nblk = (r->nv + RENDER_STALE_BLOCK - 1) >> RENDER_STALE_SHIFT;
     for (uint32_t i = 0; i < RENDER_FRAMES_IN_FLIGHT; i++) {
-        r->slots[i].dirty_lo = 0;
-        r->slots[i].dirty_hi = r->nv;
+        for (uint32_t b = 0; b < nblk; b++)
+            r->slots[i].stale[b >> 6] |= 1ull << (b & 63u);
         r->slots[i].tint_gen = 0;
     }
     r->tint_gen++;
+}
+
+/* The CSR group -> drawn vertices (ascending), for the per-frame update. */
+static int group_drawn_create(render_t *r)
+{
+    uint32_t ng = r->groups.count;
+    r->gd_offset = calloc((size_t)ng + 1, sizeof(uint32_t));
+    r->gd = malloc(sizeof(uint32_t) * r->nv);
+    if (!r->gd_offset || !r->gd)
+        return MT_ERR_NOMEM;
+    for (uint32_t i = 0; i < r->nv; i++)
+        r->gd_offset[r->groups.of_vertex[r->src_of[i]] + 1]++;
+    for (uint32_t k = 0; k < ng; k++)
+        r->gd_offset[k + 1] += r->gd_offset[k];
+    for (uint32_t i = 0; i < r->nv; i++)
+        r->gd[r->gd_offset[r->groups.of_vertex[r->src_of[i]]]++] = i;
+    for (uint32_t k = ng; k > 0; k--)
+        r->gd_offset[k] = r->gd_offset[k - 1];
+    r->gd_offset[0] = 0;
+    return 0;
 }
 
 int render_set_mesh_desc(render_t *r, const render_mesh_desc_t *m, mt_diag_t *d)
@@ -476,13 +502,18 @@ int render_set_mesh_desc(render_t *r, const render_mesh_desc_t *m, mt_diag_t *d)
     }
     uint32_t ng = r->groups.count;
     r->group_nrm = malloc(sizeof(float) * 3 * (ng ? ng : 1));
-    r->group_dirty = calloc(ng ? ng : 1, 1);
-    r->dirty_list = malloc(sizeof(uint32_t) * (ng ? ng : 1));
-    if (!r->group_nrm || !r->group_dirty || !r->dirty_list) {
+    r->moved = malloc(sizeof(uint32_t) * ns);
+    r->stale_words = (nv + 64 * RENDER_STALE_BLOCK - 1) / (64 * RENDER_STALE_BLOCK);
+    for (uint32_t i = 0; i < RENDER_FRAMES_IN_FLIGHT; i++)
+        r->slots[i].stale = calloc(r->stale_words, sizeof(uint64_t));
+    bool slots_ok = true;
+    for (uint32_t i = 0; i < RENDER_FRAMES_IN_FLIGHT; i++)
+        slots_ok = slots_ok && r->slots[i].stale;
+    if (!r->group_nrm || !r->moved || !slots_ok || group_drawn_create(r) ||
+        mesh_normal_cache_build(&r->groups, r->faces_src, nf, r->src_pos, &r->ncache, r->group_nrm)) {
         err = mt_diag_set(d, MT_ERR_NOMEM, "render_set_mesh: out of memory for %u normal groups", ng);
         goto fail;
     }
-    mesh_normal_groups_eval(&r->groups, r->src_pos, r->faces_src, NULL, 0, r->group_nrm);
     for (uint32_t i = 0; i < nv; i++) {
         uint32_t s = r->src_of[i];
         memcpy(r->draw_pos + 3 * (size_t)i, r->src_pos + 3 * (size_t)s, sizeof(float) * 3);
@@ -580,54 +611,42 @@ int render_update_positions(render_t *r, const float *p)
         return MT_ERR_INVALID;
     if (r->nsrc == 0)
         return MT_ERR_USAGE;
-    /* 1. Moved vertices: every group that shares a face with a moved vertex's
-     * group has a new normal (its faces' normals changed). */
-    const mesh_normal_groups_t *g = &r->groups;
+    /* 1. The vertices that moved: compared with what was last given, so
+     * every writer of the positions (the solve, the volume correction,
+     * playback, undo) is caught and an unchanged vertex costs one compare. */
     uint32_t n = 0;
     for (uint32_t s = 0; s < r->nsrc; s++) {
         float *q = r->src_pos + 3 * (size_t)s;
-        if (memcmp(q, p + 3 * (size_t)s, sizeof(float) * 3) == 0)
+        const float *in = p + 3 * (size_t)s;
+        if (memcmp(q, in, sizeof(float) * 3) == 0)
             continue;
-        memcpy(q, p + 3 * (size_t)s, sizeof(float) * 3);
-        uint32_t gs = g->of_vertex[s];
-        if (!r->group_dirty[gs]) {
-            r->group_dirty[gs] = 1;
-            r->dirty_list[n++] = gs;
-        }
-        for (uint32_t j = g->face_offset[gs]; j < g->face_offset[gs + 1]; j++)
-            for (int c = 0; c < 3; c++) {
-                uint32_t gc = g->of_vertex[r->faces_src[3 * (size_t)g->faces[j] + c]];
-                if (!r->group_dirty[gc]) {
-                    r->group_dirty[gc] = 1;
-                    r->dirty_list[n++] = gc;
-                }
-            }
+        memcpy(q, in, sizeof(float) * 3);
+        r->moved[n++] = s;
     }
     if (n == 0)
         return 0;
-    /* 2. Their normals, exactly as a full recomputation would give them. */
-    mesh_normal_groups_eval(g, r->src_pos, r->faces_src, r->dirty_list, n, r->group_nrm);
-    /* 3. The drawn copies of those groups, and the range the slots copy. */
-    uint32_t lo = r->nv, hi = 0;
-    for (uint32_t i = 0; i < r->nv; i++) {
-        uint32_t s = r->src_of[i], gi = g->of_vertex[s];
-        if (!r->group_dirty[gi])
-            continue;
-        memcpy(r->draw_pos + 3 * (size_t)i, r->src_pos + 3 * (size_t)s, sizeof(float) * 3);
-        memcpy(r->draw_nrm + 3 * (size_t)i, r->group_nrm + 3 * (size_t)gi, sizeof(float) * 3);
-        lo = i < lo ? i : lo;
-        hi = i + 1;
-    }
-    for (uint32_t k = 0; k < n; k++)
-        r->group_dirty[r->dirty_list[k]] = 0;
-    for (uint32_t i = 0; i < RENDER_FRAMES_IN_FLIGHT && lo < hi; i++) {
-        render_slot_t *s = &r->slots[i];
-        if (s->dirty_lo >= s->dirty_hi) {
-            s->dirty_lo = lo;
-            s->dirty_hi = hi;
-        } else {
-            s->dirty_lo = lo < s->dirty_lo ? lo : s->dirty_lo;
-            s->dirty_hi = hi > s->dirty_hi ? hi : s->dirty_hi;
+    /* 2. The normals they change (their faces' groups), exactly as a full
+     * recomputation would give them. */
+    const uint32_t *changed;
+    uint32_t ng = mesh_normal_cache_update(&r->ncache, &r->groups, r->faces_src, r->src_pos, r->moved, n,
+                                           r->group_nrm, &changed);
+    /* 3. The drawn copies of those groups (a moved vertex's group is among
+     * them), marked stale in every slot: a slot still in flight catches up
+     * when it is next recorded. */
+    uint64_t *stale[RENDER_FRAMES_IN_FLIGHT];
+    for (uint32_t i = 0; i < RENDER_FRAMES_IN_FLIGHT; i++)
+        stale[i] = r->slots[i].stale;
+    for (uint32_t k = 0; k < ng; k++) {
+        uint32_t gi = changed[k];
+        const float *nrm = r->group_nrm + 3 * (size_t)gi;
+        for (uint32_t j = r->gd_offset[gi]; j < r->gd_offset[gi + 1]; j++) {
+            uint32_t i = r->gd[j];
+            memcpy(r->draw_pos + 3 * (size_t)i, r->src_pos + 3 * (size_t)r->src_of[i], sizeof(float) * 3);
+            memcpy(r->draw_nrm + 3 * (size_t)i, nrm, sizeof(float) * 3);
+            uint32_t blk = i >> RENDER_STALE_SHIFT;
+            uint64_t bit = 1ull << (blk & 63u);
+            for (uint32_t sl = 0; sl < RENDER_FRAMES_IN_FLIGHT; sl++)
+                stale[sl][blk >> 6] |= bit;
         }
     }
     return 0;
@@ -684,11 +703,22 @@ void render__model_upload(render_t *r, render_slot_t *s)
     if (r->nv == 0 || !s->verts.map)
         return;
     uint8_t *base = s->verts.map;
-    if (s->dirty_lo < s->dirty_hi) {
-        size_t at = (size_t)s->dirty_lo * 3 * sizeof(float), n = (size_t)(s->dirty_hi - s->dirty_lo) * 3 * sizeof(float);
-        memcpy(base + at, (uint8_t *)r->draw_pos + at, n);
-        memcpy(base + r->verts_normal_offset + at, (uint8_t *)r->draw_nrm + at, n);
-        s->dirty_lo = s->dirty_hi = 0;
+    /* The stale blocks, copied as runs of consecutive blocks. */
+    uint32_t nblk = (r->nv + RENDER_STALE_BLOCK - 1) >> RENDER_STALE_SHIFT;
+    for (uint32_t w = 0; w < r->stale_words; w++) {
+        while (s->stale[w]) {
+            uint32_t first = 64 * w + (uint32_t)__builtin_ctzll(s->stale[w]), last = first;
+            /* Extend the run through the following set bits, across words. */
+            while (last + 1 < nblk && (s->stale[(last + 1) >> 6] >> ((last + 1) & 63u) & 1u))
+                last++;
+            for (uint32_t b = first; b <= last; b++)
+                s->stale[b >> 6] &= ~(1ull << (b & 63u));
+            uint32_t lo = first << RENDER_STALE_SHIFT, hi = (last + 1) << RENDER_STALE_SHIFT;
+            hi = hi < r->nv ? hi : r->nv;
+            size_t at = (size_t)lo * 3 * sizeof(float), bytes = (size_t)(hi - lo) * 3 * sizeof(float);
+            memcpy(base + at, (uint8_t *)r->draw_pos + at, bytes);
+            memcpy(base + r->verts_normal_offset + at, (uint8_t *)r->draw_nrm + at, bytes);
+        }
     }
     if (s->tint_gen != r->tint_gen) {
         memcpy(base + r->verts_tint_offset, r->tint, (size_t)r->nv * 4 * sizeof(float));

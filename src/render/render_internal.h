@@ -11,6 +11,10 @@
  * Everything written per frame (command buffer, fence, acquire semaphore,
  * uniform buffer, vertex buffer) exists once per slot. */
 #define RENDER_FRAMES_IN_FLIGHT 2
+/* Drawn vertices per bit of a slot's stale map (render_slot_t.stale): 32
+ * vertices are 384 bytes of positions and as many of normals, one copy. */
+#define RENDER_STALE_SHIFT 5u
+#define RENDER_STALE_BLOCK (1u << RENDER_STALE_SHIFT)
 
 /* How long a fence wait may take before we call the GPU hung (ns). Long
  * enough for lavapipe under a sanitizer with the validation layer. */
@@ -43,9 +47,12 @@ typedef struct render_slot {
     render_buffer_t ubo;    /* render_ubo_t, host-visible */
     render_buffer_t verts;  /* positions | normals | tint (drawn vertices), host-visible */
     VkDescriptorSet set;
-    /* Drawn vertices [dirty_lo, dirty_hi) changed since this slot was last
-     * recorded: only they are copied into `verts` (model.c). */
-    uint32_t dirty_lo, dirty_hi;
+    /* Blocks of RENDER_STALE_BLOCK drawn vertices whose positions or normals
+     * changed since this slot was last recorded (one bit each, r->stale_words
+     * words): only they are copied into `verts` (model.c). A vertex that
+     * moved is marked in every slot, so each copy catches up when it is next
+     * recorded, however many frames it missed. */
+    uint64_t *stale;
     uint64_t tint_gen;      /* r->tint_gen last copied into verts */
     /* RENDER_OVERLAY_MAX_VERTICES render_overlay_vertex_t, host-visible,
      * made once at render_create (overlay.c). */
@@ -235,8 +242,10 @@ struct render {
     uint32_t *faces_src;       /* nf×3 in source vertices (normals) */
     mesh_normal_groups_t groups; /* smoothing groups of the source vertices (owned) */
     float *group_nrm;          /* groups.count×3 */
-    uint8_t *group_dirty;      /* groups.count: scratch of render_update_positions */
-    uint32_t *dirty_list;      /* groups.count */
+    mesh_normal_cache_t ncache;/* face cross products and CSRs of the incremental normals */
+    uint32_t *moved;           /* nsrc: scratch of render_update_positions (the vertices that moved) */
+    uint32_t *gd_offset, *gd;  /* CSR group -> its drawn vertices */
+    uint32_t stale_words;      /* uint64_t words of each slot's stale map */
     render_buffer_t index_buf; /* device-local, faces sorted into draws */
     render_buffer_t static_buf;/* device-local: uv | colour of the drawn vertices (may be absent) */
     VkDeviceSize uv_offset, color_offset;
