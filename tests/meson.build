@@ -78,6 +78,7 @@ unit_tests = {
 }
 render_tests = {
   'render' : [stb_dep],
+  'render_update' : [],
 }
 
 foreach name, deps : unit_tests

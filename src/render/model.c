@@ -726,6 +726,19 @@ void render__model_upload(render_t *r, render_slot_t *s)
     }
 }
 
+uint32_t render_frames_in_flight(void) { return RENDER_FRAMES_IN_FLIGHT; }
+
+uint32_t render_slot_vertices(const render_t *r, uint32_t slot, const float **positions, const float **normals)
+{
+    *positions = *normals = NULL;
+    if (!r || slot >= RENDER_FRAMES_IN_FLIGHT || !r->nv || !r->slots[slot].verts.map)
+        return 0;
+    const uint8_t *base = r->slots[slot].verts.map;
+    *positions = (const float *)base;
+    *normals = (const float *)(base + r->verts_normal_offset);
+    return r->nv;
+}
+
 void render__model_record(render_t *r, render_slot_t *s)
 {
     if (!r->nv || !r->nf)
