@@ -87,13 +87,13 @@ static void two_patches(mesh_t *m)
             }
 }
 
-/* What a full upload draws at `pos`: the split copies of the positions and
- * the normals of every smoothing group evaluated afresh. */
+/* What a full upload draws at `pos`: for each source vertex its position
+ * and the normal of its smoothing group evaluated afresh over every group. */
 typedef struct reference {
     mesh_split_t split;
     mesh_normal_groups_t groups;
     float *group_nrm;
-    float *pos, *nrm; /* split.count×3 */
+    const float *pos;
 } reference_t;
 
 static void reference_init(reference_t *ref, const mesh_t *m)
@@ -105,21 +105,13 @@ static void reference_init(reference_t *ref, const mesh_t *m)
     assert_int_equal(mesh_normal_groups_build(m, &t, &ref->groups), 0);
     mesh_topology_free(&t);
     ref->group_nrm = malloc(sizeof(float) * 3 * ref->groups.count);
-    ref->pos = malloc(sizeof(float) * 3 * ref->split.count);
-    ref->nrm = malloc(sizeof(float) * 3 * ref->split.count);
     assert_non_null(ref->group_nrm);
-    assert_non_null(ref->pos);
-    assert_non_null(ref->nrm);
 }
 
 static void reference_at(reference_t *ref, const mesh_t *m, const float *pos)
 {
     mesh_normal_groups_eval(&ref->groups, pos, m->faces, NULL, 0, ref->group_nrm);
-    for (uint32_t i = 0; i < ref->split.count; i++) {
-        uint32_t s = ref->split.source[i];
-        memcpy(ref->pos + 3 * i, pos + 3 * s, sizeof(float) * 3);
-        memcpy(ref->nrm + 3 * i, ref->group_nrm + 3 * ref->groups.of_vertex[s], sizeof(float) * 3);
-    }
+    ref->pos = pos;
 }
 
 static void reference_free(reference_t *ref)
@@ -127,24 +119,23 @@ static void reference_free(reference_t *ref)
     mesh_split_free(&ref->split);
     mesh_normal_groups_free(&ref->groups);
     free(ref->group_nrm);
-    free(ref->pos);
-    free(ref->nrm);
 }
 
 /* Slot `slot` holds exactly what a full upload of the reference's pose holds. */
 static void assert_slot_is(const render_t *r, uint32_t slot, const reference_t *ref, const char *when)
 {
     const float *p, *n;
-    uint32_t nv = render_slot_vertices(r, slot, &p, &n);
+    const uint32_t *src;
+    uint32_t nv = render_slot_vertices(r, slot, &p, &n, &src);
     if (nv != ref->split.count)
         fail_msg("%s: slot %u has %u drawn vertices, the split %u", when, slot, nv, ref->split.count);
-    for (uint32_t i = 0; i < nv; i++)
-        if (memcmp(p + 3 * i, ref->pos + 3 * i, sizeof(float) * 3) ||
-            memcmp(n + 3 * i, ref->nrm + 3 * i, sizeof(float) * 3))
+    for (uint32_t i = 0; i < nv; i++) {
+        const float *wp = ref->pos + 3 * src[i], *wn = ref->group_nrm + 3 * ref->groups.of_vertex[src[i]];
+        if (memcmp(p + 3 * i, wp, sizeof(float) * 3) || memcmp(n + 3 * i, wn, sizeof(float) * 3))
             fail_msg("%s: slot %u, drawn vertex %u: (%g %g %g | %g %g %g), a full upload (%g %g %g | %g %g %g)",
                      when, slot, i, p[3 * i], p[3 * i + 1], p[3 * i + 2], n[3 * i], n[3 * i + 1], n[3 * i + 2],
-                     ref->pos[3 * i], ref->pos[3 * i + 1], ref->pos[3 * i + 2], ref->nrm[3 * i],
-                     ref->nrm[3 * i + 1], ref->nrm[3 * i + 2]);
+                     wp[0], wp[1], wp[2], wn[0], wn[1], wn[2]);
+    }
 }
 
 /* One frame at `pos`: the slot it records is the full upload's. */

@@ -26,6 +26,7 @@ mt_sources += files(
   'io_ply.c',
   'io_stl.c',
   'split.c',
+  'vcache.c',
   'io_save.c',
   'topology.c',
   'bvh.c',

@@ -8,6 +8,7 @@
 
 #include "core/log.h"
 #include "mesh/mesh.h"
+#include "mesh/vcache.h"
 
 /* Vertex bindings of the mesh pipelines (pipeline.c builds them in this order). */
 enum { BIND_POS, BIND_NORMAL, BIND_TINT, BIND_UV, BIND_COLOR, BIND_COUNT };
@@ -402,8 +403,59 @@ static int draws_create(render_t *r, const render_mesh_desc_t *m, uint32_t **sor
     return 0;
 }
 
+/* The draw order: each opaque or masked run's triangles reordered for the
+ * vertex cache (Tipsify, mesh/vcache.h; blended runs keep the caller's
+ * order, which they are composited in), then the drawn vertices numbered by
+ * first use, so that the indices of nearby triangles are near one another
+ * too (lavapipe's vertex cache is indexed by the index modulo its size:
+ * Mesa's draw module, vsplit). `sorted` is remapped in place; old_of[new]
+ * is the caller's drawn vertex. The opaque picture is the same: the depth
+ * test decides which triangle shows, whatever the order. Armadillo's bare
+ * frame on llvmpipe: 168–188 -> 117 ms of CPU (README, "The floor of the
+ * frame"). */
+static int draw_order(render_t *r, uint32_t *sorted, uint32_t **old_of, mt_diag_t *d)
+{
+    uint32_t nv = r->nv;
+    uint32_t *new_of = malloc(sizeof(uint32_t) * nv);
+    uint32_t *run = malloc(sizeof(uint32_t) * 3 * (size_t)r->nf), *order = malloc(sizeof(uint32_t) * r->nf);
+    *old_of = malloc(sizeof(uint32_t) * nv);
+    int err = new_of && run && order && *old_of ? 0 : MT_ERR_NOMEM;
+    for (uint32_t i = 0; !err && i < r->draw_count; i++) {
+        const render_draw_t *dr = &r->draws[i];
+        if (r->mats[dr->material].key & RENDER_KEY_BLEND)
+            continue;
+        uint32_t *tri = sorted + dr->first, nt = dr->count / 3;
+        if ((err = mesh_vcache_order(tri, nt, nv, RENDER_VCACHE_SIZE, order)) != 0)
+            break;
+        for (uint32_t t = 0; t < nt; t++)
+            memcpy(run + 3 * (size_t)t, tri + 3 * (size_t)order[t], 3 * sizeof(uint32_t));
+        memcpy(tri, run, sizeof(uint32_t) * 3 * (size_t)nt);
+    }
+    if (!err) {
+        memset(new_of, 0xff, sizeof(uint32_t) * nv);
+        uint32_t n = 0;
+        for (size_t i = 0; i < 3 * (size_t)r->nf; i++) {
+            uint32_t v = sorted[i];
+            if (new_of[v] == UINT32_MAX) {
+                new_of[v] = n;
+                (*old_of)[n++] = v;
+            }
+            sorted[i] = new_of[v];
+        }
+        for (uint32_t v = 0; v < nv; v++) /* drawn by no triangle: last */
+            if (new_of[v] == UINT32_MAX)
+                (*old_of)[n++] = v;
+    }
+    free(new_of);
+    free(run);
+    free(order);
+    if (err)
+        return mt_diag_set(d, err, "render_set_mesh: ordering %u triangles: %s", r->nf, mt_strerror(err));
+    return 0;
+}
+
 /* Device-local uv | colour streams of the drawn vertices. */
-static int static_streams_create(render_t *r, const render_mesh_desc_t *m, mt_diag_t *d)
+static int static_streams_create(render_t *r, const render_mesh_desc_t *m, const uint32_t *old_of, mt_diag_t *d)
 {
     VkDeviceSize uv_bytes = r->has_uv ? align_up((VkDeviceSize)r->nv * 8, 256) : 0;
     VkDeviceSize col_bytes = r->has_color ? (VkDeviceSize)r->nv * 16 : 0;
@@ -414,8 +466,8 @@ static int static_streams_create(render_t *r, const render_mesh_desc_t *m, mt_di
     uint8_t *data = calloc(1, (size_t)(uv_bytes + col_bytes));
     if (!data)
         return mt_diag_set(d, MT_ERR_NOMEM, "out of memory for the vertex streams");
-    if (r->has_uv)
-        memcpy(data, m->uv, (size_t)r->nv * 8);
+    for (uint32_t i = 0; r->has_uv && i < r->nv; i++)
+        memcpy(data + 8 * (size_t)i, m->uv + 2 * (size_t)old_of[i], 8);
     for (uint32_t i = 0; r->has_color && i < r->nv; i++)
         memcpy(data + uv_bytes + 16 * (size_t)i, m->color + 4 * (size_t)r->src_of[i], 16);
     int err = render__buffer_create(r, uv_bytes + col_bytes,
@@ -480,6 +532,12 @@ int render_set_mesh_desc(render_t *r, const render_mesh_desc_t *m, mt_diag_t *d)
     r->nf = nf;
     r->has_uv = m->uv != NULL;
     r->has_color = m->color != NULL;
+    /* The materials and the index buffer first: the drawn vertices are
+     * numbered in the order the triangles draw them. */
+    uint32_t *sorted = NULL, *old_of = NULL;
+    if ((err = materials_create(r, m, d)) || (err = draws_create(r, m, &sorted, d)) ||
+        (err = draw_order(r, sorted, &old_of, d)))
+        goto fail;
     r->src_of = malloc(sizeof(uint32_t) * nv);
     r->src_pos = malloc(sizeof(float) * 3 * ns);
     r->draw_pos = malloc(sizeof(float) * 3 * nv);
@@ -491,10 +549,12 @@ int render_set_mesh_desc(render_t *r, const render_mesh_desc_t *m, mt_diag_t *d)
         goto fail;
     }
     for (uint32_t i = 0; i < nv; i++)
-        r->src_of[i] = m->source ? m->source[i] : i;
+        r->src_of[i] = m->source ? m->source[old_of[i]] : old_of[i];
     memcpy(r->src_pos, m->positions, sizeof(float) * 3 * ns);
+    /* The normals' faces in the caller's order (their sums do not depend on
+     * how the triangles are drawn). */
     for (size_t i = 0; i < 3 * (size_t)nf; i++)
-        r->faces_src[i] = r->src_of[m->faces[i]];
+        r->faces_src[i] = m->source ? m->source[m->faces[i]] : m->faces[i];
     if ((err = mesh_normal_groups_from(m->normal_group, ns, m->group_count, r->faces_src, nf, &r->groups)) != 0) {
         mt_diag_set(d, err, "render_set_mesh: %s", err == MT_ERR_INVALID ? "a normal group is out of range"
                                                                           : mt_strerror(err));
@@ -520,18 +580,12 @@ int render_set_mesh_desc(render_t *r, const render_mesh_desc_t *m, mt_diag_t *d)
         memcpy(r->draw_nrm + 3 * (size_t)i, r->group_nrm + 3 * (size_t)r->groups.of_vertex[s], sizeof(float) * 3);
     }
 
-    uint32_t *sorted = NULL;
-    if ((err = materials_create(r, m, d)) || (err = draws_create(r, m, &sorted, d))) {
-        free(sorted);
-        goto fail;
-    }
     VkDeviceSize isize = (VkDeviceSize)nf * 3 * sizeof(uint32_t);
     err = render__buffer_create(r, isize, VK_BUFFER_USAGE_INDEX_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT,
                                 false, &r->index_buf, "index buffer", d);
     if (!err)
         err = render__buffer_upload(r, &r->index_buf, sorted, isize, d);
-    free(sorted);
-    if (err || (err = static_streams_create(r, m, d)))
+    if (err || (err = static_streams_create(r, m, old_of, d)))
         goto fail;
     if ((err = render__buffer_create(r, 64, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT, true, &r->dummy, "dummy stream", d)))
         goto fail;
@@ -547,8 +601,12 @@ int render_set_mesh_desc(render_t *r, const render_mesh_desc_t *m, mt_diag_t *d)
                                          true, &r->slots[i].verts, "vertex buffer", d)))
             goto fail;
     mark_all_dirty(r);
+    free(sorted);
+    free(old_of);
     return 0;
 fail:
+    free(sorted);
+    free(old_of);
     render__model_release(r);
     return err;
 }
@@ -728,11 +786,16 @@ void render__model_upload(render_t *r, render_slot_t *s)
 
 uint32_t render_frames_in_flight(void) { return RENDER_FRAMES_IN_FLIGHT; }
 
-uint32_t render_slot_vertices(const render_t *r, uint32_t slot, const float **positions, const float **normals)
+uint32_t render_slot_vertices(const render_t *r, uint32_t slot, const float **positions, const float **normals,
+                              const uint32_t **source)
 {
     *positions = *normals = NULL;
+    if (source)
+        *source = NULL;
     if (!r || slot >= RENDER_FRAMES_IN_FLIGHT || !r->nv || !r->slots[slot].verts.map)
         return 0;
+    if (source)
+        *source = r->src_of;
     const uint8_t *base = r->slots[slot].verts.map;
     *positions = (const float *)base;
     *normals = (const float *)(base + r->verts_normal_offset);

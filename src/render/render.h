@@ -239,12 +239,14 @@ uint32_t render_validation_message_count(const render_t *r);
 uint64_t render_frame_count(const render_t *r);
 /* Frames in flight: each owns a copy of the drawn vertices' streams. */
 uint32_t render_frames_in_flight(void);
-/* The positions and normals (drawn vertices × 3 floats each, in the drawn
- * order of render_set_mesh_desc) that frame slot `slot` holds: what the GPU
- * read when that slot was last drawn. For tests of the per-frame update
- * against a full one; the slot is rewritten when next recorded. Returns the
- * drawn vertex count, 0 (both NULL) without a mesh or for a bad slot. */
-uint32_t render_slot_vertices(const render_t *r, uint32_t slot, const float **positions, const float **normals);
+/* The positions and normals (drawn vertices × 3 floats each, in the
+ * renderer's drawn order) that frame slot `slot` holds: what the GPU read
+ * when that slot was last drawn; `source` (may be NULL) the source vertex of
+ * each drawn one. For tests of the per-frame update against a full one; the
+ * slot is rewritten when next recorded. Returns the drawn vertex count, 0
+ * (all NULL) without a mesh or for a bad slot. */
+uint32_t render_slot_vertices(const render_t *r, uint32_t slot, const float **positions, const float **normals,
+                              const uint32_t **source);
 
 /* Pure helper (no Vulkan): a camera that frames the axis-aligned box
  * [bmin,bmax]. The eye looks at the box centre from the direction given by

@@ -15,6 +15,11 @@
  * vertices are 384 bytes of positions and as many of normals, one copy. */
 #define RENDER_STALE_SHIFT 5u
 #define RENDER_STALE_BLOCK (1u << RENDER_STALE_SHIFT)
+/* The vertex cache the triangles are ordered for (Tipsify's k): lavapipe
+ * keeps 256 vertices but flushes them every segment of about a thousand
+ * indices; 32 gave the fewest misses of its cache on armadillo (0.63 per
+ * triangle, from 2.47 as loaded). */
+#define RENDER_VCACHE_SIZE 32u
 
 /* How long a fence wait may take before we call the GPU hung (ns). Long
  * enough for lavapipe under a sanitizer with the validation layer. */
