@@ -36,6 +36,7 @@ unit_tests = {
   'bvh' : [],
   'pick' : [],
   'mesh' : [],
+  'vcache' : [],
   'ecs' : [],
   'jobs' : [],
   'io' : [],

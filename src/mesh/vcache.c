@@ -105,8 +105,8 @@ double mesh_vcache_miss_ratio(const uint32_t *faces, uint32_t nf, uint32_t nv, u
 {
     if (!nf || !cache_size)
         return 0.0;
-    /* A FIFO of cache_size entries: a vertex is in it while fewer than
-     * cache_size misses happened since it entered. */
+    /* A FIFO of cache_size entries holds the last cache_size vertices that
+     * missed: the one that entered as miss e is in it while misses − e <= size. */
     int64_t *entered = malloc(sizeof *entered * (nv ? nv : 1));
     if (!entered)
         return -1.0;
@@ -117,7 +117,7 @@ double mesh_vcache_miss_ratio(const uint32_t *faces, uint32_t nf, uint32_t nv, u
         uint32_t v = faces[i];
         if (v >= nv)
             continue;
-        if (misses - entered[v] >= (int64_t)cache_size) {
+        if (misses - entered[v] > (int64_t)cache_size) {
             entered[v] = misses;
             misses++;
         }

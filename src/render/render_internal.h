@@ -17,8 +17,8 @@
 #define RENDER_STALE_BLOCK (1u << RENDER_STALE_SHIFT)
 /* The vertex cache the triangles are ordered for (Tipsify's k): lavapipe
  * keeps 256 vertices but flushes them every segment of about a thousand
- * indices; 32 gave the fewest misses of its cache on armadillo (0.63 per
- * triangle, from 2.47 as loaded). */
+ * indices; k = 32 to 48 gave the fewest misses of that cache on armadillo,
+ * Hand1 and horse (0.62 a triangle, from 2.47, 2.11 and 1.59 as loaded). */
 #define RENDER_VCACHE_SIZE 32u
 
 /* How long a fence wait may take before we call the GPU hung (ns). Long
