@@ -326,6 +326,20 @@ void mesh_normal_cache_free(mesh_normal_cache_t *c)
     memset(c, 0, sizeof *c);
 }
 
+/* Group gi's normal from the cached cross products, term by term as
+ * mesh_normal_groups_eval sums them. */
+static void cached_group_normal(const mesh_normal_cache_t *c, uint32_t gi, float *normals)
+{
+    float s[3] = {0.0f, 0.0f, 0.0f};
+    for (uint32_t j = c->gf_offset[gi]; j < c->gf_offset[gi + 1]; j++) {
+        const float *x = c->cross + 3 * (size_t)c->gf[j];
+        s[0] += x[0];
+        s[1] += x[1];
+        s[2] += x[2];
+    }
+    store_normal(s, normals + 3 * (size_t)gi);
+}
+
 int mesh_normal_cache_build(const mesh_normal_groups_t *g, const uint32_t *faces, uint32_t nf, const float *pos,
                             mesh_normal_cache_t *c, float *normals)
 {
@@ -386,16 +400,8 @@ int mesh_normal_cache_build(const mesh_normal_groups_t *g, const uint32_t *faces
     c->gf_offset[ng] = (uint32_t)at;
     for (uint32_t f = 0; f < nf; f++)
         face_cross(pos, faces + 3 * (size_t)f, c->cross + 3 * (size_t)f);
-    for (uint32_t gi = 0; gi < ng; gi++) {
-        float s[3] = {0.0f, 0.0f, 0.0f};
-        for (uint32_t j = c->gf_offset[gi]; j < c->gf_offset[gi + 1]; j++) {
-            const float *x = c->cross + 3 * (size_t)c->gf[j];
-            s[0] += x[0];
-            s[1] += x[1];
-            s[2] += x[2];
-        }
-        store_normal(s, normals + 3 * (size_t)gi);
-    }
+    for (uint32_t gi = 0; gi < ng; gi++)
+        cached_group_normal(c, gi, normals);
     return 0;
 }
 
@@ -442,14 +448,7 @@ uint32_t mesh_normal_cache_update(mesh_normal_cache_t *c, const mesh_normal_grou
     for (uint32_t k = 0; k < ngd; k++) {
         uint32_t gi = gl[k];
         gm[gi] = 0;
-        float s[3] = {0.0f, 0.0f, 0.0f};
-        for (uint32_t j = c->gf_offset[gi]; j < c->gf_offset[gi + 1]; j++) {
-            const float *x = c->cross + 3 * (size_t)c->gf[j];
-            s[0] += x[0];
-            s[1] += x[1];
-            s[2] += x[2];
-        }
-        store_normal(s, normals + 3 * (size_t)gi);
+        cached_group_normal(c, gi, normals);
     }
     if (changed)
         *changed = gl;
