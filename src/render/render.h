@@ -110,7 +110,10 @@ typedef struct render_mesh_desc {
 
 /* Uploads a new mesh (see render_mesh_desc_t): vertex and index buffers, the
  * textures (sRGB, with mipmaps made in linear light), the materials' samplers
- * and pipelines; computes the normals, clears the tint. Waits for frames in
+ * and pipelines; computes the normals, clears the tint. Opaque and masked
+ * triangles are drawn in an order for the vertex cache (mesh/vcache.h) and
+ * the drawn vertices renumbered by first use (render_slot_vertices gives the
+ * mapping); blended ones in the caller's order. Waits for frames in
  * flight, so it belongs to load time, not to the per-frame path. A desc with
  * no faces clears the mesh (frames then only clear the background). Returns
  * 0, MT_ERR_INVALID (an index out of range, a missing array; `d` names the
@@ -137,11 +140,13 @@ int render_set_mesh(render_t *r, const float *positions, const uint32_t *faces, 
                     uint32_t nf);
 
 /* Per-frame path: new positions (source_count×3, the mesh's own vertices).
- * Only what moved costs: the normals of the smoothing groups around vertices
- * whose position changed are recomputed on the CPU, and each frame in flight
- * copies the range of vertices that changed since it was last recorded
- * (after its fence), so nothing stalls and nothing is allocated. Returns 0 or
- * MT_ERR_USAGE (no mesh). */
+ * Only what moved costs: the vertices whose position changed are found by
+ * comparing with the last positions given (so every writer is caught), the
+ * normals of the smoothing groups around them are recomputed on the CPU
+ * from cached face cross products (bit-identical to a full recomputation),
+ * and each frame in flight copies the blocks of drawn vertices that changed
+ * since it was last recorded (after its fence), so nothing stalls and
+ * nothing is allocated. Returns 0 or MT_ERR_USAGE (no mesh). */
 int render_update_positions(render_t *r, const float *positions);
 
 /* The tint over the appearance (part colours, the ROI highlight): per source
