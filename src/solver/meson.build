@@ -2,6 +2,7 @@
 # sparse.c is the only file that includes cholmod.h (STYLE: boundaries).
 mt_sources += files(
   'sparse.c',
+  'sparse_rows.c',
   'laplacian.c',
   'laplacian_assemble.c',
   'registry.c',

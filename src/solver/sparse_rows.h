@@ -1,0 +1,26 @@
+/* The numeric row solves of a simplicial L Lᵀ on up to 12 interleaved columns: internal to sparse.c and sparse_rows.c. */
+#ifndef MT_SOLVER_SPARSE_ROWS_H
+#define MT_SOLVER_SPARSE_ROWS_H
+
+#include <stdint.h>
+
+/* Doubles per row of sparse_factor_solve_rows's workspace: SPARSE_ROWS_MAX (12) columns, three 4-wide vectors. */
+#define SPARSE_ROWS_STRIDE 12
+
+/* A simplicial L as CHOLMOD keeps it (column j: p[j], nz[j] entries, its
+ * diagonal first, then the rows below), seen through plain arrays so that
+ * only sparse.c includes cholmod.h. */
+typedef struct sparse_rows_csc {
+    const int *p, *i, *nz;
+    const double *x;
+    uint32_t n;
+} sparse_rows_csc_t;
+
+/* X = A⁻¹ B for 1 to SPARSE_ROWS_MAX columns, column-major in and out:
+ * B into `rows` (n × SPARSE_ROWS_STRIDE doubles, 64-byte aligned) in the
+ * fill-reducing order (slot: each row of A's position), the two triangular
+ * passes, back out to x. */
+void sparse_rows_solve(const sparse_rows_csc_t *L, const uint32_t *slot, double *rows, const double *b, double *x,
+                       uint32_t nrhs);
+
+#endif
