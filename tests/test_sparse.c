@@ -210,6 +210,76 @@ static void test_sparse_rows_solve_matches_dense(void **state)
     }
 }
 
+/* Random SPD matrices with random patterns (a few dense blocks, so that
+ * the fill gives chains of columns with shared rows as well as lone
+ * columns; and fully dense ones, one chain of n columns): the row solves'
+ * grouped copy of L (1 to 12 columns, rows of one, two or three vectors)
+ * against dense elimination, and against CHOLMOD's own solve of the same
+ * factor (the path without the copy: wider B). A lost or misplaced entry of
+ * a group (its triangle, its shared rows) moves the solution by O(1). */
+static uint32_t lcg(uint32_t *s)
+{
+    *s = *s * 1664525u + 1013904223u;
+    return *s >> 8;
+}
+
+static void test_sparse_rows_solve_random_patterns(void **state)
+{
+    (void)state;
+    uint32_t seed = 12345;
+    for (int trial = 0; trial < 24; trial++) {
+        uint32_t n = 1 + lcg(&seed) % 60, cols = SPARSE_ROWS_MAX + 1;
+        int dense_all = trial % 6 == 5;
+        double *A = calloc((size_t)n * n, sizeof(double));
+        for (uint32_t k = 0; k < (dense_all ? 0 : n); k++) {
+            /* A random entry, and now and then a dense block. */
+            uint32_t i = lcg(&seed) % n, j = lcg(&seed) % n, b = lcg(&seed) % 8 == 0 ? 1 + lcg(&seed) % 6 : 1;
+            for (uint32_t u = i; u < i + b && u < n; u++)
+                for (uint32_t v = j; v < j + b && v < n; v++)
+                    if (u != v)
+                        A[(size_t)u * n + v] = A[(size_t)v * n + u] = -(double)(1 + lcg(&seed) % 100) / 100.0;
+        }
+        for (uint32_t u = 0; u < n && dense_all; u++)
+            for (uint32_t v = 0; v < u; v++)
+                A[(size_t)u * n + v] = A[(size_t)v * n + u] = (double)(lcg(&seed) % 200) / 100.0 - 1.0;
+        sparse_triplets_t t;
+        assert_int_equal(sparse_triplets_init(&t, n, 0), 0);
+        for (uint32_t u = 0; u < n; u++) {
+            double row = 0.0;
+            for (uint32_t v = 0; v < n; v++)
+                row += u != v ? fabs(A[(size_t)u * n + v]) : 0.0;
+            A[(size_t)u * n + u] = row + 0.5 + (double)(lcg(&seed) % 100) / 100.0; /* diagonally dominant: SPD */
+            for (uint32_t v = 0; v <= u; v++)
+                if (A[(size_t)u * n + v] != 0.0)
+                    assert_int_equal(sparse_triplets_add(&t, u, v, A[(size_t)u * n + v]), 0);
+        }
+        sparse_ctx_t *ctx = NULL;
+        assert_int_equal(sparse_ctx_create(&ctx, NULL), 0);
+        sparse_options_t o = {.kind = SPARSE_KIND_SIMPLICIAL, .ordering = trial % 2 ? SPARSE_ORDER_AMD : 0};
+        assert_int_equal(sparse_ctx_set_options(ctx, &o, NULL), 0);
+        sparse_factor_t *f = NULL;
+        assert_int_equal(sparse_factor_create(ctx, &t, &f, NULL), 0);
+        double *B = malloc(sizeof(double) * n * cols), *X = malloc(sizeof(double) * n * cols);
+        double *Y = malloc(sizeof(double) * n * cols), *ref = malloc(sizeof(double) * n);
+        for (uint32_t r = 0; r < n * cols; r++)
+            B[r] = (double)(lcg(&seed) % 2001) / 1000.0 - 1.0;
+        /* Without the copy: CHOLMOD's solve of the same factor, all 13 columns. */
+        assert_int_equal(sparse_factor_solve_rows(ctx, f, B, Y, cols, NULL), 0);
+        for (uint32_t k = 1; k <= SPARSE_ROWS_MAX; k++) {
+            assert_int_equal(sparse_factor_solve_rows(ctx, f, B, X, k, NULL), 0);
+            for (uint32_t c = 0; c < k; c++) {
+                dense_solve(A, n, B + c * n, ref);
+                assert_true(max_abs_diff(X + c * n, ref, n) < 1e-12);
+                assert_true(max_abs_diff(X + c * n, Y + c * n, n) < 1e-12);
+            }
+        }
+        free(B), free(X), free(Y), free(ref), free(A);
+        sparse_factor_destroy(ctx, &f);
+        sparse_triplets_free(&t);
+        sparse_ctx_destroy(&ctx);
+    }
+}
+
 static void test_sparse_not_spd_names_column(void **state)
 {
     (void)state;
@@ -563,6 +633,7 @@ int main(void)
         cmocka_unit_test(test_sparse_spd_matches_dense),
         cmocka_unit_test(test_sparse_multiple_rhs),
         cmocka_unit_test(test_sparse_rows_solve_matches_dense),
+        cmocka_unit_test(test_sparse_rows_solve_random_patterns),
         cmocka_unit_test(test_sparse_not_spd_names_column),
         cmocka_unit_test(test_sparse_solve_before_factor),
         cmocka_unit_test(test_sparse_bad_input),

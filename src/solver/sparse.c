@@ -79,6 +79,7 @@ struct sparse_factor {
     solve_ws_t ws[2];
     double *rows; /* n × SPARSE_ROWS_STRIDE, 64-byte aligned: sparse_factor_solve_rows's workspace (simplicial LLᵀ) */
     uint32_t *slot; /* n: the position of each row of A in the fill-reducing order (the inverse of L->Perm) */
+    sparse_rows_l_t rl; /* the row solves' copy of a simplicial L (sparse_rows.h), refreshed at each factorization */
     sparse_factor_info_t info;
 };
 
@@ -476,6 +477,13 @@ static int factorize(sparse_ctx_t *ctx, sparse_factor_t *f, cholmod_sparse *A, m
         const int *perm = f->L->Perm;
         for (uint32_t k = 0; k < f->n; k++)
             f->slot[perm ? (uint32_t)perm[k] : k] = k;
+    }
+    if (!f->L->is_super && f->L->is_ll) {
+        const cholmod_factor *L = f->L;
+        sparse_rows_csc_t csc = {.p = L->p, .i = L->i, .nz = L->nz, .x = L->x, .n = f->n};
+        if (sparse_rows_build(&csc, &f->rl))
+            return mt_diag_set(d, MT_ERR_NOMEM, "sparse factorization %u×%u: out of memory for the row solves' factor",
+                               f->n, f->n);
     }
     f->factored = 1;
     return 0;
@@ -941,13 +949,11 @@ int sparse_factor_solve(sparse_ctx_t *ctx, sparse_factor_t *f, const double *b, 
 int sparse_factor_solve_rows(sparse_ctx_t *ctx, sparse_factor_t *f, const double *b, double *x, uint32_t nrhs,
                              mt_diag_t *d)
 {
-    if (!f || !f->L || !f->factored || !f->rows || !f->slot || nrhs == 0 || nrhs > SPARSE_ROWS_MAX)
+    if (!f || !f->L || !f->factored || !f->rows || !f->slot || !f->rl.val || nrhs == 0 || nrhs > SPARSE_ROWS_MAX)
         return sparse_factor_solve(ctx, f, b, x, nrhs, d);
     if (!b || !x)
         return mt_diag_set(d, MT_ERR_INVALID, "sparse_factor_solve_rows: NULL vector");
-    const cholmod_factor *L = f->L;
-    sparse_rows_csc_t csc = {.p = L->p, .i = L->i, .nz = L->nz, .x = L->x, .n = f->n};
-    sparse_rows_solve(&csc, f->slot, f->rows, b, x, nrhs);
+    sparse_rows_solve(&f->rl, f->slot, f->rows, b, x, nrhs);
     return 0;
 }
 
@@ -992,6 +998,7 @@ void sparse_factor_destroy(sparse_ctx_t *ctx, sparse_factor_t **f)
     free(p->pat_i);
     free(p->rows);
     free(p->slot);
+    sparse_rows_free(&p->rl);
     free(p);
     *f = NULL;
 }

@@ -16,11 +16,29 @@ typedef struct sparse_rows_csc {
     uint32_t n;
 } sparse_rows_csc_t;
 
+/* The passes' own copy of L, built once per factorization: columns in
+ * groups of up to SPARSE_ROWS_GROUP_MAX consecutive ones that share their
+ * rows below the group (a fundamental supernode's chain), one index list
+ * per group. Per group g (columns first[g]..first[g+1]-1, K of them), at
+ * val + vp[g]: for each column t, the reciprocal of its diagonal and its
+ * entries for the group's later columns; then, for each shared row
+ * idx[ip[g] + r], the K columns' entries side by side. */
+#define SPARSE_ROWS_GROUP_MAX 4
+typedef struct sparse_rows_l {
+    uint32_t n, ngroups;
+    uint32_t *first, *ip, *vp, *idx;
+    double *val;
+} sparse_rows_l_t;
+
+/* Builds R from L (freeing what R held): 0, or -1 out of memory (R empty). */
+int sparse_rows_build(const sparse_rows_csc_t *L, sparse_rows_l_t *R);
+void sparse_rows_free(sparse_rows_l_t *R);
+
 /* X = A⁻¹ B for 1 to SPARSE_ROWS_MAX columns, column-major in and out:
  * B into `rows` (n × SPARSE_ROWS_STRIDE doubles, 64-byte aligned) in the
  * fill-reducing order (slot: each row of A's position), the two triangular
  * passes, back out to x. */
-void sparse_rows_solve(const sparse_rows_csc_t *L, const uint32_t *slot, double *rows, const double *b, double *x,
+void sparse_rows_solve(const sparse_rows_l_t *L, const uint32_t *slot, double *rows, const double *b, double *x,
                        uint32_t nrhs);
 
 #endif
