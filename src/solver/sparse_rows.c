@@ -54,13 +54,13 @@ __attribute__((always_inline)) static inline void group_forward(const sparse_row
     uint32_t j = L->first[g];
     const double *v = L->val + L->vp[g];
     rows_vec_t a[SPARSE_ROWS_GROUP_MAX][3];
-#pragma GCC unroll 4
+#pragma GCC unroll 8
     for (int t = 0; t < K; t++) {
         double inv = *v++;
 #pragma GCC unroll 3
         for (int w = 0; w < W; w++)
             y[(size_t)W * (j + t) + w] = a[t][w] = y[(size_t)W * (j + t) + w] * inv;
-#pragma GCC unroll 4
+#pragma GCC unroll 8
         for (int u = t + 1; u < K; u++) {
             double l = *v++;
 #pragma GCC unroll 3
@@ -75,7 +75,7 @@ __attribute__((always_inline)) static inline void group_forward(const sparse_row
 #pragma GCC unroll 3
         for (int w = 0; w < W; w++)
             acc[w] = yi[w];
-#pragma GCC unroll 4
+#pragma GCC unroll 8
         for (int t = 0; t < K; t++) {
             double l = v[t];
 #pragma GCC unroll 3
@@ -94,14 +94,14 @@ __attribute__((always_inline)) static inline void group_backward(const sparse_ro
     uint32_t j = L->first[g];
     const double *v0 = L->val + L->vp[g], *sv = v0 + K + K * (K - 1) / 2;
     const uint32_t *s = L->idx + L->ip[g], m = L->ip[g + 1] - L->ip[g];
-#pragma GCC unroll 4
+#pragma GCC unroll 8
     for (int t = K - 1; t >= 0; t--) {
         const double *vt = v0 + t * K - t * (t - 1) / 2;
         rows_vec_t a[3];
 #pragma GCC unroll 3
         for (int w = 0; w < W; w++)
             a[w] = y[(size_t)W * (j + t) + w];
-#pragma GCC unroll 4
+#pragma GCC unroll 8
         for (int u = t + 1; u < K; u++) {
             double l = vt[u - t];
 #pragma GCC unroll 3
@@ -134,14 +134,22 @@ __attribute__((always_inline)) static inline void groups_solve(const sparse_rows
         case 1: group_forward(L, g, y, W, 1); break;
         case 2: group_forward(L, g, y, W, 2); break;
         case 3: group_forward(L, g, y, W, 3); break;
-        default: group_forward(L, g, y, W, 4); break;
+        case 4: group_forward(L, g, y, W, 4); break;
+        case 5: group_forward(L, g, y, W, 5); break;
+        case 6: group_forward(L, g, y, W, 6); break;
+        case 7: group_forward(L, g, y, W, 7); break;
+        default: group_forward(L, g, y, W, 8); break;
         }
     for (uint32_t g = ng; g-- > 0;)
         switch (L->first[g + 1] - L->first[g]) {
         case 1: group_backward(L, g, y, W, 1); break;
         case 2: group_backward(L, g, y, W, 2); break;
         case 3: group_backward(L, g, y, W, 3); break;
-        default: group_backward(L, g, y, W, 4); break;
+        case 4: group_backward(L, g, y, W, 4); break;
+        case 5: group_backward(L, g, y, W, 5); break;
+        case 6: group_backward(L, g, y, W, 6); break;
+        case 7: group_backward(L, g, y, W, 7); break;
+        default: group_backward(L, g, y, W, 8); break;
         }
 }
 

@@ -23,7 +23,7 @@ typedef struct sparse_rows_csc {
  * val + vp[g]: for each column t, the reciprocal of its diagonal and its
  * entries for the group's later columns; then, for each shared row
  * idx[ip[g] + r], the K columns' entries side by side. */
-#define SPARSE_ROWS_GROUP_MAX 4
+#define SPARSE_ROWS_GROUP_MAX 8
 typedef struct sparse_rows_l {
     uint32_t n, ngroups;
     uint32_t *first, *ip, *vp, *idx;
