@@ -70,7 +70,7 @@ __attribute__((always_inline)) static inline void group_forward(const sparse_row
     }
     const uint32_t *s = L->idx + L->ip[g], m = L->ip[g + 1] - L->ip[g];
     for (uint32_t r = 0; r < m; r++, v += K) {
-        rows_vec_t *yi = y + (size_t)W * s[r];
+        rows_vec_t *yi = (rows_vec_t *)((char *)y + (size_t)W * s[r]);
         rows_vec_t acc[3];
 #pragma GCC unroll 3
         for (int w = 0; w < W; w++)
@@ -110,7 +110,7 @@ __attribute__((always_inline)) static inline void group_backward(const sparse_ro
         }
 #pragma GCC unroll 2
         for (uint32_t r = 0; r < m; r++) {
-            const rows_vec_t *yi = y + (size_t)W * s[r];
+            const rows_vec_t *yi = (const rows_vec_t *)((const char *)y + (size_t)W * s[r]);
             double l = sv[(size_t)r * K + t];
 #pragma GCC unroll 3
             for (int w = 0; w < W; w++)
@@ -204,7 +204,8 @@ int sparse_rows_build(const sparse_rows_csc_t *L, sparse_rows_l_t *R)
     R->vp = malloc(sizeof(uint32_t) * (ng + 1));
     R->idx = malloc(sizeof(uint32_t) * (nidx ? nidx : 1));
     R->val = malloc(sizeof(double) * (nval ? nval : 1));
-    if (!R->first || !R->ip || !R->vp || !R->idx || !R->val || nval > UINT32_MAX) {
+    if (!R->first || !R->ip || !R->vp || !R->idx || !R->val || nval > UINT32_MAX ||
+        (size_t)n * sizeof(rows_vec_t) > UINT32_MAX) {
         sparse_rows_free(R);
         return -1;
     }
@@ -225,7 +226,7 @@ int sparse_rows_build(const sparse_rows_csc_t *L, sparse_rows_l_t *R)
          * for S's row r follows its triangle (k - 1 - t entries). */
         int last = L->p[j + k - 1], m = L->nz[j + k - 1] - 1;
         for (int r = 0; r < m; r++) {
-            R->idx[ni++] = (uint32_t)L->i[last + 1 + r];
+            R->idx[ni++] = (uint32_t)L->i[last + 1 + r] * (uint32_t)sizeof(rows_vec_t);
             for (uint32_t t = 0; t < k; t++)
                 R->val[nv++] = L->x[L->p[j + t] + 1 + (int)(k - 1 - t) + r];
         }

@@ -22,7 +22,10 @@ typedef struct sparse_rows_csc {
  * per group. Per group g (columns first[g]..first[g+1]-1, K of them), at
  * val + vp[g]: for each column t, the reciprocal of its diagonal and its
  * entries for the group's later columns; then, for each shared row
- * idx[ip[g] + r], the K columns' entries side by side. */
+ * idx[ip[g] + r], the K columns' entries side by side. The shared rows
+ * are kept as byte offsets of a one-vector row (row × 32), so that a row
+ * of W vectors is at W × idx: one scaled address, no shift per entry
+ * (2 of the backward pass's 9.5 instructions an entry). */
 #define SPARSE_ROWS_GROUP_MAX 8
 typedef struct sparse_rows_l {
     uint32_t n, ngroups;
