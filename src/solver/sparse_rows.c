@@ -10,8 +10,8 @@
 /* The two triangular solves of a simplicial L Lᵀ = A(P, P) on up to 12
  * columns interleaved row by row: one pass over L per triangle for all
  * columns, where cholmod_solve2 goes over L once per 4 columns and
- * transposes its input and output on the way. Column j of L: its diagonal
- * first, then the entries below it (CHOLMOD's simplicial layout).
+ * transposes its input and output on the way; over the passes' own copy
+ * of L (sparse_rows.h), built from CHOLMOD's at each factorization.
  *
  * A row is one, two or three 4-wide vectors (GCC's vector extension): 3
  * columns padded to 4, 6 to 8, 12 as three, so that a row is 32, 64 or 96
@@ -25,7 +25,9 @@
  * stores to the same rows and run at half the named scalars' speed.)
  * Measured at ROI 10k (165,757 entries in L, six columns, callgrind):
  * 7.9 million instructions a solve as named scalars through L->Perm, 5.5
- * million now (4.5 the two passes, 1.0 the reordering in and out). */
+ * million over CHOLMOD's L (4.5 the two passes, 1.0 the reordering in and
+ * out); the passes over the grouped copy: 4.13 -> 3.33 million a frame
+ * (docs/deformation.md "What a frame's iteration costs"). */
 typedef double rows_vec_t __attribute__((vector_size(32)));
 
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
