@@ -3,6 +3,7 @@
 
 #include "core/error.h"
 #include "solver/sparse.h"
+#include "solver/sparse_numeric.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -627,6 +628,281 @@ static void test_sparse_analysis_reused_same_bits(void **state)
     free(b), free(x2), free(x3), free(ref), free(A);
 }
 
+/* ------------------------------------------- the factorisation of our own */
+
+/* A lower CSC of a symmetric matrix from its dense copy (entries != 0). */
+static void dense_to_csc(const double *A, uint32_t n, csc_fix_t *m)
+{
+    size_t nz = 0;
+    for (uint32_t j = 0; j < n; j++)
+        for (uint32_t i = j; i < n; i++)
+            nz += A[(size_t)i * n + j] != 0.0;
+    m->n = n;
+    m->colptr = malloc(sizeof(uint32_t) * (n + 1));
+    m->rowidx = malloc(sizeof(uint32_t) * (nz ? nz : 1));
+    m->val = malloc(sizeof(double) * (nz ? nz : 1));
+    uint32_t at = 0;
+    m->colptr[0] = 0;
+    for (uint32_t j = 0; j < n; j++) {
+        for (uint32_t i = j; i < n; i++)
+            if (A[(size_t)i * n + j] != 0.0) {
+                m->rowidx[at] = i;
+                m->val[at++] = A[(size_t)i * n + j];
+            }
+        m->colptr[j + 1] = at;
+    }
+}
+
+/* The test matrices, dense (row-major, symmetric): 0 a 1×1, 1 a path
+ * (tridiagonal), 2 a 9×9 grid's Poisson, 3 a dense SPD block, 4 a random
+ * sparse pattern made SPD by diagonal dominance, 5 two dense blocks joined
+ * by a path (a top separator above sparse parts). Each one's values are
+ * scaled by `scale` off the diagonal (a second set of values for updates). */
+static uint32_t spd_case(int which, double scale, double **out)
+{
+    static const uint32_t sizes[] = {1, 40, 81, 24, 150, 60};
+    uint32_t n = sizes[which];
+    double *A = calloc((size_t)n * n, sizeof *A);
+    uint32_t seed = 12345u + (uint32_t)which;
+#define AT(i, j) A[(size_t)(i) * n + (j)]
+#define SYM(i, j, v) (AT(i, j) = (v), AT(j, i) = AT(i, j)) /* v once: it may draw */
+    switch (which) {
+    case 0:
+        AT(0, 0) = 2.5;
+        break;
+    case 1:
+        for (uint32_t i = 0; i + 1 < n; i++)
+            SYM(i + 1, i, -1.0 * scale - 0.01 * i);
+        break;
+    case 2:
+        for (uint32_t v = 0; v < n; v++) {
+            if (v % 9 + 1 < 9)
+                SYM(v + 1, v, -1.0 * scale);
+            if (v + 9 < n)
+                SYM(v + 9, v, -1.0 * scale);
+        }
+        break;
+    case 3:
+        for (uint32_t j = 0; j < n; j++)
+            for (uint32_t i = j + 1; i < n; i++)
+                SYM(i, j, scale * (0.5 * (double)(lcg(&seed) % 1000) / 1000.0 - 0.25));
+        break;
+    case 4:
+        for (uint32_t k = 0; k < 3 * n; k++) {
+            uint32_t i = (uint32_t)(lcg(&seed) % n), j = (uint32_t)(lcg(&seed) % n);
+            if (i != j)
+                SYM(i, j, scale * ((double)(lcg(&seed) % 1000) / 1000.0 - 0.5));
+        }
+        break;
+    case 5:
+        for (uint32_t j = 0; j < n; j++)
+            for (uint32_t i = j + 1; i < n; i++)
+                if ((j < 15 && i < 15) || (j >= 45 && i >= 45) || i == j + 1)
+                    SYM(i, j, scale * (0.3 * (double)(lcg(&seed) % 1000) / 1000.0 - 0.2));
+        break;
+    }
+    for (uint32_t i = 0; i < n; i++) { /* strictly diagonally dominant: SPD */
+        double r = 0.0;
+        for (uint32_t j = 0; j < n; j++)
+            r += j == i ? 0.0 : fabs(AT(i, j));
+        AT(i, i) = r + 1.0 + 0.1 * (double)(i % 7);
+    }
+#undef SYM
+#undef AT
+    *out = A;
+    return n;
+}
+
+/* sparse_numeric's factor of C = A(P, P) against a dense Cholesky of the
+ * same C (an independent elimination: column by column, right-looking),
+ * under a reversal and a scrambled order. */
+static void test_sparse_own_factor_matches_dense_cholesky(void **state)
+{
+    (void)state;
+    for (int which = 0; which < 6; which++)
+        for (int order = 0; order < 2; order++) {
+            double *A;
+            uint32_t n = spd_case(which, 1.0, &A);
+            int *perm = malloc(sizeof(int) * n), *pinv = malloc(sizeof(int) * n);
+            for (uint32_t k = 0; k < n; k++)
+                perm[k] = order == 0 ? (int)(n - 1 - k) : (int)((k * 7u + 3u) % n);
+            if (order == 1 && n % 7 == 0) /* 7k+3 is a permutation only when 7 ∤ n */
+                for (uint32_t k = 0; k < n; k++)
+                    perm[k] = (int)k;
+            for (uint32_t k = 0; k < n; k++)
+                pinv[perm[k]] = (int)k;
+            csc_fix_t m;
+            dense_to_csc(A, n, &m);
+            int nnz = (int)m.colptr[n];
+            int *Cp = malloc(sizeof(int) * (n + 1)), *Ci = malloc(sizeof(int) * nnz);
+            double *Cx = malloc(sizeof(double) * nnz);
+            int *work = malloc(sizeof(int) * n), *parent = malloc(sizeof(int) * n);
+            sparse_numeric_permute_upper((int)n, (const int *)m.colptr, (const int *)m.rowidx,
+                                         m.val, perm, pinv, Cp, Ci, Cx, work);
+            sparse_numeric_etree((int)n, Cp, Ci, parent, work);
+            /* Room: every column may hold all rows below it. */
+            int *Lp = malloc(sizeof(int) * (n + 1)), *Lnz = malloc(sizeof(int) * n);
+            int *Li = malloc(sizeof(int) * n * (n + 1) / 2);
+            double *Lx = malloc(sizeof(double) * n * (n + 1) / 2);
+            Lp[0] = 0;
+            for (uint32_t j = 0; j < n; j++)
+                Lp[j + 1] = Lp[j] + (int)(n - j);
+            double *x = calloc(n, sizeof *x);
+            int *flag = malloc(sizeof(int) * n), *stack = malloc(sizeof(int) * n);
+            assert_int_equal(sparse_numeric_factor((int)n, Cp, Ci, Cx, parent, Lp, Li, Lx, Lnz,
+                                                   x, flag, stack),
+                             (int)n);
+            for (uint32_t k = 0; k < n; k++)
+                assert_true(x[k] == 0.0); /* the accumulator is left clear */
+            /* Dense C and its Cholesky. */
+            double *G = malloc(sizeof(double) * n * n);
+            for (uint32_t i = 0; i < n; i++)
+                for (uint32_t j = 0; j < n; j++)
+                    G[(size_t)i * n + j] = A[(size_t)perm[i] * n + perm[j]];
+            for (uint32_t j = 0; j < n; j++) {
+                G[(size_t)j * n + j] = sqrt(G[(size_t)j * n + j]);
+                for (uint32_t i = j + 1; i < n; i++)
+                    G[(size_t)i * n + j] /= G[(size_t)j * n + j];
+                for (uint32_t c = j + 1; c < n; c++)
+                    for (uint32_t i = c; i < n; i++)
+                        G[(size_t)i * n + c] -= G[(size_t)i * n + j] * G[(size_t)c * n + j];
+            }
+            double big = 0.0, worst = 0.0;
+            for (uint32_t j = 0; j < n; j++)
+                for (uint32_t i = j; i < n; i++)
+                    big = fmax(big, fabs(G[(size_t)i * n + j]));
+            for (uint32_t j = 0; j < n; j++) {
+                /* The diagonal first, then rows strictly ascending. */
+                assert_true(Lnz[j] >= 1);
+                assert_int_equal(Li[Lp[j]], (int)j);
+                double *col = calloc(n, sizeof *col);
+                for (int p = Lp[j]; p < Lp[j] + Lnz[j]; p++) {
+                    if (p > Lp[j])
+                        assert_true(Li[p] > Li[p - 1]);
+                    col[Li[p]] = Lx[p];
+                }
+                for (uint32_t i = j; i < n; i++)
+                    worst = fmax(worst, fabs(col[i] - G[(size_t)i * n + j]));
+                free(col);
+            }
+            assert_true(worst <= 1e-12 * big);
+            free(G), free(x), free(flag), free(stack), free(Lp), free(Lnz), free(Li), free(Lx);
+            free(Cp), free(Ci), free(Cx), free(work), free(parent), free(perm), free(pinv);
+            csc_free(&m);
+            free(A);
+        }
+}
+
+/* One factor per numeric path; solves through both solve paths. */
+static void solve_with(int numeric, const csc_fix_t *m, const csc_fix_t *m2, const double *b,
+                       double *x, double *x2, double *xr)
+{
+    sparse_ctx_t *ctx = NULL;
+    assert_int_equal(sparse_ctx_create(&ctx, NULL), 0);
+    sparse_options_t o = {.kind = SPARSE_KIND_SIMPLICIAL, .numeric = (uint32_t)numeric};
+    assert_int_equal(sparse_ctx_set_options(ctx, &o, NULL), 0);
+    sparse_csc_t c = {m->n, m->colptr, m->rowidx, m->val};
+    sparse_factor_t *f = NULL;
+    mt_diag_t d = {{0}};
+    sparse_analysis_cache_clear(); /* each path analyses afresh */
+    assert_int_equal(sparse_factor_create_csc(ctx, &c, &f, &d), 0);
+    assert_int_equal(sparse_factor_solve(ctx, f, b, x, 3, &d), 0);
+    assert_int_equal(sparse_factor_solve_rows(ctx, f, b, xr, 3, &d), 0);
+    /* New values on the same pattern: refactored in place. */
+    sparse_csc_t c2 = {m2->n, m2->colptr, m2->rowidx, m2->val};
+    assert_int_equal(sparse_factor_update_csc(ctx, f, &c2, &d), 0);
+    assert_int_equal(sparse_factor_solve(ctx, f, b, x2, 3, &d), 0);
+    sparse_factor_destroy(ctx, &f);
+    sparse_ctx_destroy(&ctx);
+}
+
+/* The default (own) factorisation gives CHOLMOD's factor to the bit: the
+ * solves of both, on every pattern, before and after an update of the
+ * values, are the same bits, and match dense elimination. */
+static void test_sparse_own_factor_same_bits_as_cholmod(void **state)
+{
+    (void)state;
+    for (int which = 0; which < 6; which++) {
+        double *A, *A2;
+        uint32_t n = spd_case(which, 1.0, &A);
+        spd_case(which, 0.7, &A2);
+        csc_fix_t m, m2;
+        dense_to_csc(A, n, &m);
+        dense_to_csc(A2, n, &m2);
+        assert_int_equal(m.colptr[n], m2.colptr[n]);
+        size_t len = (size_t)n * 3;
+        double *b = malloc(sizeof(double) * len), *ref = malloc(sizeof(double) * len);
+        double *x[2], *x2[2], *xr[2];
+        for (size_t k = 0; k < len; k++)
+            b[k] = sin(0.31 * (double)k) + 0.05 * (double)(k % 11);
+        for (int v = 0; v < 2; v++) {
+            x[v] = malloc(sizeof(double) * len);
+            x2[v] = malloc(sizeof(double) * len);
+            xr[v] = malloc(sizeof(double) * len);
+            solve_with(v == 0 ? SPARSE_NUMERIC_OWN : SPARSE_NUMERIC_CHOLMOD, &m, &m2, b, x[v],
+                       x2[v], xr[v]);
+        }
+        assert_memory_equal(x[0], x[1], len * sizeof(double));
+        assert_memory_equal(x2[0], x2[1], len * sizeof(double));
+        assert_memory_equal(xr[0], xr[1], len * sizeof(double));
+        for (int col = 0; col < 3; col++) {
+            dense_solve(A, n, b + (size_t)col * n, ref);
+            assert_true(max_abs_diff(x[0] + (size_t)col * n, ref, n) < 1e-10);
+            dense_solve(A2, n, b + (size_t)col * n, ref);
+            assert_true(max_abs_diff(x2[0] + (size_t)col * n, ref, n) < 1e-10);
+        }
+        for (int v = 0; v < 2; v++)
+            free(x[v]), free(x2[v]), free(xr[v]);
+        free(b), free(ref), free(A), free(A2);
+        csc_free(&m), csc_free(&m2);
+    }
+}
+
+/* A matrix that is not positive definite: refused with the same code and
+ * message whichever factorisation ran (the own one hands such a matrix to
+ * CHOLMOD's), at creation and at an update of the values. */
+static void test_sparse_own_factor_refuses_not_spd_as_cholmod(void **state)
+{
+    (void)state;
+    char msg[2][2][sizeof(((mt_diag_t *)0)->msg)];
+    for (int v = 0; v < 2; v++) {
+        sparse_ctx_t *ctx = NULL;
+        assert_int_equal(sparse_ctx_create(&ctx, NULL), 0);
+        sparse_options_t o = {.kind = SPARSE_KIND_SIMPLICIAL,
+                              .numeric = v ? SPARSE_NUMERIC_CHOLMOD : SPARSE_NUMERIC_OWN};
+        assert_int_equal(sparse_ctx_set_options(ctx, &o, NULL), 0);
+        sparse_triplets_t t;
+        poisson(10, -4.5, &t, NULL); /* indefinite */
+        sparse_factor_t *f = NULL;
+        mt_diag_t d = {{0}};
+        assert_int_equal(sparse_factor_create(ctx, &t, &f, &d), MT_ERR_INVALID);
+        assert_null(f);
+        snprintf(msg[v][0], sizeof msg[v][0], "%s", d.msg);
+        sparse_triplets_free(&t);
+        /* An SPD factor whose update makes it indefinite: refused, solves refused. */
+        poisson(10, 0.0, &t, NULL);
+        assert_int_equal(sparse_factor_create(ctx, &t, &f, &d), 0);
+        sparse_triplets_free(&t);
+        poisson(10, -4.5, &t, NULL);
+        memset(&d, 0, sizeof d);
+        assert_int_equal(sparse_factor_update_values(ctx, f, &t, &d), MT_ERR_INVALID);
+        snprintf(msg[v][1], sizeof msg[v][1], "%s", d.msg);
+        double b[100] = {1.0}, x[100];
+        assert_int_equal(sparse_factor_solve(ctx, f, b, x, 1, NULL), MT_ERR_USAGE);
+        sparse_triplets_free(&t);
+        sparse_factor_destroy(ctx, &f);
+        sparse_ctx_destroy(&ctx);
+    }
+    assert_non_null(strstr(msg[0][0], "not positive definite"));
+    assert_string_equal(msg[0][0], msg[1][0]);
+    assert_string_equal(msg[0][1], msg[1][1]);
+    sparse_options_t bad = {.numeric = 2};
+    sparse_ctx_t *ctx = NULL;
+    assert_int_equal(sparse_ctx_create(&ctx, NULL), 0);
+    assert_int_equal(sparse_ctx_set_options(ctx, &bad, NULL), MT_ERR_INVALID);
+    sparse_ctx_destroy(&ctx);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -640,6 +916,9 @@ int main(void)
         cmocka_unit_test(test_sparse_orderings_agree),
         cmocka_unit_test(test_sparse_csc_and_block_ordering),
         cmocka_unit_test(test_sparse_analysis_reused_same_bits),
+        cmocka_unit_test(test_sparse_own_factor_matches_dense_cholesky),
+        cmocka_unit_test(test_sparse_own_factor_same_bits_as_cholmod),
+        cmocka_unit_test(test_sparse_own_factor_refuses_not_spd_as_cholmod),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -3,6 +3,7 @@
 mt_sources += files(
   'sparse.c',
   'sparse_rows.c',
+  'sparse_numeric.c',
   'laplacian.c',
   'laplacian_assemble.c',
   'registry.c',

@@ -4,6 +4,7 @@
 #include "solver/sparse.h"
 
 #include "core/clock.h"
+#include "solver/sparse_numeric.h"
 #include "solver/sparse_rows.h"
 
 #include <cholmod.h>
@@ -234,6 +235,10 @@ int sparse_ctx_set_options(sparse_ctx_t *ctx, const sparse_options_t *opt, mt_di
                            "sparse options: kind %u out of range (expected 0 auto, 1 simplicial, "
                            "2 supernodal)",
                            opt->kind);
+    if (opt->numeric > SPARSE_NUMERIC_CHOLMOD)
+        return mt_diag_set(d, MT_ERR_INVALID,
+                           "sparse options: numeric %u out of range (expected 0 own, 1 cholmod)",
+                           opt->numeric);
     if (opt->block > 64)
         return mt_diag_set(d, MT_ERR_INVALID,
                            "sparse options: block %u out of range (expected 0..64)", opt->block);
@@ -431,13 +436,88 @@ static int csc_header(const sparse_csc_t *m, cholmod_sparse *A, mt_diag_t *d)
     return 0;
 }
 
+/* The numeric LLᵀ of A on a simplicial analysis by sparse_numeric.c
+ * instead of cholmod_factorize: the same up-looking arithmetic on the
+ * same structure (L->Perm, the column counts), into the layout CHOLMOD's
+ * own factorisation leaves (packed, the diagonal first, rows ascending), so
+ * that the solves, cholmod_rcond and later refactorisations read it as
+ * theirs; the order of the entries of A(P, P)ᵀ is cholmod_ptranspose's, so
+ * the factor is CHOLMOD's to the bit. Why: without CHOLMOD's generality
+ * (LDLᵀ, A·Aᵀ, beta, complex types: a macro per entry) and with each
+ * column's room from the analysis' counts (CHOLMOD's rowfac grows the
+ * columns one reallocation at a time and packs them after), the numeric
+ * factorisation of an arap-reach bind is 44.7 -> 36.8 million instructions
+ * at ROI 10k (docs/deformation.md "What the bind costs").
+ * 1 when done, 0 to leave it to CHOLMOD (a supernodal or LDLᵀ factor, a
+ * pivot that is not positive: CHOLMOD's factorisation then reports it as
+ * before), negative on an error. */
+static int factorize_own(sparse_ctx_t *ctx, sparse_factor_t *f, cholmod_sparse *A, mt_diag_t *d)
+{
+    cholmod_factor *L = f->L;
+    if (ctx->opt.numeric != SPARSE_NUMERIC_OWN || L->is_super || A->stype >= 0 || !A->packed || A->xtype != CHOLMOD_REAL ||
+        A->itype != CHOLMOD_INT || !L->Perm || !L->ColCount)
+        return 0;
+    int n = (int)f->n;
+    const int *cc = L->ColCount, *perm = L->Perm, *Ap = A->p;
+    if (L->xtype == CHOLMOD_PATTERN) {
+        /* CHOLMOD's conversion leaves one entry a column (its rowfac then
+         * grows the columns one reallocation at a time); the columns get
+         * their final room here, from the analysis' counts. */
+        size_t lnz = 0;
+        for (int j = 0; j < n; j++)
+            lnz += (size_t)cc[j];
+        clear_last_error(&ctx->c);
+        if (!cholmod_change_factor(CHOLMOD_REAL, 1, 0, 1, 1, L, &ctx->c) ||
+            !cholmod_reallocate_factor(lnz, L, &ctx->c) || ctx->c.status != CHOLMOD_OK) {
+            char what[96];
+            snprintf(what, sizeof what, "sparse factorization %u×%u", f->n, f->n);
+            return map_status(ctx->c.status != CHOLMOD_OK ? ctx->c.status : CHOLMOD_INVALID,
+                              what, d);
+        }
+        int *lp = L->p;
+        lp[0] = 0;
+        for (int j = 0; j < n; j++)
+            lp[j + 1] = lp[j] + cc[j];
+    }
+    if (L->xtype != CHOLMOD_REAL || !L->is_ll || L->is_super)
+        return 0;
+    const int *Lp = L->p;
+    size_t nnz = (size_t)Ap[n];
+    size_t ints = (size_t)n + 1 + nnz + 5 * (size_t)n;
+    int *iw = malloc(ints * sizeof(int));
+    double *xw = malloc((nnz + (size_t)n + 1) * sizeof(double));
+    if (!iw || !xw) {
+        free(iw), free(xw);
+        return mt_diag_set(d, MT_ERR_NOMEM, "sparse factorization %u×%u: out of memory", f->n,
+                           f->n);
+    }
+    int *Cp = iw, *Ci = Cp + n + 1, *work = Ci + nnz, *pinv = work + n, *parent = pinv + n,
+        *flag = parent + n, *stack = flag + n;
+    double *Cx = xw, *x = Cx + nnz;
+    memset(x, 0, (size_t)n * sizeof *x);
+    for (int k = 0; k < n; k++)
+        pinv[perm[k]] = k;
+    sparse_numeric_permute_upper(n, Ap, A->i, A->x, perm, pinv, Cp, Ci, Cx, work);
+    sparse_numeric_etree(n, Cp, Ci, parent, work);
+    int k = sparse_numeric_factor(n, Cp, Ci, Cx, parent, Lp, L->i, L->x, L->nz, x, flag, stack);
+    free(iw), free(xw);
+    if (k < n)
+        return 0;
+    L->minor = (size_t)n;
+    return 1;
+}
+
 /* Numeric factorization of A with the analysis already in f->L. */
 static int factorize(sparse_ctx_t *ctx, sparse_factor_t *f, cholmod_sparse *A, mt_diag_t *d)
 {
     double t0 = mt_now();
     omp_cap_threads();
     clear_last_error(&ctx->c);
-    int ok = cholmod_factorize(A, f->L, &ctx->c);
+    int ok = factorize_own(ctx, f, A, d);
+    if (ok < 0)
+        return ok;
+    if (!ok)
+        ok = cholmod_factorize(A, f->L, &ctx->c);
     f->info.seconds_factorize = mt_now() - t0;
     int st = ctx->c.status;
     f->factored = 0;

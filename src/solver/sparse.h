@@ -82,7 +82,13 @@ typedef struct sparse_options {
      * and expanded. 0 or 1: the scalar graph. Default ordering with a block:
      * AMD on the node graph. */
     uint32_t block;
+    /* Who computes a simplicial factor's values: SPARSE_NUMERIC_OWN (the
+     * default: sparse_numeric.c, CHOLMOD's arithmetic to the bit without its
+     * generality) or SPARSE_NUMERIC_CHOLMOD (cholmod_factorize), for tests
+     * and benchmarks. A supernodal factor is always CHOLMOD's. */
+    uint32_t numeric;
 } sparse_options_t;
+enum { SPARSE_NUMERIC_OWN = 0, SPARSE_NUMERIC_CHOLMOD = 1 };
 /* Returns 0 or MT_ERR_INVALID (a field out of range, named in d). */
 int sparse_ctx_set_options(sparse_ctx_t *ctx, const sparse_options_t *opt, mt_diag_t *d);
 
