@@ -446,8 +446,8 @@ static int csc_header(const sparse_csc_t *m, cholmod_sparse *A, mt_diag_t *d)
  * (LDLᵀ, A·Aᵀ, beta, complex types: a macro per entry) and with each
  * column's room from the analysis' counts (CHOLMOD's rowfac grows the
  * columns one reallocation at a time and packs them after), the numeric
- * factorisation of an arap-reach bind is 44.7 -> 36.8 million instructions
- * at ROI 10k (docs/deformation.md "What the bind costs").
+ * factorisation of an arap-reach bind (with its copies) is 45.4 -> 37.8
+ * million instructions at ROI 10k (docs/deformation.md "What the bind costs").
  * 1 when done, 0 to leave it to CHOLMOD (a supernodal or LDLᵀ factor, a
  * pivot that is not positive: CHOLMOD's factorisation then reports it as
  * before), negative on an error. */
