@@ -184,14 +184,18 @@ __attribute__((always_inline)) static inline void rotations4(reach_state_t *st, 
                                                             double out[LANES4])
 {
     /* The quaternions as four vectors and a transpose; R from them (the
-     * stored R is that function of q), not 52 doubles moved one by one. */
+     * stored R is that function of q), not 52 doubles moved one by one.
+     * Only q crosses a step: R is rebuilt from it at each step's start and
+     * once after the last (the same expressions of the same q, so the same
+     * bits), which keeps the nine vectors of R out of the live set across
+     * the division and square root chain (with them, GCC 12 moved R, q and
+     * the masks through the stack at every step). */
     v4d_t r[9], q[4], res = {0};
     v4d_t in[4];
 #pragma GCC unroll 4
     for (int l = 0; l < LANES4; l++)
         load4(in + l, st->quat + 4 * (size_t)(c0 + l));
     transpose4(in, q);
-    matrix4_from_quat(q, r);
     /* run: lanes still stepping; gave_up: lanes for the polar fallback;
      * retrace: converged lanes whose last step was not Newton's (their
      * trace is taken afresh, as update_rotation does). */
@@ -200,6 +204,7 @@ __attribute__((always_inline)) static inline void rotations4(reach_state_t *st, 
     const double tol2 = REACH_ROT_TOL * REACH_ROT_TOL;
     for (int it = 0; it < REACH_ROT_MAX_INNER; it++) {
         v4d_t S[3][3];
+        matrix4_from_quat(q, r);
 #pragma GCC unroll 3
         for (int i = 0; i < 3; i++)
 #pragma GCC unroll 3
@@ -230,9 +235,9 @@ __attribute__((always_inline)) static inline void rotations4(reach_state_t *st, 
         gave_up |= run & ~pos;
         q[0] = SEL4(go, nq[0] * il, q[0]), q[1] = SEL4(go, nq[1] * il, q[1]);
         q[2] = SEL4(go, nq[2] * il, q[2]), q[3] = SEL4(go, nq[3] * il, q[3]);
-        /* R of the new q; a lane that did not step keeps its q, and R of
-         * it is the R it had (R is that function of q): no select. */
-        matrix4_from_quat(q, r);
+        /* A lane that did not step keeps its q, and R of it (the next
+         * step's start) is the R it had (R is that function of q): no
+         * select. */
         v4m_t done = go & (d0 * d0 + d1 * d1 + d2 * d2 <= tol2);
         res = SEL4(done, tr + gain, res);
         retrace |= done & ~(gain > 0.0);
@@ -244,6 +249,7 @@ __attribute__((always_inline)) static inline void rotations4(reach_state_t *st, 
             break;
     }
     gave_up |= run; /* out of steps */
+    matrix4_from_quat(q, r);
     /* Back by transposes too: q whole, R's entries 0-3 and 4-7 as two
      * blocks, entry 8 one lane at a time. */
     v4d_t t[4];
