@@ -196,11 +196,13 @@ __attribute__((always_inline)) static inline void rotations4(reach_state_t *st, 
     for (int l = 0; l < LANES4; l++)
         load4(in + l, st->quat + 4 * (size_t)(c0 + l));
     transpose4(in, q);
-    /* run: lanes still stepping; gave_up: lanes for the polar fallback;
-     * retrace: converged lanes whose last step was not Newton's (their
-     * trace is taken afresh, as update_rotation does). */
+    /* run: lanes still stepping; fin: lanes that converged (the others,
+     * those that gave up at tr(S) <= 0 or ran out of steps, take the polar
+     * fallback: one mask fewer carried across the steps); retrace:
+     * converged lanes whose last step was not Newton's (their trace is
+     * taken afresh, as update_rotation does). */
     const v4m_t none = {0};
-    v4m_t run = ~none, gave_up = none, retrace = none;
+    v4m_t run = ~none, fin = none, retrace = none;
     const double tol2 = REACH_ROT_TOL * REACH_ROT_TOL;
     for (int it = 0; it < REACH_ROT_MAX_INNER; it++) {
         v4d_t S[3][3];
@@ -231,8 +233,7 @@ __attribute__((always_inline)) static inline void rotations4(reach_state_t *st, 
         sqrt4(&il);
         il = 1.0 / il;
         /* The step is taken where tr > 0 (else newton_step gives up before it). */
-        v4m_t pos = tr > 0.0, go = run & pos;
-        gave_up |= run & ~pos;
+        v4m_t go = run & (tr > 0.0);
         q[0] = SEL4(go, nq[0] * il, q[0]), q[1] = SEL4(go, nq[1] * il, q[1]);
         q[2] = SEL4(go, nq[2] * il, q[2]), q[3] = SEL4(go, nq[3] * il, q[3]);
         /* A lane that did not step keeps its q, and R of it (the next
@@ -240,6 +241,7 @@ __attribute__((always_inline)) static inline void rotations4(reach_state_t *st, 
          * select. */
         v4m_t done = go & (d0 * d0 + d1 * d1 + d2 * d2 <= tol2);
         res = SEL4(done, tr + gain, res);
+        fin |= done;
         retrace |= done & ~(gain > 0.0);
         run &= go & ~done;
         long long any = 0;
@@ -248,7 +250,7 @@ __attribute__((always_inline)) static inline void rotations4(reach_state_t *st, 
         if (!any)
             break;
     }
-    gave_up |= run; /* out of steps */
+    v4m_t gave_up = ~fin;
     matrix4_from_quat(q, r);
     /* Back by transposes too: q whole, R's entries 0-3 and 4-7 as two
      * blocks, entry 8 one lane at a time. */
