@@ -46,9 +46,10 @@ static void test_vcache_order_is_a_permutation_with_fewer_misses(void **state)
     uint32_t nf, nv;
     uint32_t *f = grid(64, &nf, &nv);
     uint32_t seed = 7;
-    for (uint32_t t = nf - 1; t > 0; t--) {
+    for (uint32_t n = nf; n > 1; n--) { /* Fisher-Yates: t = n - 1 swaps with u <= t */
+        uint32_t t = n - 1;
         seed = seed * 1664525u + 1013904223u;
-        uint32_t u = (seed >> 8) % (t + 1), tmp[3];
+        uint32_t u = (seed >> 8) % n, tmp[3];
         memcpy(tmp, f + 3 * t, sizeof tmp);
         memcpy(f + 3 * t, f + 3 * u, sizeof tmp);
         memcpy(f + 3 * u, tmp, sizeof tmp);
